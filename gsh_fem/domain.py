@@ -1,0 +1,156 @@
+"""A mesh with named boundaries: what a scene hands to a problem.
+
+Meshes come from the gmsh builders in ``meshes/`` (built on one rank, distributed), from a
+user's ``.msh`` file with the same physical-group names, or from dolfinx's built-in boxes with
+boundaries located by coordinates (tests).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import gsh_fem.dolfinx_env  # noqa: F401
+from dolfinx import mesh as dmesh
+from dolfinx.io import gmsh as dgmsh
+from mpi4py import MPI
+
+from gsh_fem.errors import InputError
+
+
+@dataclass
+class Domain:
+    """Mesh, facet tags and the map boundary name -> tag."""
+
+    mesh: dmesh.Mesh
+    facet_tags: dmesh.MeshTags | None
+    boundaries: dict[str, int]
+    name: str = "domain"
+    build_seconds: float = 0.0
+    info: dict = field(default_factory=dict)
+
+    @property
+    def comm(self) -> MPI.Comm:
+        return self.mesh.comm
+
+    @property
+    def gdim(self) -> int:
+        return self.mesh.geometry.dim
+
+    def facets(self, boundary: str | int) -> np.ndarray:
+        """Local facet indices of a named (or numbered) boundary."""
+        tag = self.tag(boundary)
+        return self.facet_tags.find(tag)
+
+    def tag(self, boundary: str | int) -> int:
+        if isinstance(boundary, (int, np.integer)):
+            return int(boundary)
+        if boundary not in self.boundaries:
+            raise InputError(
+                f"boundary '{boundary}' is not in mesh '{self.name}'; it has: "
+                f"{', '.join(sorted(self.boundaries)) or 'none'}"
+            )
+        return self.boundaries[boundary]
+
+    def num_cells(self) -> int:
+        return self.mesh.topology.index_map(self.mesh.topology.dim).size_global
+
+    def cell_size(self) -> tuple[float, float]:
+        """(min, max) cell diameter over all ranks."""
+        tdim = self.mesh.topology.dim
+        n = self.mesh.topology.index_map(tdim).size_local
+        h = self.mesh.h(tdim, np.arange(n, dtype=np.int32)) if n else np.array([np.inf])
+        hmin = self.comm.allreduce(float(h.min()) if n else np.inf, op=MPI.MIN)
+        hmax = self.comm.allreduce(float(h.max()) if n else 0.0, op=MPI.MAX)
+        return hmin, hmax
+
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        x = self.mesh.geometry.x[:, : self.gdim]
+        lo = x.min(axis=0) if len(x) else np.full(self.gdim, np.inf)
+        hi = x.max(axis=0) if len(x) else np.full(self.gdim, -np.inf)
+        self.comm.Allreduce(MPI.IN_PLACE, lo, op=MPI.MIN)
+        self.comm.Allreduce(MPI.IN_PLACE, hi, op=MPI.MAX)
+        return lo, hi
+
+    def describe(self) -> dict:
+        """Mesh facts for summary.json."""
+        hmin, hmax = self.cell_size()
+        return {"name": self.name, "cells": self.num_cells(), "gdim": self.gdim,
+                "h_min": hmin, "h_max": hmax, **self.info}
+
+
+def from_gmsh_model(model, comm: MPI.Comm, gdim: int, name: str, rank: int = 0) -> Domain:
+    """Distribute a gmsh model (built on ``rank``) and keep its named physical groups."""
+    t0 = time.perf_counter()
+    data = dgmsh.model_to_mesh(model, comm, rank, gdim=gdim)
+    tdim = data.mesh.topology.dim
+    names = {k: g.tag for k, g in data.physical_groups.items() if g.dim == tdim - 1}
+    data.mesh.topology.create_connectivity(tdim - 1, tdim)
+    return Domain(data.mesh, data.facet_tags, names, name=name,
+                  build_seconds=time.perf_counter() - t0)
+
+
+def read_msh(path: str | Path, comm: MPI.Comm, gdim: int, required: Sequence[str] = ()) -> Domain:
+    """Read a user's gmsh file; refuse it early if a needed boundary name is missing."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"mesh file '{p}' does not exist")
+    t0 = time.perf_counter()
+    data = dgmsh.read_from_msh(str(p), comm, 0, gdim=gdim)
+    tdim = data.mesh.topology.dim
+    names = {k: g.tag for k, g in data.physical_groups.items() if g.dim == tdim - 1}
+    missing = [r for r in required if r not in names]
+    if missing:
+        raise InputError(
+            f"mesh file '{p}' lacks the physical group(s) {', '.join(missing)} "
+            f"(it has: {', '.join(sorted(names)) or 'none'})"
+        )
+    data.mesh.topology.create_connectivity(tdim - 1, tdim)
+    return Domain(data.mesh, data.facet_tags, names, name=p.stem,
+                  build_seconds=time.perf_counter() - t0)
+
+
+def tag_boundaries(msh: dmesh.Mesh, locators: dict[str, Callable[[np.ndarray], np.ndarray]],
+                   name: str = "box") -> Domain:
+    """Tag boundary facets of a dolfinx mesh with named locator functions x -> bool (in order;
+    a facet keeps the first name that claims it)."""
+    tdim = msh.topology.dim
+    msh.topology.create_connectivity(tdim - 1, tdim)
+    indices, values, names = [], [], {}
+    claimed = np.zeros(0, dtype=np.int32)
+    for tag, (key, where) in enumerate(locators.items(), start=1):
+        f = dmesh.locate_entities_boundary(msh, tdim - 1, where)
+        f = np.setdiff1d(f, claimed)
+        claimed = np.union1d(claimed, f)
+        indices.append(f)
+        values.append(np.full(len(f), tag, dtype=np.int32))
+        names[key] = tag
+    idx = np.concatenate(indices) if indices else np.zeros(0, np.int32)
+    val = np.concatenate(values) if values else np.zeros(0, np.int32)
+    order = np.argsort(idx)
+    ft = dmesh.meshtags(msh, tdim - 1, idx[order].astype(np.int32), val[order])
+    return Domain(msh, ft, names, name=name)
+
+
+def box(comm: MPI.Comm, lengths: Sequence[float], cells: Sequence[int],
+        cell_type: str | None = None, name: str = "box") -> Domain:
+    """Rectangle/box [0, L]^d with boundaries x0, x1, y0, y1 (, z0, z1): tests and checks."""
+    if any(n < 1 for n in cells) or any(L <= 0 for L in lengths):
+        raise InputError(f"box needs positive lengths and cell counts, got {lengths}, {cells}")
+    d = len(lengths)
+    if d == 2:
+        ct = dmesh.CellType.triangle if cell_type in (None, "triangle") else dmesh.CellType.quadrilateral
+        msh = dmesh.create_rectangle(comm, [[0.0, 0.0], list(lengths)], list(cells), ct)
+    else:
+        ct = dmesh.CellType.tetrahedron if cell_type in (None, "tetrahedron") else dmesh.CellType.hexahedron
+        msh = dmesh.create_box(comm, [[0.0] * 3, list(lengths)], list(cells), ct)
+    tol = 1e-10 * max(lengths)
+    locs = {}
+    for i, ax in enumerate("xyz"[:d]):
+        locs[f"{ax}0"] = lambda x, i=i: np.abs(x[i]) < tol
+        locs[f"{ax}1"] = lambda x, i=i, L=lengths[i]: np.abs(x[i] - L) < tol
+    return tag_boundaries(msh, locs, name=name)

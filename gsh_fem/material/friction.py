@@ -1,0 +1,57 @@
+"""Friction-angle helpers for the yield laws quoted after [2b-6].
+
+Stresses are compression-positive. ``phi`` is in radians. The paper defines the friction angle
+through ``pi_s/P = sqrt(6) sin(phi)/sqrt(3 + sin(phi)^2)`` (Drucker-Prager form, pi_s = |dev pi|,
+P = tr(pi)/3); Coulomb and Lade-Duncan use the principal stresses pi_1 <= pi_2 <= pi_3.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+
+def shear_ratio_drucker_prager(phi: ArrayLike) -> np.ndarray:
+    """pi_s/P on the Drucker-Prager cone of friction angle phi."""
+    s = np.sin(np.asarray(phi, dtype=float))
+    return np.sqrt(6.0) * s / np.sqrt(3.0 + s**2)
+
+
+def friction_angle_drucker_prager(shear_ratio: ArrayLike) -> np.ndarray:
+    """phi = arcsin sqrt(3/(6 P^2/pi_s^2 - 1)), the inverse of shear_ratio_drucker_prager."""
+    r = np.asarray(shear_ratio, dtype=float)
+    if np.any((r < 0) | (r >= np.sqrt(2.0))):
+        raise ValueError("pi_s/P must be in [0, sqrt(2)) for a Drucker-Prager friction angle")
+    with np.errstate(divide="ignore"):
+        return np.arcsin(np.sqrt(3.0 / (6.0 / r**2 - 1.0)))
+
+
+def principal(pi: ArrayLike) -> np.ndarray:
+    """Principal stresses, ascending, of symmetric tensors (..., 3, 3)."""
+    return np.linalg.eigvalsh(np.asarray(pi, dtype=float))
+
+
+def friction_angle_coulomb(pi: ArrayLike) -> np.ndarray:
+    """Mobilised Coulomb angle: sin(phi) = (pi_3 - pi_1)/(pi_3 + pi_1)."""
+    p = principal(pi)
+    return np.arcsin((p[..., 2] - p[..., 0]) / (p[..., 2] + p[..., 0]))
+
+
+def lade_duncan_ratio(phi: ArrayLike) -> np.ndarray:
+    """pi_1 pi_2 pi_3 / P^3 on the Lade-Duncan surface of friction angle phi."""
+    s = np.sin(np.asarray(phi, dtype=float))
+    return 27.0 * (1.0 - s) * (1.0 - s**2) / (3.0 - s) ** 3
+
+
+def friction_angle_lade_duncan(pi: ArrayLike) -> np.ndarray:
+    """Mobilised Lade-Duncan angle of stress tensors: solves lade_duncan_ratio(phi) = I3/P^3."""
+    p = principal(pi)
+    target = np.prod(p, axis=-1) / (np.sum(p, axis=-1) / 3.0) ** 3
+    lo = np.zeros_like(target)
+    hi = np.full_like(target, np.pi / 2)
+    for _ in range(60):  # the ratio falls monotonically from 1 (phi = 0) to 0 (phi = 90 deg)
+        mid = 0.5 * (lo + hi)
+        above = lade_duncan_ratio(mid) > target
+        lo = np.where(above, mid, lo)
+        hi = np.where(above, hi, mid)
+    return 0.5 * (lo + hi)

@@ -1,0 +1,138 @@
+"""The GSH constitutive law, written once.
+
+Every function takes a math namespace ``m`` (``numpy``, ``ufl`` or ``sympy``: anything with
+``sqrt``) so that the same expression builds a UFL form, evaluates on NumPy arrays at points,
+and is differentiated symbolically (``pointwise``). Nothing here knows about meshes.
+
+Names follow the paper (GSH_REFERENCE.md):
+``Delta = -tr(u)`` compression of the elastic strain u, ``us2 = u*:u*`` (u_s^2), ``ut3 =
+tr(u*.u*.u*)`` (u_t^3), ``B(rho)`` the bulk stiffness coefficient, ``T_g`` the granular
+temperature (in 1/s), ``P_T`` the seismic pressure.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from gsh_fem.material.parameters import Material
+
+Expr = Any  # a float, NumPy array, UFL or SymPy expression
+
+
+# --- Energy [2b-2, 2b-4, 2b-5a, 2b-6] -------------------------------------------------
+
+
+def B_of_rho(rho: Expr, mat: Material) -> Expr:
+    """B(rho) = B0 ((rho - rho_bar)/(rho_cp - rho))^0.15 [2b-4]."""
+    return mat.B0 * ((rho - mat.rho_bar) / (mat.rho_cp - rho)) ** 0.15
+
+
+def elastic_energy(Delta: Expr, us2: Expr, ut3: Expr, B: Expr, mat: Any, m: Any) -> Expr:
+    """w_Delta = B sqrt(Delta)(2/5 Delta^2 + u_s^2/xi - (C/B) u_t^3/Delta)
+    - B0 (D1 Delta^3 + D2 Delta u_s^2 + D3 u_s^4)   [2b-2, 2b-6, 2b-5a].
+
+    Valid for Delta > 0 (grains in contact); callers set w = 0 in tension. ``mat`` needs the
+    attributes xi, C_over_B, D1, D2, D3, B0 (a Material, or symbols for sympy).
+    """
+    sD = m.sqrt(Delta)
+    w = B * sD * (2 * Delta**2 / 5 + us2 / mat.xi - mat.C_over_B * ut3 / Delta)
+    return w - mat.B0 * (mat.D1 * Delta**3 + mat.D2 * Delta * us2 + mat.D3 * us2**2)
+
+
+# --- Granular heat [2b-1, 2b-5] -------------------------------------------------------
+
+
+def b_of_rho(rho: Expr, mat: Material) -> Expr:
+    """b = b0 (1 - rho/rho_cp)^a [2b-5]."""
+    mat.require("b0", "a")
+    return mat.b0 * (1 - rho / mat.rho_cp) ** mat.a
+
+
+def granular_heat_energy(rho: Expr, T_g: Expr, mat: Material) -> Expr:
+    """w_T = s_g^2/(2 rho b) = rho b T_g^2 / 2, with s_g = rho b T_g [2b-1]."""
+    return rho * b_of_rho(rho, mat) * T_g**2 / 2
+
+
+def seismic_pressure(rho: Expr, T_g: Expr, mat: Material) -> Expr:
+    """P_T = a b rho^2 T_g^2 / (2 (rho_cp - rho)) [2b-5]."""
+    return mat.a * b_of_rho(rho, mat) * rho**2 * T_g**2 / (2 * (mat.rho_cp - rho))
+
+
+# --- Transport coefficients [2c-3, 2c-5, density-dependence, 3b-4] --------------------
+
+
+def _scaled(value: float, n: float, rho: Expr, mat: Material) -> Expr:
+    t = mat.transport
+    return value * ((mat.rho_cp - rho) / (mat.rho_cp - t.rho_ref)) ** n
+
+
+def _transport(mat: Material):
+    if mat.transport is None:
+        mat.require("transport")
+    return mat.transport
+
+
+def relaxation_rates(rho: Expr, mat: Material) -> tuple[Expr, Expr]:
+    """(lambda, lambda1): relaxation of u* and Delta is lambda T_g, lambda1 T_g [2c-7xx, 2c-8]."""
+    t = _transport(mat)
+    return (_scaled(t.lambda_, t.n_lambda, rho, mat), _scaled(t.lambda1, t.n_lambda1, rho, mat))
+
+
+def softening(rho: Expr, T_g: Expr, mat: Material) -> tuple[Expr, Expr]:
+    """(alpha, alpha1) = (alpha_bar, alpha1_bar) T_g/(T_alpha + T_g) [2c-3]."""
+    t = _transport(mat)
+    s = T_g / (t.T_alpha + T_g)
+    return (_scaled(t.alpha_bar, t.n_alpha_bar, rho, mat) * s,
+            _scaled(t.alpha1_bar, t.n_alpha1_bar, rho, mat) * s)
+
+
+def viscosities(rho: Expr, T_g: Expr, mat: Material) -> tuple[Expr, Expr]:
+    """(eta_g, zeta_g) = (eta1, zeta1) T_g [2c-3]."""
+    t = _transport(mat)
+    return (_scaled(t.eta1, t.n_eta1, rho, mat) * T_g, _scaled(t.zeta1, t.n_zeta1, rho, mat) * T_g)
+
+
+def conductivity(rho: Expr, T_g: Expr, mat: Material) -> Expr:
+    """kappa = kappa1 T_g [2c-3]."""
+    t = _transport(mat)
+    return _scaled(t.kappa1, t.n_kappa1, rho, mat) * T_g
+
+
+def temperature_relaxation(rho: Expr, T_g: Expr, mat: Material) -> Expr:
+    """gamma = gamma0 + gamma1 T_g [2c-5]."""
+    t = _transport(mat)
+    return t.gamma0 + _scaled(t.gamma1, t.n_gamma1, rho, mat) * T_g
+
+
+def eta1_gamma1(rho: Expr, mat: Material) -> tuple[Expr, Expr]:
+    """(eta1(rho), gamma1(rho)) [density-dependence]."""
+    t = _transport(mat)
+    return _scaled(t.eta1, t.n_eta1, rho, mat), _scaled(t.gamma1, t.n_gamma1, rho, mat)
+
+
+def h_factor(rho: Expr, T_g: Expr, mat: Material, m: Any = math) -> Expr:
+    """h = sqrt(1 + gamma0/(gamma1 T_g)) [2c-5a]: 1 hypoplastic, -> infinity quasi-elastic."""
+    t = _transport(mat)
+    return m.sqrt(1 + t.gamma0 / (_scaled(t.gamma1, t.n_gamma1, rho, mat) * T_g))
+
+
+def hypoplastic_Lambdas(rho: Expr, T_g: Expr, mat: Material, m: Any = math) -> tuple[Expr, Expr]:
+    """(Lambda, Lambda1) = (lambda, lambda1)/h sqrt(eta1/gamma1) [3b-4]."""
+    lam, lam1 = relaxation_rates(rho, mat)
+    eta1, gamma1 = eta1_gamma1(rho, mat)
+    f = m.sqrt(eta1 / gamma1) / h_factor(rho, T_g, mat, m)
+    return lam * f, lam1 * f
+
+
+def stationary_T_g(rho: Expr, v_s: Expr, v_ll: Expr, mat: Material, m: Any = math) -> Expr:
+    """Uniform stationary T_g: gamma1 T^2 + gamma0 T = eta1 v_s^2 + zeta1 v_ll^2 [2c-6].
+
+    Written as 2 S/(gamma0 + sqrt(gamma0^2 + 4 gamma1 S)) so that it stays accurate in the
+    quasi-elastic limit (T -> v_s^2 eta1/gamma0 [TgVs2]) as well as the hypoplastic one
+    (T -> |v_s| sqrt(eta1/gamma1) [TgVs]).
+    """
+    t = _transport(mat)
+    eta1, gamma1 = eta1_gamma1(rho, mat)
+    S = eta1 * v_s**2 + _scaled(t.zeta1, t.n_zeta1, rho, mat) * v_ll**2
+    return 2 * S / (t.gamma0 + m.sqrt(t.gamma0**2 + 4 * gamma1 * S))

@@ -1,0 +1,234 @@
+"""Material parameters of GSH: a validated, immutable data class and its TOML loader.
+
+Every number is in SI units. A material file has the sections ``[packing]``,
+``[elasticity]``, ``[granular_temperature]`` and, for the dynamics, ``[transport]``;
+unknown keys and out-of-range values are refused with one message naming the key,
+its value and the allowed range, before any heavy work starts.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import MISSING, asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from gsh_fem.errors import InputError
+
+DATA_DIR = Path(__file__).parent / "data"
+DEFAULT_MATERIAL = DATA_DIR / "glass_beads.toml"
+
+
+@dataclass(frozen=True)
+class Transport:
+    """Transport coefficients [2c-3, 2c-5, density-dependence] at the density ``rho_ref``.
+
+    A density-dependent coefficient X is ``X_ref * ((rho_cp - rho)/(rho_cp - rho_ref))**n_X``;
+    the glass-bead choice of the paper is n = +1 for lambda, lambda1, alpha_bar, alpha1_bar
+    and n = -1 for gamma1 and eta1 (their inverses are proportional to rho_cp - rho).
+    Units (T_g measured in 1/s): lambda, lambda1, alpha_bar, alpha1_bar dimensionless;
+    eta1, zeta1, gamma1 in Pa s^2; gamma0 in Pa; kappa1 in Pa s m^2; T_alpha in 1/s.
+    """
+
+    rho_ref: float
+    lambda_: float
+    lambda1: float
+    alpha_bar: float
+    alpha1_bar: float
+    T_alpha: float
+    eta1: float
+    zeta1: float
+    kappa1: float
+    gamma0: float
+    gamma1: float
+    n_lambda: float = 1.0
+    n_lambda1: float = 1.0
+    n_alpha_bar: float = 1.0
+    n_alpha1_bar: float = 1.0
+    n_eta1: float = -1.0
+    n_gamma1: float = -1.0
+    n_zeta1: float = 0.0
+    n_kappa1: float = 0.0
+
+
+@dataclass(frozen=True)
+class Material:
+    """The GSH material: packing densities, elastic energy [2b-2..2b-6], granular heat [2b-5].
+
+    ``xi = B/A`` [2b-3a]; ``C_over_B`` is the third-invariant ratio C/B of [2b-6] (C scales with
+    B(rho) like A does); ``D1, D2, D3`` are the dimensionless cap coefficients of [2b-5a]
+    (multiplying B0). ``b0, a`` give ``b = b0 (1 - rho/rho_cp)^a`` [2b-5] (b0 in m^2 with T_g
+    in 1/s); they and ``transport`` are needed only where T_g is (dynamics, seismic pressure).
+    """
+
+    name: str
+    rho_g: float
+    rho_cp: float
+    rho_lp: float
+    B0: float
+    xi: float = 5.0 / 3.0
+    C_over_B: float = 0.0
+    D1: float = 0.0
+    D2: float = 0.0
+    D3: float = 0.0
+    b0: float | None = None
+    a: float | None = None
+    transport: Transport | None = None
+    source: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+    @property
+    def rho_bar(self) -> float:
+        """rho_bar = (20 rho_lp - 11 rho_cp)/9 [2b-4]: B(rho) vanishes there."""
+        return (20.0 * self.rho_lp - 11.0 * self.rho_cp) / 9.0
+
+    def require(self, *names: str) -> None:
+        """Raise InputError unless the named optional parameters are set."""
+        missing = [n for n in names if getattr(self, n) is None]
+        if missing:
+            raise InputError(
+                f"material '{self.name}' ({self.source or 'in memory'}) lacks {', '.join(missing)}: "
+                "add them to its file ([granular_temperature] b0, a; [transport] table)"
+            )
+
+    @property
+    def yield_ratio(self) -> float:
+        """Static yield (convexity) bound on u_s/Delta: sqrt(2 xi) [2b-3]."""
+        return math.sqrt(2.0 * self.xi)
+
+    def with_(self, **changes: Any) -> Material:
+        """A copy with some parameters changed (validated again)."""
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain dictionary (for summary.json)."""
+        d = asdict(self)
+        d.pop("source")
+        return d
+
+
+_POSITIVE = ("rho_g", "B0", "xi", "b0", "a")
+_OPTIONAL = ("b0", "a")
+_NONNEGATIVE = ("C_over_B", "D1", "D2", "D3")
+
+
+def _finite(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"material parameter '{name}' must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise InputError(f"material parameter '{name}' must be finite, got {value!r}")
+    return float(value)
+
+
+def validate(m: Material) -> None:
+    """Check every parameter against its allowed range; raise InputError naming the culprit."""
+    for f in fields(m):
+        if f.name in ("name", "source", "transport"):
+            continue
+        if f.name in _OPTIONAL and getattr(m, f.name) is None:
+            continue
+        _finite(f.name, getattr(m, f.name))
+    for k in _POSITIVE:
+        if getattr(m, k) is not None and getattr(m, k) <= 0:
+            raise InputError(f"material parameter '{k}' = {getattr(m, k)!r} must be > 0")
+    for k in _NONNEGATIVE:
+        if getattr(m, k) < 0:
+            raise InputError(f"material parameter '{k}' = {getattr(m, k)!r} must be >= 0")
+    if not 0 < m.rho_lp < m.rho_cp:
+        raise InputError(
+            f"material densities need 0 < rho_lp < rho_cp: got rho_lp = {m.rho_lp!r}, "
+            f"rho_cp = {m.rho_cp!r} kg/m^3"
+        )
+    if not m.rho_cp < m.rho_g:
+        raise InputError(
+            f"material parameter 'rho_cp' = {m.rho_cp!r} must be below the grain density "
+            f"rho_g = {m.rho_g!r} kg/m^3 (packing fraction < 1)"
+        )
+    if m.transport is not None:
+        _validate_transport(m.transport, m)
+
+
+def _validate_transport(t: Transport, m: Material) -> None:
+    for f in fields(t):
+        _finite(f"transport.{f.name}", getattr(t, f.name))
+    for k in ("lambda_", "lambda1", "eta1", "gamma1", "T_alpha"):
+        if getattr(t, k) <= 0:
+            raise InputError(f"transport parameter '{k}' = {getattr(t, k)!r} must be > 0")
+    for k in ("zeta1", "kappa1", "gamma0", "alpha1_bar"):
+        if getattr(t, k) < 0:
+            raise InputError(f"transport parameter '{k}' = {getattr(t, k)!r} must be >= 0")
+    if not 0 <= t.alpha_bar < 1:
+        raise InputError(f"transport parameter 'alpha_bar' = {t.alpha_bar!r} must be in [0, 1)")
+    if not m.rho_lp <= t.rho_ref < m.rho_cp:
+        raise InputError(
+            f"transport parameter 'rho_ref' = {t.rho_ref!r} must be in [rho_lp, rho_cp) = "
+            f"[{m.rho_lp}, {m.rho_cp}) kg/m^3"
+        )
+
+
+# TOML layout: section -> keys of Material (transport keys go to Transport)
+_SECTIONS: dict[str, tuple[str, ...]] = {
+    "packing": ("rho_g", "rho_cp", "rho_lp"),
+    "elasticity": ("B0", "xi", "C_over_B", "D1", "D2", "D3"),
+    "granular_temperature": ("b0", "a"),
+}
+_TRANSPORT_KEYS = tuple(f.name for f in fields(Transport))
+
+
+def _check_keys(where: str, got: dict[str, Any], allowed: tuple[str, ...], path: str) -> None:
+    for key in got:
+        if key not in allowed:
+            hint = difflib.get_close_matches(key, allowed, n=1)
+            extra = f" (did you mean '{hint[0]}'?)" if hint else ""
+            raise InputError(
+                f"{path}: unknown key '{key}' in [{where}]{extra}; allowed: {', '.join(allowed)}"
+            )
+
+
+def material_from_dict(data: dict[str, Any], path: str = "<dict>") -> Material:
+    """Build a Material from the nested TOML layout, refusing unknown sections and keys."""
+    allowed_top = ("name", *_SECTIONS, "transport")
+    _check_keys("top level", data, allowed_top, path)
+    kwargs: dict[str, Any] = {"name": str(data.get("name", Path(path).stem)), "source": path}
+    for section, keys in _SECTIONS.items():
+        sec = data.get(section, {})
+        if not isinstance(sec, dict):
+            raise InputError(f"{path}: [{section}] must be a table")
+        _check_keys(section, sec, keys, path)
+        kwargs.update(sec)
+    for req in ("rho_g", "rho_cp", "rho_lp", "B0"):
+        if req not in kwargs:
+            raise InputError(f"{path}: required parameter '{req}' is missing")
+    if "transport" in data:
+        tr = data["transport"]
+        _check_keys("transport", tr, _TRANSPORT_KEYS, path)
+        missing = [f.name for f in fields(Transport) if f.default is MISSING and f.name not in tr]
+        if missing:
+            raise InputError(f"{path}: [transport] misses {', '.join(missing)}")
+        kwargs["transport"] = Transport(**tr)
+    return Material(**kwargs)
+
+
+def load_material(path: str | Path | None = None, **overrides: Any) -> Material:
+    """Read a material TOML file (default: the glass-bead set) and apply keyword overrides."""
+    p = Path(path) if path is not None else DEFAULT_MATERIAL
+    if not p.is_file():
+        raise InputError(f"material file '{p}' does not exist")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"material file '{p}' is not valid TOML: {exc}") from None
+    mat = material_from_dict(data, str(p))
+    if overrides:
+        known = {f.name for f in fields(Material)} - {"transport", "source"}
+        for k in overrides:
+            if k not in known:
+                hint = difflib.get_close_matches(k, sorted(known), n=1)
+                extra = f" (did you mean '{hint[0]}'?)" if hint else ""
+                raise InputError(f"unknown material parameter '{k}'{extra}")
+        mat = mat.with_(**overrides)
+    return mat

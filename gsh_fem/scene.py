@@ -1,0 +1,128 @@
+"""What every scene script shares: its command line, the run wrapper and summary.json.
+
+A scene is ``run(name, main)`` where ``main(args, out) -> (status, results)``; the wrapper
+times it, writes summary.json (also on failure, with status ``error`` and the reason), and
+exits non-zero unless the status is ``ok``. PETSc options on the command line (``-snes_monitor``,
+``-ksp_type cg``) reach the solver.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+import gsh_fem.dolfinx_env  # noqa: F401
+from mpi4py import MPI
+
+from gsh_fem import solvers
+from gsh_fem.errors import InputError
+from gsh_fem.material.parameters import Material, load_material
+from gsh_fem.output import SceneOutput
+from gsh_fem.static import StaticOptions
+
+
+def parser(description: str) -> argparse.ArgumentParser:
+    """Common options of static scenes; scenes add their own."""
+    p = argparse.ArgumentParser(description=description,
+                                epilog="PETSc options (e.g. -snes_monitor -ksp_type cg) pass through.")
+    p.add_argument("--material", default=None, help="material TOML file (default: glass beads)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a material parameter, e.g. --set B0=3e9 (repeatable)")
+    p.add_argument("--degree", type=int, default=2, help="Lagrange degree of the displacement (1-3)")
+    p.add_argument("--quadrature-degree", type=int, default=None,
+                   help="quadrature degree of the GSH energy (default 2(k-1), at least 1)")
+    p.add_argument("--linear-solver", default="direct", choices=solvers.LINEAR_SOLVERS)
+    p.add_argument("--stiffness-floor", type=float, default=StaticOptions.stiffness_floor,
+                   help="regularisation eps (relative linear stiffness), default %(default)g")
+    p.add_argument("--results", default=None, help="results root folder (default ./results)")
+    p.add_argument("--msh", default=None, help="use this gmsh .msh file instead of building one")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    return p
+
+
+def parse(p: argparse.ArgumentParser, argv: list[str] | None = None) -> tuple[argparse.Namespace, dict]:
+    """(scene args, PETSc options). Unknown '--' options are refused; '-x' ones go to PETSc."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args, rest = p.parse_known_args(argv)
+    bad = [t for t in rest if t.startswith("--")]
+    if bad:
+        p.error(f"unknown option(s): {' '.join(bad)}")
+    return args, solvers.command_line_petsc_options(rest)
+
+
+def material_from_args(args: argparse.Namespace) -> Material:
+    overrides: dict[str, Any] = {}
+    for item in args.set:
+        if "=" not in item:
+            raise InputError(f"--set expects KEY=VALUE, got '{item}'")
+        k, v = item.split("=", 1)
+        try:
+            overrides[k.strip()] = float(v)
+        except ValueError:
+            raise InputError(f"--set {k}: '{v}' is not a number") from None
+    return load_material(args.material, **overrides)
+
+
+def options_from_args(args: argparse.Namespace, petsc: dict) -> StaticOptions:
+    opts = StaticOptions(degree=args.degree, quadrature_degree=args.quadrature_degree,
+                         linear_solver=args.linear_solver, stiffness_floor=args.stiffness_floor,
+                         petsc_options=petsc, verbose=not args.quiet)
+    opts.validate()
+    return opts
+
+
+def run(name: str, main: Callable[[argparse.Namespace, dict, SceneOutput], tuple[str, dict]],
+        p: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
+    """Parse, run ``main(args, petsc_options, out)``, write summary.json, return the exit code."""
+    comm = MPI.COMM_WORLD
+    args, petsc = parse(p, argv)
+    t0 = time.perf_counter()
+    out = SceneOutput(name, comm, args.results)
+    summary: dict[str, Any] = {"scene": name, "ranks": comm.size, "argv": sys.argv[1:] if argv is None else argv}
+    try:
+        status, body = main(args, petsc, out)
+        summary.update(body)
+        summary["status"] = status
+    except InputError as exc:
+        summary.update(status="error", message=f"bad input: {exc}")
+        if comm.rank == 0:
+            print(f"error: {exc}", file=sys.stderr, flush=True)
+    except Exception as exc:  # a crash still leaves a complete summary saying why
+        summary.update(status="error", message=f"{type(exc).__name__}: {exc}")
+        if comm.rank == 0:
+            traceback.print_exc()
+        out.comm = comm
+        # other ranks may be stuck in a collective: make sure everyone stops
+        timings = summary.setdefault("timings", {})
+        timings["total"] = time.perf_counter() - t0
+        _write_or_abort(out, summary, comm)
+        return 1
+    summary.setdefault("timings", {})["total"] = time.perf_counter() - t0
+    out.write_summary(summary)
+    out.close()
+    if comm.rank == 0 and not args.quiet:
+        print(f"{name}: status {summary['status']}; results in {out.dir}", flush=True)
+    return 0 if summary["status"] == "ok" else 1
+
+
+def _write_or_abort(out: SceneOutput, summary: dict, comm: MPI.Comm) -> None:
+    """After an unexpected exception: rank 0 writes the summary without collectives, then the
+    job is aborted if other ranks are still alive (they may wait in a collective forever)."""
+    import json
+    import os
+    import tempfile
+
+    from gsh_fem.output import _jsonable
+
+    if comm.rank == 0:
+        fd, tmp = tempfile.mkstemp(dir=out.dir, prefix=".summary-", suffix=".json")
+        with os.fdopen(fd, "w") as fh:
+            json.dump(_jsonable(summary), fh, indent=2)
+        os.replace(tmp, out.dir / "summary.json")
+    if comm.size > 1:
+        sys.stderr.flush()
+        comm.Abort(1)

@@ -1,0 +1,99 @@
+"""PETSc settings shared by all problems: linear-solver presets, command-line pass-through and
+the rigid-body near-nullspace that GAMG needs for elasticity."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+import gsh_fem.dolfinx_env  # noqa: F401
+import dolfinx
+from petsc4py import PETSc
+
+from gsh_fem.errors import InputError
+
+LINEAR_SOLVERS = ("direct", "iterative")
+
+
+def linear_solver_options(kind: str, rtol: float = 1e-10) -> dict[str, object]:
+    """KSP/PC options: 'direct' = MUMPS Cholesky (the Hessian of an energy is symmetric),
+    'iterative' = CG + GAMG with the rigid-body near-nullspace."""
+    if kind == "direct":
+        return {"ksp_type": "preonly", "pc_type": "cholesky", "pc_factor_mat_solver_type": "mumps"}
+    if kind == "iterative":
+        return {"ksp_type": "cg", "ksp_rtol": rtol, "ksp_max_it": 2000,
+                "pc_type": "gamg", "pc_gamg_type": "agg", "pc_gamg_threshold": 0.01,
+                "mg_levels_ksp_type": "chebyshev", "mg_levels_pc_type": "jacobi",
+                "mg_levels_ksp_max_it": 3}
+    raise InputError(f"linear solver '{kind}' is unknown; choose one of {LINEAR_SOLVERS}")
+
+
+def command_line_petsc_options(argv: Sequence[str] | None = None) -> dict[str, str | None]:
+    """PETSc options given on the command line (``-snes_monitor``, ``-ksp_type cg`` ...).
+
+    A token ``-name`` takes the next token as its value unless that one is also an option
+    (a negative number counts as a value).
+    """
+    args = list(sys.argv[1:] if argv is None else argv)
+    opts: dict[str, str | None] = {}
+    i = 0
+    while i < len(args):
+        tok = args[i]
+        if tok.startswith("-") and not tok.startswith("--") and len(tok) > 1 and not _is_number(tok):
+            val = None
+            if i + 1 < len(args) and (not args[i + 1].startswith("-") or _is_number(args[i + 1])):
+                val = args[i + 1]
+                i += 1
+            opts[tok[1:]] = val
+        i += 1
+    return opts
+
+
+def _is_number(tok: str) -> bool:
+    try:
+        float(tok)
+    except ValueError:
+        return False
+    return True
+
+
+def set_options(prefix: str, options: dict[str, object]) -> None:
+    """Put options into PETSc's database under a prefix."""
+    db = PETSc.Options()
+    for k, v in options.items():
+        db[f"{prefix}{k}"] = "" if v is None else v
+
+
+def rigid_body_modes(V: dolfinx.fem.FunctionSpace) -> PETSc.NullSpace:
+    """Orthonormal rigid-body modes (translations and rotations) of a vector space."""
+    gdim = V.mesh.geometry.dim
+    imap, bs = V.dofmap.index_map, V.dofmap.index_map_bs
+    n_local = imap.size_local
+    x = V.tabulate_dof_coordinates()[:n_local]
+    nmodes = 3 if gdim == 2 else 6
+    basis = [dolfinx.la.vector(imap, bs=bs, dtype=PETSc.ScalarType) for _ in range(nmodes)]
+    arrays = [b.array[: n_local * bs].reshape(n_local, bs) for b in basis]
+    for a in arrays:
+        a[:] = 0.0
+    for i in range(gdim):
+        arrays[i][:, i] = 1.0
+    if gdim == 2:
+        arrays[2][:, 0], arrays[2][:, 1] = -x[:, 1], x[:, 0]
+    else:
+        arrays[3][:, 0], arrays[3][:, 1] = -x[:, 1], x[:, 0]
+        arrays[4][:, 0], arrays[4][:, 2] = x[:, 2], -x[:, 0]
+        arrays[5][:, 2], arrays[5][:, 1] = x[:, 1], -x[:, 2]
+    dolfinx.la.orthonormalize(basis)
+    vecs = [dolfinx.la.petsc.create_vector_wrap(b) for b in basis]
+    return PETSc.NullSpace().create(vectors=vecs, comm=V.mesh.comm)
+
+
+def solver_summary(snes: PETSc.SNES) -> dict[str, object]:
+    """What solved it (for summary.json)."""
+    ksp = snes.getKSP()
+    pc = ksp.getPC()
+    d = {"snes": snes.getType(), "linesearch": snes.getLineSearch().getType(),
+         "ksp": ksp.getType(), "pc": pc.getType()}
+    if pc.getType() in ("lu", "cholesky"):
+        d["factor"] = pc.getFactorSolverType()
+    return d

@@ -1,0 +1,551 @@
+"""Static GSH equilibrium (T_g = 0, elastic strain = total strain) by energy minimisation.
+
+    Pi[d] = int w_Delta(eps(d)) dx - lam int rho g.d dx - lam int t.d ds      [2a-1, 2b-2]
+
+is minimised over displacements d with PETSc SNES: Newton with the critical-point line search
+('cp': zero of the directional derivative of Pi, robust where an energy comparison drowns in
+round-off), symmetric Jacobian = Hessian of Pi. The load factor lam ramps body force and tractions together;
+prescribed displacements scale as lam^(2/3). Because w_Delta is homogeneous of degree 2.5 in
+the strain, the solution for uniform loading then scales exactly as lam^(2/3): that is the
+predictor between load steps, and the first step starts from a linear-elastic solve scaled to
+minimise Pi along its ray.
+
+Named numerical parameters (``StaticOptions``):
+  stiffness_floor   eps: adds eps * (linear energy at the reference moduli) so the Hessian stays
+                    regular where Delta -> 0 (free surfaces, tension). Results converge as
+                    eps -> 0 (tests/test_static.py); default 1e-8 changes displacements ~1e-8.
+  quadrature_degree rule for the non-polynomial energy (default 2(k-1), at least 1).
+  tension_tolerance Delta < -tol * Delta_ref counts as tension.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import ufl
+
+import gsh_fem.dolfinx_env  # noqa: F401
+from dolfinx import fem
+from dolfinx.fem.petsc import (LinearProblem, NonlinearProblem, assemble_jacobian,
+                               assemble_residual)
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from gsh_fem import forms, solvers
+from gsh_fem.domain import Domain
+from gsh_fem.errors import InputError
+from gsh_fem.material import law
+from gsh_fem.material.parameters import Material
+from gsh_fem.pointfields import QuadratureProbe, yield_and_tension
+
+STATUSES = ("ok", "yield", "tension", "diverged", "error")
+
+
+# --- Boundary conditions ---------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Support:
+    """Prescribed displacement on a boundary: all components (rough/clamped) or some
+    (frictionless wall: the normal one). ``value`` is the displacement at full load."""
+
+    boundary: str | int
+    components: tuple[int, ...] | None = None
+    value: tuple[float, ...] | None = None
+
+
+def fixed(boundary: str | int) -> Support:
+    """No-slip (rough) rigid boundary."""
+    return Support(boundary)
+
+
+def roller(boundary: str | int, component: int) -> Support:
+    """Frictionless rigid wall normal to axis ``component``: that displacement is zero."""
+    return Support(boundary, (component,))
+
+
+@dataclass(frozen=True)
+class Traction:
+    """Cauchy traction (tension positive, Pa) on a boundary at full load; ``pressure`` adds a
+    compressive normal pressure p (traction -p n)."""
+
+    boundary: str | int
+    vector: tuple[float, ...] | None = None
+    pressure: float = 0.0
+
+
+def pressure(boundary: str | int, p: float) -> Traction:
+    """Uniform compressive pressure p (Pa) on a boundary."""
+    return Traction(boundary, None, p)
+
+
+# --- Options and result ------------------------------------------------------------------
+
+
+@dataclass
+class StaticOptions:
+    """Numerical parameters of the static solver (each one's effect is measured in tests or
+    benchmarks/)."""
+
+    degree: int = 2
+    quadrature_degree: int | None = None
+    linear_solver: str = "direct"
+    stiffness_floor: float = 1e-8
+    tension_tolerance: float = 1e-3
+    yield_tolerance: float = 1e-6
+    rtol: float = 1e-9
+    max_newton: int = 30
+    first_step: float = 1.0
+    min_step: float = 1.0 / 256
+    growth: float = 2.0
+    max_steps: int = 64
+    predictor: str = "homogeneous"
+    linesearch: str = "cp"
+    petsc_options: dict[str, Any] = field(default_factory=dict)
+    verbose: bool = True
+
+    def validate(self) -> None:
+        def need(ok: bool, name: str, rng: str) -> None:
+            if not ok:
+                raise InputError(f"option '{name}' = {getattr(self, name)!r} must be {rng}")
+
+        need(self.degree in (1, 2, 3), "degree", "1, 2 or 3")
+        need(self.quadrature_degree is None or 1 <= self.quadrature_degree <= 12,
+             "quadrature_degree", "None or an integer in [1, 12]")
+        need(self.linear_solver in solvers.LINEAR_SOLVERS, "linear_solver",
+             f"one of {solvers.LINEAR_SOLVERS}")
+        need(0 <= self.stiffness_floor < 1, "stiffness_floor", "in [0, 1)")
+        need(0 <= self.tension_tolerance < 1, "tension_tolerance", "in [0, 1)")
+        need(0 < self.rtol < 1e-2, "rtol", "in (0, 1e-2)")
+        need(self.max_newton >= 1, "max_newton", ">= 1")
+        need(0 < self.min_step <= self.first_step <= 1, "first_step", "in [min_step, 1]")
+        need(self.growth >= 1, "growth", ">= 1")
+        need(self.predictor in ("homogeneous", "previous"), "predictor",
+             "'homogeneous' or 'previous'")
+        need(self.linesearch in ("bt", "basic", "cp", "l2"), "linesearch",
+             "one of bt, basic, cp, l2")
+
+    @property
+    def qdeg(self) -> int:
+        return self.quadrature_degree or max(1, 2 * (self.degree - 1))
+
+
+@dataclass
+class StaticResult:
+    """Outcome of StaticProblem.solve(): ``status`` is one of STATUSES; ``message`` says why
+    and where; ``load`` is the load factor of the returned state."""
+
+    status: str
+    message: str
+    load: float
+    steps: list[dict[str, Any]]
+    newton_iterations: int
+    linear_iterations: int
+    diagnostics: dict[str, Any]
+    timings: dict[str, float]
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def snes_summary(self) -> dict[str, Any]:
+        return {"load_steps": len(self.steps), "accepted_steps": sum(s["converged"] for s in self.steps),
+                "newton_iterations": self.newton_iterations,
+                "linear_iterations": self.linear_iterations, "steps": self.steps}
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+Density = float | Callable[[np.ndarray], np.ndarray] | fem.Function
+
+
+class StaticProblem:
+    """Static GSH equilibrium on a Domain. Knows nothing of a particular scene."""
+
+    def __init__(self, domain: Domain, material: Material, density: Density,
+                 gravity: Sequence[float] | None = None,
+                 supports: Sequence[Support] = (), tractions: Sequence[Traction] = (),
+                 options: StaticOptions | None = None,
+                 body_force: Callable[[Any], Any] | None = None):
+        self.domain, self.mat = domain, material
+        self.opts = options or StaticOptions()
+        self.opts.validate()
+        msh = domain.mesh
+        self.comm = msh.comm
+        gdim = domain.gdim
+        g = tuple(gravity) if gravity is not None else tuple([0.0] * (gdim - 1) + [-9.81])
+        if len(g) != gdim or not all(math.isfinite(c) for c in g):
+            raise InputError(f"gravity must be {gdim} finite numbers, got {gravity!r}")
+        for s in supports:
+            domain.tag(s.boundary)
+            if s.components is not None and not all(0 <= c < gdim for c in s.components):
+                raise InputError(f"support on '{s.boundary}': components must be in [0, {gdim})")
+            if s.value is not None and len(s.value) != (len(s.components) if s.components else gdim):
+                raise InputError(f"support on '{s.boundary}': value needs one entry per component")
+        for t in tractions:
+            domain.tag(t.boundary)
+            if t.vector is not None and len(t.vector) != gdim:
+                raise InputError(f"traction on '{t.boundary}' needs {gdim} components")
+        if not supports:
+            raise InputError("a static problem needs at least one support (rigid-body motion)")
+
+        self.V = fem.functionspace(msh, ("Lagrange", self.opts.degree, (gdim,)))
+        self.disp = fem.Function(self.V, name="displacement")
+        self.rho, self._rho_range = self._density(density)
+        self._check_density()
+
+        # constants that continuation and scaling change without recompiling
+        self.load = fem.Constant(msh, PETSc.ScalarType(1.0))
+        self.gravity = fem.Constant(msh, np.array(g, dtype=PETSc.ScalarType))
+        rho_mean = self._mean(self.rho)
+        self.B_ref = float(law.B_of_rho(rho_mean, material))
+        B = forms.B_field(self.rho, material) if isinstance(self.rho, fem.Function) else \
+            fem.Constant(msh, PETSc.ScalarType(law.B_of_rho(self.rho, material)))
+        self.B = B
+
+        self.supports, self.tractions = list(supports), list(tractions)
+        self.bcs, self._bc_values = self._make_bcs()
+        self.p_ref, self.Delta_ref = self._reference_scale(g)
+        K_ref = 1.5 * self.B_ref * math.sqrt(self.Delta_ref)
+        G_ref = self.B_ref / material.xi * math.sqrt(self.Delta_ref)
+        self.K_ref, self.G_ref = K_ref, G_ref
+        self.floor = fem.Constant(msh, PETSc.ScalarType(self.opts.stiffness_floor))
+
+        self.strain = forms.strain_tensor(self.disp)
+        dxq = ufl.dx(domain=msh, metadata={"quadrature_degree": self.opts.qdeg})
+        ds = ufl.Measure("ds", domain=msh, subdomain_data=domain.facet_tags)
+        w = forms.elastic_energy(self.strain, B, material) + \
+            self.floor * forms.linear_energy(self.strain, K_ref, G_ref)
+        work = self.load * self.rho * ufl.dot(self.gravity, self.disp) * ufl.dx
+        if body_force is not None:
+            work += self.load * ufl.dot(body_force(ufl.SpatialCoordinate(msh)), self.disp) * ufl.dx
+        n = ufl.FacetNormal(msh)
+        for t in self.tractions:
+            vec = -t.pressure * n
+            if t.vector is not None:
+                vec = vec + ufl.as_vector(t.vector)
+            work += self.load * ufl.dot(vec, self.disp) * ds(domain.tag(t.boundary))
+        self.energy_ufl = w * dxq
+        self.work_ufl = work
+        Pi = self.energy_ufl - work
+        v, du = ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
+        F = ufl.derivative(Pi, self.disp, v)
+        J = ufl.derivative(F, self.disp, du)
+        self._F_ufl, self._J_ufl = F, J
+        self._energy = fem.form(self.energy_ufl)
+        self._work = fem.form(work)
+        self._load_vector = fem.form(ufl.derivative(work, self.disp, v))
+        self._build_snes(F, J)
+        self.probe = QuadratureProbe(msh, self.strain, self.rho, self.opts.qdeg)
+        self._timers = {"assembly": 0.0, "linear_elastic": 0.0}
+
+    # --- set-up helpers -----------------------------------------------------------------
+
+    def _density(self, density: Density) -> tuple[Any, tuple[float, float]]:
+        if isinstance(density, fem.Function):
+            a = density.x.array
+            lo = self.comm.allreduce(float(a.min()) if a.size else np.inf, op=MPI.MIN)
+            hi = self.comm.allreduce(float(a.max()) if a.size else -np.inf, op=MPI.MAX)
+            return density, (lo, hi)
+        if callable(density):
+            Q = fem.functionspace(self.domain.mesh, ("Lagrange", 1))
+            f = fem.Function(Q, name="density")
+            f.interpolate(lambda x: np.asarray(density(x), dtype=float) * np.ones(x.shape[1]))
+            return self._density(f)
+        if isinstance(density, (int, float)) and math.isfinite(density):
+            return float(density), (float(density), float(density))
+        raise InputError(f"density must be a number, a function of x or a Function, got {density!r}")
+
+    def _check_density(self) -> None:
+        lo, hi = self._rho_range
+        m = self.mat
+        if not (m.rho_lp < lo and hi < m.rho_cp):
+            raise InputError(
+                f"density {lo:g}..{hi:g} kg/m^3 is outside the static range (rho_lp, rho_cp) = "
+                f"({m.rho_lp:g}, {m.rho_cp:g}) of material '{m.name}': below rho_lp no elastic "
+                "solution is stable, at rho_cp B diverges [2b-4]"
+            )
+
+    def _mean(self, rho: Any) -> float:
+        if isinstance(rho, float):
+            return rho
+        vol = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ufl.dx(domain=self.domain.mesh))))
+        return self.comm.allreduce(fem.assemble_scalar(fem.form(rho * ufl.dx))) / vol
+
+    def _make_bcs(self) -> tuple[list[fem.DirichletBC], list[tuple[fem.Constant, float]]]:
+        bcs, values = [], []
+        fdim = self.domain.mesh.topology.dim - 1
+        gdim = self.domain.gdim
+        for s in self.supports:
+            facets = self.domain.facets(s.boundary)
+            comps = s.components if s.components is not None else tuple(range(gdim))
+            vals = s.value if s.value is not None else (0.0,) * len(comps)
+            for c, val in zip(comps, vals):
+                Vc = self.V.sub(c)
+                dofs = fem.locate_dofs_topological(Vc, fdim, facets)
+                const = fem.Constant(self.domain.mesh, PETSc.ScalarType(val))
+                bcs.append(fem.dirichletbc(const, dofs, Vc))
+                values.append((const, float(val)))
+        return bcs, values
+
+    def _reference_scale(self, g: Sequence[float]) -> tuple[float, float]:
+        """Characteristic pressure (weight of the column along g, tractions) and strain."""
+        lo, hi = self.domain.bounding_box()
+        gnorm = float(np.linalg.norm(g))
+        p = 0.0
+        if gnorm > 0:
+            ghat = np.asarray(g) / gnorm
+            p = self._rho_range[1] * gnorm * float(abs(np.dot(hi - lo, ghat)))
+        for t in self.tractions:
+            p = max(p, abs(t.pressure), float(np.linalg.norm(t.vector)) if t.vector else 0.0)
+        if p > 0:
+            return p, (p / self.B_ref) ** (2.0 / 3.0)
+        dmax = max((abs(v) for _, v in self._bc_values), default=0.0)
+        D = dmax / float(np.max(hi - lo))
+        return self.B_ref * D**1.5, D
+
+    def _build_snes(self, F: Any, J: Any) -> None:
+        opts = {"snes_type": "newtonls", "snes_linesearch_type": self.opts.linesearch,
+                "snes_max_it": self.opts.max_newton, "snes_max_funcs": 100000,
+                **solvers.linear_solver_options(self.opts.linear_solver)}
+        opts.update(self.opts.petsc_options)
+        self.problem = NonlinearProblem(F, self.disp, bcs=self.bcs, petsc_options_prefix="gsh_static_",
+                                        petsc_options=opts)
+        snes = self.problem.solver
+        self.problem.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        if self.opts.linear_solver == "iterative":
+            self.problem.A.setNearNullSpace(solvers.rigid_body_modes(self.V))
+        fctx = {"u": self.disp, "residual": self.problem.F, "jacobian": self.problem.J, "bcs": self.bcs}
+        jctx = {"u": self.disp, "jacobian": self.problem.J, "preconditioner": None, "bcs": self.bcs}
+
+        def residual(s, x, b):
+            t0 = time.perf_counter()
+            assemble_residual(s, x, b, **fctx)
+            self._timers["assembly"] += time.perf_counter() - t0
+
+        def jacobian(s, x, A, P):
+            t0 = time.perf_counter()
+            assemble_jacobian(s, x, A, P, **jctx)
+            self._timers["assembly"] += time.perf_counter() - t0
+
+        snes.setFunction(residual, self.problem.b)
+        snes.setJacobian(jacobian, self.problem.A, None)
+
+    # --- energies ------------------------------------------------------------------------
+
+    def elastic_energy(self) -> float:
+        return self.comm.allreduce(fem.assemble_scalar(self._energy), op=MPI.SUM)
+
+    def external_work(self) -> float:
+        return self.comm.allreduce(fem.assemble_scalar(self._work), op=MPI.SUM)
+
+    def total_energy(self) -> float:
+        """Pi = elastic energy - work of the loads (minimised by the solve)."""
+        return self.elastic_energy() - self.external_work()
+
+    def load_norm(self) -> float:
+        """|f_ext| at the current load factor (sets the absolute Newton tolerance)."""
+        b = fem.petsc.assemble_vector(self._load_vector)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem.petsc.set_bc(b, self.bcs, alpha=0.0)
+        n = b.norm()
+        b.destroy()
+        return n
+
+    # --- load control ----------------------------------------------------------------------
+
+    def set_load(self, lam: float) -> None:
+        """Loads x lam, prescribed displacements x lam^(2/3)."""
+        self.load.value = lam
+        for const, val in self._bc_values:
+            const.value = val * lam ** (2.0 / 3.0)
+
+    def _elastic_predictor(self) -> None:
+        """Linear-elastic solve at the reference moduli, then the factor c minimising
+        Pi(c d) (exact for homogeneous data: c^1.5 = work / (2.5 elastic energy))."""
+        t0 = time.perf_counter()
+        du, v = ufl.TrialFunction(self.V), ufl.TestFunction(self.V)
+        e_du, e_v = forms.strain_tensor(du), forms.strain_tensor(v)
+        a = (self.K_ref * ufl.tr(e_du) * ufl.tr(e_v)
+             + 2 * self.G_ref * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * ufl.dx
+        L = ufl.derivative(self.work_ufl, self.disp, v)
+        lp = LinearProblem(a, L, bcs=self.bcs, u=self.disp, petsc_options_prefix="gsh_predictor_",
+                           petsc_options=solvers.linear_solver_options(self.opts.linear_solver))
+        lp.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        if self.opts.linear_solver == "iterative":
+            lp.A.setNearNullSpace(solvers.rigid_body_modes(self.V))
+        lp.solve()
+        self.disp.x.scatter_forward()
+        self._timers["linear_elastic"] += time.perf_counter() - t0
+        if all(v == 0 for _, v in self._bc_values):
+            W, L_ = self.elastic_energy(), self.external_work()
+            if W > 0 and L_ > 0:
+                self.disp.x.array[:] *= (L_ / (2.5 * W)) ** (2.0 / 3.0)
+
+    def _predict(self, lam_old: float, lam_new: float, d_old: np.ndarray) -> None:
+        if lam_old == 0.0:
+            self.set_load(lam_new)
+            self._elastic_predictor()
+            return
+        scale = (lam_new / lam_old) ** (2.0 / 3.0) if self.opts.predictor == "homogeneous" else 1.0
+        self.disp.x.array[:] = scale * d_old
+        self.set_load(lam_new)
+
+    def _newton(self) -> tuple[bool, int, int, float, int]:
+        snes = self.problem.solver
+        fnorm_ext = self.load_norm()
+        atol = self.opts.rtol * max(fnorm_ext, 1e-300)
+        snes.setTolerances(atol=atol, rtol=1e-14, stol=1e-14, max_it=self.opts.max_newton)
+        # the iterate must satisfy the Dirichlet data (the energy line search sees no bc rows)
+        for bc in self.bcs:
+            bc.set(self.disp.x.array)
+        self.disp.x.scatter_forward()
+        try:
+            self.problem.solve()
+        except RuntimeError:
+            pass
+        reason = snes.getConvergedReason()
+        its, lin = snes.getIterationNumber(), snes.getLinearSolveIterations()
+        fnorm = snes.getFunctionNorm()
+        converged = reason > 0 and math.isfinite(fnorm) and fnorm <= 10 * atol
+        self.disp.x.scatter_forward()
+        return converged, its, lin, fnorm / max(fnorm_ext, 1e-300), reason
+
+    # --- solve -------------------------------------------------------------------------------
+
+    def diagnose(self) -> dict[str, Any]:
+        """Yield ratio, tension and their locations at the quadrature points of the energy."""
+        report, self._cell_Y, self._cell_Delta = yield_and_tension(
+            self.probe.sample(), self.mat, self.comm, self.opts.tension_tolerance * self.Delta_ref)
+        return report
+
+    def _classify(self, report: dict[str, Any], lam: float, converged: bool) -> tuple[str, str]:
+        where = lambda p: "(" + ", ".join(f"{c:.4g}" for c in p[: self.domain.gdim]) + ")"  # noqa: E731
+        if report["max_Y"] > 1 + self.opts.yield_tolerance:
+            what = "equilibrium found" if converged else "no convergence"
+            return "yield", (
+                f"static yield surface breached ({what}): max Y = {report['max_Y']:.4g} at "
+                f"{where(report['max_Y_at'])}, yielded volume fraction "
+                f"{report['yielded_volume_fraction']:.3g}, at load factor {lam:.4g}")
+        if report["tension_volume_fraction"] > 0:
+            return "tension", (
+                f"grains in tension (Delta < -{report['tension_strain']:.2g}) over volume fraction "
+                f"{report['tension_volume_fraction']:.3g}, min Delta = {report['min_Delta']:.3g} at "
+                f"{where(report['min_Delta_at'])}, at load factor {lam:.4g}")
+        if converged:
+            return "ok", f"converged at load factor {lam:.4g}"
+        return "diverged", f"Newton diverged at load factor {lam:.4g} with no yield or tension found"
+
+    def _say(self, msg: str) -> None:
+        if self.opts.verbose and self.comm.rank == 0:
+            print(msg, flush=True)
+
+    def solve(self, target: float = 1.0) -> StaticResult:
+        """Load continuation from 0 to ``target`` with adaptive steps; returns a StaticResult."""
+        t_start = time.perf_counter()
+        self._timers = {"assembly": 0.0, "linear_elastic": 0.0}
+        lam, step = 0.0, min(self.opts.first_step, target) * target / max(target, 1e-300)
+        d_old = np.zeros_like(self.disp.x.array)
+        steps: list[dict[str, Any]] = []
+        newton = linear = 0
+        status, message, report = "ok", "", {}
+        if self.p_ref == 0.0:
+            self.disp.x.array[:] = 0.0
+            report = self.diagnose()
+            return self._result("ok", "no load: zero displacement", 0.0, steps, 0, 0, report,
+                                t_start)
+        while lam < target * (1 - 1e-12):
+            lam_new = min(target, lam + step)
+            self._predict(lam, lam_new, d_old)
+            t0 = time.perf_counter()
+            conv, its, lin, rel, reason = self._newton()
+            newton += its
+            linear += lin
+            steps.append({"load": lam_new, "newton": its, "linear": lin, "converged": bool(conv),
+                          "residual": rel, "reason": int(reason),
+                          "seconds": time.perf_counter() - t0})
+            self._say(f"  load step {len(steps):3d}: load factor {lam_new:.4g}  Newton its {its:2d}  "
+                      f"|F|/|f| = {rel:.2e}  {'ok' if conv else 'FAILED (reason %d)' % reason}")
+            if conv:
+                report = self.diagnose()
+                status, message = self._classify(report, lam_new, True)
+                lam, d_old = lam_new, self.disp.x.array.copy()
+                if status != "ok":
+                    break
+                if its <= 4:
+                    step = min(step * self.opts.growth, target - lam if target > lam else step)
+                if len(steps) >= self.opts.max_steps and lam < target:
+                    status, message = "diverged", f"no convergence to load {target} in {len(steps)} steps"
+                    break
+                continue
+            # failed step: classify the failed iterate, then cut the step
+            report = self.diagnose()
+            status, message = self._classify(report, lam_new, False)
+            if step / 2 < self.opts.min_step * target or len(steps) >= self.opts.max_steps:
+                if status == "ok":
+                    status = "diverged"
+                break
+            step /= 2
+            status = "ok"
+        if status == "ok":
+            message = f"converged at load factor {lam:.4g} in {len(steps)} load step(s)"
+        return self._result(status, message, lam, steps, newton, linear, report, t_start)
+
+    def _result(self, status, message, lam, steps, newton, linear, report, t_start) -> StaticResult:
+        total = time.perf_counter() - t_start
+        timings = {"assembly": self._timers["assembly"],
+                   "linear_elastic_predictor": self._timers["linear_elastic"],
+                   "solve": total - self._timers["assembly"], "total_solve": total}
+        self._say(f"  status: {status}: {message}")
+        return StaticResult(status, message, lam, steps, newton, linear, report, timings)
+
+    # --- derived fields -------------------------------------------------------------------
+
+    def stress(self) -> Any:
+        """UFL elastic stress pi (compression positive), including the floor's part."""
+        return forms.elastic_stress(self.strain, self.B, self.mat) - self.floor * (
+            self.K_ref * ufl.tr(self.strain) * ufl.Identity(3) + 2 * self.G_ref * ufl.dev(self.strain))
+
+    def fields(self) -> dict[str, fem.Function]:
+        """Output fields: displacement; stress pi, P = tr(pi)/3, pi_s = |dev pi| and Delta in
+        DG(k-1) (exact for the strain, nodal for the stress); Y and min Delta per cell (DG0,
+        from the quadrature points, so they match the reported yield/tension)."""
+        msh, k = self.domain.mesh, max(self.opts.degree - 1, 0)
+        pi = self.stress()
+        P = ufl.tr(pi) / 3
+        exprs = {"stress": pi, "P": P, "pi_s": ufl.sqrt(ufl.inner(ufl.dev(pi), ufl.dev(pi))),
+                 "Delta": -ufl.tr(self.strain)}
+        out = {"displacement": self.disp}
+        for name, e in exprs.items():
+            shape = e.ufl_shape
+            W = fem.functionspace(msh, ("DG", k, shape) if shape else ("DG", k))
+            f = fem.Function(W, name=name)
+            f.interpolate(fem.Expression(e, W.element.interpolation_points))
+            out[name] = f
+        if not hasattr(self, "_cell_Y"):
+            self.diagnose()
+        Q = fem.functionspace(msh, ("DG", 0))
+        for name, vals in (("Y", self._cell_Y), ("Delta_min", self._cell_Delta)):
+            f = fem.Function(Q, name=name)
+            n = len(vals)
+            f.x.array[:n] = vals
+            f.x.scatter_forward()
+            out[name] = f
+        return out
+
+    def num_dofs(self) -> int:
+        return self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
+
+    def describe(self) -> dict[str, Any]:
+        """Problem facts for summary.json."""
+        return {"degree": self.opts.degree, "quadrature_degree": self.opts.qdeg,
+                "dofs": self.num_dofs(), "p_ref": self.p_ref, "Delta_ref": self.Delta_ref,
+                "density_range": list(self._rho_range), "options": {
+                    k: v for k, v in asdict(self.opts).items() if k != "petsc_options"},
+                "solver": solvers.solver_summary(self.problem.solver)}

@@ -1,0 +1,60 @@
+"""Shared gmsh plumbing for the geometry builders: argument checks, one-rank build, distribution."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable
+from pathlib import Path
+
+from mpi4py import MPI
+
+from gsh_fem.domain import Domain, from_gmsh_model
+from gsh_fem.errors import InputError
+
+
+def positive(**values: float) -> None:
+    """Refuse non-positive or non-finite sizes, naming the culprit."""
+    for name, v in values.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (v > 0) or v == float("inf"):
+            raise InputError(f"mesh parameter '{name}' = {v!r} must be a positive finite number")
+
+
+def check_h(h: float, *lengths: float) -> None:
+    """The mesh size must be positive and not larger than the geometry."""
+    positive(h=h)
+    if h > max(lengths):
+        raise InputError(f"mesh size h = {h!r} is larger than the geometry ({max(lengths)!r})")
+
+
+@contextlib.contextmanager
+def gmsh_session(comm: MPI.Comm, name: str, verbose: bool = False):
+    """Initialise gmsh on rank 0 only (other ranks get None) and finalise it afterwards."""
+    import gmsh
+
+    model = None
+    if comm.rank == 0:
+        gmsh.initialize(interruptible=False)
+        gmsh.option.setNumber("General.Terminal", 1 if verbose else 0)
+        gmsh.model.add(name)
+        model = gmsh.model
+    try:
+        yield model
+    finally:
+        if comm.rank == 0:
+            gmsh.finalize()
+
+
+def build(comm: MPI.Comm, name: str, gdim: int, make: Callable, msh_file: str | Path | None = None,
+          verbose: bool = False) -> Domain:
+    """Run ``make(model)`` on rank 0 (geometry, physical groups, mesh generation), optionally
+    save the .msh, and distribute the mesh to all ranks."""
+    import gmsh
+
+    with gmsh_session(comm, name, verbose) as model:
+        if comm.rank == 0:
+            make(model)
+            if msh_file is not None:
+                Path(msh_file).parent.mkdir(parents=True, exist_ok=True)
+                gmsh.write(str(msh_file))
+        dom = from_gmsh_model(model, comm, gdim, name)
+    return dom
