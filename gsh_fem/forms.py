@@ -36,18 +36,30 @@ def B_field(rho: Any, mat: Material) -> Any:
     return law.B_of_rho(rho, mat)
 
 
-def elastic_energy(u: Any, B: Any, mat: Material) -> Any:
-    """w_Delta(u) of ``law.elastic_energy``; zero in tension (Delta <= 0, grains apart)."""
+def contact_compression(Delta: Any, delta: Any) -> Any:
+    """Smooth positive part (Delta + sqrt(Delta^2 + delta^2))/2 of the compression.
+
+    Equals Delta up to delta^2/(4 Delta) in compression and decays like delta^2/(4|Delta|) in
+    tension, so grains apart keep a vanishing stiffness instead of none and the 1/sqrt(Delta)
+    terms of the shear stiffness stay bounded at free surfaces (the ``contact_strain``
+    regularisation of the static solver; delta = 0 gives the exact law)."""
+    return (Delta + ufl.sqrt(Delta**2 + delta**2)) / 2
+
+
+def elastic_energy(u: Any, B: Any, mat: Material, delta: Any = 0.0) -> Any:
+    """w_Delta(u) of ``law.elastic_energy``: exactly zero in tension (Delta <= 0) for delta = 0,
+    else evaluated at the smooth positive part of Delta (see contact_compression)."""
     Delta, us2, ut3, _ = invariants(u)
-    Dp = ufl.max_value(Delta, 1e-300)  # keeps sqrt and 1/Delta finite in the unused branch
-    w = law.elastic_energy(Dp, us2, ut3, B, mat, ufl)
-    return ufl.conditional(ufl.gt(Delta, 0), w, 0)
+    if isinstance(delta, (int, float)) and delta == 0:
+        Dp = ufl.max_value(Delta, 1e-300)  # keeps sqrt and 1/Delta finite in the unused branch
+        return ufl.conditional(ufl.gt(Delta, 0), law.elastic_energy(Dp, us2, ut3, B, mat, ufl), 0)
+    return law.elastic_energy(contact_compression(Delta, delta), us2, ut3, B, mat, ufl)
 
 
-def elastic_stress(u: Any, B: Any, mat: Material) -> Any:
+def elastic_stress(u: Any, B: Any, mat: Material, delta: Any = 0.0) -> Any:
     """pi = -dw/du (compression positive) [2b-2a], by differentiating the energy."""
     uv = ufl.variable(u)
-    return -ufl.diff(elastic_energy(uv, B, mat), uv)
+    return -ufl.diff(elastic_energy(uv, B, mat, delta), uv)
 
 
 def linear_energy(u: Any, K: Any, G: Any) -> Any:

@@ -16,9 +16,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import gsh_fem.dolfinx_env  # noqa: F401
+
+import numpy as np
 from dolfinx import fem, io, plot
 from mpi4py import MPI
 

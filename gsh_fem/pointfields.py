@@ -10,11 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import gsh_fem.dolfinx_env  # noqa: F401
+
 import basix
 import numpy as np
 import ufl
-
-import gsh_fem.dolfinx_env  # noqa: F401
 from dolfinx import fem
 from mpi4py import MPI
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 import gsh_fem.dolfinx_env  # noqa: F401
+
+import numpy as np
 from dolfinx import fem, geometry
 from mpi4py import MPI
 

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from typing import Any
 
 import gsh_fem.dolfinx_env  # noqa: F401
+
 from mpi4py import MPI
 
 from gsh_fem import solvers
@@ -82,7 +83,8 @@ def run(name: str, main: Callable[[argparse.Namespace, dict, SceneOutput], tuple
     args, petsc = parse(p, argv)
     t0 = time.perf_counter()
     out = SceneOutput(name, comm, args.results)
-    summary: dict[str, Any] = {"scene": name, "ranks": comm.size, "argv": sys.argv[1:] if argv is None else argv}
+    summary: dict[str, Any] = {"scene": name, "ranks": comm.size,
+                               "argv": sys.argv[1:] if argv is None else argv}
     try:
         status, body = main(args, petsc, out)
         summary.update(body)

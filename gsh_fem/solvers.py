@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 
 import gsh_fem.dolfinx_env  # noqa: F401
+
 import dolfinx
 from petsc4py import PETSc
 

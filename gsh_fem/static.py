@@ -26,13 +26,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+import gsh_fem.dolfinx_env  # noqa: F401
+
 import numpy as np
 import ufl
-
-import gsh_fem.dolfinx_env  # noqa: F401
 from dolfinx import fem
-from dolfinx.fem.petsc import (LinearProblem, NonlinearProblem, assemble_jacobian,
-                               assemble_residual)
+from dolfinx.fem.petsc import LinearProblem, NonlinearProblem, assemble_jacobian, assemble_residual
 from mpi4py import MPI
 from petsc4py import PETSc
 
@@ -52,11 +51,12 @@ STATUSES = ("ok", "yield", "tension", "diverged", "error")
 @dataclass(frozen=True)
 class Support:
     """Prescribed displacement on a boundary: all components (rough/clamped) or some
-    (frictionless wall: the normal one). ``value`` is the displacement at full load."""
+    (frictionless wall: the normal one). ``value`` is the displacement at full load: one
+    number per component, or (all components only) a function x -> (gdim, n) array."""
 
     boundary: str | int
     components: tuple[int, ...] | None = None
-    value: tuple[float, ...] | None = None
+    value: tuple[float, ...] | Callable[[np.ndarray], np.ndarray] | None = None
 
 
 def fixed(boundary: str | int) -> Support:
@@ -96,6 +96,7 @@ class StaticOptions:
     quadrature_degree: int | None = None
     linear_solver: str = "direct"
     stiffness_floor: float = 1e-8
+    contact_strain: float = 1e-4
     tension_tolerance: float = 1e-3
     yield_tolerance: float = 1e-6
     rtol: float = 1e-9
@@ -121,6 +122,7 @@ class StaticOptions:
              f"one of {solvers.LINEAR_SOLVERS}")
         need(0 <= self.stiffness_floor < 1, "stiffness_floor", "in [0, 1)")
         need(0 <= self.tension_tolerance < 1, "tension_tolerance", "in [0, 1)")
+        need(0 <= self.contact_strain < 1, "contact_strain", "in [0, 1)")
         need(0 < self.rtol < 1e-2, "rtol", "in (0, 1e-2)")
         need(self.max_newton >= 1, "max_newton", ">= 1")
         need(0 < self.min_step <= self.first_step <= 1, "first_step", "in [min_step, 1]")
@@ -186,7 +188,10 @@ class StaticProblem:
             domain.tag(s.boundary)
             if s.components is not None and not all(0 <= c < gdim for c in s.components):
                 raise InputError(f"support on '{s.boundary}': components must be in [0, {gdim})")
-            if s.value is not None and len(s.value) != (len(s.components) if s.components else gdim):
+            if callable(s.value):
+                if s.components is not None:
+                    raise InputError(f"support on '{s.boundary}': a function value needs all components")
+            elif s.value is not None and len(s.value) != (len(s.components) if s.components else gdim):
                 raise InputError(f"support on '{s.boundary}': value needs one entry per component")
         for t in tractions:
             domain.tag(t.boundary)
@@ -216,15 +221,19 @@ class StaticProblem:
         G_ref = self.B_ref / material.xi * math.sqrt(self.Delta_ref)
         self.K_ref, self.G_ref = K_ref, G_ref
         self.floor = fem.Constant(msh, PETSc.ScalarType(self.opts.stiffness_floor))
+        self.delta = fem.Constant(msh, PETSc.ScalarType(self.opts.contact_strain * self.Delta_ref))
+        delta = self.delta if self.opts.contact_strain > 0 else 0.0
+        self._delta_ufl = delta
 
         self.strain = forms.strain_tensor(self.disp)
         dxq = ufl.dx(domain=msh, metadata={"quadrature_degree": self.opts.qdeg})
         ds = ufl.Measure("ds", domain=msh, subdomain_data=domain.facet_tags)
-        w = forms.elastic_energy(self.strain, B, material) + \
+        w = forms.elastic_energy(self.strain, B, material, delta) + \
             self.floor * forms.linear_energy(self.strain, K_ref, G_ref)
         work = self.load * self.rho * ufl.dot(self.gravity, self.disp) * ufl.dx
-        if body_force is not None:
-            work += self.load * ufl.dot(body_force(ufl.SpatialCoordinate(msh)), self.disp) * ufl.dx
+        if body_force is not None:  # a UFL expression of x, e.g. a manufactured solution's
+            dxf = ufl.dx(domain=msh, metadata={"quadrature_degree": 2 * self.opts.degree + 2})
+            work += self.load * ufl.dot(body_force(ufl.SpatialCoordinate(msh)), self.disp) * dxf
         n = ufl.FacetNormal(msh)
         for t in self.tractions:
             vec = -t.pressure * n
@@ -278,21 +287,34 @@ class StaticProblem:
         vol = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ufl.dx(domain=self.domain.mesh))))
         return self.comm.allreduce(fem.assemble_scalar(fem.form(rho * ufl.dx))) / vol
 
-    def _make_bcs(self) -> tuple[list[fem.DirichletBC], list[tuple[fem.Constant, float]]]:
+    def _make_bcs(self) -> tuple[list[fem.DirichletBC], list[tuple[Any, Any]]]:
+        """Dirichlet conditions and, for load scaling, (Constant or Function, full-load value)."""
         bcs, values = [], []
         fdim = self.domain.mesh.topology.dim - 1
         gdim = self.domain.gdim
         for s in self.supports:
             facets = self.domain.facets(s.boundary)
+            if callable(s.value):
+                g = fem.Function(self.V)
+                g.interpolate(lambda x: np.asarray(s.value(x), dtype=float).reshape(gdim, -1))
+                bcs.append(fem.dirichletbc(g, fem.locate_dofs_topological(self.V, fdim, facets)))
+                values.append((g, g.x.array.copy()))
+                continue
             comps = s.components if s.components is not None else tuple(range(gdim))
             vals = s.value if s.value is not None else (0.0,) * len(comps)
-            for c, val in zip(comps, vals):
+            for c, val in zip(comps, vals, strict=True):
                 Vc = self.V.sub(c)
                 dofs = fem.locate_dofs_topological(Vc, fdim, facets)
                 const = fem.Constant(self.domain.mesh, PETSc.ScalarType(val))
                 bcs.append(fem.dirichletbc(const, dofs, Vc))
                 values.append((const, float(val)))
         return bcs, values
+
+    def _max_prescribed(self) -> float:
+        """Largest prescribed displacement magnitude (all ranks)."""
+        local = max((float(np.max(np.abs(v))) if np.size(v) else 0.0 for _, v in self._bc_values),
+                    default=0.0)
+        return self.comm.allreduce(local, op=MPI.MAX)
 
     def _reference_scale(self, g: Sequence[float]) -> tuple[float, float]:
         """Characteristic pressure (weight of the column along g, tractions) and strain."""
@@ -306,12 +328,14 @@ class StaticProblem:
             p = max(p, abs(t.pressure), float(np.linalg.norm(t.vector)) if t.vector else 0.0)
         if p > 0:
             return p, (p / self.B_ref) ** (2.0 / 3.0)
-        dmax = max((abs(v) for _, v in self._bc_values), default=0.0)
-        D = dmax / float(np.max(hi - lo))
+        D = self._max_prescribed() / float(np.max(hi - lo))
         return self.B_ref * D**1.5, D
 
     def _build_snes(self, F: Any, J: Any) -> None:
+        # line-search tolerances must be scale free: dot(F, dx) is an energy, tiny in SI for
+        # strains ~1e-4, and PETSc's absolute default (1e-15) would stop Newton at its start
         opts = {"snes_type": "newtonls", "snes_linesearch_type": self.opts.linesearch,
+                "snes_linesearch_atol": 0.0, "snes_linesearch_ltol": 1e-12,
                 "snes_max_it": self.opts.max_newton, "snes_max_funcs": 100000,
                 **solvers.linear_solver_options(self.opts.linear_solver)}
         opts.update(self.opts.petsc_options)
@@ -349,22 +373,30 @@ class StaticProblem:
         """Pi = elastic energy - work of the loads (minimised by the solve)."""
         return self.elastic_energy() - self.external_work()
 
-    def load_norm(self) -> float:
-        """|f_ext| at the current load factor (sets the absolute Newton tolerance)."""
-        b = fem.petsc.assemble_vector(self._load_vector)
-        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        fem.petsc.set_bc(b, self.bcs, alpha=0.0)
-        n = b.norm()
-        b.destroy()
-        return n
+    def force_scale(self) -> float:
+        """max(|f_ext|, |reactions|) at the current load and iterate: the force scale of the
+        absolute Newton tolerance (reactions matter where displacements drive the problem)."""
+        norms = []
+        for form in (self._load_vector, self.problem.F):
+            b = fem.petsc.assemble_vector(form)
+            b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            norms.append(b.norm())
+            b.destroy()
+        return max(norms)
 
     # --- load control ----------------------------------------------------------------------
 
     def set_load(self, lam: float) -> None:
-        """Loads x lam, prescribed displacements x lam^(2/3)."""
+        """Loads x lam, prescribed displacements and the contact strain delta x lam^(2/3) (so
+        the regularised problem stays homogeneous: its solution scales as lam^(2/3))."""
         self.load.value = lam
-        for const, val in self._bc_values:
-            const.value = val * lam ** (2.0 / 3.0)
+        scale = lam ** (2.0 / 3.0)
+        self.delta.value = self.opts.contact_strain * self.Delta_ref * scale
+        for obj, val in self._bc_values:
+            if isinstance(obj, fem.Function):
+                obj.x.array[:] = val * scale
+            else:
+                obj.value = val * scale
 
     def _elastic_predictor(self) -> None:
         """Linear-elastic solve at the reference moduli, then the factor c minimising
@@ -383,7 +415,7 @@ class StaticProblem:
         lp.solve()
         self.disp.x.scatter_forward()
         self._timers["linear_elastic"] += time.perf_counter() - t0
-        if all(v == 0 for _, v in self._bc_values):
+        if self._max_prescribed() == 0.0:
             W, L_ = self.elastic_energy(), self.external_work()
             if W > 0 and L_ > 0:
                 self.disp.x.array[:] *= (L_ / (2.5 * W)) ** (2.0 / 3.0)
@@ -397,11 +429,11 @@ class StaticProblem:
         self.disp.x.array[:] = scale * d_old
         self.set_load(lam_new)
 
-    def _newton(self) -> tuple[bool, int, int, float, int]:
+    def _newton(self, max_it: int | None = None) -> tuple[bool, int, int, float, int]:
         snes = self.problem.solver
-        fnorm_ext = self.load_norm()
+        fnorm_ext = self.force_scale()
         atol = self.opts.rtol * max(fnorm_ext, 1e-300)
-        snes.setTolerances(atol=atol, rtol=1e-14, stol=1e-14, max_it=self.opts.max_newton)
+        snes.setTolerances(atol=atol, rtol=1e-14, stol=1e-14, max_it=max_it or self.opts.max_newton)
         # the iterate must satisfy the Dirichlet data (the energy line search sees no bc rows)
         for bc in self.bcs:
             bc.set(self.disp.x.array)
@@ -425,80 +457,142 @@ class StaticProblem:
             self.probe.sample(), self.mat, self.comm, self.opts.tension_tolerance * self.Delta_ref)
         return report
 
-    def _classify(self, report: dict[str, Any], lam: float, converged: bool) -> tuple[str, str]:
-        where = lambda p: "(" + ", ".join(f"{c:.4g}" for c in p[: self.domain.gdim]) + ")"  # noqa: E731
+    def _classify(self, report: dict[str, Any], lam: float, converged: bool,
+                  eps: float) -> tuple[str, str]:
+        """Status of the state in hand: converged GSH equilibrium, or the last stable state of
+        the floor homotopy (``eps`` > target) when the GSH problem itself did not converge."""
+        def where(p):
+            return "(" + ", ".join(f"{c:.4g}" for c in p[: self.domain.gdim]) + ")"
+
+        if not converged and not math.isfinite(eps):
+            return "diverged", (f"Newton diverged at load factor {lam:.4g}, even for the problem "
+                                "stiffened by a linear-elastic floor (eps = 1..100)")
+        ctx = "" if converged else (
+            f"; no GSH equilibrium: the homotopy from the stiffened problem stalled at floor "
+            f"eps = {eps:.2e} (target {self.opts.stiffness_floor:.1e}), state shown is that one")
         if report["max_Y"] > 1 + self.opts.yield_tolerance:
-            what = "equilibrium found" if converged else "no convergence"
             return "yield", (
-                f"static yield surface breached ({what}): max Y = {report['max_Y']:.4g} at "
+                f"static yield surface breached: max Y = {report['max_Y']:.4g} at "
                 f"{where(report['max_Y_at'])}, yielded volume fraction "
-                f"{report['yielded_volume_fraction']:.3g}, at load factor {lam:.4g}")
+                f"{report['yielded_volume_fraction']:.3g}, at load factor {lam:.4g}{ctx}")
         if report["tension_volume_fraction"] > 0:
             return "tension", (
                 f"grains in tension (Delta < -{report['tension_strain']:.2g}) over volume fraction "
                 f"{report['tension_volume_fraction']:.3g}, min Delta = {report['min_Delta']:.3g} at "
-                f"{where(report['min_Delta_at'])}, at load factor {lam:.4g}")
+                f"{where(report['min_Delta_at'])}, at load factor {lam:.4g}{ctx}")
         if converged:
             return "ok", f"converged at load factor {lam:.4g}"
-        return "diverged", f"Newton diverged at load factor {lam:.4g} with no yield or tension found"
+        return "diverged", f"Newton diverged at load factor {lam:.4g} with no yield or tension found{ctx}"
 
     def _say(self, msg: str) -> None:
         if self.opts.verbose and self.comm.rank == 0:
             print(msg, flush=True)
 
+    def _homogeneous(self) -> bool:
+        """True when w_Delta is homogeneous of degree 2.5 (no cap terms): the problem at load
+        lam is the one at load 1 rescaled, so cutting the load step cannot help Newton."""
+        m = self.mat
+        return m.D1 == 0 and m.D2 == 0 and m.D3 == 0
+
+    def _attempt(self, kind: str, lam: float, max_it: int | None = None) -> bool:
+        """One Newton solve from the current iterate; logged as a step."""
+        t0 = time.perf_counter()
+        conv, its, lin, rel, reason = self._newton(max_it)
+        eps = float(self.floor.value)
+        self._steps.append({"kind": kind, "load": lam, "stiffness_floor": eps, "newton": its,
+                            "linear": lin, "converged": bool(conv), "residual": rel,
+                            "reason": int(reason), "seconds": time.perf_counter() - t0})
+        label = f"load factor {lam:.4g}" if kind == "load" else f"floor eps {eps:.1e}"
+        self._say(f"  {kind} step {len(self._steps):3d}: {label}  Newton its {its:2d}  "
+                  f"|F|/|f| = {rel:.2e}  {'ok' if conv else f'FAILED (reason {reason})'}")
+        return conv
+
+    def _floor_homotopy(self, lam: float) -> tuple[bool, float]:
+        """From a strongly stiffened problem (floor eps = 1, nearly linear elastic) down to the
+        target floor, dividing eps by up to 10 per step. Returns (reached the target, last eps
+        that converged); the iterate is left at that last converged state, so a stall reports
+        a real (regularised) equilibrium: where it breaches the yield surface is where the GSH
+        energy has no stable elastic solution."""
+        target = self.opts.stiffness_floor
+        start = self.disp.x.array.copy()
+        eps_ok, factor = None, 10.0
+        for eps0 in (1.0, 10.0, 100.0):
+            self.disp.x.array[:] = start
+            self.floor.value = eps0
+            if self._attempt("homotopy", lam, max_it=20):
+                eps_ok = eps0
+                break
+        if eps_ok is None:
+            self.floor.value = target
+            return False, math.inf
+        good = self.disp.x.array.copy()
+        while eps_ok > target:
+            eps_try = eps_ok / factor
+            if eps_try < max(target, 1e-12):
+                eps_try = target
+            self.floor.value = eps_try
+            if self._attempt("homotopy", lam, max_it=15):
+                eps_ok, good = eps_try, self.disp.x.array.copy()
+                factor = min(10.0, factor * 2)
+            else:
+                self.disp.x.array[:] = good
+                factor = math.sqrt(factor)
+                if factor < 1.05:
+                    break
+        self.disp.x.array[:] = good
+        self.disp.x.scatter_forward()
+        self.floor.value = eps_ok
+        return eps_ok == target, eps_ok
+
     def solve(self, target: float = 1.0) -> StaticResult:
-        """Load continuation from 0 to ``target`` with adaptive steps; returns a StaticResult."""
+        """Load continuation from 0 to ``target`` with adaptive steps; returns a StaticResult.
+
+        A failed step is retried with half the load step when that can help (cap terms make
+        the energy non-homogeneous), otherwise, or once the step is at ``min_step``, by the
+        floor homotopy, which either reaches the GSH solution or stops at the last stable
+        regularised state and reports why (yield, tension) and where.
+        """
         t_start = time.perf_counter()
         self._timers = {"assembly": 0.0, "linear_elastic": 0.0}
-        lam, step = 0.0, min(self.opts.first_step, target) * target / max(target, 1e-300)
+        self._steps = []
+        self.floor.value = self.opts.stiffness_floor
+        lam, step = 0.0, min(self.opts.first_step, 1.0) * target
         d_old = np.zeros_like(self.disp.x.array)
-        steps: list[dict[str, Any]] = []
-        newton = linear = 0
         status, message, report = "ok", "", {}
         if self.p_ref == 0.0:
             self.disp.x.array[:] = 0.0
-            report = self.diagnose()
-            return self._result("ok", "no load: zero displacement", 0.0, steps, 0, 0, report,
-                                t_start)
+            return self._result("ok", "no load: zero displacement", 0.0, self.diagnose(), t_start)
         while lam < target * (1 - 1e-12):
+            if len(self._steps) >= self.opts.max_steps:
+                status, message = "diverged", (
+                    f"load factor {lam:.4g} of {target} reached in {len(self._steps)} steps (max_steps)")
+                break
             lam_new = min(target, lam + step)
             self._predict(lam, lam_new, d_old)
-            t0 = time.perf_counter()
-            conv, its, lin, rel, reason = self._newton()
-            newton += its
-            linear += lin
-            steps.append({"load": lam_new, "newton": its, "linear": lin, "converged": bool(conv),
-                          "residual": rel, "reason": int(reason),
-                          "seconds": time.perf_counter() - t0})
-            self._say(f"  load step {len(steps):3d}: load factor {lam_new:.4g}  Newton its {its:2d}  "
-                      f"|F|/|f| = {rel:.2e}  {'ok' if conv else 'FAILED (reason %d)' % reason}")
-            if conv:
-                report = self.diagnose()
-                status, message = self._classify(report, lam_new, True)
-                lam, d_old = lam_new, self.disp.x.array.copy()
-                if status != "ok":
-                    break
-                if its <= 4:
-                    step = min(step * self.opts.growth, target - lam if target > lam else step)
-                if len(steps) >= self.opts.max_steps and lam < target:
-                    status, message = "diverged", f"no convergence to load {target} in {len(steps)} steps"
-                    break
+            conv = self._attempt("load", lam_new)
+            if not conv and not self._homogeneous() and step / 2 >= self.opts.min_step * target:
+                step /= 2
                 continue
-            # failed step: classify the failed iterate, then cut the step
+            eps = self.opts.stiffness_floor
+            if not conv:
+                self._predict(lam, lam_new, d_old)
+                conv, eps = self._floor_homotopy(lam_new)
             report = self.diagnose()
-            status, message = self._classify(report, lam_new, False)
-            if step / 2 < self.opts.min_step * target or len(steps) >= self.opts.max_steps:
-                if status == "ok":
-                    status = "diverged"
+            status, message = self._classify(report, lam_new, conv, eps)
+            if not conv or status != "ok":
                 break
-            step /= 2
-            status = "ok"
+            lam, d_old = lam_new, self.disp.x.array.copy()
+            if self._steps[-1]["newton"] <= 4:
+                step = min(step * self.opts.growth, target)
         if status == "ok":
-            message = f"converged at load factor {lam:.4g} in {len(steps)} load step(s)"
-        return self._result(status, message, lam, steps, newton, linear, report, t_start)
+            message = f"converged at load factor {lam:.4g} in {len(self._steps)} step(s)"
+        return self._result(status, message, lam_new if status != "ok" else lam, report, t_start)
 
-    def _result(self, status, message, lam, steps, newton, linear, report, t_start) -> StaticResult:
+    def _result(self, status, message, lam, report, t_start) -> StaticResult:
         total = time.perf_counter() - t_start
+        steps = self._steps
+        newton = sum(st["newton"] for st in steps)
+        linear = sum(st["linear"] for st in steps)
         timings = {"assembly": self._timers["assembly"],
                    "linear_elastic_predictor": self._timers["linear_elastic"],
                    "solve": total - self._timers["assembly"], "total_solve": total}
@@ -509,8 +603,32 @@ class StaticProblem:
 
     def stress(self) -> Any:
         """UFL elastic stress pi (compression positive), including the floor's part."""
-        return forms.elastic_stress(self.strain, self.B, self.mat) - self.floor * (
+        return forms.elastic_stress(self.strain, self.B, self.mat, self._delta_ufl) - self.floor * (
             self.K_ref * ufl.tr(self.strain) * ufl.Identity(3) + 2 * self.G_ref * ufl.dev(self.strain))
+
+    def reaction(self, boundary: str | int) -> np.ndarray:
+        """Force (N, or N/m in plane strain) the supports on ``boundary`` exert on the body, from
+        the residual at their constrained dofs: exactly consistent with the discrete equilibrium,
+        so a column's base reaction equals its weight to solver tolerance."""
+        b = fem.petsc.assemble_vector(self.problem.F)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        arr = b.getArray(readonly=True)
+        fdim = self.domain.mesh.topology.dim - 1
+        facets = self.domain.facets(boundary)
+        gdim, bs = self.domain.gdim, self.V.dofmap.index_map_bs
+        n_owned = self.V.dofmap.index_map.size_local * bs
+        constrained = set()
+        for s in self.supports:
+            if self.domain.tag(s.boundary) == self.domain.tag(boundary):
+                constrained.update(s.components if s.components is not None else range(gdim))
+        out = np.zeros(gdim)
+        for c in sorted(constrained):
+            dofs = fem.locate_dofs_topological(self.V.sub(c), fdim, facets)
+            dofs = dofs[dofs < n_owned]
+            out[c] = arr[dofs].sum()
+        b.destroy()
+        self.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)
+        return out
 
     def fields(self) -> dict[str, fem.Function]:
         """Output fields: displacement; stress pi, P = tr(pi)/3, pi_s = |dev pi| and Delta in

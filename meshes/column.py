@@ -1,8 +1,9 @@
 """A granular column: rectangle (2D, plane strain) or square box (3D) on a base.
 
 Physical groups: ``base`` (bottom), ``walls_x`` (sides normal to x), ``walls_y`` (3D: sides
-normal to y), ``top`` (free surface), cells ``grains``. The vertical axis is y in 2D, z in 3D. The mesh is refined toward the base corners by ``corner_refinement`` (ratio of
-the local to the global size; 1 = uniform).
+normal to y), ``top`` (free surface), cells ``grains``. The vertical axis is y in 2D, z in 3D.
+The mesh is refined toward the base corners by ``corner_refinement`` (ratio of the local to
+the global size; 1 = uniform).
 """
 
 from __future__ import annotations

@@ -13,21 +13,18 @@ the top corners beyond the static yield surface, which the solver reports.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
+
+import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
+from mpi4py import MPI
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import gsh_fem.dolfinx_env  # noqa: E402, F401
-from mpi4py import MPI  # noqa: E402
-
-from gsh_fem import scene  # noqa: E402
-from gsh_fem.domain import read_msh  # noqa: E402
-from gsh_fem.material import pointwise  # noqa: E402
-from gsh_fem.probe import Probe  # noqa: E402
-from gsh_fem.static import StaticProblem, fixed, pressure, roller  # noqa: E402
-from meshes.column import BOUNDARIES, column  # noqa: E402
+from gsh_fem import scene
+from gsh_fem.domain import read_msh
+from gsh_fem.material import pointwise
+from gsh_fem.probe import Probe
+from gsh_fem.static import StaticProblem, fixed, pressure, roller
+from meshes.column import column
 
 
 def cli():

@@ -33,7 +33,7 @@ def _compiled() -> tuple[Any, Any, Any]:
     B = sp.Symbol("B", positive=True)
     par = SimpleNamespace(**{k: sp.Symbol(k, real=True) for k in _PARAMS})
     u = sp.zeros(3, 3)
-    for c, (i, j) in zip(comps, _VOIGT):
+    for c, (i, j) in zip(comps, _VOIGT, strict=True):
         u[i, j] = u[j, i] = c
     Delta = -u.trace()
     ustar = u + Delta / 3 * sp.eye(3)
@@ -119,20 +119,21 @@ def _is_drucker_prager(mat: Material) -> bool:
     return mat.C_over_B == 0 and mat.D1 == 0 and mat.D2 == 0 and mat.D3 == 0
 
 
-def yield_ratio(u: np.ndarray, rho: Any, mat: Material, *, samples: int = 48,
-                bisections: int = 40) -> np.ndarray:
+def yield_ratio(u: np.ndarray, rho: Any, mat: Material, *, method: str = "auto",
+                samples: int = 48, bisections: int = 40) -> np.ndarray:
     """Convexity ratio Y: 1 on the static yield surface, > 1 beyond it [2b-3].
 
     Y = (u_s/Delta)/s_c where s_c is the smallest u_s/Delta, along the ray of fixed Delta and
     fixed direction of u*, at which the energy stops being convex. For the pure Drucker-Prager
     energy (C = D = 0) s_c = sqrt(2 xi) in closed form; otherwise s_c is found from the
-    Hessian's smallest eigenvalue (scan, then bisection). Tension (Delta <= 0) gives +inf.
+    Hessian's smallest eigenvalue (scan, then bisection; ``method='hessian'`` forces this path,
+    which tests compare with the closed form). Tension (Delta <= 0) gives +inf.
     """
     Delta, us2, _, ustar = invariants(u)
     us = np.sqrt(us2)
     with np.errstate(invalid="ignore", divide="ignore"):
         ratio = np.where(Delta > 0, us / Delta, np.inf)
-    if _is_drucker_prager(mat):
+    if method == "auto" and _is_drucker_prager(mat):
         return ratio / mat.yield_ratio
     flat_D, flat_us = Delta.reshape(-1), us.reshape(-1)
     n = ustar.reshape(-1, 3, 3) / np.where(flat_us > 0, flat_us, 1.0)[:, None, None]
@@ -153,7 +154,7 @@ def yield_ratio(u: np.ndarray, rho: Any, mat: Material, *, samples: int = 48,
     if D.size:
         at0 = convex(np.zeros(D.shape))
         hi[~at0], lo[~at0], found[~at0] = 0.0, 0.0, True
-        for s0, s1 in zip(grid[:-1], grid[1:]):
+        for s0, s1 in zip(grid[:-1], grid[1:], strict=True):
             todo = ~found
             if not todo.any():
                 break

@@ -1,0 +1,134 @@
+"""Bad input: one clear error naming the culprit and the allowed range, before heavy work."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from mpi4py import MPI
+
+from gsh_fem.domain import box, read_msh
+from gsh_fem.errors import InputError
+from gsh_fem.material import load_material
+from gsh_fem.static import StaticOptions, StaticProblem, roller
+from meshes.column import column
+from tests.conftest import ROOT
+
+COMM = MPI.COMM_WORLD
+
+
+def write(tmp_path, text, name="m.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+GOOD = """
+name = "t"
+[packing]
+rho_g = 2500.0
+rho_cp = 1600.0
+rho_lp = 1360.0
+[elasticity]
+B0 = 1e9
+"""
+
+
+def test_material_file_typo_is_named(tmp_path):
+    p = write(tmp_path, GOOD.replace("B0 = 1e9", "B0 = 1e9\nxsi = 1.6"))
+    with pytest.raises(InputError, match=r"unknown key 'xsi'.*did you mean 'xi'"):
+        load_material(p)
+    p = write(tmp_path, GOOD.replace("[elasticity]", "[elastic]"))
+    with pytest.raises(InputError, match="unknown key 'elastic'"):
+        load_material(p)
+
+
+def test_material_file_problems(tmp_path):
+    assert load_material(write(tmp_path, GOOD)).B0 == 1e9
+    with pytest.raises(InputError, match="does not exist"):
+        load_material(tmp_path / "missing.toml")
+    with pytest.raises(InputError, match="not valid TOML"):
+        load_material(write(tmp_path, "[packing\nrho_g = 1"))
+    with pytest.raises(InputError, match="required parameter 'B0' is missing"):
+        load_material(write(tmp_path, GOOD.replace("B0 = 1e9", "")))
+    with pytest.raises(InputError, match=r"rho_lp = 1700.0, rho_cp = 1600.0"):
+        load_material(write(tmp_path, GOOD.replace("1360.0", "1700.0")))
+
+
+def test_material_overrides_are_checked():
+    with pytest.raises(InputError, match="unknown material parameter 'B_0'.*'B0'"):
+        load_material(B_0=1e9)
+    with pytest.raises(InputError, match="'B0' = -1.0 must be > 0"):
+        load_material(B0=-1.0)
+
+
+def test_mesh_arguments():
+    with pytest.raises(InputError, match="'h' = -0.1"):
+        column(COMM, 0.2, 1.0, -0.1)
+    with pytest.raises(InputError, match="'width' = 0"):
+        column(COMM, 0, 1.0, 0.1)
+    with pytest.raises(InputError, match="larger than the geometry"):
+        column(COMM, 0.2, 1.0, 5.0)
+    with pytest.raises(InputError, match="does not exist"):
+        read_msh("no/such/file.msh", COMM, 2)
+
+
+def test_mesh_file_without_needed_groups(tmp_path):
+    f = tmp_path / "c.msh"
+    column(COMM, 0.2, 1.0, 0.2, msh_file=f)
+    assert f.is_file()
+    dom = read_msh(f, COMM, 2, required=("base", "top"))
+    assert {"base", "walls_x", "top"} <= set(dom.boundaries)
+    with pytest.raises(InputError, match="lacks the physical group.*apex"):
+        read_msh(f, COMM, 2, required=("base", "apex"))
+
+
+@pytest.mark.parametrize("rho", [1300.0, 1360.0, 1600.0, 1700.0, float("nan")])
+def test_density_outside_static_range(mat, rho):
+    dom = box(COMM, [1.0, 1.0], [2, 2])
+    with pytest.raises(InputError, match=r"density|must be a number"):
+        StaticProblem(dom, mat, rho, supports=[roller("y0", 1)], options=StaticOptions(verbose=False))
+
+
+def test_density_field_partly_outside(mat):
+    dom = box(COMM, [1.0, 1.0], [2, 2])
+    with pytest.raises(InputError, match=r"density 1400.*1650.*\(1360, 1600\)"):
+        StaticProblem(dom, mat, lambda x: 1400 + 250 * x[1], supports=[roller("y0", 1)],
+                      options=StaticOptions(verbose=False))
+
+
+def test_problem_set_up_errors(mat):
+    dom = box(COMM, [1.0, 1.0], [2, 2])
+    with pytest.raises(InputError, match="boundary 'base' is not in mesh.*x0, x1, y0, y1"):
+        StaticProblem(dom, mat, 1500.0, supports=[roller("base", 1)])
+    with pytest.raises(InputError, match="at least one support"):
+        StaticProblem(dom, mat, 1500.0)
+    with pytest.raises(InputError, match="gravity must be 2"):
+        StaticProblem(dom, mat, 1500.0, gravity=[0, 0, -9.81], supports=[roller("y0", 1)])
+    for bad, word in [({"degree": 5}, "degree"), ({"stiffness_floor": -1.0}, "stiffness_floor"),
+                      ({"linear_solver": "magic"}, "linear_solver"), ({"rtol": 0.5}, "rtol"),
+                      ({"contact_strain": 2.0}, "contact_strain")]:
+        with pytest.raises(InputError, match=word):
+            StaticOptions(**bad).validate()
+
+
+def run_scene(args, tmp_path):
+    cmd = [sys.executable, str(ROOT / "problems" / "column.py"), "--results", str(tmp_path), "--quiet", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.parametrize("args,word", [(["--h", "-0.1"], "'h' = -0.1"),
+                                       (["--density", "1200"], "outside the static range"),
+                                       (["--set", "B0=-3"], "'B0' = -3.0 must be > 0"),
+                                       (["--material", "nope.toml"], "does not exist"),
+                                       (["--msh", "nope.msh"], "does not exist")])
+def test_scene_reports_bad_input(tmp_path, args, word):
+    """A scene with bad input exits non-zero, says why on stderr and in summary.json, and never
+    starts solving (no 'snes' record)."""
+    r = run_scene(args, tmp_path)
+    assert r.returncode != 0
+    assert word in r.stderr
+    summary = json.loads((tmp_path / "column" / "summary.json").read_text())
+    assert summary["status"] == "error" and word in summary["message"]
+    assert "snes" not in summary
+    assert not list((tmp_path / "column").glob(".partial-*"))

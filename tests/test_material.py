@@ -1,0 +1,283 @@
+"""The GSH law at points (no mesh): closed forms, derivatives, yield, granular heat, transport."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gsh_fem.errors import InputError
+from gsh_fem.material import Material, Transport, friction, law, pointwise
+
+
+def iso(D):
+    return -D / 3 * np.eye(3)
+
+
+def B_at(mat, rho):
+    return float(law.B_of_rho(rho, mat))
+
+
+def test_default_set_is_consistent(mat):
+    assert mat.rho_lp < mat.rho_cp < mat.rho_g
+    assert mat.rho_bar == pytest.approx((20 * mat.rho_lp - 11 * mat.rho_cp) / 9)
+    assert mat.rho_bar / mat.rho_cp == pytest.approx(0.6667, abs=1e-3)
+    # the scale the reference sheet asks for: Delta ~ 1e-3 at 100 kPa, shear waves ~ 200 m/s
+    B = B_at(mat, 1500.0)
+    D = (1e5 / B) ** (2 / 3)
+    assert 0.7e-3 < D < 1.5e-3
+    c_s = math.sqrt(B / mat.xi * math.sqrt(D) / 1500.0)
+    assert 150 < c_s < 260
+
+
+@pytest.mark.parametrize("rho", [1370.0, 1500.0, 1598.0])
+@pytest.mark.parametrize("D", [1e-8, 1e-4, 3e-3])
+def test_isotropic_compression_closed_form(mat, rho, D):
+    """P = B Delta^1.5, bulk modulus 1.5 B sqrt(Delta), shear modulus A sqrt(Delta)."""
+    B = B_at(mat, rho)
+    pi = pointwise.stress(iso(D), rho, mat)
+    np.testing.assert_allclose(pi, B * D**1.5 * np.eye(3), rtol=1e-12)
+    eig = np.linalg.eigvalsh(pointwise.tangent(iso(D), rho, mat))
+    K, G = 1.5 * B * math.sqrt(D), B / mat.xi * math.sqrt(D)
+    np.testing.assert_allclose(eig[:5], 2 * G, rtol=1e-10)  # Mandel: deviatoric eigenvalue 2G
+    assert eig[5] == pytest.approx(3 * K, rel=1e-10)  # and the volumetric one 3K
+
+
+@pytest.mark.parametrize("xi", [5 / 3, 1.2, 3.0])
+@pytest.mark.parametrize("B0,D", [(2.5e9, 1e-3), (1e12, 1e-7), (1e6, 2e-2)])
+def test_uniaxial_strain_K0(mat, xi, B0, D):
+    """Rigid frictionless walls: K0 = (1 - 1/(3 xi))/(1 + 5/(3 xi)), independent of B and Delta."""
+    m = mat.with_(xi=xi, B0=B0)
+    u = np.diag([0.0, 0.0, -D])
+    pi = pointwise.stress(u, 1500.0, m)
+    K0 = (1 - 1 / (3 * xi)) / (1 + 5 / (3 * xi))
+    assert pi[0, 0] / pi[2, 2] == pytest.approx(K0, rel=1e-12)
+    assert pi[1, 1] / pi[2, 2] == pytest.approx(K0, rel=1e-12)
+    if xi == 5 / 3:
+        assert K0 == pytest.approx(0.4)
+
+
+def random_compressive_strains(n, seed=1, D=1e-3, shear=0.8):
+    rng = np.random.default_rng(seed)
+    u = np.empty((n, 3, 3))
+    for i in range(n):
+        a = rng.normal(size=(3, 3))
+        dev = 0.5 * (a + a.T)
+        dev -= np.trace(dev) / 3 * np.eye(3)
+        dev *= shear * D * rng.uniform(0.1, 1.0) / np.linalg.norm(dev)
+        u[i] = dev - D * rng.uniform(0.5, 2) / 3 * np.eye(3)
+    return u
+
+
+def test_stress_closed_form_2b2a(mat):
+    """pi = sqrt(Delta)(B Delta + A u_s^2/(2 Delta)) I - 2 A sqrt(Delta) u* [2b-2a]."""
+    u = random_compressive_strains(20)
+    rho = 1450.0
+    B, A = B_at(mat, rho), B_at(mat, rho) / mat.xi
+    Delta, us2, _, ustar = pointwise.invariants(u)
+    sD = np.sqrt(Delta)[:, None, None]
+    expected = sD * (B * Delta + A * us2 / (2 * Delta))[:, None, None] * np.eye(3) - 2 * A * sD * ustar
+    np.testing.assert_allclose(pointwise.stress(u, rho, mat), expected, rtol=1e-11, atol=0)
+    P, pi_s = pointwise.pressure_and_shear(expected)
+    np.testing.assert_allclose(pi_s, 2 * A * np.sqrt(Delta) * np.sqrt(us2), rtol=1e-11)  # [2b-2b]
+
+
+@pytest.mark.parametrize("extra", [{}, {"C_over_B": 0.3}, {"D1": 5.0, "D2": 3.0, "D3": 40.0}])
+def test_stress_and_tangent_are_energy_derivatives(mat, extra):
+    """Finite differences of w and pi against the compiled stress and tangent (sympy path)."""
+    m = mat.with_(**extra)
+    rho, h = 1500.0, 1e-9
+    for u in random_compressive_strains(5, seed=3):
+        pi = pointwise.stress(u, rho, m)
+        H = pointwise.tangent(u, rho, m)
+        rng = np.random.default_rng(7)
+        a = rng.normal(size=(3, 3))
+        du = h * 1e-3 * 0.5 * (a + a.T)
+        dw = (pointwise.energy(u + du, rho, m) - pointwise.energy(u - du, rho, m)) / 2
+        assert dw == pytest.approx(-np.sum(pi * du), rel=1e-6)
+        dpi = (pointwise.stress(u + du, rho, m) - pointwise.stress(u - du, rho, m)) / 2
+        mandel = np.array([du[0, 0], du[1, 1], du[2, 2], *(math.sqrt(2) * du[i, j] for i, j in
+                                                          ((1, 2), (0, 2), (0, 1)))])
+        dpi_m = np.array([dpi[0, 0], dpi[1, 1], dpi[2, 2], *(math.sqrt(2) * dpi[i, j] for i, j in
+                                                            ((1, 2), (0, 2), (0, 1)))])
+        np.testing.assert_allclose(-dpi_m, H @ mandel, rtol=1e-5, atol=1e-9 * np.abs(H @ mandel).max())
+
+
+def deviator_direction(lode):
+    """Unit deviator with Lode angle parameter: 0 = triaxial compression-type, pi/3 = extension."""
+    e = np.array([math.cos(lode), math.cos(lode - 2 * math.pi / 3), math.cos(lode + 2 * math.pi / 3)])
+    e -= e.mean()
+    return np.diag(e / np.linalg.norm(e))
+
+
+@pytest.mark.parametrize("lode", [0.0, 0.4, math.pi / 3, math.pi / 6])
+def test_yield_hessian_matches_closed_form(mat, lode):
+    """The general convexity test reproduces u_s/Delta = sqrt(2 xi) [2b-3] for C = 0."""
+    D = 1e-3
+    s = np.array([0.3, 1.0, 1.7, 1.82, 1.83, 2.5])
+    u = np.array([si * D * deviator_direction(lode) - D / 3 * np.eye(3) for si in s])
+    Y_closed = pointwise.yield_ratio(u, 1500.0, mat)
+    Y_hess = pointwise.yield_ratio(u, 1500.0, mat, method="hessian")
+    np.testing.assert_allclose(Y_closed, s / math.sqrt(2 * mat.xi), rtol=1e-12)
+    np.testing.assert_allclose(Y_hess, Y_closed, rtol=1e-8)
+    assert np.all((Y_hess > 1) == (s > math.sqrt(2 * mat.xi)))
+    # and it is a loss of convexity: the smallest Hessian eigenvalue changes sign there
+    lam = pointwise.min_curvature(u, 1500.0, mat)
+    assert np.all((lam < 0) == (s > math.sqrt(2 * mat.xi)))
+
+
+def test_third_invariant_makes_yield_lode_dependent(mat):
+    """C > 0 [2b-6] makes the convex region depend on the Lode angle, larger in triaxial
+    compression (pi_1 largest: u* along -(1, -1/2, -1/2)) than in extension, as for the Coulomb
+    and Lade-Duncan surfaces; with C = 0 it is the round Drucker-Prager cone."""
+    D = 1e-3
+
+    def s_crit(m, lode):
+        u = 1.0 * D * deviator_direction(lode) - D / 3 * np.eye(3)
+        return 1.0 / pointwise.yield_ratio(u[None], 1500.0, m, method="hessian")[0]
+
+    assert s_crit(mat, 0.0) == pytest.approx(s_crit(mat, math.pi), rel=1e-8)
+    prev = math.inf
+    for C in (0.1, 0.4):
+        m = mat.with_(C_over_B=C)
+        compression, extension = s_crit(m, math.pi), s_crit(m, 0.0)
+        assert compression > 1.2 * extension
+        assert extension < math.sqrt(2 * mat.xi)
+        assert extension < prev
+        prev = extension
+
+
+def test_tension_has_no_energy(mat):
+    u = np.array([np.diag([1e-3, 0, 0]), 1e-4 * np.eye(3), np.zeros((3, 3))])
+    assert np.all(pointwise.energy(u, 1500.0, mat) == 0)
+    assert np.all(pointwise.stress(u, 1500.0, mat) == 0)
+    assert np.all(np.isinf(pointwise.yield_ratio(u[:2], 1500.0, mat)))
+
+
+def test_B_of_rho(mat):
+    """B(rho_lp) = B0 (11/9)^0.15; B grows with rho and diverges (slowly) at rho_cp [2b-4]."""
+    assert B_at(mat, mat.rho_lp) == pytest.approx(mat.B0 * (11 / 9) ** 0.15, rel=1e-12)
+    rho = np.linspace(mat.rho_lp, mat.rho_cp * (1 - 1e-9), 50)
+    B = law.B_of_rho(rho, mat)
+    assert np.all(np.diff(B) > 0)
+    assert B[-1] > 10 * mat.B0
+    assert law.B_of_rho(mat.rho_bar * 1.000001, mat) < 0.2 * mat.B0
+
+
+def heat_material(mat):
+    return mat.with_(b0=1e-2, a=0.8)
+
+
+def test_seismic_pressure_is_thermodynamic(mat):
+    """P_T = rho^2 d(w_T/rho)/d rho at fixed s_g/rho [2a-1, 2b-5]."""
+    m = heat_material(mat)
+    for rho, T in [(1400.0, 0.5), (1590.0, 3.0)]:
+        s_per_mass = law.b_of_rho(rho, m) * T  # s_g/rho = b T_g [2b-1]
+
+        def w_over_rho(r):
+            b = law.b_of_rho(r, m)
+            s_g = s_per_mass * r
+            return s_g**2 / (2 * r * b) / r
+
+        h = 1e-4
+        P = rho**2 * (w_over_rho(rho + h) - w_over_rho(rho - h)) / (2 * h)
+        assert law.seismic_pressure(rho, T, m) == pytest.approx(P, rel=1e-6)
+        assert law.granular_heat_energy(rho, T, m) == pytest.approx(rho * law.b_of_rho(rho, m) * T**2 / 2)
+
+
+def test_heat_parameters_required(mat):
+    with pytest.raises(InputError, match="b0"):
+        law.seismic_pressure(1500.0, 1.0, mat)
+
+
+TRANSPORT = Transport(rho_ref=1500.0, lambda_=500.0, lambda1=150.0, alpha_bar=0.75, alpha1_bar=240.0,
+                      T_alpha=1e-6, eta1=1.0, zeta1=0.1, kappa1=1e-4, gamma0=1e-3, gamma1=1.0)
+
+
+def test_transport_density_dependence(mat):
+    m = mat.with_(transport=TRANSPORT)
+    r1, r2 = 1500.0, 1550.0  # rho_cp - rho halves
+    lam1, lam11 = law.relaxation_rates(r1, m)
+    lam2, lam12 = law.relaxation_rates(r2, m)
+    assert (lam1, lam11) == pytest.approx((500.0, 150.0))
+    assert lam2 / lam1 == pytest.approx(0.5) and lam12 / lam11 == pytest.approx(0.5)
+    e1, g1 = law.eta1_gamma1(r1, m)
+    e2, g2 = law.eta1_gamma1(r2, m)
+    assert e2 / e1 == pytest.approx(2.0) and g2 / g1 == pytest.approx(2.0)  # 1/eta1, 1/gamma1 ~ rho_cp - rho
+    polystyrene = m.with_(transport=Transport(**{**TRANSPORT.__dict__, "n_gamma1": 0.5, "n_eta1": 1.5}))
+    e3, g3 = law.eta1_gamma1(r2, polystyrene)
+    assert g3 == pytest.approx(0.5**0.5) and e3 == pytest.approx(0.5**1.5)
+
+
+def test_transport_temperature_dependence(mat):
+    m = mat.with_(transport=TRANSPORT)
+    rho = 1500.0
+    a, a1 = law.softening(rho, np.array([0.0, 1e-6, 1.0]), m)
+    np.testing.assert_allclose(a, [0.0, 0.375, 0.75 / (1 + 1e-6)])
+    np.testing.assert_allclose(a1[1:] / a[1:], 240.0 / 0.75)
+    eta, zeta = law.viscosities(rho, 2.0, m)
+    assert (eta, zeta) == pytest.approx((2.0, 0.2))
+    assert law.conductivity(rho, 2.0, m) == pytest.approx(2e-4)
+    assert law.temperature_relaxation(rho, 2.0, m) == pytest.approx(1e-3 + 2.0)
+    assert law.h_factor(rho, 1e3, m) == pytest.approx(1.0, abs=1e-6)
+    assert law.h_factor(rho, 1e-9, m) > 100
+    Lam, Lam1 = law.hypoplastic_Lambdas(rho, 1e6, m)
+    assert Lam / Lam1 == pytest.approx(500 / 150)
+    assert Lam == pytest.approx(500.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("v_s", [1e-7, 1e-4, 1.0, 1e3])
+def test_stationary_T_g(mat, v_s):
+    """gamma1 T^2 + gamma0 T = eta1 v_s^2 + zeta1 v_ll^2 and its two limits [TgVs, TgVs2]."""
+    m = mat.with_(transport=TRANSPORT)
+    T = law.stationary_T_g(1500.0, v_s, 0.0, m)
+    assert 1.0 * T**2 + 1e-3 * T == pytest.approx(1.0 * v_s**2, rel=1e-10)
+    if v_s >= 1.0:
+        assert T == pytest.approx(v_s * math.sqrt(1.0 / 1.0), rel=2e-3)
+    if v_s <= 1e-7:
+        assert T == pytest.approx(v_s**2 * 1.0 / 1e-3, rel=1e-6)
+
+
+def test_transport_required(mat):
+    with pytest.raises(InputError, match="transport"):
+        law.relaxation_rates(1500.0, mat)
+
+
+def test_friction_helpers():
+    phi = np.radians([5.0, 20.0, 30.0, 45.0])
+    np.testing.assert_allclose(friction.friction_angle_drucker_prager(
+        friction.shear_ratio_drucker_prager(phi)), phi, rtol=1e-12)
+    # Coulomb: pi_3/pi_1 = (1 + sin)/(1 - sin)
+    for p in phi:
+        s = math.sin(p)
+        r = (1 + s) / (1 - s)
+        pi = np.diag([1.0, 0.5 * (1 + r), r])
+        assert friction.friction_angle_coulomb(pi) == pytest.approx(p, rel=1e-12)
+    assert friction.lade_duncan_ratio(0.0) == pytest.approx(1.0)
+    tensors = np.array([np.diag([1.0, 2.0, 3.0]), np.diag([1.0, 1.0, 4.0]), np.diag([2.0, 2.0, 2.1])])
+    ld = friction.friction_angle_lade_duncan(tensors)
+    p = np.linalg.eigvalsh(tensors)
+    np.testing.assert_allclose(friction.lade_duncan_ratio(ld), p.prod(-1) / (p.mean(-1) ** 3), rtol=1e-10)
+    assert np.all(np.diff(friction.lade_duncan_ratio(np.radians(np.arange(0, 89, 5)))) < 0)
+
+
+def test_gsh_yield_friction_angles(mat):
+    """The DP cone u_s/Delta = sqrt(2 xi) in Coulomb terms: about 33 deg in triaxial compression
+    and 60 deg in triaxial extension for xi = 5/3 (numbers quoted in the README)."""
+    D = 1e-3
+    s = math.sqrt(2 * mat.xi)
+    comp = pointwise.stress(s * D * -deviator_direction(0.0) - D / 3 * np.eye(3), 1500.0, mat)
+    ext = pointwise.stress(s * D * deviator_direction(0.0) - D / 3 * np.eye(3), 1500.0, mat)
+    assert math.degrees(friction.friction_angle_coulomb(comp)) == pytest.approx(33.2, abs=0.2)
+    assert math.degrees(friction.friction_angle_coulomb(ext)) == pytest.approx(59.7, abs=0.2)
+    P, pi_s = pointwise.pressure_and_shear(comp)
+    assert pi_s / P == pytest.approx(math.sqrt(2 / mat.xi), rel=1e-10)  # [2b-3], stress form
+
+
+def test_material_is_validated():
+    good = dict(name="x", rho_g=2500.0, rho_cp=1600.0, rho_lp=1360.0, B0=1e9)
+    Material(**good)
+    for bad, word in [({"rho_lp": 1700.0}, "rho_lp"), ({"B0": -1.0}, "B0"), ({"xi": 0.0}, "xi"),
+                      ({"rho_cp": 2600.0}, "rho_cp"), ({"C_over_B": -0.1}, "C_over_B"),
+                      ({"B0": float("nan")}, "B0"), ({"D2": "big"}, "D2")]:
+        with pytest.raises(InputError, match=word):
+            Material(**{**good, **bad})

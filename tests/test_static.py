@@ -1,0 +1,219 @@
+"""Static solver on small meshes: closed forms, convergence orders, regularisation, extremes."""
+
+import math
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from gsh_fem import mms
+from gsh_fem.domain import box
+from gsh_fem.material import law, pointwise
+from gsh_fem.probe import Probe
+from gsh_fem.static import StaticOptions, StaticProblem, Support, Traction, fixed, pressure, roller
+
+COMM = MPI.COMM_WORLD
+
+
+def opts(**kw):
+    kw.setdefault("verbose", False)
+    return StaticOptions(**kw)
+
+
+def uniaxial(mat, rho, q, dim=2, n=4, degree=2, **kw):
+    """Column pressed by a surcharge q between frictionless walls, no gravity: uniform uniaxial
+    strain, solvable in closed form."""
+    dom = box(COMM, [1.0] * dim, [n] * dim)
+    up = dim - 1
+    names = "xyz"
+    supports = [roller(f"{names[up]}0", up)] + [roller(f"{names[i]}{e}", i)
+                                                for i in range(up) for e in "01"]
+    pb = StaticProblem(dom, mat, rho, gravity=[0.0] * dim, supports=supports,
+                       tractions=[pressure(f"{names[up]}1", q)], options=opts(degree=degree, **kw))
+    return pb, pb.solve()
+
+
+def field_values(pb, name):
+    f = pb.fields()[name]
+    return f.x.array.reshape(-1, *f.ufl_shape) if f.ufl_shape else f.x.array
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_uniaxial_strain_closed_form(mat, dim):
+    """sigma_zz = q everywhere and K0 = 0.4 to solver tolerance, Delta = (q/c)^(2/3)."""
+    q = 2e4
+    pb, res = uniaxial(mat, 1500.0, q, dim=dim, n=3 if dim == 3 else 4, stiffness_floor=0.0)
+    assert res.status == "ok", res.message
+    s = field_values(pb, "stress")
+    up = dim - 1
+    np.testing.assert_allclose(s[:, up, up], q, rtol=1e-8)
+    np.testing.assert_allclose(s[:, 0, 0] / s[:, up, up], 0.4, rtol=1e-8)
+    np.testing.assert_allclose(s[:, 2 if dim == 2 else 1, 2 if dim == 2 else 1] / s[:, up, up], 0.4,
+                               rtol=1e-8)  # the out-of-plane stress too (plane strain)
+    c = pointwise.stress(np.diag([0, 0, -1.0]), 1500.0, mat)[2, 2]
+    np.testing.assert_allclose(field_values(pb, "Delta"), (q / c) ** (2 / 3), rtol=1e-8)
+    assert res.newton_iterations <= 8
+
+
+def test_isotropic_compression_closed_form(mat):
+    """Cube pressed equally on three faces: P = B Delta^1.5, no shear."""
+    p = 5e4
+    dom = box(COMM, [1.0] * 3, [2] * 3)
+    pb = StaticProblem(dom, mat, 1450.0, gravity=[0, 0, 0],
+                       supports=[roller("x0", 0), roller("y0", 1), roller("z0", 2)],
+                       tractions=[pressure(b, p) for b in ("x1", "y1", "z1")],
+                       options=opts(stiffness_floor=0.0))
+    res = pb.solve()
+    assert res.ok, res.message
+    B = float(law.B_of_rho(1450.0, mat))
+    np.testing.assert_allclose(field_values(pb, "Delta"), (p / B) ** (2 / 3), rtol=1e-9)
+    np.testing.assert_allclose(field_values(pb, "P"), p, rtol=1e-9)
+    assert np.max(np.abs(field_values(pb, "pi_s"))) < 1e-7 * p
+
+
+@pytest.mark.parametrize("dim,degree,ns", [(2, 1, [4, 8, 16, 32]), (2, 2, [4, 8, 16, 32]),
+                                           (3, 1, [2, 4, 8]), (3, 2, [2, 4, 6])])
+def test_manufactured_solution_orders(mat, dim, degree, ns):
+    """Observed orders: L2 ~ k+1, H1 ~ k (default quadrature degree of the energy)."""
+    rows = [mms.solve(COMM, dim, n, mat, 1500.0, opts(degree=degree, stiffness_floor=0.0)) for n in ns]
+    assert all(r["status"] == "ok" for r in rows)
+    l2, h1 = mms.observed_orders(rows, "L2"), mms.observed_orders(rows, "H1")
+    slack = 0.15 if dim == 2 else 0.35  # the 3D meshes are coarse (pre-asymptotic)
+    assert l2[-1] > degree + 1 - slack, l2
+    assert h1[-1] > degree - slack, h1
+    assert all(r["newton"] <= 6 for r in rows)
+
+
+def gravity_column(mat, floor, n=16, degree=2, walls="frictionless", rho=1500.0, **kw):
+    dom = box(COMM, [0.25, 1.0], [max(1, n // 4), n])
+    if walls == "frictionless":
+        sup = [roller("y0", 1), roller("x0", 0), roller("x1", 0)]
+    else:
+        sup = [fixed("y0"), fixed("x0"), fixed("x1")]
+    pb = StaticProblem(dom, mat, rho, supports=sup, options=opts(degree=degree, stiffness_floor=floor, **kw))
+    return pb, pb.solve()
+
+
+def test_regularisation_converges(mat):
+    """The stiffness floor eps perturbs the solution by O(eps): the error against eps = 0
+    falls by 10x per decade of eps (and the default 1e-8 is below 1e-7 relative)."""
+    ref_pb, ref = gravity_column(mat, 0.0)
+    assert ref.ok
+    d0 = ref_pb.disp.x.array.copy()
+    errs = []
+    for eps in (1e-4, 1e-5, 1e-6, 1e-8):
+        pb, res = gravity_column(mat, eps)
+        assert res.ok
+        errs.append(np.linalg.norm(pb.disp.x.array - d0) / np.linalg.norm(d0))
+    rates = np.log10(np.array(errs[:-2]) / np.array(errs[1:-1]))
+    np.testing.assert_allclose(rates, 1.0, atol=0.1)
+    assert errs[-1] < 1e-7
+
+
+def test_gravity_column_weight_and_K0(mat):
+    """Frictionless walls: base force = weight (conservation) and K = 0.4 away from the top."""
+    pb, res = gravity_column(mat, 1e-8, n=20)
+    assert res.ok
+    weight = 1500 * 9.81 * 0.25 * 1.0
+    np.testing.assert_allclose(pb.reaction("y0"), [0.0, weight], rtol=1e-8, atol=1e-8 * weight)
+    z = np.linspace(0.05, 0.75, 8)
+    pts = np.stack([np.full_like(z, 0.125), z, np.zeros_like(z)], axis=1)
+    s = Probe(pb.domain.mesh, pts)(pb.fields()["stress"]).reshape(-1, 3, 3)
+    np.testing.assert_allclose(s[:, 0, 0] / s[:, 1, 1], 0.4, rtol=2e-4)
+    np.testing.assert_allclose(s[:, 1, 1], 1500 * 9.81 * (1 - z), rtol=2e-3)
+
+
+def test_rough_walls_report_yield(mat):
+    """No-slip walls hold the column by shear far beyond the friction cone next to them: there
+    is no stable GSH equilibrium. The solver must say 'yield' and where (at a wall), not diverge
+    silently or return a state that looks converged."""
+    pb, res = gravity_column(mat, 1e-8, n=16, walls="rough")
+    assert res.status == "yield", res.message
+    x, y = res.diagnostics["max_Y_at"][:2]
+    assert x < 0.02 or x > 0.23  # next to a wall
+    assert 0.01 < res.diagnostics["yielded_volume_fraction"] < 0.5
+    assert "yield" in res.message and "load factor" in res.message and "no GSH equilibrium" in res.message
+
+
+@pytest.mark.parametrize("gamma_over_Delta,expected", [(1.0, "ok"), (2.2, "ok"), (2.4, "yield"),
+                                                       (4.0, "yield")])
+def test_sheared_layer_yield_threshold(mat, gamma_over_Delta, expected):
+    """Prescribed uniform simple shear gamma with compression Delta (plane strain): the static
+    yield surface u_s/Delta = sqrt(2 xi) sits at gamma/Delta = sqrt(16/3) = 2.309."""
+    D = 1e-3
+    g = gamma_over_Delta * D
+    dom = box(COMM, [1.0, 0.5], [4, 2])
+    value = lambda x: np.array([g * x[1], -D * x[1]])  # noqa: E731
+    sup = [Support(b, None, value) for b in ("x0", "x1", "y0", "y1")]
+    pb = StaticProblem(dom, mat, 1500.0, gravity=[0.0, 0.0], supports=sup, options=opts())
+    res = pb.solve()
+    assert res.status == expected, res.message
+    Y_exact = math.sqrt(2 / 3 + gamma_over_Delta**2 / 2) / math.sqrt(2 * mat.xi)
+    assert res.diagnostics["max_Y"] == pytest.approx(Y_exact, rel=1e-6)
+    if expected == "yield":
+        assert res.diagnostics["yielded_volume_fraction"] == pytest.approx(1.0)
+
+
+def test_pulling_reports_tension(mat):
+    """A block pulled upward at its top has grains out of contact: 'tension'."""
+    dom = box(COMM, [1.0, 1.0], [4, 4])
+    pb = StaticProblem(dom, mat, 1500.0, gravity=[0.0, 0.0],
+                       supports=[roller("y0", 1), roller("x0", 0)],
+                       tractions=[Traction("y1", (0.0, 1e3))], options=opts(stiffness_floor=1e-6))
+    res = pb.solve()
+    assert res.status == "tension", res.message
+    assert res.diagnostics["tension_volume_fraction"] > 0.5
+
+
+@pytest.mark.parametrize("case", ["near_rho_cp", "just_above_rho_lp", "tiny_load", "stiff_B0"])
+def test_extreme_cases_keep_closed_form(mat, case):
+    """Stiff and extreme parameters: the uniaxial closed form still holds to solver tolerance."""
+    rho, q, m = 1500.0, 2e4, mat
+    if case == "near_rho_cp":
+        rho = mat.rho_cp * (1 - 1e-3)
+    elif case == "just_above_rho_lp":
+        rho = mat.rho_lp * (1 + 1e-4)
+    elif case == "tiny_load":
+        B = float(law.B_of_rho(rho, mat))
+        q = B * (1e-8) ** 1.5  # Delta ~ 1e-8
+    elif case == "stiff_B0":
+        m = mat.with_(B0=1e14)
+    pb, res = uniaxial(m, rho, q, stiffness_floor=0.0)
+    assert res.ok, res.message
+    s = field_values(pb, "stress")
+    np.testing.assert_allclose(s[:, 1, 1], q, rtol=1e-7)
+    np.testing.assert_allclose(s[:, 0, 0] / s[:, 1, 1], 0.4, rtol=1e-7)
+    if case == "tiny_load":
+        assert np.mean(field_values(pb, "Delta")) == pytest.approx(1e-8 * 1.0, rel=0.5)
+
+
+def test_iterative_matches_direct(mat):
+    """CG + GAMG (rigid-body near-nullspace) gives the direct solution."""
+    pd, rd = gravity_column(mat, 1e-8, n=12)
+    pi, ri = gravity_column(mat, 1e-8, n=12, linear_solver="iterative")
+    assert rd.ok and ri.ok
+    assert ri.linear_iterations > ri.newton_iterations  # really iterative
+    d1, d2 = pd.disp.x.array, pi.disp.x.array
+    assert np.linalg.norm(d1 - d2) / np.linalg.norm(d1) < 1e-7
+
+
+def test_homogeneous_predictor_is_exact(mat):
+    """w is homogeneous of degree 2.5: after the first step every further load step is solved
+    by the lam^(2/3) predictor (no Newton iteration) when there is no stiffness floor."""
+    _, res = gravity_column(mat, 0.0, n=8, first_step=0.25)
+    assert res.ok
+    assert len(res.steps) >= 3
+    assert all(s["newton"] == 0 for s in res.steps[1:]), res.steps
+
+
+def test_prescribed_density_field(mat):
+    """A density that varies with depth: base force still equals the weight."""
+    dom = box(COMM, [0.25, 1.0], [4, 16])
+    rho = lambda x: 1450.0 + 100.0 * (1.0 - x[1])  # noqa: E731
+    pb = StaticProblem(dom, mat, rho, supports=[roller("y0", 1), roller("x0", 0), roller("x1", 0)],
+                       options=opts())
+    res = pb.solve()
+    assert res.ok
+    weight = 9.81 * 0.25 * (1450.0 + 50.0)
+    assert pb.reaction("y0")[1] == pytest.approx(weight, rel=1e-8)
+    assert math.isfinite(res.diagnostics["max_Y"])
