@@ -16,11 +16,14 @@ from gsh_fem.errors import InputError
 LINEAR_SOLVERS = ("direct", "iterative")
 
 
-def linear_solver_options(kind: str, rtol: float = 1e-10) -> dict[str, object]:
-    """KSP/PC options: 'direct' = MUMPS Cholesky (the Hessian of an energy is symmetric),
-    'iterative' = CG + GAMG with the rigid-body near-nullspace."""
+def linear_solver_options(kind: str, gdim: int = 2, rtol: float = 1e-10) -> dict[str, object]:
+    """KSP/PC options: 'direct' = MUMPS, Cholesky in 2D (the Hessian of an energy is symmetric)
+    and LU in 3D, the faster of the two in benchmarks/ (3D P2, 47k dofs: LU 11 s, Cholesky 19 s;
+    2D P2, 88k dofs: Cholesky 15% faster); 'iterative' = CG + GAMG with the rigid-body
+    near-nullspace."""
     if kind == "direct":
-        return {"ksp_type": "preonly", "pc_type": "cholesky", "pc_factor_mat_solver_type": "mumps"}
+        return {"ksp_type": "preonly", "pc_type": "cholesky" if gdim == 2 else "lu",
+                "pc_factor_mat_solver_type": "mumps"}
     if kind == "iterative":
         return {"ksp_type": "cg", "ksp_rtol": rtol, "ksp_max_it": 2000,
                 "pc_type": "gamg", "pc_gamg_type": "agg", "pc_gamg_threshold": 0.01,
@@ -58,11 +61,22 @@ def _is_number(tok: str) -> bool:
     return True
 
 
-def set_options(prefix: str, options: dict[str, object]) -> None:
-    """Put options into PETSc's database under a prefix."""
+_COUNTER = [0]
+
+
+def unique_prefix(name: str) -> str:
+    """A fresh options prefix (same on all ranks: objects are created collectively in order),
+    so that one problem's options never leak into the next one's solver."""
+    _COUNTER[0] += 1
+    return f"{name}{_COUNTER[0]}_"
+
+
+def clear_options(prefix: str, options: dict[str, object]) -> None:
+    """Remove options from PETSc's database once the objects have read them."""
     db = PETSc.Options()
-    for k, v in options.items():
-        db[f"{prefix}{k}"] = "" if v is None else v
+    for k in options:
+        if db.hasName(f"{prefix}{k}"):
+            db.delValue(f"{prefix}{k}")
 
 
 def rigid_body_modes(V: dolfinx.fem.FunctionSpace) -> PETSc.NullSpace:

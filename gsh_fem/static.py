@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import gsh_fem.dolfinx_env  # noqa: F401
@@ -106,6 +106,8 @@ class StaticOptions:
     growth: float = 2.0
     max_steps: int = 64
     predictor: str = "homogeneous"
+    predictor_scaling: bool = True
+    degree_sequencing: bool = True
     linesearch: str = "cp"
     petsc_options: dict[str, Any] = field(default_factory=dict)
     verbose: bool = True
@@ -116,8 +118,9 @@ class StaticOptions:
                 raise InputError(f"option '{name}' = {getattr(self, name)!r} must be {rng}")
 
         need(self.degree in (1, 2, 3), "degree", "1, 2 or 3")
-        need(self.quadrature_degree is None or 1 <= self.quadrature_degree <= 12,
-             "quadrature_degree", "None or an integer in [1, 12]")
+        qmin = max(1, 2 * (self.degree - 1))  # below: rank-deficient element stiffness (spurious modes)
+        need(self.quadrature_degree is None or qmin <= self.quadrature_degree <= 12,
+             "quadrature_degree", f"None or an integer in [{qmin}, 12] for degree {self.degree}")
         need(self.linear_solver in solvers.LINEAR_SOLVERS, "linear_solver",
              f"one of {solvers.LINEAR_SOLVERS}")
         need(0 <= self.stiffness_floor < 1, "stiffness_floor", "in [0, 1)")
@@ -156,9 +159,12 @@ class StaticResult:
         return self.status == "ok"
 
     def snes_summary(self) -> dict[str, Any]:
-        return {"load_steps": len(self.steps), "accepted_steps": sum(s["converged"] for s in self.steps),
+        fine = [s for s in self.steps if s["kind"] != "p1 start"]
+        p1 = [s for s in self.steps if s["kind"] == "p1 start"]
+        return {"load_steps": len(fine), "accepted_steps": sum(s["converged"] for s in fine),
                 "newton_iterations": self.newton_iterations,
-                "linear_iterations": self.linear_iterations, "steps": self.steps}
+                "linear_iterations": self.linear_iterations,
+                "p1_start_newton_iterations": sum(s["newton"] for s in p1), "steps": self.steps}
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -178,6 +184,8 @@ class StaticProblem:
         self.domain, self.mat = domain, material
         self.opts = options or StaticOptions()
         self.opts.validate()
+        self._args = (density, gravity, supports, tractions, body_force)  # for the P1 start
+        self._coarse: StaticProblem | None = None
         msh = domain.mesh
         self.comm = msh.comm
         gdim = domain.gdim
@@ -252,7 +260,7 @@ class StaticProblem:
         self._load_vector = fem.form(ufl.derivative(work, self.disp, v))
         self._build_snes(F, J)
         self.probe = QuadratureProbe(msh, self.strain, self.rho, self.opts.qdeg)
-        self._timers = {"assembly": 0.0, "linear_elastic": 0.0}
+        self._timers = {"assembly": 0.0, "linear_elastic": 0.0, "p1_start": 0.0}
 
     # --- set-up helpers -----------------------------------------------------------------
 
@@ -337,10 +345,12 @@ class StaticProblem:
         opts = {"snes_type": "newtonls", "snes_linesearch_type": self.opts.linesearch,
                 "snes_linesearch_atol": 0.0, "snes_linesearch_ltol": 1e-12,
                 "snes_max_it": self.opts.max_newton, "snes_max_funcs": 100000,
-                **solvers.linear_solver_options(self.opts.linear_solver)}
+                **solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim)}
         opts.update(self.opts.petsc_options)
-        self.problem = NonlinearProblem(F, self.disp, bcs=self.bcs, petsc_options_prefix="gsh_static_",
+        self._prefix = solvers.unique_prefix("gsh_static")
+        self.problem = NonlinearProblem(F, self.disp, bcs=self.bcs, petsc_options_prefix=self._prefix,
                                         petsc_options=opts)
+        solvers.clear_options(self._prefix, opts)
         snes = self.problem.solver
         self.problem.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         if self.opts.linear_solver == "iterative":
@@ -407,23 +417,50 @@ class StaticProblem:
         a = (self.K_ref * ufl.tr(e_du) * ufl.tr(e_v)
              + 2 * self.G_ref * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * ufl.dx
         L = ufl.derivative(self.work_ufl, self.disp, v)
-        lp = LinearProblem(a, L, bcs=self.bcs, u=self.disp, petsc_options_prefix="gsh_predictor_",
-                           petsc_options=solvers.linear_solver_options(self.opts.linear_solver))
+        prefix = solvers.unique_prefix("gsh_predictor")
+        lopts = solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim)
+        lp = LinearProblem(a, L, bcs=self.bcs, u=self.disp, petsc_options_prefix=prefix,
+                           petsc_options=lopts)
+        solvers.clear_options(prefix, lopts)
         lp.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         if self.opts.linear_solver == "iterative":
             lp.A.setNearNullSpace(solvers.rigid_body_modes(self.V))
         lp.solve()
         self.disp.x.scatter_forward()
         self._timers["linear_elastic"] += time.perf_counter() - t0
-        if self._max_prescribed() == 0.0:
+        if self.opts.predictor_scaling and self._max_prescribed() == 0.0:
             W, L_ = self.elastic_energy(), self.external_work()
             if W > 0 and L_ > 0:
                 self.disp.x.array[:] *= (L_ / (2.5 * W)) ** (2.0 / 3.0)
 
+    def _p1_predictor(self, lam: float) -> bool:
+        """Degree sequencing: solve the same problem with P1 on the same mesh (about a quarter
+        of the unknowns in 2D, fewer in 3D) and interpolate it as the first iterate."""
+        if self._coarse is None:
+            density, gravity, supports, tractions, body_force = self._args
+            o = replace(self.opts, degree=1, quadrature_degree=None, verbose=False,
+                        degree_sequencing=False, max_steps=8)
+            self._coarse = StaticProblem(self.domain, self.mat, density, gravity, supports,
+                                         tractions, o, body_force)
+        t0 = time.perf_counter()
+        res = self._coarse.solve(lam)
+        self._timers["p1_start"] += time.perf_counter() - t0
+        self._steps.append({"kind": "p1 start", "load": lam, "stiffness_floor": float(self.floor.value),
+                            "newton": res.newton_iterations, "linear": res.linear_iterations,
+                            "converged": res.status == "ok", "residual": float("nan"), "reason": 0,
+                            "seconds": time.perf_counter() - t0})
+        self._say(f"  p1 start: {res.status}, Newton its {res.newton_iterations}")
+        if res.status != "ok":
+            return False
+        self.disp.interpolate(self._coarse.disp)
+        self.disp.x.scatter_forward()
+        return True
+
     def _predict(self, lam_old: float, lam_new: float, d_old: np.ndarray) -> None:
         if lam_old == 0.0:
             self.set_load(lam_new)
-            self._elastic_predictor()
+            if not (self.opts.degree_sequencing and self.opts.degree > 1 and self._p1_predictor(lam_new)):
+                self._elastic_predictor()
             return
         scale = (lam_new / lam_old) ** (2.0 / 3.0) if self.opts.predictor == "homogeneous" else 1.0
         self.disp.x.array[:] = scale * d_old
@@ -553,7 +590,7 @@ class StaticProblem:
         regularised state and reports why (yield, tension) and where.
         """
         t_start = time.perf_counter()
-        self._timers = {"assembly": 0.0, "linear_elastic": 0.0}
+        self._timers = {"assembly": 0.0, "linear_elastic": 0.0, "p1_start": 0.0}
         self._steps = []
         self.floor.value = self.opts.stiffness_floor
         lam, step = 0.0, min(self.opts.first_step, 1.0) * target
@@ -591,10 +628,11 @@ class StaticProblem:
     def _result(self, status, message, lam, report, t_start) -> StaticResult:
         total = time.perf_counter() - t_start
         steps = self._steps
-        newton = sum(st["newton"] for st in steps)
-        linear = sum(st["linear"] for st in steps)
+        newton = sum(st["newton"] for st in steps if st["kind"] != "p1 start")
+        linear = sum(st["linear"] for st in steps if st["kind"] != "p1 start")
         timings = {"assembly": self._timers["assembly"],
                    "linear_elastic_predictor": self._timers["linear_elastic"],
+                   "p1_start": self._timers["p1_start"],
                    "solve": total - self._timers["assembly"], "total_solve": total}
         self._say(f"  status: {status}: {message}")
         return StaticResult(status, message, lam, steps, newton, linear, report, timings)

@@ -202,8 +202,10 @@ def test_homogeneous_predictor_is_exact(mat):
     by the lam^(2/3) predictor (no Newton iteration) when there is no stiffness floor."""
     _, res = gravity_column(mat, 0.0, n=8, first_step=0.25)
     assert res.ok
-    assert len(res.steps) >= 3
-    assert all(s["newton"] == 0 for s in res.steps[1:]), res.steps
+    load_steps = [s for s in res.steps if s["kind"] == "load"]
+    assert len(load_steps) >= 3
+    assert load_steps[0]["newton"] > 0
+    assert all(s["newton"] == 0 for s in load_steps[1:]), res.steps
 
 
 def test_prescribed_density_field(mat):

@@ -1,0 +1,94 @@
+"""Shared pieces of the benchmarks: the gravity column with its closed form, and a timed
+linear-elastic solve on the same mesh with the same solver settings."""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+import gsh_fem.dolfinx_env  # noqa: F401
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from dolfinx.fem.petsc import LinearProblem
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from gsh_fem import forms, solvers
+from gsh_fem.domain import box
+from gsh_fem.material import pointwise
+from gsh_fem.static import StaticOptions, StaticProblem, roller
+
+RESULTS = Path(__file__).resolve().parents[1] / "results" / "benchmarks"
+G = 9.81
+
+
+def column_problem(comm, mat, nx: int, ny: int, width=0.25, height=1.0, rho=1500.0,
+                   **options) -> StaticProblem:
+    """Gravity column between frictionless walls on a rigid base (uniaxial closed form)."""
+    dom = box(comm, [width, height], [nx, ny])
+    options.setdefault("verbose", False)
+    return StaticProblem(dom, mat, rho, supports=[roller("y0", 1), roller("x0", 0), roller("x1", 0)],
+                         options=StaticOptions(**options))
+
+
+def column_error(problem: StaticProblem, mat, rho=1500.0, height=1.0) -> float:
+    """Relative L2 error of the displacement against the uniaxial closed form
+    u_y = 3/5 k ((H - y)^(5/3) - H^(5/3)), k = (rho g / c0)^(2/3), u_x = 0."""
+    up = np.zeros((3, 3))
+    up[2, 2] = -1.0
+    c0 = pointwise.stress(up, rho, mat)[2, 2]
+    k = (rho * G / c0) ** (2.0 / 3.0)
+    x = ufl.SpatialCoordinate(problem.domain.mesh)
+    uy = 0.6 * k * ((height - x[1]) ** (5.0 / 3.0) - height ** (5.0 / 3.0))
+    exact = ufl.as_vector([0.0, uy])
+    e = problem.disp - exact
+    dx = ufl.dx(metadata={"quadrature_degree": 8})
+    comm = problem.comm
+    num = comm.allreduce(fem.assemble_scalar(fem.form(ufl.inner(e, e) * dx)), op=MPI.SUM)
+    den = comm.allreduce(fem.assemble_scalar(fem.form(ufl.inner(exact, exact) * dx)), op=MPI.SUM)
+    return float(np.sqrt(num / den))
+
+
+def linear_elastic_seconds(problem: StaticProblem) -> float:
+    """One linear-elastic solve (set-up of the linear problem, assembly, factorisation or
+    iterations, solve) on the problem's mesh, space, supports, loads and linear solver."""
+    V = problem.V
+    du, v = ufl.TrialFunction(V), ufl.TestFunction(V)
+    e_du, e_v = forms.strain_tensor(du), forms.strain_tensor(v)
+    K, Gm = problem.K_ref, problem.G_ref
+    a = (K * ufl.tr(e_du) * ufl.tr(e_v) + 2 * Gm * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * ufl.dx
+    L = ufl.derivative(problem.work_ufl, problem.disp, v)
+    u = fem.Function(V)
+    problem.comm.Barrier()
+    t0 = time.perf_counter()
+    opts = solvers.linear_solver_options(problem.opts.linear_solver, problem.domain.gdim)
+    prefix = solvers.unique_prefix("bench_le")
+    lp = LinearProblem(a, L, bcs=problem.bcs, u=u, petsc_options_prefix=prefix, petsc_options=opts)
+    solvers.clear_options(prefix, opts)
+    lp.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+    if problem.opts.linear_solver == "iterative":
+        lp.A.setNearNullSpace(solvers.rigid_body_modes(V))
+    lp.solve()
+    problem.comm.Barrier()
+    return time.perf_counter() - t0
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    keys = list(rows[0])
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def markdown(rows: list[dict], keys: list[str], fmt: dict[str, str] | None = None) -> str:
+    fmt = fmt or {}
+    out = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    for r in rows:
+        out.append("| " + " | ".join(format(r[k], fmt.get(k, "")) if not isinstance(r[k], str)
+                                     else r[k] for k in keys) + " |")
+    return "\n".join(out)

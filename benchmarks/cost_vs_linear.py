@@ -1,0 +1,88 @@
+"""Cost of one GSH static solve relative to one linear-elastic solve on the same mesh.
+
+2D gravity column (P2, frictionless walls: uniaxial closed form), same linear solver for both.
+Levers, each varied alone from the default: the quadrature degree of the energy, the predictor
+of the first Newton iterate, and the Newton tolerance (how many steps). Reported per case:
+Newton and linear iterations, GSH solve seconds, one LE solve's seconds, their ratio, and the
+L2 error of the displacement against the closed form.
+
+    mpirun -n 1 python -m benchmarks.cost_vs_linear [--ny 208] [--solver direct]
+    mpirun -n 2 python -m benchmarks.cost_vs_linear --ny 208
+Writes results/benchmarks/cost_vs_linear_<ranks>.csv and prints a markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gsh_fem.dolfinx_env  # noqa: F401
+
+from mpi4py import MPI
+
+from benchmarks.common import (
+    RESULTS,
+    column_error,
+    column_problem,
+    linear_elastic_seconds,
+    markdown,
+    write_csv,
+)
+from gsh_fem.material import load_material
+
+CASES = {
+    "default": {},
+    "qdeg=3": {"quadrature_degree": 3},
+    "qdeg=4": {"quadrature_degree": 4},
+    "qdeg=6": {"quadrature_degree": 6},
+    "predictor=unscaled LE": {"predictor_scaling": False},
+    "rtol=1e-6": {"rtol": 1e-6},
+    "rtol=1e-12": {"rtol": 1e-12},
+    "no P1 start": {"degree_sequencing": False},
+    "no P1 start, rtol=1e-6": {"degree_sequencing": False, "rtol": 1e-6},
+    "lagged-PC cg": {"petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-10,
+                                        "snes_lag_preconditioner": -2}},
+    "lagged-PC cg-1e-4": {"petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-4,
+                                                  "snes_lag_preconditioner": -2}},
+}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--ny", type=int, default=208, help="cells along the height (nx = ny/4)")
+    p.add_argument("--solver", default="direct", choices=("direct", "iterative"))
+    p.add_argument("--cases", default=";".join(CASES), help="case names separated by ;")
+    args = p.parse_args()
+    comm = MPI.COMM_WORLD
+    mat = load_material()
+    # warm the JIT caches so that compile time is not counted
+    for name in args.cases.split(";"):
+        warm = column_problem(comm, mat, 2, 8, linear_solver=args.solver, **CASES[name])
+        warm.solve()
+        linear_elastic_seconds(warm)
+    rows = []
+    for name in args.cases.split(";"):
+        pb = column_problem(comm, mat, args.ny // 4, args.ny, linear_solver=args.solver, **CASES[name])
+        t_le = min(linear_elastic_seconds(pb) for _ in range(2))
+        comm.Barrier()
+        t0 = time.perf_counter()
+        res = pb.solve()
+        comm.Barrier()
+        t_gsh = time.perf_counter() - t0
+        rows.append({"case": name, "ranks": comm.size, "dofs": pb.num_dofs(), "solver": args.solver,
+                     "status": res.status, "newton": res.newton_iterations,
+                     "p1_newton": res.snes_summary()["p1_start_newton_iterations"],
+                     "linear": res.linear_iterations, "gsh_seconds": t_gsh, "le_seconds": t_le,
+                     "ratio": t_gsh / t_le, "assembly_seconds": res.timings["assembly"],
+                     "L2_error": column_error(pb, mat)})
+        if comm.rank == 0:
+            print(rows[-1], flush=True)
+    if comm.rank == 0:
+        write_csv(RESULTS / f"cost_vs_linear_{args.solver}_{comm.size}.csv", rows)
+        print(markdown(rows, ["case", "ranks", "dofs", "p1_newton", "newton", "linear", "gsh_seconds",
+                              "le_seconds", "ratio", "L2_error"],
+                       {"gsh_seconds": ".2f", "le_seconds": ".2f", "ratio": ".1f", "L2_error": ".2e"}))
+
+
+if __name__ == "__main__":
+    main()
