@@ -540,7 +540,8 @@ class StaticProblem:
                             "linear": lin, "converged": bool(conv), "residual": rel,
                             "reason": int(reason), "seconds": time.perf_counter() - t0})
         label = f"load factor {lam:.4g}" if kind == "load" else f"floor eps {eps:.1e}"
-        self._say(f"  {kind} step {len(self._steps):3d}: {label}  Newton its {its:2d}  "
+        n = sum(st["kind"] != "p1 start" for st in self._steps)
+        self._say(f"  {kind} step {n:3d}: {label}  Newton its {its:2d}  "
                   f"|F|/|f| = {rel:.2e}  {'ok' if conv else f'FAILED (reason {reason})'}")
         return conv
 
@@ -622,7 +623,8 @@ class StaticProblem:
             if self._steps[-1]["newton"] <= 4:
                 step = min(step * self.opts.growth, target)
         if status == "ok":
-            message = f"converged at load factor {lam:.4g} in {len(self._steps)} step(s)"
+            n = sum(st["kind"] != "p1 start" for st in self._steps)
+            message = f"converged at load factor {lam:.4g} in {n} step(s)"
         return self._result(status, message, lam_new if status != "ok" else lam, report, t_start)
 
     def _result(self, status, message, lam, report, t_start) -> StaticResult:

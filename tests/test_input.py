@@ -132,3 +132,12 @@ def test_scene_reports_bad_input(tmp_path, args, word):
     assert summary["status"] == "error" and word in summary["message"]
     assert "snes" not in summary
     assert not list((tmp_path / "column").glob(".partial-*"))
+
+
+def test_scene_passes_petsc_options(tmp_path):
+    """PETSc options on the scene's command line reach the solver."""
+    r = run_scene(["--h", "0.1", "-snes_monitor", "-ksp_type", "cg", "-pc_type", "gamg"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "SNES Function norm" in r.stdout
+    summary = json.loads((tmp_path / "column" / "summary.json").read_text())
+    assert summary["problem"]["solver"]["ksp"] == "cg" and summary["problem"]["solver"]["pc"] == "gamg"

@@ -110,6 +110,22 @@ def test_regularisation_converges(mat):
     assert errs[-1] < 1e-7
 
 
+def test_contact_strain_converges(mat):
+    """The smooth positive part of Delta (contact_strain delta) perturbs the solution by
+    O(delta^2) where grains are in contact: 100x per decade of delta."""
+    ref_pb, ref = gravity_column(mat, 0.0, contact_strain=0.0)
+    assert ref.ok
+    d0 = ref_pb.disp.x.array.copy()
+    errs = []
+    for delta in (1e-1, 1e-2, 1e-3, 1e-4):
+        pb, res = gravity_column(mat, 0.0, contact_strain=delta)
+        assert res.ok
+        errs.append(np.linalg.norm(pb.disp.x.array - d0) / np.linalg.norm(d0))
+    rates = np.log10(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(rates > 1.5), (errs, rates)
+    assert errs[-1] < 1e-7
+
+
 def test_gravity_column_weight_and_K0(mat):
     """Frictionless walls: base force = weight (conservation) and K = 0.4 away from the top."""
     pb, res = gravity_column(mat, 1e-8, n=20)
