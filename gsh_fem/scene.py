@@ -97,11 +97,8 @@ def run(name: str, main: Callable[[argparse.Namespace, dict, SceneOutput], tuple
         summary.update(status="error", message=f"{type(exc).__name__}: {exc}")
         if comm.rank == 0:
             traceback.print_exc()
-        out.comm = comm
-        # other ranks may be stuck in a collective: make sure everyone stops
-        timings = summary.setdefault("timings", {})
-        timings["total"] = time.perf_counter() - t0
-        _write_or_abort(out, summary, comm)
+        summary.setdefault("timings", {})["total"] = time.perf_counter() - t0
+        _write_or_abort(out, summary, comm)  # other ranks may wait in a collective: stop them
         return 1
     summary.setdefault("timings", {})["total"] = time.perf_counter() - t0
     out.write_summary(summary)

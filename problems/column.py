@@ -127,7 +127,8 @@ def main(args, petsc, out):
         ax[1].plot(s_h / s_v, H - z, "o-", ms=3, label="FEM")
         ax[1].axvline(results["K0_closed_form"], color="k", ls="--", label="K0 = 0.4")
         ax[1].invert_yaxis()
-        ax[1].set_xlim(0.3, 0.5) if args.walls == "frictionless" else None
+        if args.walls == "frictionless":
+            ax[1].set_xlim(0.3, 0.5)
         ax[1].set_xlabel("K = sigma_xx / sigma_zz")
         ax[1].legend()
         fig.suptitle(f"GSH column {d}D, walls {args.walls}, status {result.status}")
