@@ -181,12 +181,15 @@ def test_pulling_reports_tension(mat):
     assert res.diagnostics["tension_volume_fraction"] > 0.5
 
 
-@pytest.mark.parametrize("case", ["near_rho_cp", "just_above_rho_lp", "tiny_load", "stiff_B0"])
+@pytest.mark.parametrize("case", ["near_rho_cp", "1e-3_kg_below_rho_cp", "just_above_rho_lp", "tiny_load",
+                                  "stiff_B0"])
 def test_extreme_cases_keep_closed_form(mat, case):
     """Stiff and extreme parameters: the uniaxial closed form still holds to solver tolerance."""
     rho, q, m = 1500.0, 2e4, mat
     if case == "near_rho_cp":
         rho = mat.rho_cp * (1 - 1e-3)
+    elif case == "1e-3_kg_below_rho_cp":
+        rho = mat.rho_cp - 1e-3  # B is 7x larger than at rho = 1500
     elif case == "just_above_rho_lp":
         rho = mat.rho_lp * (1 + 1e-4)
     elif case == "tiny_load":
