@@ -46,20 +46,27 @@ def contact_compression(Delta: Any, delta: Any) -> Any:
     return (Delta + ufl.sqrt(Delta**2 + delta**2)) / 2
 
 
-def elastic_energy(u: Any, B: Any, mat: Material, delta: Any = 0.0) -> Any:
+def elastic_energy(u: Any, B: Any, mat: Material, delta: Any = 0.0, plastic: bool = False) -> Any:
     """w_Delta(u) of ``law.elastic_energy``: exactly zero in tension (Delta <= 0) for delta = 0,
-    else evaluated at the smooth positive part of Delta (see contact_compression)."""
+    else evaluated at the smooth positive part of Delta (see contact_compression). With
+    ``plastic``, beyond the static yield ray the energy is ``law.plastic_energy``."""
     Delta, us2, ut3, _ = invariants(u)
-    if isinstance(delta, (int, float)) and delta == 0:
-        Dp = ufl.max_value(Delta, 1e-300)  # keeps sqrt and 1/Delta finite in the unused branch
-        return ufl.conditional(ufl.gt(Delta, 0), law.elastic_energy(Dp, us2, ut3, B, mat, ufl), 0)
-    return law.elastic_energy(contact_compression(Delta, delta), us2, ut3, B, mat, ufl)
+    exact = isinstance(delta, (int, float)) and delta == 0
+    D = ufl.max_value(Delta, 1e-300) if exact else contact_compression(Delta, delta)
+    w = law.elastic_energy(D, us2, ut3, B, mat, ufl)
+    if plastic:
+        us = ufl.sqrt(us2 + 1e-300)
+        beyond = ufl.gt(us, mat.yield_ratio * D)
+        w = ufl.conditional(beyond, law.plastic_energy(D, us, B, mat), w)
+    if exact:  # grains apart: no energy (max_value above keeps the unused branch finite)
+        return ufl.conditional(ufl.gt(Delta, 0), w, 0)
+    return w
 
 
-def elastic_stress(u: Any, B: Any, mat: Material, delta: Any = 0.0) -> Any:
+def elastic_stress(u: Any, B: Any, mat: Material, delta: Any = 0.0, plastic: bool = False) -> Any:
     """pi = -dw/du (compression positive) [2b-2a], by differentiating the energy."""
     uv = ufl.variable(u)
-    return -ufl.diff(elastic_energy(uv, B, mat, delta), uv)
+    return -ufl.diff(elastic_energy(uv, B, mat, delta, plastic), uv)
 
 
 def linear_energy(u: Any, K: Any, G: Any) -> Any:

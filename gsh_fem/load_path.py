@@ -18,6 +18,7 @@ import numpy as np
 import ufl
 from dolfinx import fem
 from dolfinx.fem.petsc import LinearProblem
+from mpi4py import MPI
 from petsc4py import PETSc
 
 from gsh_fem import forms, solvers
@@ -47,6 +48,8 @@ class StaticOptions:
     max_steps: int = 64
     predictor: str = "homogeneous"
     predictor_scaling: bool = True
+    max_active_set: int = 30
+    yield_treatment: str = "none"
     degree_sequencing: bool = True
     linesearch: str = "cp"
     petsc_options: dict[str, Any] = field(default_factory=dict)
@@ -74,6 +77,7 @@ class StaticOptions:
              "'homogeneous' or 'previous'")
         need(self.linesearch in ("bt", "basic", "cp", "l2"), "linesearch",
              "one of bt, basic, cp, l2")
+        need(self.yield_treatment in ("none", "plastic"), "yield_treatment", "'none' or 'plastic'")
 
     @property
     def qdeg(self) -> int:
@@ -154,11 +158,11 @@ class LoadPath:
         """Degree sequencing: solve the same problem with P1 on the same mesh (about a quarter
         of the unknowns in 2D, fewer in 3D) and interpolate it as the first iterate."""
         if self._coarse is None:
-            density, gravity, supports, tractions, body_force = self._args
+            density, gravity, supports, tractions, body_force, constraints, walls = self._args
             o = replace(self.opts, degree=1, quadrature_degree=None, verbose=False,
                         degree_sequencing=False, max_steps=8)
             self._coarse = type(self)(self.domain, self.mat, density, gravity, supports,
-                                      tractions, o, body_force)
+                                      tractions, o, body_force, constraints, walls)
         t0 = time.perf_counter()
         res = self._coarse.solve(lam)
         self._timers["p1_start"] += time.perf_counter() - t0
@@ -178,12 +182,32 @@ class LoadPath:
             self.set_load(lam_new)
             if not (self.opts.degree_sequencing and self.opts.degree > 1 and self._p1_predictor(lam_new)):
                 self._elastic_predictor()
+            if self.friction is not None:
+                self.friction.start(self.disp.x.array)
             return
         scale = (lam_new / lam_old) ** (2.0 / 3.0) if self.opts.predictor == "homogeneous" else 1.0
         self.disp.x.array[:] = scale * d_old
         self.set_load(lam_new)
 
     def _newton(self, max_it: int | None = None) -> tuple[bool, int, int, float, int]:
+        """Newton; with Coulomb walls inside an active-set loop (states updated between solves)."""
+        if self.friction is None:
+            return self._newton_once(max_it)
+        its = lin = 0
+        for _ in range(self.opts.max_active_set):
+            conv, i, li, rel, reason = self._newton_once(max_it)
+            its, lin = its + i, lin + li
+            if not conv:
+                return conv, its, lin, rel, reason
+            F = self.system.full_residual(with_friction=False)
+            scale = max(self.force_scale(), 1e-300)
+            umax = self.comm.allreduce(float(np.max(np.abs(self.disp.x.array), initial=0.0)), op=MPI.MAX)
+            changes = self.friction.update(F, self.disp.x.array, self.opts.rtol * scale, 1e-9 * umax)
+            if changes == 0:
+                return conv, its, lin, rel, reason
+        return False, its, lin, rel, -100  # the active set did not settle
+
+    def _newton_once(self, max_it: int | None = None) -> tuple[bool, int, int, float, int]:
         snes = self.problem.solver
         fnorm_ext = self.force_scale()
         atol = self.opts.rtol * max(fnorm_ext, 1e-300)
@@ -192,10 +216,9 @@ class LoadPath:
         for bc in self.bcs:
             bc.set(self.disp.x.array)
         self.disp.x.scatter_forward()
-        try:
-            self.problem.solve()
-        except RuntimeError:
-            pass
+        self.problem.solve()
+        if self.system is not None:  # slave dofs of x are dummies: u = P x
+            self.system.set_state(self.problem.x)
         reason = snes.getConvergedReason()
         its, lin = snes.getIterationNumber(), snes.getLinearSolveIterations()
         fnorm = snes.getFunctionNorm()
@@ -224,7 +247,8 @@ class LoadPath:
         ctx = "" if converged else (
             f"; no GSH equilibrium: the homotopy from the stiffened problem stalled at floor "
             f"eps = {eps:.2e} (target {self.opts.stiffness_floor:.1e}), state shown is that one")
-        if report["max_Y"] > 1 + self.opts.yield_tolerance:
+        plastic = self.opts.yield_treatment == "plastic"
+        if report["max_Y"] > 1 + self.opts.yield_tolerance and not (plastic and converged):
             return "yield", (
                 f"static yield surface breached: max Y = {report['max_Y']:.4g} at "
                 f"{where(report['max_Y_at'])}, yielded volume fraction "
@@ -235,7 +259,12 @@ class LoadPath:
                 f"{report['tension_volume_fraction']:.3g}, min Delta = {report['min_Delta']:.3g} at "
                 f"{where(report['min_Delta_at'])}, at load factor {lam:.4g}{ctx}")
         if converged:
-            return "ok", f"converged at load factor {lam:.4g}"
+            extra = ""
+            if plastic and report["yielded_volume_fraction"] > 0:
+                extra = (f"; perfectly plastic (at the static yield surface) over volume fraction "
+                         f"{report['yielded_volume_fraction']:.3g}, max Y = {report['max_Y']:.3g} at "
+                         f"{where(report['max_Y_at'])}")
+            return "ok", f"converged at load factor {lam:.4g}{extra};"
         return "diverged", f"Newton diverged at load factor {lam:.4g} with no yield or tension found{ctx}"
 
     def _say(self, msg: str) -> None:
@@ -341,7 +370,7 @@ class LoadPath:
                 step = min(step * self.opts.growth, target)
         if status == "ok":
             n = sum(st["kind"] != "p1 start" for st in self._steps)
-            message = f"converged at load factor {lam:.4g} in {n} step(s)"
+            message = message.replace(";", f" in {n} step(s);", 1).rstrip(";")
         return self._result(status, message, lam_new if status != "ok" else lam, report, t_start)
 
     def _result(self, status, message, lam, report, t_start) -> StaticResult:

@@ -33,7 +33,10 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from gsh_fem import forms, solvers
+from gsh_fem.assembly import TransformedSystem, dirichlet_dofs
 from gsh_fem.boundary import Support, Traction, fixed, pressure, roller
+from gsh_fem.constraints import Periodic, Slip, build_mpc
+from gsh_fem.contact import CoulombWall, FrictionNodes
 from gsh_fem.domain import Domain
 from gsh_fem.errors import InputError
 from gsh_fem.load_path import STATUSES, LoadPath, StaticOptions, StaticResult
@@ -41,8 +44,8 @@ from gsh_fem.material import law
 from gsh_fem.material.parameters import Material
 from gsh_fem.pointfields import QuadratureProbe
 
-__all__ = ["STATUSES", "StaticOptions", "StaticProblem", "StaticResult", "Support", "Traction",
-           "fixed", "pressure", "roller"]
+__all__ = ["STATUSES", "CoulombWall", "Periodic", "Slip", "StaticOptions", "StaticProblem",
+           "StaticResult", "Support", "Traction", "fixed", "pressure", "roller"]
 
 Density = float | Callable[[np.ndarray], np.ndarray] | fem.Function
 
@@ -54,11 +57,12 @@ class StaticProblem(LoadPath):
                  gravity: Sequence[float] | None = None,
                  supports: Sequence[Support] = (), tractions: Sequence[Traction] = (),
                  options: StaticOptions | None = None,
-                 body_force: Callable[[Any], Any] | None = None):
+                 body_force: Callable[[Any], Any] | None = None,
+                 constraints: Sequence[Periodic | Slip] = (), walls: Sequence[CoulombWall] = ()):
         self.domain, self.mat = domain, material
         self.opts = options or StaticOptions()
         self.opts.validate()
-        self._args = (density, gravity, supports, tractions, body_force)  # for the P1 start
+        self._args = (density, gravity, supports, tractions, body_force, constraints, walls)  # P1 start
         self._coarse: StaticProblem | None = None
         msh = domain.mesh
         self.comm = msh.comm
@@ -110,7 +114,8 @@ class StaticProblem(LoadPath):
         self.strain = forms.strain_tensor(self.disp)
         dxq = ufl.dx(domain=msh, metadata={"quadrature_degree": self.opts.qdeg})
         ds = ufl.Measure("ds", domain=msh, subdomain_data=domain.facet_tags)
-        w = forms.elastic_energy(self.strain, B, material, delta) + \
+        self.plastic = self.opts.yield_treatment == "plastic"
+        w = forms.elastic_energy(self.strain, B, material, delta, self.plastic) + \
             self.floor * forms.linear_energy(self.strain, K_ref, G_ref)
         work = self.load * self.rho * ufl.dot(self.gravity, self.disp) * ufl.dx
         if body_force is not None:  # a UFL expression of x, e.g. a manufactured solution's
@@ -132,7 +137,7 @@ class StaticProblem(LoadPath):
         self._energy = fem.form(self.energy_ufl)
         self._work = fem.form(work)
         self._load_vector = fem.form(ufl.derivative(work, self.disp, v))
-        self._build_snes(F, J)
+        self._build_snes(F, J, constraints, walls)
         self.probe = QuadratureProbe(msh, self.strain, self.rho, self.opts.qdeg)
         self._timers = {"assembly": 0.0, "linear_elastic": 0.0, "p1_start": 0.0}
 
@@ -213,37 +218,55 @@ class StaticProblem(LoadPath):
         D = self._max_prescribed() / float(np.max(hi - lo))
         return self.B_ref * D**1.5, D
 
-    def _build_snes(self, F: Any, J: Any) -> None:
+    def _build_snes(self, F: Any, J: Any, constraints: Sequence, walls: Sequence) -> None:
+        symmetric = not walls  # friction rows make the Jacobian non-symmetric
         # line-search tolerances must be scale free: dot(F, dx) is an energy, tiny in SI for
         # strains ~1e-4, and PETSc's absolute default (1e-15) would stop Newton at its start
         opts = {"snes_type": "newtonls", "snes_linesearch_type": self.opts.linesearch,
                 "snes_linesearch_atol": 0.0, "snes_linesearch_ltol": 1e-12,
                 "snes_max_it": self.opts.max_newton, "snes_max_funcs": 100000,
-                **solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim)}
+                **solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim, symmetric)}
         opts.update(self.opts.petsc_options)
         self._prefix = solvers.unique_prefix("gsh_static")
         self.problem = NonlinearProblem(F, self.disp, bcs=self.bcs, petsc_options_prefix=self._prefix,
                                         petsc_options=opts)
         solvers.clear_options(self._prefix, opts)
         snes = self.problem.solver
-        self.problem.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        self.problem.A.setOption(PETSc.Mat.Option.SYMMETRIC, symmetric)
+        fixed = dirichlet_dofs(self.bcs)
+        self.mpc = build_mpc(self.V, self.domain, constraints, fixed)
+        self.friction = FrictionNodes(self.V, self.domain, walls, fixed) if walls else None
+        self.system = None
+        if self.mpc is not None or self.friction is not None:
+            self.system = TransformedSystem(self.problem.F, self.problem.J, self.disp, self.bcs,
+                                            self.problem.A, self.problem.b, self.mpc, self.friction)
+            matrix, res_fn, jac_fn = self.system.matrix(), self.system.residual, self.system.jacobian
+            matrix.setOption(PETSc.Mat.Option.SYMMETRIC, symmetric)
+        else:
+            fctx = {"u": self.disp, "residual": self.problem.F, "jacobian": self.problem.J, "bcs": self.bcs}
+            jctx = {"u": self.disp, "jacobian": self.problem.J, "preconditioner": None, "bcs": self.bcs}
+            matrix = self.problem.A
+
+            def res_fn(s, x, b):
+                assemble_residual(s, x, b, **fctx)
+
+            def jac_fn(s, x, A, P):
+                assemble_jacobian(s, x, A, P, **jctx)
         if self.opts.linear_solver == "iterative":
-            self.problem.A.setNearNullSpace(solvers.rigid_body_modes(self.V))
-        fctx = {"u": self.disp, "residual": self.problem.F, "jacobian": self.problem.J, "bcs": self.bcs}
-        jctx = {"u": self.disp, "jacobian": self.problem.J, "preconditioner": None, "bcs": self.bcs}
+            matrix.setNearNullSpace(solvers.rigid_body_modes(self.V))
 
         def residual(s, x, b):
             t0 = time.perf_counter()
-            assemble_residual(s, x, b, **fctx)
+            res_fn(s, x, b)
             self._timers["assembly"] += time.perf_counter() - t0
 
         def jacobian(s, x, A, P):
             t0 = time.perf_counter()
-            assemble_jacobian(s, x, A, P, **jctx)
+            jac_fn(s, x, A, P)
             self._timers["assembly"] += time.perf_counter() - t0
 
         snes.setFunction(residual, self.problem.b)
-        snes.setJacobian(jacobian, self.problem.A, None)
+        snes.setJacobian(jacobian, matrix, None)
 
     # --- energies ------------------------------------------------------------------------
 
@@ -272,8 +295,9 @@ class StaticProblem(LoadPath):
 
     def stress(self) -> Any:
         """UFL elastic stress pi (compression positive), including the floor's part."""
-        return forms.elastic_stress(self.strain, self.B, self.mat, self._delta_ufl) - self.floor * (
-            self.K_ref * ufl.tr(self.strain) * ufl.Identity(3) + 2 * self.G_ref * ufl.dev(self.strain))
+        e = self.strain
+        floor = self.K_ref * ufl.tr(e) * ufl.Identity(3) + 2 * self.G_ref * ufl.dev(e)
+        return forms.elastic_stress(e, self.B, self.mat, self._delta_ufl, self.plastic) - self.floor * floor
 
     def reaction(self, boundary: str | int) -> np.ndarray:
         """Force (N, or N/m in plane strain) the supports on ``boundary`` exert on the body, from

@@ -13,7 +13,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 from gsh_fem.domain import Domain
-from meshes.common import build, check_h, positive
+from meshes.common import box_of, build, check_h, positive, refine_near
 
 BOUNDARIES = ("base", "walls_x", "walls_y", "top")
 
@@ -38,11 +38,11 @@ def column(comm: MPI.Comm, width: float, height: float, h: float, dim: int = 2,
         groups: dict[str, list[int]] = {"base": [], "walls_x": [], "walls_y": [], "top": []}
         for d, tag in model.getEntities(tdim - 1):
             c = occ.getCenterOfMass(d, tag)
-            if abs(c[up]) < 1e-9 * height:
+            if abs(c[up]) < 1e-5 * height:
                 groups["base"].append(tag)
-            elif abs(c[up] - height) < 1e-9 * height:
+            elif abs(c[up] - height) < 1e-5 * height:
                 groups["top"].append(tag)
-            elif abs(c[0]) < 1e-9 * width or abs(c[0] - width) < 1e-9 * width:
+            elif abs(c[0]) < 1e-5 * width or abs(c[0] - width) < 1e-5 * width:
                 groups["walls_x"].append(tag)
             else:
                 groups["walls_y"].append(tag)
@@ -50,33 +50,10 @@ def column(comm: MPI.Comm, width: float, height: float, h: float, dim: int = 2,
             if tags:
                 model.addPhysicalGroup(tdim - 1, tags, name=name)
         model.addPhysicalGroup(tdim, [t for _, t in model.getEntities(tdim)], name="grains")
-        _size_field(model, dim, width, height, h, corner_refinement)
+        corners = [(0, t) for _, t in model.getEntities(0) if abs(box_of(occ, 0, t)[0][up]) < 1e-5 * height]
+        refine_near(model, corners, h, corner_refinement, 0.5 * width)
         model.mesh.generate(dim)
 
     dom = build(comm, "column", dim, make, msh_file)
     dom.info.update({"width": width, "height": height, "h": h, "dim": dim})
     return dom
-
-
-def _size_field(model, dim: int, width: float, height: float, h: float, ratio: float) -> None:
-    """Uniform size h, or h*ratio near the base corners, growing back to h over ~width/2."""
-    import gmsh
-
-    gmsh.option.setNumber("Mesh.MeshSizeMax", h)
-    gmsh.option.setNumber("Mesh.MeshSizeMin", min(h, h * ratio))
-    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
-    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
-    if ratio >= 1.0:
-        return
-    corners = [t for d, t in model.getEntities(0)
-               if abs(model.occ.getBoundingBox(0, t)[dim - 1]) < 1e-9 * height]
-    dist = model.mesh.field.add("Distance")
-    model.mesh.field.setNumbers(dist, "PointsList", corners)
-    thr = model.mesh.field.add("Threshold")
-    model.mesh.field.setNumber(thr, "InField", dist)
-    model.mesh.field.setNumber(thr, "SizeMin", h * ratio)
-    model.mesh.field.setNumber(thr, "SizeMax", h)
-    model.mesh.field.setNumber(thr, "DistMin", 0.0)
-    model.mesh.field.setNumber(thr, "DistMax", 0.5 * width)
-    model.mesh.field.setAsBackgroundMesh(thr)

@@ -58,3 +58,44 @@ def build(comm: MPI.Comm, name: str, gdim: int, make: Callable, msh_file: str | 
                 gmsh.write(str(msh_file))
         dom = from_gmsh_model(model, comm, gdim, name)
     return dom
+
+
+def box_of(occ, dim: int, tag: int) -> tuple[list[float], list[float]]:
+    """(centre, extent) of an entity's bounding box (gmsh pads boxes by ~1e-7)."""
+    b = occ.getBoundingBox(dim, tag)
+    return [(b[i] + b[i + 3]) / 2 for i in range(3)], [b[i + 3] - b[i] for i in range(3)]
+
+
+def refine_near(model, entities: list[tuple[int, int]], h: float, ratio: float, distance: float,
+                extra: list[tuple[list[tuple[int, int]], float, float]] | None = None) -> None:
+    """Mesh size h, shrinking to h*ratio at the given entities (points, curves or surfaces) and
+    growing back to h over ``distance``. ``extra`` adds more (entities, ratio, distance) zones;
+    the smallest size wins."""
+    import gmsh
+
+    zones = [(entities, ratio, distance)] + list(extra or [])
+    gmsh.option.setNumber("Mesh.MeshSizeMax", h)
+    gmsh.option.setNumber("Mesh.MeshSizeMin", min([h] + [h * r for _, r, _ in zones]))
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+    fields = []
+    for ents, r, dist in zones:
+        if r >= 1.0 or not ents:
+            continue
+        f = model.mesh.field.add("Distance")
+        for dim, key in ((0, "PointsList"), (1, "CurvesList"), (2, "SurfacesList")):
+            tags = [t for d, t in ents if d == dim]
+            if tags:
+                model.mesh.field.setNumbers(f, key, tags)
+        thr = model.mesh.field.add("Threshold")
+        model.mesh.field.setNumber(thr, "InField", f)
+        model.mesh.field.setNumber(thr, "SizeMin", h * r)
+        model.mesh.field.setNumber(thr, "SizeMax", h)
+        model.mesh.field.setNumber(thr, "DistMin", 0.0)
+        model.mesh.field.setNumber(thr, "DistMax", dist)
+        fields.append(thr)
+    if fields:
+        fmin = model.mesh.field.add("Min")
+        model.mesh.field.setNumbers(fmin, "FieldsList", fields)
+        model.mesh.field.setAsBackgroundMesh(fmin)

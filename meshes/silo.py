@@ -1,0 +1,73 @@
+"""Silo: a granular column of width (2D slab) or diameter (3D cylinder) D and height H.
+
+Physical groups: ``base`` (z = 0), ``wall`` (the sides; in 2D both vertical lines), ``top``
+(free surface), cells ``grains``. The vertical axis is y in 2D, z in 3D; the axis of the silo is
+x = D/2 (2D) or x = y = 0 (3D). The mesh is refined by ``corner_refinement`` (ratio of local to
+global size) toward the bottom corners, where the wall friction meets the rigid base.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from mpi4py import MPI
+
+from gsh_fem.domain import Domain
+from meshes.common import box_of, build, check_h, positive, refine_near
+
+BOUNDARIES = ("base", "wall", "top")
+
+
+def silo(comm: MPI.Comm, diameter: float, height: float, h: float, dim: int = 2,
+         corner_refinement: float = 0.4, msh_file: str | Path | None = None) -> Domain:
+    positive(diameter=diameter, height=height, corner_refinement=corner_refinement)
+    check_h(h, diameter, height)
+    if dim not in (2, 3):
+        raise ValueError(f"dim must be 2 or 3, got {dim}")
+
+    def make(model) -> None:
+        occ = model.occ
+        if dim == 2:
+            occ.addRectangle(0, 0, 0, diameter, height)
+        else:
+            occ.addCylinder(0, 0, 0, 0, 0, height, diameter / 2)
+        occ.synchronize()
+        up = dim - 1
+        groups: dict[str, list[int]] = {"base": [], "wall": [], "top": []}
+        tol = 1e-5 * height
+        for d, tag in model.getEntities(dim - 1):
+            c, ext = box_of(occ, d, tag)
+            flat = ext[up] < tol
+            if flat and abs(c[up]) < tol:
+                groups["base"].append(tag)
+            elif flat:
+                groups["top"].append(tag)
+            else:
+                groups["wall"].append(tag)
+        for name, tags in groups.items():
+            model.addPhysicalGroup(dim - 1, tags, name=name)
+        model.addPhysicalGroup(dim, [t for _, t in model.getEntities(dim)], name="grains")
+        # the bottom rim: the two corner points (2D) or the base circle (3D)
+        rim = [(d, t) for d, t in model.getEntities(dim - 2)
+               if abs(box_of(occ, d, t)[0][up]) < tol and box_of(occ, d, t)[1][up] < tol]
+        refine_near(model, rim, h, corner_refinement, 0.5 * diameter)
+        model.mesh.generate(dim)
+
+    dom = build(comm, "silo", dim, make, msh_file)
+    dom.info.update({"diameter": diameter, "height": height, "h": h, "dim": dim,
+                     "corner_refinement": corner_refinement})
+    return dom
+
+
+def wall_normal(dim: int, diameter: float):
+    """Outward unit normal of the wall at points x (columns)."""
+    if dim == 2:
+        return lambda x: np.vstack([np.sign(x[0] - diameter / 2), np.zeros(x.shape[1])])
+
+    def normal(x):
+        r = np.sqrt(x[0] ** 2 + x[1] ** 2)
+        r = np.where(r > 0, r, 1.0)
+        return np.vstack([x[0] / r, x[1] / r, np.zeros(x.shape[1])])
+
+    return normal
