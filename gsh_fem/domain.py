@@ -76,6 +76,13 @@ class Domain:
         self.comm.Allreduce(MPI.IN_PLACE, hi, op=MPI.MAX)
         return lo, hi
 
+    def volume(self) -> float:
+        """Volume (area in 2D) of the mesh."""
+        import ufl
+        from dolfinx import fem
+
+        return self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ufl.dx(domain=self.mesh))))
+
     def describe(self) -> dict:
         """Mesh facts for summary.json."""
         hmin, hmax = self.cell_size()

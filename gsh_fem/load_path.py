@@ -49,7 +49,7 @@ class StaticOptions:
     predictor: str = "homogeneous"
     predictor_scaling: bool = True
     max_active_set: int = 30
-    yield_treatment: str = "none"
+    yield_treatment: str = "none"  # "plastic": yielded regions perfectly plastic, loose grains accepted
     degree_sequencing: bool = True
     linesearch: str = "cp"
     petsc_options: dict[str, Any] = field(default_factory=dict)
@@ -253,7 +253,7 @@ class LoadPath:
                 f"static yield surface breached: max Y = {report['max_Y']:.4g} at "
                 f"{where(report['max_Y_at'])}, yielded volume fraction "
                 f"{report['yielded_volume_fraction']:.3g}, at load factor {lam:.4g}{ctx}")
-        if report["tension_volume_fraction"] > 0:
+        if report["tension_volume_fraction"] > 0 and not (plastic and converged):
             return "tension", (
                 f"grains in tension (Delta < -{report['tension_strain']:.2g}) over volume fraction "
                 f"{report['tension_volume_fraction']:.3g}, min Delta = {report['min_Delta']:.3g} at "
@@ -264,6 +264,10 @@ class LoadPath:
                 extra = (f"; perfectly plastic (at the static yield surface) over volume fraction "
                          f"{report['yielded_volume_fraction']:.3g}, max Y = {report['max_Y']:.3g} at "
                          f"{where(report['max_Y_at'])}")
+            if plastic and report["tension_volume_fraction"] > 0:
+                extra += (f"; grains out of contact (Delta < 0, no stiffness but the contact-strain "
+                          f"remnant) over volume fraction {report['tension_volume_fraction']:.3g} at "
+                          f"{where(report['min_Delta_at'])}")
             return "ok", f"converged at load factor {lam:.4g}{extra};"
         return "diverged", f"Newton diverged at load factor {lam:.4g} with no yield or tension found{ctx}"
 

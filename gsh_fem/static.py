@@ -300,25 +300,35 @@ class StaticProblem(LoadPath):
         return forms.elastic_stress(e, self.B, self.mat, self._delta_ufl, self.plastic) - self.floor * floor
 
     def reaction(self, boundary: str | int) -> np.ndarray:
-        """Force (N, or N/m in plane strain) the supports on ``boundary`` exert on the body, from
-        the residual at their constrained dofs: exactly consistent with the discrete equilibrium,
-        so a column's base reaction equals its weight to solver tolerance."""
+        """Force (N, or N/m in plane strain) the boundary exerts on the body, from the residual
+        at the dofs it holds: exactly consistent with the discrete equilibrium, so a column's
+        base reaction equals its weight to solver tolerance. Held dofs are those of its supports
+        and, on slip or Coulomb walls, every dof of its nodes not held by another support (the
+        normal reaction and the friction force)."""
         b = fem.petsc.assemble_vector(self.problem.F)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         arr = b.getArray(readonly=True)
         fdim = self.domain.mesh.topology.dim - 1
+        tag = self.domain.tag(boundary)
         facets = self.domain.facets(boundary)
         gdim, bs = self.domain.gdim, self.V.dofmap.index_map_bs
         n_owned = self.V.dofmap.index_map.size_local * bs
-        constrained = set()
-        for s in self.supports:
-            if self.domain.tag(s.boundary) == self.domain.tag(boundary):
-                constrained.update(s.components if s.components is not None else range(gdim))
+        held: set[int] = set()
+        for sup in self.supports:
+            if self.domain.tag(sup.boundary) == tag:
+                for c in (sup.components if sup.components is not None else range(gdim)):
+                    d = fem.locate_dofs_topological(self.V.sub(c), fdim, facets)
+                    held.update(d[d < n_owned].tolist())
+        _, _, _, _, _, constraints, walls = self._args
+        if any(self.domain.tag(c.boundary) == tag for c in list(constraints) + list(walls)
+               if hasattr(c, "boundary")):
+            nodes = fem.locate_dofs_topological(self.V, fdim, facets)
+            other = set(dirichlet_dofs(self.bcs).tolist()) - held
+            held.update(k for node in nodes for k in range(node * bs, node * bs + bs)
+                        if k < n_owned and k not in other)
         out = np.zeros(gdim)
-        for c in sorted(constrained):
-            dofs = fem.locate_dofs_topological(self.V.sub(c), fdim, facets)
-            dofs = dofs[dofs < n_owned]
-            out[c] = arr[dofs].sum()
+        for k in held:
+            out[k % bs] += arr[k]
         b.destroy()
         self.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)
         return out
