@@ -377,6 +377,23 @@ class LoadPath:
             message = message.replace(";", f" in {n} step(s);", 1).rstrip(";")
         return self._result(status, message, lam_new if status != "ok" else lam, report, t_start)
 
+    def resolve(self) -> StaticResult:
+        """Solve again at the current load from the current state, after the problem changed
+        (a new construction stage, a new angle): Newton, and the floor homotopy if it fails."""
+        t_start = time.perf_counter()
+        self._timers = {"assembly": 0.0, "linear_elastic": 0.0, "p1_start": 0.0}
+        self._steps = []
+        lam = float(self.load.value)
+        self.floor.value = self.opts.stiffness_floor
+        if self.friction is not None:
+            self.friction.start(self.disp.x.array)
+        conv, eps = self._attempt("load", lam), self.opts.stiffness_floor
+        if not conv:
+            conv, eps = self._floor_homotopy(lam)
+        report = self.diagnose()
+        status, message = self._classify(report, lam, conv, eps)
+        return self._result(status, message.rstrip(";"), lam, report, t_start)
+
     def _result(self, status, message, lam, report, t_start) -> StaticResult:
         total = time.perf_counter() - t_start
         steps = self._steps

@@ -58,7 +58,8 @@ class StaticProblem(LoadPath):
                  supports: Sequence[Support] = (), tractions: Sequence[Traction] = (),
                  options: StaticOptions | None = None,
                  body_force: Callable[[Any], Any] | None = None,
-                 constraints: Sequence[Periodic | Slip] = (), walls: Sequence[CoulombWall] = ()):
+                 constraints: Sequence[Periodic | Slip] = (), walls: Sequence[CoulombWall] = (),
+                 staged: bool = False):
         self.domain, self.mat = domain, material
         self.opts = options or StaticOptions()
         self.opts.validate()
@@ -112,12 +113,20 @@ class StaticProblem(LoadPath):
         self._delta_ufl = delta
 
         self.strain = forms.strain_tensor(self.disp)
+        active = 1.0
+        if staged:  # construction in stages: cells join stress-free on the deformed body
+            self.active = fem.Function(fem.functionspace(msh, ("DG", 0)), name="active")
+            self.active.x.array[:] = 1.0
+            k0 = max(self.opts.degree - 1, 0)
+            self.eps0 = fem.Function(fem.functionspace(msh, ("DG", k0, (3, 3))), name="strain_at_birth")
+            self.strain = self.strain - self.eps0  # elastic strain of each cell since it joined
+            active = self.active
         dxq = ufl.dx(domain=msh, metadata={"quadrature_degree": self.opts.qdeg})
         ds = ufl.Measure("ds", domain=msh, subdomain_data=domain.facet_tags)
         self.plastic = self.opts.yield_treatment == "plastic"
-        w = forms.elastic_energy(self.strain, B, material, delta, self.plastic) + \
+        w = active * forms.elastic_energy(self.strain, B, material, delta, self.plastic) + \
             self.floor * forms.linear_energy(self.strain, K_ref, G_ref)
-        work = self.load * self.rho * ufl.dot(self.gravity, self.disp) * ufl.dx
+        work = self.load * active * self.rho * ufl.dot(self.gravity, self.disp) * ufl.dx
         if body_force is not None:  # a UFL expression of x, e.g. a manufactured solution's
             dxf = ufl.dx(domain=msh, metadata={"quadrature_degree": 2 * self.opts.degree + 2})
             work += self.load * ufl.dot(body_force(ufl.SpatialCoordinate(msh)), self.disp) * dxf
@@ -299,6 +308,31 @@ class StaticProblem(LoadPath):
         floor = self.K_ref * ufl.tr(e) * ufl.Identity(3) + 2 * self.G_ref * ufl.dev(e)
         return forms.elastic_stress(e, self.B, self.mat, self._delta_ufl, self.plastic) - self.floor * floor
 
+    def activate(self, cells: np.ndarray) -> None:
+        """Staged construction: the given local cells (owned and ghost) join the body now,
+        stress-free in the current deformed state (their strain so far is frozen as eps0)."""
+        new = cells[self.active.x.array[cells] == 0]
+        e = forms.strain_tensor(self.disp)
+        self.eps0.interpolate(fem.Expression(e, self.eps0.function_space.element.interpolation_points),
+                              cells0=new.astype(np.int32))
+        self.eps0.x.scatter_forward()
+        self.active.x.array[new] = 1.0
+        self.active.x.scatter_forward()
+        n_owned = self.domain.mesh.topology.index_map(self.domain.mesh.topology.dim).size_local
+        self.probe.cells = np.nonzero(self.active.x.array[:n_owned] > 0)[0].astype(np.int32)
+        self._cells_changed()
+
+    def deactivate_all_but(self, cells: np.ndarray) -> None:
+        """Start of a staged construction: only these local cells are part of the body."""
+        self.active.x.array[:] = 0.0
+        self.eps0.x.array[:] = 0.0
+        self.activate(cells)
+
+    def _cells_changed(self) -> None:
+        if self._coarse is not None:  # the P1 start knows nothing of stages
+            self._coarse = None
+        self.opts.degree_sequencing = False
+
     def reaction(self, boundary: str | int) -> np.ndarray:
         """Force (N, or N/m in plane strain) the boundary exerts on the body, from the residual
         at the dofs it holds: exactly consistent with the discrete equilibrium, so a column's
@@ -354,8 +388,7 @@ class StaticProblem(LoadPath):
         Q = fem.functionspace(msh, ("DG", 0))
         for name, vals in (("Y", self._cell_Y), ("Delta_min", self._cell_Delta)):
             f = fem.Function(Q, name=name)
-            n = len(vals)
-            f.x.array[:n] = vals
+            f.x.array[self.probe.cells] = vals
             f.x.scatter_forward()
             out[name] = f
         return out

@@ -1,0 +1,70 @@
+"""Sand pile: half of a 2D wedge (plane strain) or a quarter of a 3D cone, slope angle theta.
+
+The apex is on the axis x = 0 (2D) or x = y = 0 (3D); symmetry planes carry the groups
+``axis`` (x = 0) and, in 3D, ``axis_y`` (y = 0). Other groups: ``base`` (z = 0), ``surface``
+(the free slope), cells ``grains``. Refined toward the apex and the toe by the ratio
+``refinement``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from mpi4py import MPI
+
+from gsh_fem.domain import Domain
+from gsh_fem.errors import InputError
+from meshes.common import box_of, build, check_h, positive, refine_near
+
+BOUNDARIES = ("base", "axis", "axis_y", "surface")
+
+
+def pile(comm: MPI.Comm, radius: float, slope_deg: float, h: float, dim: int = 2,
+         refinement: float = 0.3, msh_file: str | Path | None = None) -> Domain:
+    positive(radius=radius, slope_deg=slope_deg, refinement=refinement)
+    if not 5.0 <= slope_deg <= 60.0:
+        raise InputError(f"pile slope_deg = {slope_deg!r} must be in [5, 60] degrees")
+    height = radius * math.tan(math.radians(slope_deg))
+    check_h(h, radius, height)
+
+    def make(model) -> None:
+        occ = model.occ
+        if dim == 2:
+            p = [occ.addPoint(0, 0, 0), occ.addPoint(radius, 0, 0), occ.addPoint(0, height, 0)]
+            lines = [occ.addLine(p[0], p[1]), occ.addLine(p[1], p[2]), occ.addLine(p[2], p[0])]
+            occ.addPlaneSurface([occ.addCurveLoop(lines)])
+        else:
+            cone = occ.addCone(0, 0, 0, 0, 0, height, radius, 0)
+            quarter = occ.addBox(0, 0, 0, 2 * radius, 2 * radius, 2 * height)
+            occ.intersect([(3, cone)], [(3, quarter)])
+        occ.synchronize()
+        up, tol = dim - 1, 1e-6 * radius
+        groups: dict[str, list[int]] = {k: [] for k in BOUNDARIES}
+        for d, tag in model.getEntities(dim - 1):
+            c, ext = box_of(occ, d, tag)
+            if ext[up] < tol and abs(c[up]) < tol:
+                groups["base"].append(tag)
+            elif ext[0] < tol and abs(c[0]) < tol:
+                groups["axis"].append(tag)
+            elif dim == 3 and ext[1] < tol and abs(c[1]) < tol:
+                groups["axis_y"].append(tag)
+            else:
+                groups["surface"].append(tag)
+        for name, tags in groups.items():
+            if tags:
+                model.addPhysicalGroup(dim - 1, tags, name=name)
+        model.addPhysicalGroup(dim, [t for _, t in model.getEntities(dim)], name="grains")
+        apex = [(0, t) for _, t in model.getEntities(0) if abs(box_of(occ, 0, t)[0][up] - height) < tol]
+        toe = [(d, t) for d, t in model.getEntities(dim - 2)
+               if abs(box_of(occ, d, t)[0][up]) < tol and box_of(occ, d, t)[1][up] < tol
+               and max(box_of(occ, d, t)[0][:up]) > 0.5 * radius
+               or (d == 0 and dim == 3 and abs(box_of(occ, d, t)[0][up]) < tol
+                   and math.hypot(*box_of(occ, d, t)[0][:2]) > 0.99 * radius)]
+        refine_near(model, apex, h, refinement, 0.3 * radius,
+                    extra=[(toe, refinement, 0.3 * radius)])
+        model.mesh.generate(dim)
+
+    dom = build(comm, "pile", dim, make, msh_file)
+    dom.info.update({"radius": radius, "slope_deg": slope_deg, "height": height, "h": h, "dim": dim})
+    return dom

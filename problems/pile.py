@@ -1,0 +1,157 @@
+"""Sand pile on a rigid base: base pressure profile and the stress dip under the apex.
+
+Half a 2D wedge (plane strain) or a quarter cone (3D) of slope theta, with symmetry planes.
+Base ``rough`` (no slip) or ``frictionless``. Construction (``--construction``): ``one-go``
+(gravity on the finished pile), ``horizontal`` (horizontal layers rained on, each added
+stress-free on the deformed pile, then loaded) or ``surface`` (surface-parallel shells, as
+when pouring from a point source: the pile grows by avalanches on its slopes). Results: the
+base pressure against radius, ``dip_ratio`` = pressure under the apex / maximum, the radius of
+the maximum, and the yield ratio Y in the pile (slopes steeper than the GSH stability angle are
+beyond the static yield surface near the surface; the plastic treatment holds them there).
+
+    mpirun -n 2 python problems/pile.py [--slope 25] [--base rough] [--construction surface]
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import gsh_fem.dolfinx_env  # noqa: F401
+import numpy as np
+from mpi4py import MPI
+
+from gsh_fem import scene
+from gsh_fem.domain import read_msh
+from gsh_fem.probe import Probe
+from gsh_fem.static import StaticProblem, fixed, roller
+from meshes.pile import pile
+
+G = 9.81
+
+
+def cli():
+    p = scene.parser(__doc__.split("\n")[0])
+    p.add_argument("--dim", type=int, default=2, choices=(2, 3))
+    p.add_argument("--radius", type=float, default=1.0, help="base radius R, m")
+    p.add_argument("--slope", type=float, default=25.0, help="slope angle theta, degrees")
+    p.add_argument("--h", type=float, default=None, help="mesh size, m (default R/30 in 2D, R/8 in 3D)")
+    p.add_argument("--density", type=float, default=1500.0, help="kg/m^3")
+    p.add_argument("--base", default="rough", choices=("rough", "frictionless"))
+    p.add_argument("--construction", default="one-go", choices=("one-go", "horizontal", "surface"))
+    p.add_argument("--layers", type=int, default=8, help="layers of a staged construction")
+    p.add_argument("--yield-treatment", default="plastic", choices=("plastic", "none"))
+    return p
+
+
+def layer_of(x: np.ndarray, dim: int, R: float, theta: float, n: int, kind: str) -> np.ndarray:
+    """Construction layer (0 first) of points x (columns)."""
+    H = R * math.tan(theta)
+    z = x[dim - 1]
+    r = x[0] if dim == 2 else np.hypot(x[0], x[1])
+    if kind == "horizontal":
+        k = np.floor(z / H * n)
+    else:  # distance to the final slope; the core (farthest from it) comes first
+        dist = (H - z - r * math.tan(theta)) * math.cos(theta)
+        k = n - 1 - np.floor(dist / (H * math.cos(theta)) * n)
+    return np.clip(k, 0, n - 1).astype(int)
+
+
+def main(args, petsc, out):
+    comm = MPI.COMM_WORLD
+    mat = scene.material_from_args(args)
+    opts = scene.options_from_args(args, petsc)
+    opts.yield_treatment = args.yield_treatment
+    d, R, theta = args.dim, args.radius, math.radians(args.slope)
+    h = args.h or (R / 30 if d == 2 else R / 8)
+    if args.msh:
+        domain = read_msh(args.msh, comm, d, ("base", "axis", "surface"))
+    else:
+        domain = pile(comm, R, args.slope, h, d)
+    up = d - 1
+    supports = [fixed("base")] if args.base == "rough" else [roller("base", up)]
+    supports.append(roller("axis", 0))
+    if d == 3:
+        supports.append(roller("axis_y", 1))
+    gravity = [0.0] * d
+    gravity[up] = -G
+    staged = args.construction != "one-go"
+    problem = StaticProblem(domain, mat, args.density, gravity=gravity, supports=supports,
+                            options=opts, staged=staged)
+    if comm.rank == 0 and not args.quiet:
+        print(f"pile {d}D R={R} slope {args.slope} deg: {domain.num_cells()} cells, "
+              f"{problem.num_dofs()} dofs, base {args.base}, {args.construction}", flush=True)
+    stages = []
+    if not staged:
+        result = problem.solve()
+    else:
+        msh = domain.mesh
+        tdim = msh.topology.dim
+        n_cells = msh.topology.index_map(tdim).size_local + msh.topology.index_map(tdim).num_ghosts
+        mid = msh.geometry.x[:, :d][msh.geometry.dofmaps[0][:n_cells]].mean(axis=1).T  # midpoints
+        layer = layer_of(mid, d, R, theta, args.layers, args.construction)
+        problem.deactivate_all_but(np.nonzero(layer == 0)[0])
+        result = problem.solve()
+        stages.append(result.status)
+        for k in range(1, args.layers):
+            if result.status != "ok":
+                break
+            problem.activate(np.nonzero(layer == k)[0])
+            if comm.rank == 0 and not args.quiet:
+                print(f"  layer {k + 1}/{args.layers} added", flush=True)
+            result = problem.resolve()
+            stages.append(result.status)
+
+    fields = problem.fields()
+    out.write_fields("pile", [fields[k] for k in ("displacement", "stress", "P", "pi_s", "Delta", "Y")])
+    out.field_png("P.png", fields["P"], "P (Pa)")
+    out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
+
+    # base pressure: sigma_zz just above the base along a radius
+    H = R * math.tan(theta)
+    r = np.linspace(0.0, R, 121)[:-1] + R / 240
+    pts = np.zeros((len(r), 3))
+    pts[:, 0] = r
+    pts[:, up] = 1e-6 * H
+    s = Probe(domain.mesh, pts)(fields["stress"]).reshape(-1, 3, 3)
+    p_base = s[:, up, up]
+    i_max = int(np.nanargmax(p_base))
+    weight_exact = args.density * G * (R * H / 2 if d == 2 else math.pi * R**2 * H / 12)
+    weight = args.density * G * domain.volume()
+    base = problem.reaction("base")[up]
+    integral = float(np.trapezoid(p_base, r) if d == 2 else np.trapezoid(p_base * r * math.pi / 2, r))
+    results = {
+        "base": args.base, "construction": args.construction, "layers": args.layers if staged else 1,
+        "slope_deg": args.slope, "height": H, "weight": weight, "weight_exact_shape": weight_exact,
+        "base_force": float(base), "base_pressure_integral": integral,
+        "dip_ratio": float(p_base[0] / p_base[i_max]), "r_max_over_R": float(r[i_max] / R),
+        "p_apex_over_rho_g_H": float(p_base[0] / (args.density * G * H)),
+        "stability_angle_deg_infinite_layer": math.degrees(math.atan(
+            math.sqrt(4 * mat.xi - 4 / 3) / (2 * mat.xi + 4 / 3))),
+        "stage_status": stages, "yield": result.diagnostics,
+        "profile": {"r": r, "p_base": p_base}}
+
+    def draw(path):
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(6.5, 4.5))
+        ax.plot(r / R, p_base / (args.density * G * H), "o-", ms=2)
+        ax.set_xlabel("r / R")
+        ax.set_ylabel("base pressure / (rho g H)")
+        ax.set_title(f"GSH pile {d}D, slope {args.slope} deg, base {args.base}, {args.construction}: "
+                     f"dip ratio {results['dip_ratio']:.3f}", fontsize=9)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+    out.png("base_pressure.png", draw)
+    summary = {"message": result.message, "parameters": mat.as_dict(),
+               "mesh": {**domain.describe(), "dofs": problem.num_dofs()}, "problem": problem.describe(),
+               "snes": result.snes_summary(), "timings": {"mesh": domain.build_seconds, **result.timings},
+               "results": results}
+    return result.status, summary
+
+
+if __name__ == "__main__":
+    sys.exit(scene.run("pile", main, cli()))
