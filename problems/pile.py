@@ -18,6 +18,7 @@ import math
 import sys
 
 import gsh_fem.dolfinx_env  # noqa: F401
+
 import numpy as np
 from mpi4py import MPI
 
