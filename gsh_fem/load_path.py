@@ -146,13 +146,58 @@ class LoadPath:
         lp.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         if self.opts.linear_solver == "iterative":
             lp.A.setNearNullSpace(solvers.rigid_body_modes(self.V))
-        lp.solve()
+        if self.mpc is None:
+            lp.solve()
+        else:
+            self._constrained_linear_solve(lp)
         self.disp.x.scatter_forward()
         self._timers["linear_elastic"] += time.perf_counter() - t0
         if self.opts.predictor_scaling and self._max_prescribed() == 0.0:
             W, L_ = self.elastic_energy(), self.external_work()
             if W > 0 and L_ > 0:
                 self.disp.x.array[:] *= (L_ / (2.5 * W)) ** (2.0 / 3.0)
+
+    def _constrained_linear_solve(self, lp: LinearProblem) -> None:
+        """The predictor with the multi-point constraints: P^T K P z = P^T (f - K x0), x = x0 + P z
+        (x0 carries the Dirichlet values; their rows are held at zero correction)."""
+        from dolfinx.fem.petsc import assemble_matrix, assemble_vector, assign
+
+        from gsh_fem.assembly import dirichlet_dofs
+
+        A = assemble_matrix(lp.a, bcs=[])
+        A.assemble()
+        b = assemble_vector(lp.L)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        x0 = b.duplicate()
+        x0.zeroEntries()
+        arr = x0.getArray()
+        for bc in self.bcs:
+            bc.set(arr)
+        r = b.duplicate()
+        A.mult(x0, r)
+        b.axpy(-1.0, r)  # f - K x0
+        Ar = A.PtAP(self.mpc.P)
+        for s_ in self.mpc.slaves:
+            Ar.setValue(int(s_), int(s_), 1.0, addv=PETSc.InsertMode.ADD_VALUES)
+        Ar.assemble()
+        rows = (A.getOwnershipRange()[0] + dirichlet_dofs(self.bcs)).astype(PETSc.IntType)
+        Ar.zeroRowsColumns(rows, diag=1.0)
+        br = b.duplicate()
+        self.mpc.reduce_vector(b, br)
+        br.getArray()[dirichlet_dofs(self.bcs)] = 0.0
+        ksp = PETSc.KSP().create(self.comm)
+        ksp.setOperators(Ar)
+        ksp.setType("preonly")
+        ksp.getPC().setType("lu")
+        ksp.getPC().setFactorSolverType("mumps")
+        z = br.duplicate()
+        ksp.solve(br, z)
+        y = b.duplicate()
+        self.mpc.expand(z, y)
+        y.axpy(1.0, x0)
+        assign(y, self.disp)
+        for o in (A, b, x0, r, Ar, br, z, y, ksp):
+            o.destroy()
 
     def _p1_predictor(self, lam: float) -> bool:
         """Degree sequencing: solve the same problem with P1 on the same mesh (about a quarter
