@@ -49,6 +49,7 @@ class StaticOptions:
     predictor: str = "homogeneous"
     predictor_scaling: bool = True
     max_active_set: int = 30
+    homotopy: bool = True  # on a failed Newton solve, the floor homotopy (diagnosis, robustness)
     yield_treatment: str = "none"  # "plastic": yielded regions perfectly plastic, loose grains accepted
     degree_sequencing: bool = True
     linesearch: str = "cp"
@@ -407,7 +408,7 @@ class LoadPath:
                 step /= 2
                 continue
             eps = self.opts.stiffness_floor
-            if not conv:
+            if not conv and self.opts.homotopy:
                 self._predict(lam, lam_new, d_old)
                 conv, eps = self._floor_homotopy(lam_new)
             report = self.diagnose()
@@ -433,7 +434,7 @@ class LoadPath:
         if self.friction is not None:
             self.friction.start(self.disp.x.array)
         conv, eps = self._attempt("load", lam), self.opts.stiffness_floor
-        if not conv:
+        if not conv and self.opts.homotopy:
             conv, eps = self._floor_homotopy(lam)
         report = self.diagnose()
         status, message = self._classify(report, lam, conv, eps)

@@ -52,6 +52,7 @@ def main(args, petsc, out):
     comm = MPI.COMM_WORLD
     mat = scene.material_from_args(args)
     opts = scene.options_from_args(args, petsc)
+    opts.homotopy = False  # beyond the stability angle a failed solve is the expected answer
     d, t = args.dim, args.thickness
     L = 4 * t / args.cells  # a few cells along the slope suffice: the layer is periodic
     n = args.cells
@@ -80,6 +81,7 @@ def main(args, petsc, out):
         conv = bool(res.steps) and res.steps[-1]["converged"]
         smp = problem.probe.sample()
         Y = pointwise.yield_ratio(smp.strain, smp.rho, mat)
+        Y = np.where(np.isfinite(Y), Y, 0.0)  # points without contact (Delta <= 0) carry no Y
         inner = smp.x[..., up] < t - top_cell
         Y_all = comm.allreduce(float(Y.max()) if Y.size else 0.0, op=MPI.MAX)
         Y_in = comm.allreduce(float(Y[inner].max()) if inner.any() else 0.0, op=MPI.MAX)
