@@ -39,7 +39,7 @@ def pile(comm: MPI.Comm, radius: float, slope_deg: float, h: float, dim: int = 2
             quarter = occ.addBox(0, 0, 0, 2 * radius, 2 * radius, 2 * height)
             occ.intersect([(3, cone)], [(3, quarter)])
         occ.synchronize()
-        up, tol = dim - 1, 1e-6 * radius
+        up, tol = dim - 1, 1e-5 * radius + 1e-6
         groups: dict[str, list[int]] = {k: [] for k in BOUNDARIES}
         for d, tag in model.getEntities(dim - 1):
             c, ext = box_of(occ, d, tag)
