@@ -1,0 +1,102 @@
+"""Static scenes on small meshes, run as a user runs them: physics checks on summary.json."""
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import ROOT
+from tests.test_mpi import mpirun
+
+
+def scene(name, tmp_path, *args, ranks=1):
+    script = str(ROOT / "problems" / f"{name}.py")
+    cmd = [sys.executable, script, "--results", str(tmp_path), "--quiet", *args]
+    if ranks > 1:
+        cmd = [mpirun(), "-n", str(ranks), *cmd]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    summary = json.loads((tmp_path / name / "summary.json").read_text())
+    return r, summary
+
+
+def test_silo_frictionless_is_uniaxial(tmp_path):
+    r, s = scene("silo", tmp_path, "--walls", "frictionless", "--height", "1.0", "--h", "0.04")
+    assert r.returncode == 0, r.stderr
+    res = s["results"]
+    assert res["K_axis_mean"] == pytest.approx(0.4, rel=1e-3)
+    assert res["K_wall_mean"] == pytest.approx(0.4, rel=2e-3)
+    assert res["sigma_avg_rel_error_max"] < 1e-2  # = rho g z (largest near the top: nodal DG stress)
+    assert res["base_force"] == pytest.approx(res["weight"], rel=1e-8)
+
+
+def test_silo_coulomb_saturates_like_janssen(tmp_path):
+    """Wall friction carries the weight: the mean vertical stress saturates at rho g lambda,
+    lambda = D/(2 mu K) with K the measured wall stress ratio; base + wall forces = weight."""
+    r, s = scene("silo", tmp_path, "--walls", "coulomb", "--mu-w", "0.5", "--height", "2.0", "--h", "0.025")
+    assert r.returncode == 0, r.stderr
+    res = s["results"]
+    assert res["base_force"] + res["wall_force"] == pytest.approx(res["weight"], rel=1e-8)
+    assert res["base_fraction_of_weight"] < 0.3  # hydrostatic would be 1
+    assert res["janssen_fit_rel_rms"] < 0.02
+    assert res["K_janssen"] == pytest.approx(res["K_wall_mean"], rel=0.03)
+    depth = res["profile"]["depth"]
+    lam = res["lambda_fit"]
+    assert depth[-1] > 3 * lam and res["saturation"] > 0.9
+    assert res["wall_contact"]["slipping"] > 0.9 * res["wall_contact"]["wall_nodes"]
+
+
+def test_silo_3d_slip_walls_are_uniaxial(tmp_path):
+    r, s = scene("silo", tmp_path, "--dim", "3", "--walls", "frictionless", "--height", "0.5", "--h", "0.08")
+    assert r.returncode == 0, r.stderr
+    res = s["results"]
+    assert res["K_axis_mean"] == pytest.approx(0.4, rel=5e-3)
+    assert res["base_force"] == pytest.approx(res["weight"], rel=1e-8)
+
+
+def test_pile_base_pressure_integrates_to_weight(tmp_path):
+    r, s = scene("pile", tmp_path, "--h", "0.08")
+    assert r.returncode == 0, r.stderr
+    res = s["results"]
+    assert res["base_force"] == pytest.approx(res["weight"], rel=1e-8)
+    assert res["base_pressure_integral"] == pytest.approx(res["weight"], rel=0.02)
+    assert res["weight"] == pytest.approx(res["weight_exact_shape"], rel=1e-9)
+    assert 0 < res["dip_ratio"] <= 1
+
+
+def test_pile_layered_construction_runs_all_stages(tmp_path):
+    r, s = scene("pile", tmp_path, "--h", "0.08", "--construction", "horizontal", "--layers", "4")
+    assert r.returncode == 0, r.stderr
+    res = s["results"]
+    assert res["stage_status"] == ["ok"] * 4
+    assert res["base_force"] == pytest.approx(res["weight"], rel=1e-8)
+
+
+def test_sheet_response_integrates_to_the_force(tmp_path):
+    r, s = scene("sheet", tmp_path, "--thicknesses", "0.1", "--cells", "6")
+    assert r.returncode == 0, r.stderr
+    row = s["results"]["sheets"][0]
+    assert row["base_reaction_change"] == pytest.approx(row["force"], rel=1e-7)
+    assert row["response_integral"] == pytest.approx(row["force"], rel=0.01)
+    assert 0.2 < row["hwhm_over_h"] < 1.0
+
+
+def test_incline_stability_angle_matches_closed_form(tmp_path):
+    r, s = scene("incline", tmp_path, "--cells", "6", "--tol", "0.02")
+    assert r.returncode == 0, r.stderr
+    res = s["results"]
+    xi = 5 / 3
+    exact = math.degrees(math.atan(math.sqrt(4 * xi - 4 / 3) / (2 * xi + 4 / 3)))
+    assert res["closed_form_deg"] == pytest.approx(exact)
+    assert res["stability_angle_deg"] == pytest.approx(exact, rel=3e-3)
+    assert res["paper_estimate_sb12_deg"] == pytest.approx(37.76, abs=0.01)
+
+
+def test_silo_coulomb_one_vs_two_ranks(tmp_path):
+    args = ("--walls", "coulomb", "--height", "1.0", "--h", "0.04")
+    r1, s1 = scene("silo", tmp_path / "n1", *args)
+    r2, s2 = scene("silo", tmp_path / "n2", *args, ranks=2)
+    assert r1.returncode == 0 and r2.returncode == 0, r2.stderr
+    for key in ("lambda_fit", "base_force", "wall_force", "K_wall_mean"):
+        assert s2["results"][key] == pytest.approx(s1["results"][key], rel=1e-6), key
