@@ -1,9 +1,10 @@
 """Granular sheet: a layer of thickness h and width 2 L (2D) or 2 L x 2 L (3D) on a rigid base,
 with a loading patch of width a centred on the top.
 
-Physical groups: ``base``, ``walls`` (the sides), ``top`` (free surface), ``patch`` (the loaded
-part of the top), cells ``grains``. The vertical axis is the last one; the patch is centred on
-x = 0 (and y = 0). The mesh is refined toward the patch by ``refinement``.
+Physical groups: ``base``, ``walls_x`` (sides normal to x), ``walls_y`` (3D: sides normal to
+y), ``top`` (free surface), ``patch`` (the loaded part of the top), cells ``grains``. The
+vertical axis is the last one; the patch is centred on x = 0 (and y = 0). The mesh is refined
+toward the patch by ``refinement``.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from gsh_fem.domain import Domain
 from gsh_fem.errors import InputError
 from meshes.common import box_of, build, check_h, positive, refine_near
 
-BOUNDARIES = ("base", "walls", "top", "patch")
+BOUNDARIES = ("base", "walls_x", "walls_y", "top", "patch")
 
 
 def sheet(comm: MPI.Comm, thickness: float, half_width: float, patch: float, h: float, dim: int = 2,
@@ -46,9 +47,10 @@ def sheet(comm: MPI.Comm, thickness: float, half_width: float, patch: float, h: 
             elif ext[up] < tol and abs(c[up] - thickness) < tol:
                 groups["patch" if max(ext[:up]) < 2 * a + tol else "top"].append(tag)
             elif ext[up] > 0.5 * thickness:
-                groups["walls"].append(tag)
+                groups["walls_x" if ext[0] < tol else "walls_y"].append(tag)
         for name, tags in groups.items():
-            model.addPhysicalGroup(dim - 1, tags, name=name)
+            if tags:
+                model.addPhysicalGroup(dim - 1, tags, name=name)
         model.addPhysicalGroup(dim, [t for _, t in model.getEntities(dim)], name="grains")
         near = [(dim - 1, t) for t in groups["patch"]]
         refine_near(model, near, h, refinement, 2 * thickness)

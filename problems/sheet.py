@@ -25,9 +25,8 @@ from dolfinx.fem.petsc import LinearProblem
 from mpi4py import MPI
 
 from gsh_fem import forms, scene, solvers
-from gsh_fem.constraints import Slip
 from gsh_fem.probe import Probe
-from gsh_fem.static import StaticProblem, fixed, pressure
+from gsh_fem.static import StaticProblem, fixed, pressure, roller
 from meshes.sheet import sheet
 
 G = 9.81
@@ -37,9 +36,9 @@ def cli():
     p = scene.parser(__doc__.split("\n")[0])
     p.add_argument("--dim", type=int, default=2, choices=(2, 3))
     p.add_argument("--thicknesses", default="0.05,0.1,0.2", help="layer thicknesses h, m")
-    p.add_argument("--width-ratio", type=float, default=5.0, help="half width L / h")
-    p.add_argument("--patch-ratio", type=float, default=0.1, help="patch width a / h")
-    p.add_argument("--cells", type=int, default=None, help="cells across h (default 12 in 2D, 4 in 3D)")
+    p.add_argument("--width-ratio", type=float, default=None, help="L / h (default 5 in 2D, 2.5 in 3D)")
+    p.add_argument("--patch-ratio", type=float, default=None, help="a / h (default 0.1 in 2D, 0.3 in 3D)")
+    p.add_argument("--cells", type=int, default=None, help="cells across h (default 12 in 2D, 3 in 3D)")
     p.add_argument("--density", type=float, default=1500.0, help="kg/m^3")
     p.add_argument("--surcharge", type=float, default=0.0, help="uniform pressure on the top, Pa")
     p.add_argument("--load-ratio", type=float, default=0.2,
@@ -80,10 +79,8 @@ def tangent_linear_response(problem: StaticProblem, patch_p: float, mat) -> fem.
     gdim, fdim = V.mesh.geometry.dim, V.mesh.topology.dim - 1
     zero = [fem.dirichletbc(np.zeros(gdim), fem.locate_dofs_topological(
         V, fdim, problem.domain.facets("base")), V)]
-    L_half = problem.domain.info["half_width"]
-    for k in range(gdim - 1):  # the frictionless side walls: no normal displacement
-        dofs = fem.locate_dofs_geometrical((V.sub(k), V.sub(k).collapse()[0]),
-                                           lambda x, k=k: np.isclose(np.abs(x[k]), L_half))[0]
+    for k, name in enumerate(("walls_x", "walls_y")[: gdim - 1]):  # frictionless side walls
+        dofs = fem.locate_dofs_topological(V.sub(k), fdim, problem.domain.facets(name))
         zero.append(fem.dirichletbc(0.0, dofs, V.sub(k)))
     LinearProblem(a, L, bcs=zero, u=u, petsc_options_prefix=prefix, petsc_options=opts).solve()
     solvers.clear_options(prefix, opts)
@@ -92,18 +89,11 @@ def tangent_linear_response(problem: StaticProblem, patch_p: float, mat) -> fem.
 
 def one_sheet(args, petsc, mat, h, comm):
     d = args.dim
-    L, a = args.width_ratio * h, args.patch_ratio * h
-    cells = args.cells or (12 if d == 2 else 4)
+    L = (args.width_ratio or (5.0 if d == 2 else 2.5)) * h
+    a = (args.patch_ratio or (0.1 if d == 2 else 0.3)) * h
+    cells = args.cells or (12 if d == 2 else 3)
     domain = sheet(comm, h, L, a, h / cells, d, refinement=0.2 if d == 2 else 0.5)
     up = d - 1
-
-    def wall_normal(x):
-        n = np.zeros((d, x.shape[1]))
-        side = np.argmax(np.abs(x[: d - 1]), axis=0)
-        for k in range(d - 1):
-            sel = side == k
-            n[k, sel] = np.sign(x[k, sel])
-        return n
 
     gravity = [0.0] * d
     gravity[up] = -G
@@ -111,15 +101,16 @@ def one_sheet(args, petsc, mat, h, comm):
     patch_p = args.load_ratio * base_p
     opts = scene.options_from_args(args, petsc)
     opts.yield_treatment = args.yield_treatment
-    common = dict(gravity=gravity, supports=[fixed("base")], constraints=[Slip("walls", wall_normal)],
-                  options=opts)
+    walls = [roller("walls_x", 0)] + ([roller("walls_y", 1)] if d == 3 else [])
+    common = dict(gravity=gravity, supports=[fixed("base"), *walls], options=opts)
     surcharge = [pressure("top", args.surcharge), pressure("patch", args.surcharge)] if args.surcharge else []
     A = StaticProblem(domain, mat, args.density, tractions=surcharge, **common)
     ra = A.solve()
     B = StaticProblem(domain, mat, args.density,
                       tractions=[*surcharge, pressure("patch", patch_p)], **common)
     rb = B.solve()
-    x = np.unique(np.r_[np.linspace(0.0, 3 * h, 601), np.linspace(3 * h, L, 101)])
+    xc = min(3 * h, L)
+    x = np.unique(np.r_[np.linspace(0.0, xc, 601), np.linspace(xc, L, 101)])
     pts = np.zeros((len(x), 3))
     pts[:, 0] = x
     pts[:, up] = 1e-6 * h
@@ -139,8 +130,8 @@ def one_sheet(args, petsc, mat, h, comm):
     dR = B.reaction("base")[up] - A.reaction("base")[up]
     if d == 2:
         integral = 2 * float(np.trapezoid(r_gsh, x))
-    else:  # along the x axis only: report the line integral normalised like the 2D one
-        integral = float("nan")
+    else:  # from the profile along x, taking the response as axisymmetric
+        integral = 2 * math.pi * float(np.trapezoid(r_gsh * x, x))
     hw, sd = widths(x, r_gsh)
     hw_le, sd_le = widths(x, r_le)
     peak_x = float(x[int(np.argmax(r_gsh))])

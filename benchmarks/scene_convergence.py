@@ -1,0 +1,80 @@
+"""Convergence of the static scenes' key numbers under mesh refinement, with run times.
+
+Runs each scene script (as a user does) at decreasing mesh sizes and records its key number:
+silo lambda (Janssen fit), pile dip_ratio, sheet response half width / h, incline stability
+angle. Writes results/benchmarks/scene_convergence.csv and .png and prints a markdown table.
+
+    python -m benchmarks.scene_convergence [--ranks 1] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from benchmarks.common import RESULTS, markdown, write_csv
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CASES = {  # scene: (mesh argument values, extra arguments, key, label)
+    "silo": (["--h", ["0.04", "0.02", "0.01", "0.005"]], [], "lambda_fit", "Janssen lambda (m)"),
+    "pile": (["--h", ["0.1", "0.05", "0.033", "0.02"]], ["--slope", "15", "--construction", "surface"],
+             "dip_ratio", "dip ratio (15 deg, surface shells)"),
+    "sheet": (["--cells", ["4", "8", "12", "24"]], ["--thicknesses", "0.1"], None, "HWHM / h"),
+    "incline": (["--cells", ["3", "6", "12", "24"]], [], "stability_angle_deg", "stability angle (deg)"),
+}
+
+
+def run(scene: str, args: list[str], ranks: int) -> tuple[dict, float]:
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, str(ROOT / "problems" / f"{scene}.py"), "--quiet", "--results", tmp, *args]
+        if ranks > 1:
+            cmd = [str(Path(sys.executable).parent / "mpirun"), "-n", str(ranks), *cmd]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
+        seconds = time.perf_counter() - t0
+        return json.loads((Path(tmp) / scene / "summary.json").read_text()), seconds
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--ranks", type=int, default=1)
+    p.add_argument("--quick", action="store_true", help="the three coarsest meshes only")
+    args = p.parse_args()
+    rows = []
+    for scene, ((flag, values), extra, key, label) in CASES.items():
+        for v in values[:3] if args.quick else values:
+            s, sec = run(scene, [flag, v, *extra], args.ranks)
+            res = s.get("results", {})
+            value = res["sheets"][0]["hwhm_over_h"] if scene == "sheet" else res.get(key, float("nan"))
+            rows.append({"scene": scene, "quantity": label, "mesh_value": f"{flag} {v}",
+                         "dofs": s.get("mesh", {}).get("dofs", 0), "status": s["status"],
+                         "value": value, "seconds": sec})
+            print(rows[-1], flush=True)
+    keys = ["scene", "quantity", "mesh_value", "dofs", "status", "value", "seconds"]
+    tag = f"{args.ranks}" + ("_quick" if args.quick else "")
+    write_csv(RESULTS / f"scene_convergence_{tag}.csv", rows)
+    print(markdown(rows, keys, {"value": ".5g", "seconds": ".1f"}))
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.5))
+    for ax, scene in zip(axes, CASES, strict=True):
+        sel = [r for r in rows if r["scene"] == scene]
+        ax.plot([r["seconds"] for r in sel], [r["value"] for r in sel], "o-")
+        for r in sel:
+            ax.annotate(str(r["dofs"]), (r["seconds"], r["value"]), fontsize=7)
+        ax.set_xscale("log")
+        ax.set_xlabel("wall time (s)")
+        ax.set_title(f"{scene}: {sel[0]['quantity']}", fontsize=9)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(RESULTS / f"scene_convergence_{tag}.png", dpi=110)
+
+
+if __name__ == "__main__":
+    main()
