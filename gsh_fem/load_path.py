@@ -51,6 +51,9 @@ class StaticOptions:
     max_active_set: int = 30
     homotopy: bool = True  # on a failed Newton solve, the floor homotopy (diagnosis, robustness)
     yield_treatment: str = "none"  # "plastic": yielded regions perfectly plastic, loose grains accepted
+    # the plastic continuation has a cohesion-like energy as Delta -> 0: it is trusted for small
+    # regions only (corners, toes); above this yielded volume fraction the status is 'yield'
+    plastic_volume_limit: float = 0.02
     degree_sequencing: bool = True
     linesearch: str = "cp"
     petsc_options: dict[str, Any] = field(default_factory=dict)
@@ -79,6 +82,7 @@ class StaticOptions:
         need(self.linesearch in ("bt", "basic", "cp", "l2"), "linesearch",
              "one of bt, basic, cp, l2")
         need(self.yield_treatment in ("none", "plastic"), "yield_treatment", "'none' or 'plastic'")
+        need(0 <= self.plastic_volume_limit <= 1, "plastic_volume_limit", "in [0, 1]")
 
     @property
     def qdeg(self) -> int:
@@ -294,6 +298,13 @@ class LoadPath:
             f"; no GSH equilibrium: the homotopy from the stiffened problem stalled at floor "
             f"eps = {eps:.2e} (target {self.opts.stiffness_floor:.1e}), state shown is that one")
         plastic = self.opts.yield_treatment == "plastic"
+        if plastic and converged and report["yielded_volume_fraction"] > self.opts.plastic_volume_limit:
+            return "yield", (
+                f"the plastic treatment holds {report['yielded_volume_fraction']:.3g} of the volume "
+                f"beyond the static yield surface (max Y = {report['max_Y']:.4g} at "
+                f"{where(report['max_Y_at'])}), more than plastic_volume_limit = "
+                f"{self.opts.plastic_volume_limit:g}: no stable elastic state, and too much of the "
+                f"body in the continued energy to trust it, at load factor {lam:.4g}")
         if report["max_Y"] > 1 + self.opts.yield_tolerance and not (plastic and converged):
             return "yield", (
                 f"static yield surface breached: max Y = {report['max_Y']:.4g} at "

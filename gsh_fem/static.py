@@ -348,18 +348,21 @@ class StaticProblem(LoadPath):
         gdim, bs = self.domain.gdim, self.V.dofmap.index_map_bs
         n_owned = self.V.dofmap.index_map.size_local * bs
         held: set[int] = set()
+        claimed: set[int] = set()  # a dof held by two supports counts for the first one only
         for sup in self.supports:
-            if self.domain.tag(sup.boundary) == tag:
-                for c in (sup.components if sup.components is not None else range(gdim)):
-                    d = fem.locate_dofs_topological(self.V.sub(c), fdim, facets)
-                    held.update(d[d < n_owned].tolist())
+            sf = self.domain.facets(sup.boundary)
+            for c in (sup.components if sup.components is not None else range(gdim)):
+                d = fem.locate_dofs_topological(self.V.sub(c), fdim, sf)
+                d = set(d[d < n_owned].tolist()) - claimed
+                if self.domain.tag(sup.boundary) == tag:
+                    held.update(d)
+                claimed.update(d)
         _, _, _, _, _, constraints, walls = self._args
         if any(self.domain.tag(c.boundary) == tag for c in list(constraints) + list(walls)
                if hasattr(c, "boundary")):
             nodes = fem.locate_dofs_topological(self.V, fdim, facets)
-            other = set(dirichlet_dofs(self.bcs).tolist()) - held
             held.update(k for node in nodes for k in range(node * bs, node * bs + bs)
-                        if k < n_owned and k not in other)
+                        if k < n_owned and k not in claimed)
         out = np.zeros(gdim)
         for k in held:
             out[k % bs] += arr[k]
