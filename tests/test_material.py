@@ -186,11 +186,19 @@ def test_seismic_pressure_is_thermodynamic(mat):
 
 def test_heat_parameters_required(mat):
     with pytest.raises(InputError, match="b0"):
-        law.seismic_pressure(1500.0, 1.0, mat)
+        law.seismic_pressure(1500.0, 1.0, mat.with_(b0=None, a=None))
 
 
 TRANSPORT = Transport(rho_ref=1500.0, lambda_=500.0, lambda1=150.0, alpha_bar=0.75, alpha1_bar=240.0,
-                      T_alpha=1e-6, eta1=1.0, zeta1=0.1, kappa1=1e-4, gamma0=1e-3, gamma1=1.0)
+                      T_alpha=1e-6, eta1=1.0, zeta1=0.1, kappa1=1e-4, gamma0=1e-3, gamma1=1.0,
+                      n_alpha_bar=0.0)
+
+
+def test_softening_must_stay_below_one(mat):
+    """alpha_bar ~ (rho_cp - rho) [density-dependence] must not reach 1 at rho_lp."""
+    with pytest.raises(InputError, match="alpha_bar.*rho_lp"):
+        mat.with_(transport=Transport(**{**TRANSPORT.__dict__, "n_alpha_bar": 1.0}))
+    mat.with_(transport=Transport(**{**TRANSPORT.__dict__, "alpha_bar": 0.3, "n_alpha_bar": 1.0}))
 
 
 def test_transport_density_dependence(mat):
@@ -239,7 +247,7 @@ def test_stationary_T_g(mat, v_s):
 
 def test_transport_required(mat):
     with pytest.raises(InputError, match="transport"):
-        law.relaxation_rates(1500.0, mat)
+        law.relaxation_rates(1500.0, mat.with_(transport=None))
 
 
 def test_friction_helpers():

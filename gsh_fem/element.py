@@ -1,0 +1,217 @@
+"""Uniform element tests: the GSH balance equations for a homogeneous state, no mesh.
+
+State: the elastic strain tensor u (six components), the density rho and the granular
+temperature T_g. Each of the six strain-rate components v_ij (tension positive) is either
+given (rate control) or free, fixed by a condition on the same component of the total stress
+(stress control) or of the elastic strain (strain control). Equations (GSH_REFERENCE.md,
+"Balance equations", uniform fields):
+
+    d_t Delta = -(1 - alpha) v_ll + alpha1 u*:v* - lambda1 T_g Delta          [2c-7xx]
+    d_t u*    =  (1 - alpha) v*   - lambda T_g u*                             [2c-8]
+    d_t rho   = -rho v_ll                                                      [2c-1]
+    d_t(b rho T_g) + b rho T_g v_ll = eta1 v_s^2 + zeta1 v_ll^2 - gamma0 T_g - gamma1 T_g^2 + eta1 v_T^2
+    sigma = (1 - alpha) pi + P_T I - zeta_g v_ll I - alpha1 P_Delta u* - eta_g v*     [2c-2]
+
+Time stepping: backward Euler (L-stable: the relaxation lambda T_g dt may be huge) solved by
+Newton with a finite-difference Jacobian on the state and the free rates together; step
+doubling gives the error estimate and a Richardson-extrapolated (second-order) result.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gsh_fem.errors import InputError
+from gsh_fem.material import law, pointwise
+from gsh_fem.material.parameters import Material
+
+VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+Control = tuple[str, float | Callable[[float], float]]  # ("rate" | "stress" | "strain", value)
+
+
+def tensor(c: np.ndarray) -> np.ndarray:
+    t = np.zeros((3, 3))
+    for k, (i, j) in enumerate(VOIGT):
+        t[i, j] = t[j, i] = c[k]
+    return t
+
+
+def voigt(t: np.ndarray) -> np.ndarray:
+    return np.array([t[i, j] for i, j in VOIGT])
+
+
+@dataclass
+class ElementState:
+    u: np.ndarray  # elastic strain (3, 3), tension positive
+    rho: float
+    T_g: float
+
+    def copy(self) -> ElementState:
+        return ElementState(self.u.copy(), self.rho, self.T_g)
+
+
+@dataclass
+class ElementTest:
+    """A homogeneous sample under mixed control. ``controls``: six entries in Voigt order
+    (11, 22, 33, 23, 13, 12), each ("rate", v) or ("stress", sigma) or ("strain", u), values
+    constant or functions of time. ``v_T`` is the ambient agitation as an equivalent shear rate."""
+
+    mat: Material
+    controls: list[Control]
+    v_T: float = 0.0
+    rtol: float = 1e-5
+    history: list[dict] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.mat.require("b0", "a", "transport")
+        if len(self.controls) != 6:
+            raise InputError("an element test needs six controls (Voigt order 11, 22, 33, 23, 13, 12)")
+        for kind, _ in self.controls:
+            if kind not in ("rate", "stress", "strain"):
+                raise InputError(f"control kind '{kind}' must be 'rate', 'stress' or 'strain'")
+        self.free = [k for k, (kind, _) in enumerate(self.controls) if kind != "rate"]
+
+    # --- constitutive evaluation ---------------------------------------------------------------
+    def _value(self, k: int, t: float) -> float:
+        v = self.controls[k][1]
+        return float(v(t)) if callable(v) else float(v)
+
+    def rates(self, w: np.ndarray, t: float) -> np.ndarray:
+        """Strain-rate tensor from the given components and the free ones w."""
+        c = np.array([self._value(k, t) if self.controls[k][0] == "rate" else 0.0 for k in range(6)])
+        c[self.free] = w
+        return tensor(c)
+
+    def stress(self, s: ElementState, v: np.ndarray) -> np.ndarray:
+        """Total stress [2c-2] (compression positive)."""
+        m, rho, T = self.mat, s.rho, max(s.T_g, 0.0)
+        pi = pointwise.stress(s.u, rho, m)
+        P_D = np.trace(pi) / 3
+        a, a1 = law.softening(rho, T, m)
+        eta, zeta = law.viscosities(rho, T, m)
+        ustar = s.u - np.trace(s.u) / 3 * np.eye(3)
+        vstar = v - np.trace(v) / 3 * np.eye(3)
+        PT = law.seismic_pressure(rho, T, m)
+        return ((1 - a) * pi + (PT - zeta * np.trace(v)) * np.eye(3)
+                - a1 * P_D * ustar - eta * vstar)
+
+    def derivatives(self, s: ElementState, v: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """(d_t u, d_t rho, d_t s_g) at a state and rate, s_g = b rho T_g."""
+        m, rho, T = self.mat, s.rho, max(s.T_g, 0.0)
+        a, a1 = law.softening(rho, T, m)
+        lam, lam1 = law.relaxation_rates(rho, m)
+        Delta = -np.trace(s.u)
+        ustar = s.u + Delta / 3 * np.eye(3)
+        vll = np.trace(v)
+        vstar = v - vll / 3 * np.eye(3)
+        dDelta = -(1 - a) * vll + a1 * np.sum(ustar * vstar) - lam1 * T * Delta
+        dustar = (1 - a) * vstar - lam * T * ustar
+        du = dustar - dDelta / 3 * np.eye(3)
+        drho = -rho * vll
+        eta1, _ = law.eta1_gamma1(rho, m)
+        t = m.transport
+        zeta1 = t.zeta1 * ((m.rho_cp - rho) / (m.rho_cp - t.rho_ref)) ** t.n_zeta1
+        vs2 = np.sum(vstar * vstar)
+        b = law.b_of_rho(rho, m)
+        ds = (eta1 * (vs2 + self.v_T**2) + zeta1 * vll**2 - law.temperature_relaxation(rho, T, m) * T
+              - b * rho * T * vll)
+        return du, drho, ds
+
+    # --- one implicit step ---------------------------------------------------------------------
+    def _pack(self, s: ElementState, w: np.ndarray) -> np.ndarray:
+        return np.r_[voigt(s.u), s.rho, s.T_g, w]
+
+    def _unpack(self, z: np.ndarray) -> tuple[ElementState, np.ndarray]:
+        return ElementState(tensor(z[:6]), float(z[6]), float(z[7])), z[8:]
+
+    def _residual(self, z: np.ndarray, s0: ElementState, t1: float, dt: float) -> np.ndarray:
+        s, w = self._unpack(z)
+        v = self.rates(w, t1)
+        du, drho, dsg = self.derivatives(s, v)
+        b0, b1 = law.b_of_rho(s0.rho, self.mat), law.b_of_rho(s.rho, self.mat)
+        r_u = voigt(s.u - s0.u - dt * du)
+        r_rho = (s.rho - s0.rho - dt * drho) / s0.rho
+        r_s = (b1 * s.rho * s.T_g - b0 * s0.rho * s0.T_g - dt * dsg)
+        sig = None
+        r_c = []
+        for k in self.free:
+            kind = self.controls[k][0]
+            i, j = VOIGT[k]
+            if kind == "stress":
+                sig = self.stress(s, v) if sig is None else sig
+                r_c.append((sig[i, j] - self._value(k, t1)) / self._stress_scale)
+            else:
+                r_c.append((s.u[i, j] - self._value(k, t1)) / self._strain_scale)
+        return np.r_[r_u / self._strain_scale, r_rho, r_s / self._entropy_scale, r_c]
+
+    def _jacobian(self, z: np.ndarray, r: np.ndarray, s0: ElementState, t1: float, dt: float) -> np.ndarray:
+        J = np.empty((len(r), len(z)))
+        for c in range(len(z)):
+            h = 1e-7 * max(abs(z[c]), self._z_scale[c])
+            zc = z.copy()
+            zc[c] += h
+            J[:, c] = (self._residual(zc, s0, t1, dt) - r) / h
+        return J
+
+    def _step(self, s0: ElementState, w0: np.ndarray, t0: float, dt: float) -> tuple[ElementState, np.ndarray]:
+        """Backward Euler step; Newton reuses the last Jacobian (refreshed when it stalls)."""
+        z = self._pack(s0, w0)
+        fresh = False
+        prev = np.inf
+        for it in range(40):
+            r = self._residual(z, s0, t0 + dt, dt)
+            norm = float(np.max(np.abs(r)))
+            if norm < 1e-11:
+                return self._unpack(z)
+            if self._J is None or (not fresh and (norm > 0.2 * prev or it >= 6)):
+                self._J, fresh = self._jacobian(z, r, s0, t0 + dt, dt), True
+            prev = norm
+            dz = np.linalg.solve(self._J, -r)
+            z = z + dz
+            z[7] = max(z[7], 0.0)  # T_g >= 0
+            if np.max(np.abs(dz) / self._z_scale) < 1e-12:
+                return self._unpack(z)
+        raise RuntimeError(f"element test: Newton did not converge at t = {t0 + dt:.4g} (dt = {dt:.3g})")
+
+    # --- integration ---------------------------------------------------------------------------
+    def run(self, s: ElementState, t_end: float, dt0: float, record: Callable | None = None,
+            max_steps: int = 200000) -> ElementState:
+        """Integrate to t_end with step doubling (error per step <= rtol of the state scale);
+        ``record(t, state, rates, stress)`` is called after every accepted step."""
+        D0 = max(abs(np.trace(s.u)), 1e-6)
+        self._strain_scale = D0
+        self._stress_scale = float(law.B_of_rho(s.rho, self.mat)) * D0**1.5
+        self._entropy_scale = max(law.b_of_rho(s.rho, self.mat) * s.rho * max(s.T_g, 1e-3), 1e-300)
+        rate_scale = max([abs(self._value(k, 0.0)) for k in range(6) if self.controls[k][0] == "rate"]
+                         + [1e-6])
+        self._z_scale = np.r_[np.full(6, D0), s.rho, max(s.T_g, 1e-3), np.full(len(self.free), rate_scale)]
+        t, dt = 0.0, dt0
+        w = np.zeros(len(self.free))
+        self._J = None
+        self.steps = 0
+        for _ in range(max_steps):
+            if t >= t_end * (1 - 1e-12):
+                break
+            dt = min(dt, t_end - t)
+            full, wf = self._step(s, w, t, dt)
+            half, wh = self._step(s, w, t, dt / 2)
+            two, w2 = self._step(half, wh, t + dt / 2, dt / 2)
+            zf, z2 = self._pack(full, wf), self._pack(two, w2)
+            scale = np.maximum(np.abs(z2[:8]), self._z_scale[:8])  # relative, floored by the scales
+            scale[:6] = max(float(np.max(np.abs(z2[:6]))), self._z_scale[0])  # strain: one scale
+            err = float(np.max(np.abs(z2 - zf)[:8] / scale))
+            if err <= self.rtol:
+                s, w = self._unpack(2 * z2 - zf)  # Richardson: second order
+                s.T_g = max(s.T_g, 0.0)
+                t += dt
+                self.steps += 1
+                if record is not None:
+                    v = self.rates(w, t)
+                    record(t, s, v, self.stress(s, v))
+            dt *= min(4.0, max(0.2, 0.9 * (self.rtol / max(err, 1e-300)) ** 0.5))
+        else:
+            raise RuntimeError(f"element test: {max_steps} steps did not reach t = {t_end}")
+        return s

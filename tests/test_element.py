@@ -1,0 +1,100 @@
+"""Uniform element tests against the closed forms of the seed paper."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gsh_fem.element import ElementState, ElementTest
+from gsh_fem.material import law, load_material
+from gsh_fem.material.parameters import Transport
+
+MAT = load_material()
+RHO = 1500.0
+
+
+def shear_controls(rate):
+    """Isochoric pure shear: v = diag(rate, -rate, 0) (v_s = sqrt(2) rate)."""
+    return [("rate", rate), ("rate", -rate), ("rate", 0.0), ("rate", 0.0), ("rate", 0.0), ("rate", 0.0)]
+
+
+def invariants(u):
+    D = -np.trace(u)
+    us = np.linalg.norm(u + D / 3 * np.eye(3))
+    return D, us
+
+
+def test_approach_to_critical_state_closed_form():
+    """Constant density and rate, T_g stationary from the start: u_s and Delta follow [3b-6]."""
+    rate = 1e-2
+    vs = math.sqrt(2) * rate
+    T = float(law.stationary_T_g(RHO, vs, 0.0, MAT))
+    a, a1 = law.softening(RHO, T, MAT)
+    lam, lam1 = law.relaxation_rates(RHO, MAT)
+    Lam, Lam1 = lam * T / vs, lam1 * T / vs
+    u_c = (1 - a) / Lam
+    D_c = u_c * a1 / Lam1
+    D0 = 1e-3
+    rec = []
+    test = ElementTest(MAT, shear_controls(rate), rtol=1e-5)
+    test.run(ElementState(-D0 / 3 * np.eye(3), RHO, T), 10 / (Lam1 * vs), 1e-3,
+             record=lambda t, s, v, sig: rec.append((t, *invariants(s.u), s.T_g)))
+    t, D, us, Tg = (np.array(c) for c in zip(*rec, strict=True))
+    eps = vs * t
+    f1 = Lam1 / (Lam - Lam1)
+    f2 = D0 / D_c - Lam / (Lam - Lam1)
+    np.testing.assert_allclose(us, u_c * (1 - np.exp(-Lam * eps)), rtol=1e-4, atol=1e-6 * u_c)
+    np.testing.assert_allclose(D, D_c * (1 + f1 * np.exp(-Lam * eps) + f2 * np.exp(-Lam1 * eps)), rtol=1e-4)
+    np.testing.assert_allclose(Tg, T, rtol=1e-8)  # stays stationary
+    assert us[-1] == pytest.approx(u_c, rel=1e-3) and D[-1] == pytest.approx(D_c, rel=1e-3)
+
+
+@pytest.mark.parametrize("rate", [1e-7, 1e-2, 10.0])
+def test_temperature_reaches_stationary_value(rate):
+    """From T_g = 0 at a constant shear rate, T_g settles at the root of
+    gamma1 T^2 + gamma0 T = eta1 v_s^2 [TgVs, TgVs2]."""
+    vs = math.sqrt(2) * rate
+    T_s = float(law.stationary_T_g(RHO, vs, 0.0, MAT))
+    test = ElementTest(MAT, shear_controls(rate), rtol=1e-5)
+    b = law.b_of_rho(RHO, MAT)
+    tau = b * RHO / (MAT.transport.gamma0 + 2 * MAT.transport.gamma1 * T_s)  # relaxation time
+    s = test.run(ElementState(-1e-3 / 3 * np.eye(3), RHO, 0.0), 30 * tau, tau / 100)
+    assert s.T_g == pytest.approx(T_s, rel=1e-5)
+    if rate >= 1e-2:
+        assert T_s == pytest.approx(vs, rel=0.1)  # hypoplastic: T = v_s sqrt(eta1/gamma1), = v_s here
+    else:
+        assert T_s == pytest.approx(vs**2 * 5.0 / 5e-4, rel=0.05)  # quasi-elastic: v_s^2 eta1/gamma0
+
+
+def test_held_elastic_shear_strain_temperature_decay():
+    """Elastic shear strain held below critical: T_g = T0/(1 + A T0 t),
+    A = (gamma1/(b rho))(1 - u_s^2/u_c^2) [3b-9, 3b-10] (gamma0 = 0, so h = 1)."""
+    mat = MAT.with_(transport=Transport(**{**MAT.transport.__dict__, "gamma0": 0.0}))
+    T0 = 1.0
+    a, _ = law.softening(RHO, T0, mat)
+    lam, _ = law.relaxation_rates(RHO, mat)
+    u_c = (1 - a) / lam  # Lambda = lambda (sqrt(eta1/gamma1) = 1, h = 1)
+    u12 = 0.5 * u_c / math.sqrt(2)  # u_s = 0.5 u_c
+    u = -1e-3 / 3 * np.eye(3)
+    u[0, 1] = u[1, 0] = u12
+    controls = [("rate", 0.0)] * 5 + [("strain", u12)]
+    rec = []
+    b = law.b_of_rho(RHO, mat)
+    A = mat.transport.gamma1 / (b * RHO) * (1 - 0.25)
+    t_end = 20 / (A * T0)
+    ElementTest(mat, controls, rtol=1e-5).run(ElementState(u, RHO, T0), t_end, 1e-5,
+                                              record=lambda t, s, v, sig: rec.append((t, s.T_g, s.u[0, 1])))
+    t, Tg, u12s = (np.array(c) for c in zip(*rec, strict=True))
+    np.testing.assert_allclose(u12s, u12, rtol=1e-9)
+    # alpha drifts with T_g/(T_alpha + T_g): compare while T_g >> T_alpha
+    keep = Tg > 1e3 * mat.transport.T_alpha
+    np.testing.assert_allclose(Tg[keep], T0 / (1 + A * T0 * t[keep]), rtol=2e-3)
+
+
+def test_element_test_controls_are_checked():
+    from gsh_fem.errors import InputError
+
+    with pytest.raises(InputError, match="six controls"):
+        ElementTest(MAT, [("rate", 0.0)] * 5)
+    with pytest.raises(InputError, match="control kind"):
+        ElementTest(MAT, [("rate", 0.0)] * 5 + [("force", 1.0)])
