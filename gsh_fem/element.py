@@ -19,6 +19,7 @@ doubling gives the error estimate and a Richardson-extrapolated (second-order) r
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -156,7 +157,8 @@ class ElementTest:
             J[:, c] = (self._residual(zc, s0, t1, dt) - r) / h
         return J
 
-    def _step(self, s0: ElementState, w0: np.ndarray, t0: float, dt: float) -> tuple[ElementState, np.ndarray]:
+    def _step(self, s0: ElementState, w0: np.ndarray, t0: float,
+              dt: float) -> tuple[ElementState, np.ndarray]:
         """Backward Euler step; Newton reuses the last Jacobian (refreshed when it stalls)."""
         z = self._pack(s0, w0)
         fresh = False
@@ -196,9 +198,16 @@ class ElementTest:
             if t >= t_end * (1 - 1e-12):
                 break
             dt = min(dt, t_end - t)
-            full, wf = self._step(s, w, t, dt)
-            half, wh = self._step(s, w, t, dt / 2)
-            two, w2 = self._step(half, wh, t + dt / 2, dt / 2)
+            try:
+                full, wf = self._step(s, w, t, dt)
+                half, wh = self._step(s, w, t, dt / 2)
+                two, w2 = self._step(half, wh, t + dt / 2, dt / 2)
+            except RuntimeError:
+                self._J = None
+                dt /= 4  # a failed step is retried smaller
+                if dt < 1e-14 * max(t_end, 1.0):
+                    raise
+                continue
             zf, z2 = self._pack(full, wf), self._pack(two, w2)
             scale = np.maximum(np.abs(z2[:8]), self._z_scale[:8])  # relative, floored by the scales
             scale[:6] = max(float(np.max(np.abs(z2[:6]))), self._z_scale[0])  # strain: one scale
@@ -215,3 +224,25 @@ class ElementTest:
         else:
             raise RuntimeError(f"element test: {max_steps} steps did not reach t = {t_end}")
         return s
+
+
+def drained_triaxial(mat: Material, rho0: float, p0: float, rate: float, eps_end: float,
+                     extension: bool = False, rtol: float = 1e-4) -> dict[str, np.ndarray]:
+    """Drained triaxial compression (or extension) at lateral stress p0 and axial strain rate
+    ``rate`` (> 0), from a sample already shearing at that rate (T_g stationary, elastic strain
+    isotropic with (1 - alpha) pi = p0 I). Returns curves against the axial strain."""
+    vs = math.sqrt(2.0 / 3.0) * rate
+    T0 = float(law.stationary_T_g(rho0, vs, 0.0, mat))
+    a, _ = law.softening(rho0, T0, mat)
+    D0 = (p0 / ((1 - a) * float(law.B_of_rho(rho0, mat)))) ** (2.0 / 3.0)
+    axial = rate if extension else -rate
+    test = ElementTest(mat, [("stress", p0), ("stress", p0), ("rate", axial),
+                             ("rate", 0.0), ("rate", 0.0), ("rate", 0.0)], rtol=rtol)
+    rec: list[tuple] = []
+    test.run(ElementState(-D0 / 3 * np.eye(3), rho0, T0), eps_end / rate, 1e-3 * eps_end / rate,
+             record=lambda t, s, v, sig: rec.append((t, s.rho, sig[2, 2], sig[0, 0], s.T_g)))
+    t, rho, s_ax, s_lat, T = (np.array(c) for c in zip(*rec, strict=True))
+    p = (s_ax + 2 * s_lat) / 3
+    return {"axial_strain": rate * t, "rho": rho, "q": s_ax - s_lat, "p": p, "T_g": T,
+            "volumetric_strain": np.log(rho / rho0), "void_ratio": mat.rho_g / rho - 1,
+            "steps": np.array(test.steps)}

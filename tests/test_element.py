@@ -98,3 +98,21 @@ def test_element_test_controls_are_checked():
         ElementTest(MAT, [("rate", 0.0)] * 5)
     with pytest.raises(InputError, match="control kind"):
         ElementTest(MAT, [("rate", 0.0)] * 5 + [("force", 1.0)])
+
+
+def test_triaxial_loose_contracts_dense_dilates_to_one_critical_state():
+    """Pressure-controlled (drained) triaxial compression, paper Fig. 3: the loose sample
+    contracts monotonically; the dense one contracts, then dilates, with a peak of q/p; both
+    end on one critical state (density and stress ratio)."""
+    from gsh_fem.element import drained_triaxial
+
+    loose = drained_triaxial(MAT, 1420.0, 1e5, 1e-3, 0.4)
+    dense = drained_triaxial(MAT, 1570.0, 1e5, 1e-3, 0.4)
+    assert np.all(np.diff(loose["rho"]) >= -1e-9)  # contractant throughout
+    k = int(np.argmax(dense["rho"]))
+    assert 0 < k < len(dense["rho"]) - 1 and dense["rho"][-1] < dense["rho"][0]  # then dilatant
+    ratio_l, ratio_d = loose["q"] / loose["p"], dense["q"] / dense["p"]
+    i_peak = int(np.argmax(ratio_d))
+    assert ratio_d[i_peak] > 1.15 * ratio_d[-1] and dense["axial_strain"][i_peak] < 0.1  # a peak
+    assert loose["rho"][-1] == pytest.approx(dense["rho"][-1], rel=0.01)  # one critical density
+    assert ratio_l[-1] == pytest.approx(ratio_d[-1], rel=0.05)  # one critical stress ratio
