@@ -76,6 +76,22 @@ def options_from_args(args: argparse.Namespace, petsc: dict) -> StaticOptions:
     return opts
 
 
+FIELDS = ("displacement", "stress", "P", "pi_s", "Delta", "Y")
+
+
+def summary(problem, result, domain, mat: Material, results: dict) -> dict[str, Any]:
+    """The common part of a static scene's summary.json."""
+    return {"message": result.message, "parameters": mat.as_dict(),
+            "mesh": {**domain.describe(), "dofs": problem.num_dofs()}, "problem": problem.describe(),
+            "snes": result.snes_summary(), "timings": {"mesh": domain.build_seconds, **result.timings},
+            "results": results}
+
+
+def write_fields(out: SceneOutput, name: str, fields: dict) -> None:
+    """The standard field file of a scene (displacement, stress, P, pi_s, Delta, Y)."""
+    out.write_fields(name, [fields[k] for k in FIELDS])
+
+
 def run(name: str, main: Callable[[argparse.Namespace, dict, SceneOutput], tuple[str, dict]],
         p: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
     """Parse, run ``main(args, petsc_options, out)``, write summary.json, return the exit code."""

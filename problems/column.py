@@ -77,7 +77,7 @@ def main(args, petsc, out):
     result = problem.solve()
 
     fields = problem.fields()
-    out.write_fields("column", [fields[k] for k in ("displacement", "stress", "P", "pi_s", "Delta", "Y")])
+    scene.write_fields(out, "column", fields)
     out.field_png("P.png", fields["P"], "P (Pa)")
     out.field_png("Y.png", fields["Y"], "Y = (u_s/Delta)/sqrt(2 xi)")
 
@@ -137,15 +137,7 @@ def main(args, petsc, out):
         plt.close(fig)
 
     out.png("profiles.png", draw)
-    summary = {
-        "message": result.message,
-        "parameters": mat.as_dict(),
-        "mesh": {**domain.describe(), "dofs": problem.num_dofs()},
-        "problem": problem.describe(),
-        "snes": result.snes_summary(),
-        "timings": {"mesh": domain.build_seconds, **result.timings},
-        "results": results,
-    }
+    summary = scene.summary(problem, result, domain, mat, results)
     return result.status, summary
 
 

@@ -122,7 +122,7 @@ def main(args, petsc, out):
     lo, hi = bisect(2)
     final = problem.resolve()
     fields = problem.fields()
-    out.write_fields("incline", [fields[k] for k in ("displacement", "stress", "P", "pi_s", "Delta", "Y")])
+    scene.write_fields(out, "incline", fields)
     exact = closed_form_deg(mat.xi)
     paper = math.degrees(math.atan(math.sqrt(1 / mat.xi)))
     results = {"stability_angle_deg": lo, "bracket_deg": [lo, hi], "closed_form_deg": exact,
@@ -154,10 +154,7 @@ def main(args, petsc, out):
         plt.close(fig)
 
     out.png("stability.png", draw)
-    summary = {"message": final.message, "parameters": mat.as_dict(),
-               "mesh": {**domain.describe(), "dofs": problem.num_dofs()}, "problem": problem.describe(),
-               "snes": final.snes_summary(), "timings": {"mesh": domain.build_seconds, **final.timings},
-               "results": results}
+    summary = scene.summary(problem, final, domain, mat, results)
     converged = bool(final.steps) and final.steps[-1]["converged"]
     return ("ok" if converged else final.status), summary
 

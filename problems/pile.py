@@ -104,7 +104,7 @@ def main(args, petsc, out):
             stages.append(result.status)
 
     fields = problem.fields()
-    out.write_fields("pile", [fields[k] for k in ("displacement", "stress", "P", "pi_s", "Delta", "Y")])
+    scene.write_fields(out, "pile", fields)
     out.field_png("P.png", fields["P"], "P (Pa)")
     out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
 
@@ -147,10 +147,7 @@ def main(args, petsc, out):
         plt.close(fig)
 
     out.png("base_pressure.png", draw)
-    summary = {"message": result.message, "parameters": mat.as_dict(),
-               "mesh": {**domain.describe(), "dofs": problem.num_dofs()}, "problem": problem.describe(),
-               "snes": result.snes_summary(), "timings": {"mesh": domain.build_seconds, **result.timings},
-               "results": results}
+    summary = scene.summary(problem, result, domain, mat, results)
     return result.status, summary
 
 

@@ -140,7 +140,7 @@ def one_sheet(args, petsc, mat, h, comm):
            "std_over_h": sd / h, "hwhm_linear": hw_le, "std_linear": sd_le,
            "peak_at_x_over_h": peak_x / h, "double_peak": bool(peak_x > 0.05 * h),
            "dofs": A.num_dofs(), "cells": domain.num_cells(),
-           "seconds": A._steps and sum(s["seconds"] for s in A._steps) + sum(s["seconds"] for s in rb.steps)}
+           "seconds": ra.timings["total_solve"] + rb.timings["total_solve"]}
     return row, (x, r_gsh, r_le), (A, B, domain), ra, rb
 
 
@@ -165,7 +165,7 @@ def main(args, petsc, out):
                   f"integral/F = {row['response_integral'] / row['force']:.4f}", flush=True)
     (A, B, domain), ra, rb = last
     fields = B.fields()
-    out.write_fields("sheet", [fields[k] for k in ("displacement", "stress", "P", "pi_s", "Delta", "Y")])
+    scene.write_fields(out, "sheet", fields)
     out.field_png("P.png", fields["P"], "P (Pa)")
 
     def draw(path):
@@ -194,10 +194,7 @@ def main(args, petsc, out):
     slope = float(np.polyfit(np.log(hs), np.log([r["hwhm"] for r in rows]), 1)[0]) if len(hs) > 1 else None
     results = {"sheets": rows, "width_exponent": slope, "surcharge": args.surcharge,
                "profiles": [{"x": c[0], "gsh": c[1], "linear": c[2]} for c in curves]}
-    summary = {"message": rb.message, "parameters": mat.as_dict(),
-               "mesh": {**domain.describe(), "dofs": B.num_dofs()}, "problem": B.describe(),
-               "snes": rb.snes_summary(), "timings": {"mesh": domain.build_seconds, **rb.timings},
-               "results": results}
+    summary = scene.summary(B, rb, domain, mat, results)
     return status, summary
 
 

@@ -110,7 +110,7 @@ def main(args, petsc, out):
               f"walls {args.walls}", flush=True)
     result = problem.solve()
     fields = problem.fields()
-    out.write_fields("silo", [fields[k] for k in ("displacement", "stress", "P", "pi_s", "Delta", "Y")])
+    scene.write_fields(out, "silo", fields)
     out.field_png("P.png", fields["P"], "P (Pa)")
     out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
 
@@ -192,10 +192,7 @@ def main(args, petsc, out):
         plt.close(fig)
 
     out.png("profiles.png", draw)
-    summary = {"message": result.message, "parameters": mat.as_dict(),
-               "mesh": {**domain.describe(), "dofs": problem.num_dofs()}, "problem": problem.describe(),
-               "snes": result.snes_summary(), "timings": {"mesh": domain.build_seconds, **result.timings},
-               "results": results}
+    summary = scene.summary(problem, result, domain, mat, results)
     return result.status, summary
 
 
