@@ -164,8 +164,14 @@ class ElementTest:
         fresh = False
         prev = np.inf
         for it in range(40):
-            r = self._residual(z, s0, t0 + dt, dt)
+            try:
+                with np.errstate(all="raise"):
+                    r = self._residual(z, s0, t0 + dt, dt)
+            except (FloatingPointError, OverflowError, ZeroDivisionError):
+                raise RuntimeError(f"element test: state out of range at t = {t0 + dt:.4g}") from None
             norm = float(np.max(np.abs(r)))
+            if not np.isfinite(norm):
+                raise RuntimeError(f"element test: non-finite residual at t = {t0 + dt:.4g}")
             if norm < 1e-11:
                 return self._unpack(z)
             if self._J is None or (not fresh and (norm > 0.2 * prev or it >= 6)):
@@ -174,6 +180,7 @@ class ElementTest:
             dz = np.linalg.solve(self._J, -r)
             z = z + dz
             z[7] = max(z[7], 0.0)  # T_g >= 0
+            z[6] = min(max(z[6], self.mat.rho_lp * 0.5), self.mat.rho_cp * (1 - 1e-12))  # rho < rho_cp
             if np.max(np.abs(dz) / self._z_scale) < 1e-12:
                 return self._unpack(z)
         raise RuntimeError(f"element test: Newton did not converge at t = {t0 + dt:.4g} (dt = {dt:.3g})")

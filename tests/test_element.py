@@ -116,3 +116,56 @@ def test_triaxial_loose_contracts_dense_dilates_to_one_critical_state():
     assert ratio_d[i_peak] > 1.15 * ratio_d[-1] and dense["axial_strain"][i_peak] < 0.1  # a peak
     assert loose["rho"][-1] == pytest.approx(dense["rho"][-1], rel=0.01)  # one critical density
     assert ratio_l[-1] == pytest.approx(ratio_d[-1], rel=0.05)  # one critical stress ratio
+
+
+def test_ambient_temperature_lowers_the_critical_state():
+    """With an ambient agitation v_T (gamma0 = 0): u_c'^2/u_c^2 = Delta_c'/Delta_c =
+    1/(1 + v_T^2/v_s^2) [3b-7, 3b-8]."""
+    mat = MAT.with_(transport=Transport(**{**MAT.transport.__dict__, "gamma0": 0.0, "T_alpha": 1e-12}))
+    rate = 1e-2
+    vs = math.sqrt(2) * rate
+    results = {}
+    for vT in (0.0, vs):
+        T = math.sqrt(mat.transport.eta1 / mat.transport.gamma1 * (vs**2 + vT**2))
+        lam1 = law.relaxation_rates(RHO, mat)[1]
+        t_end = 12 / (lam1 * T)
+        s = ElementTest(mat, shear_controls(rate), v_T=vT, rtol=1e-5).run(
+            ElementState(-1e-3 / 3 * np.eye(3), RHO, T), t_end, 1e-3 * t_end)
+        results[vT] = invariants(s.u)
+    (D0, u0), (D1, u1) = results[0.0], results[vs]
+    factor = 1 / (1 + 1.0)
+    assert u1**2 / u0**2 == pytest.approx(factor, rel=1e-3)
+    assert D1 / D0 == pytest.approx(factor, rel=1e-3)
+
+
+def test_tapping_compacts_at_constant_pressure():
+    """Ambient agitation under a held isotropic pressure relaxes the elastic strain, which the
+    grains make up by compacting: the density rises monotonically, ever more slowly as the
+    relaxation rate lambda1 T_g ~ (rho_cp - rho) dies out near random close packing."""
+    p0, vT = 1e5, 0.1
+    T = float(law.stationary_T_g(RHO, vT, 0.0, MAT))
+    a, _ = law.softening(RHO, T, MAT)
+    B = float(law.B_of_rho(RHO, MAT))
+    controls = [("stress", p0)] * 3 + [("rate", 0.0)] * 3
+    rec = []
+    ElementTest(MAT, controls, v_T=vT, rtol=1e-4).run(  # start already agitated: (1 - alpha) pi = p0
+        ElementState(-(p0 / ((1 - a) * B)) ** (2 / 3) / 3 * np.eye(3), RHO, T), 2.0, 1e-4,
+        record=lambda t, s, v, sig: rec.append((t, s.rho, np.trace(sig) / 3)))
+    t, rho, P = (np.array(c) for c in zip(*rec, strict=True))
+    np.testing.assert_allclose(P, p0, rtol=1e-6)
+    assert np.all(np.diff(rho) > 0) and rho[-1] < MAT.rho_cp
+    rate_early = (rho[len(rho) // 10] - rho[0]) / t[len(rho) // 10]
+    rate_late = (rho[-1] - rho[len(rho) // 2]) / (t[-1] - t[len(rho) // 2])
+    assert rate_late < 0.5 * rate_early  # compaction slows down
+
+
+def test_triaxial_is_rate_independent_in_the_hypoplastic_regime():
+    """Curves against strain coincide across two decades of rate (T_g ~ v_s)."""
+    from gsh_fem.element import drained_triaxial
+
+    slow = drained_triaxial(MAT, 1570.0, 1e5, 1e-3, 0.15)
+    fast = drained_triaxial(MAT, 1570.0, 1e5, 1e-1, 0.15)
+    e = np.linspace(0.01, 0.15, 15)
+    qs = np.interp(e, slow["axial_strain"], slow["q"] / slow["p"])
+    qf = np.interp(e, fast["axial_strain"], fast["q"] / fast["p"])
+    np.testing.assert_allclose(qf, qs, rtol=0.03)
