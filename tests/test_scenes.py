@@ -100,3 +100,25 @@ def test_silo_coulomb_one_vs_two_ranks(tmp_path):
     assert r1.returncode == 0 and r2.returncode == 0, r2.stderr
     for key in ("lambda_fit", "base_force", "wall_force", "K_wall_mean"):
         assert s2["results"][key] == pytest.approx(s1["results"][key], rel=1e-6), key
+
+
+@pytest.mark.parametrize("name,args,keys", [
+    ("pile", ("--h", "0.1"), ("base_force", "dip_ratio", "p_apex_over_rho_g_H")),
+    ("incline", ("--cells", "4", "--tol", "0.05"), ("stability_angle_deg",)),
+])
+def test_scene_one_vs_two_ranks(tmp_path, name, args, keys):
+    r1, s1 = scene(name, tmp_path / "n1", *args)
+    r2, s2 = scene(name, tmp_path / "n2", *args, ranks=2)
+    assert r1.returncode == 0 and r2.returncode == 0, r2.stderr
+    for key in keys:
+        assert s2["results"][key] == pytest.approx(s1["results"][key], rel=1e-6), key
+
+
+def test_sheet_one_vs_two_ranks(tmp_path):
+    args = ("--thicknesses", "0.1", "--cells", "4")
+    r1, s1 = scene("sheet", tmp_path / "n1", *args)
+    r2, s2 = scene("sheet", tmp_path / "n2", *args, ranks=2)
+    assert r1.returncode == 0 and r2.returncode == 0, r2.stderr
+    a, b = s1["results"]["sheets"][0], s2["results"]["sheets"][0]
+    for key in ("base_reaction_change", "response_integral", "std"):
+        assert b[key] == pytest.approx(a[key], rel=1e-6), key
