@@ -13,7 +13,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 from gsh_fem.domain import Domain
-from meshes.common import box_of, build, check_h, positive, refine_near
+from meshes.common import box_of, build, check_h, physical_groups, positive, refine_near
 
 BOUNDARIES = ("base", "walls_x", "walls_y", "top")
 
@@ -33,23 +33,17 @@ def column(comm: MPI.Comm, width: float, height: float, h: float, dim: int = 2,
         else:
             occ.addBox(0, 0, 0, width, width, height)
         occ.synchronize()
-        tdim = dim
         up = dim - 1  # the vertical axis
-        groups: dict[str, list[int]] = {"base": [], "walls_x": [], "walls_y": [], "top": []}
-        for d, tag in model.getEntities(tdim - 1):
-            c = occ.getCenterOfMass(d, tag)
-            if abs(c[up]) < 1e-5 * height:
-                groups["base"].append(tag)
-            elif abs(c[up] - height) < 1e-5 * height:
-                groups["top"].append(tag)
-            elif abs(c[0]) < 1e-5 * width or abs(c[0] - width) < 1e-5 * width:
-                groups["walls_x"].append(tag)
-            else:
-                groups["walls_y"].append(tag)
-        for name, tags in groups.items():
-            if tags:
-                model.addPhysicalGroup(tdim - 1, tags, name=name)
-        model.addPhysicalGroup(tdim, [t for _, t in model.getEntities(tdim)], name="grains")
+        tol = 1e-5 * height
+
+        def classify(c, ext):
+            if abs(c[up]) < tol:
+                return "base"
+            if abs(c[up] - height) < tol:
+                return "top"
+            return "walls_x" if ext[0] < tol else "walls_y"
+
+        physical_groups(model, dim, classify)
         corners = [(0, t) for _, t in model.getEntities(0) if abs(box_of(occ, 0, t)[0][up]) < 1e-5 * height]
         refine_near(model, corners, h, corner_refinement, 0.5 * width)
         model.mesh.generate(dim)

@@ -66,6 +66,20 @@ def box_of(occ, dim: int, tag: int) -> tuple[list[float], list[float]]:
     return [(b[i] + b[i + 3]) / 2 for i in range(3)], [b[i + 3] - b[i] for i in range(3)]
 
 
+def physical_groups(model, dim: int, classify) -> dict[str, list[int]]:
+    """Name every boundary entity by ``classify(centre, extent) -> name`` (None: no group), add
+    the facet groups and the cell group ``grains``; returns name -> entity tags."""
+    groups: dict[str, list[int]] = {}
+    for d, tag in model.getEntities(dim - 1):
+        name = classify(*box_of(model.occ, d, tag))
+        if name is not None:
+            groups.setdefault(name, []).append(tag)
+    for name, tags in groups.items():
+        model.addPhysicalGroup(dim - 1, tags, name=name)
+    model.addPhysicalGroup(dim, [t for _, t in model.getEntities(dim)], name="grains")
+    return groups
+
+
 def refine_near(model, entities: list[tuple[int, int]], h: float, ratio: float, distance: float,
                 extra: list[tuple[list[tuple[int, int]], float, float]] | None = None) -> None:
     """Mesh size h, shrinking to h*ratio at the given entities (points, curves or surfaces) and

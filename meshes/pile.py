@@ -15,7 +15,7 @@ from mpi4py import MPI
 
 from gsh_fem.domain import Domain
 from gsh_fem.errors import InputError
-from meshes.common import box_of, build, check_h, positive, refine_near
+from meshes.common import box_of, build, check_h, physical_groups, positive, refine_near
 
 BOUNDARIES = ("base", "axis", "axis_y", "surface")
 
@@ -40,21 +40,17 @@ def pile(comm: MPI.Comm, radius: float, slope_deg: float, h: float, dim: int = 2
             occ.intersect([(3, cone)], [(3, quarter)])
         occ.synchronize()
         up, tol = dim - 1, 1e-5 * radius + 1e-6
-        groups: dict[str, list[int]] = {k: [] for k in BOUNDARIES}
-        for d, tag in model.getEntities(dim - 1):
-            c, ext = box_of(occ, d, tag)
+
+        def classify(c, ext):
             if ext[up] < tol and abs(c[up]) < tol:
-                groups["base"].append(tag)
-            elif ext[0] < tol and abs(c[0]) < tol:
-                groups["axis"].append(tag)
-            elif dim == 3 and ext[1] < tol and abs(c[1]) < tol:
-                groups["axis_y"].append(tag)
-            else:
-                groups["surface"].append(tag)
-        for name, tags in groups.items():
-            if tags:
-                model.addPhysicalGroup(dim - 1, tags, name=name)
-        model.addPhysicalGroup(dim, [t for _, t in model.getEntities(dim)], name="grains")
+                return "base"
+            if ext[0] < tol and abs(c[0]) < tol:
+                return "axis"
+            if dim == 3 and ext[1] < tol and abs(c[1]) < tol:
+                return "axis_y"
+            return "surface"
+
+        physical_groups(model, dim, classify)
         apex = [(0, t) for _, t in model.getEntities(0) if abs(box_of(occ, 0, t)[0][up] - height) < tol]
         toe = [(d, t) for d, t in model.getEntities(dim - 2)
                if abs(box_of(occ, d, t)[0][up]) < tol and box_of(occ, d, t)[1][up] < tol

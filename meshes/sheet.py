@@ -15,7 +15,7 @@ from mpi4py import MPI
 
 from gsh_fem.domain import Domain
 from gsh_fem.errors import InputError
-from meshes.common import box_of, build, check_h, positive, refine_near
+from meshes.common import build, check_h, physical_groups, positive, refine_near
 
 BOUNDARIES = ("base", "walls_x", "walls_y", "top", "patch")
 
@@ -39,19 +39,17 @@ def sheet(comm: MPI.Comm, thickness: float, half_width: float, patch: float, h: 
         occ.fragment([(dim, body)], [(dim - 1, cut)])
         occ.synchronize()
         up, tol = dim - 1, 1e-5 * thickness + 1e-6
-        groups: dict[str, list[int]] = {k: [] for k in BOUNDARIES}
-        for d, tag in model.getEntities(dim - 1):
-            c, ext = box_of(occ, d, tag)
+
+        def classify(c, ext):
             if ext[up] < tol and abs(c[up]) < tol:
-                groups["base"].append(tag)
-            elif ext[up] < tol and abs(c[up] - thickness) < tol:
-                groups["patch" if max(ext[:up]) < 2 * a + tol else "top"].append(tag)
-            elif ext[up] > 0.5 * thickness:
-                groups["walls_x" if ext[0] < tol else "walls_y"].append(tag)
-        for name, tags in groups.items():
-            if tags:
-                model.addPhysicalGroup(dim - 1, tags, name=name)
-        model.addPhysicalGroup(dim, [t for _, t in model.getEntities(dim)], name="grains")
+                return "base"
+            if ext[up] < tol and abs(c[up] - thickness) < tol:
+                return "patch" if max(ext[:up]) < 2 * a + tol else "top"
+            if ext[up] > 0.5 * thickness:
+                return "walls_x" if ext[0] < tol else "walls_y"
+            return None
+
+        groups = physical_groups(model, dim, classify)
         near = [(dim - 1, t) for t in groups["patch"]]
         refine_near(model, near, h, refinement, 2 * thickness)
         model.mesh.generate(dim)

@@ -14,7 +14,7 @@ import numpy as np
 from mpi4py import MPI
 
 from gsh_fem.domain import Domain
-from meshes.common import box_of, build, check_h, positive, refine_near
+from meshes.common import box_of, build, check_h, physical_groups, positive, refine_near
 
 BOUNDARIES = ("base", "wall", "top")
 
@@ -34,20 +34,14 @@ def silo(comm: MPI.Comm, diameter: float, height: float, h: float, dim: int = 2,
             occ.addCylinder(0, 0, 0, 0, 0, height, diameter / 2)
         occ.synchronize()
         up = dim - 1
-        groups: dict[str, list[int]] = {"base": [], "wall": [], "top": []}
         tol = 1e-5 * height
-        for d, tag in model.getEntities(dim - 1):
-            c, ext = box_of(occ, d, tag)
-            flat = ext[up] < tol
-            if flat and abs(c[up]) < tol:
-                groups["base"].append(tag)
-            elif flat:
-                groups["top"].append(tag)
-            else:
-                groups["wall"].append(tag)
-        for name, tags in groups.items():
-            model.addPhysicalGroup(dim - 1, tags, name=name)
-        model.addPhysicalGroup(dim, [t for _, t in model.getEntities(dim)], name="grains")
+
+        def classify(c, ext):
+            if ext[up] < tol:
+                return "base" if abs(c[up]) < tol else "top"
+            return "wall"
+
+        physical_groups(model, dim, classify)
         # the bottom rim: the two corner points (2D) or the base circle (3D)
         rim = [(d, t) for d, t in model.getEntities(dim - 2)
                if abs(box_of(occ, d, t)[0][up]) < tol and box_of(occ, d, t)[1][up] < tol]
