@@ -177,3 +177,25 @@ def _slip_rows(c: Slip, V, domain, x, gdofs, n_owned, rows, fixed_all) -> None:
             continue
         rows[int(g[s])] = [(int(g[k]), -ni[k] / ni[s]) for k in range(len(g))
                            if k != s and abs(ni[k]) > 1e-14]
+
+
+def periodic_rows_for(W: fem.FunctionSpace, sub: int, constraints: Sequence[Periodic],
+                      dirichlet_local: np.ndarray, rows: dict[int, list[tuple[int, float]]]) -> None:
+    """Periodic slave rows for the continuous sub-field ``sub`` of a mixed space W (bs = 1),
+    added to ``rows``; slaves under Dirichlet conditions are dropped."""
+    comm = W.mesh.comm
+    Vs, dofs = W.sub(sub).collapse()
+    bs = Vs.dofmap.index_map_bs
+    n_owned_W = W.dofmap.index_map.size_local
+    x = Vs.tabulate_dof_coordinates()
+    dofs = np.asarray(dofs).reshape(-1, bs)
+    gdofs = W.dofmap.index_map.local_to_global(dofs.reshape(-1).astype(np.int32)).reshape(-1, bs)
+    owned = dofs[:, 0] < n_owned_W
+    order = np.argsort(~owned, kind="stable")
+    fixed = set(W.dofmap.index_map.local_to_global(
+        dirichlet_local[dirichlet_local < n_owned_W].astype(np.int32)).tolist())
+    fixed_all = set().union(*comm.allgather(fixed))
+    new: dict[int, list[tuple[int, float]]] = {}
+    for c in constraints:
+        _periodic_rows(c, x[order], gdofs[order], int(owned.sum()), comm, new)
+    rows.update({s: m for s, m in new.items() if s not in fixed_all})

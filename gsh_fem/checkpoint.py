@@ -1,0 +1,96 @@
+"""Checkpoint and restart of a DynamicProblem, independent of the number of ranks.
+
+Values are stored per cell, keyed by the mesh's original (input) cell index: every dof of the
+mixed space as the cell sees it, and the cell's vertex coordinates for each remembered
+configuration. A restart on any partition of the same mesh puts every value back where it was,
+so a restarted run continues exactly as the uninterrupted one. Rank 0 writes one ``.npz``
+(atomically: a crash never leaves a half-written file); every rank reads it.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from gsh_fem.dynamic import DynamicProblem
+from gsh_fem.errors import InputError
+
+
+def _cells(problem: DynamicProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    msh = problem.domain.mesh
+    tdim = msh.topology.dim
+    n = msh.topology.index_map(tdim).size_local
+    orig = np.asarray(msh.topology.original_cell_index[:n], dtype=np.int64)
+    return orig, problem.W.dofmap.list[:n], msh.geometry.dofmap[:n]
+
+
+def save(problem: DynamicProblem, path: str | Path) -> Path:
+    """Write the accepted state (and the step history BDF2 needs) to ``path``."""
+    comm = problem.comm
+    orig, dofs, geo = _cells(problem)
+    local = {"orig": orig}
+    for k, (_, z, x) in enumerate(problem._past):
+        local[f"z{k}"] = z[dofs]
+        if x is not None:
+            local[f"x{k}"] = x[geo]
+    parts = comm.gather(local, root=0)
+    path = Path(path)
+    if comm.rank == 0:
+        data = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
+        order = np.argsort(data["orig"])
+        data = {key: val[order] for key, val in data.items()}
+        data["times"] = np.array([t for t, _, _ in problem._past])
+        data["scalars"] = np.array([problem.t, problem.steps,
+                                    getattr(problem, "_dt_next", None) or np.nan])
+        data["signature"] = np.array(_signature(problem))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".ckpt-", suffix=".npz")
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **data)
+        os.replace(tmp, path)
+    comm.barrier()
+    return path
+
+
+def _signature(problem: DynamicProblem) -> str:
+    o = problem.opts
+    return (f"cells={problem.domain.num_cells()} dofs={problem.num_dofs()} degree={o.degree} "
+            f"temperature={o.temperature} lagrangian={o.lagrangian} scheme={o.scheme}")
+
+
+def load(problem: DynamicProblem, path: str | Path) -> None:
+    """Put a checkpoint's state into a freshly built problem of the same mesh and options."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"checkpoint '{path}' does not exist")
+    data = np.load(path)
+    if str(data["signature"]) != _signature(problem):
+        raise InputError(f"checkpoint '{path}' was written for '{data['signature']}', "
+                         f"not for this problem ('{_signature(problem)}')")
+    msh = problem.domain.mesh
+    tdim = msh.topology.dim
+    n_all = msh.topology.index_map(tdim).size_local + msh.topology.index_map(tdim).num_ghosts
+    orig = np.asarray(msh.topology.original_cell_index[:n_all], dtype=np.int64)
+    pos = np.searchsorted(data["orig"], orig)
+    if np.any(pos >= len(data["orig"])) or np.any(data["orig"][np.minimum(pos, len(data["orig"]) - 1)] != orig):
+        raise InputError(f"checkpoint '{path}' does not hold this mesh's cells")
+    dofs, geo = problem.W.dofmap.list[:n_all], msh.geometry.dofmap[:n_all]
+    past = []
+    for k, t in enumerate(data["times"]):
+        z = np.zeros_like(problem.z.x.array)
+        z[dofs] = data[f"z{k}"][pos]
+        x = None
+        if f"x{k}" in data:
+            x = msh.geometry.x.copy()
+            x[geo] = data[f"x{k}"][pos]
+        past.append((float(t), z, x))
+    problem._past = past
+    t, steps, dt_next = data["scalars"]
+    problem.t, problem.steps = float(t), int(steps)
+    problem._dt_next = None if np.isnan(dt_next) else float(dt_next)
+    problem.z.x.array[:] = past[0][1]
+    if past[0][2] is not None:
+        msh.geometry.x[:] = past[0][2]

@@ -1,0 +1,562 @@
+"""Time-stepped GSH: velocity, elastic strain u_ij, density rho and granular temperature T_g.
+
+Discretisation (why): one monolithic Newton solve per step on a mixed space
+  v   continuous Lagrange P_k (vector),
+  u   discontinuous P_{k-1} (the independent components of the 3x3 elastic strain),
+  rho discontinuous P_{k-1},
+  T_g discontinuous P_{k-1} ("local": no heat conduction), continuous P1 ("diffusive": with
+      kappa = kappa1 T_g) or no field at all ("prescribed"),
+with every coupling implicit: the relaxation terms lambda T_g u may be stiff by orders of
+magnitude (lambda T_g dt >> 1), and backward Euler and BDF2 are L-stable (BE) and A-stable
+with L-stable damping (BDF2) for them. u and rho in DG_{k-1} match grad v exactly, so a uniform
+state (affine v) is represented without error and follows the element-test ODE (element.py):
+the FEM of a homogeneous sample equals the element test to Newton tolerance. Newton's Jacobian
+is UFL's exact derivative, not a guess.
+
+Frames: ``lagrangian`` moves the mesh with the grains (x += dt v at the vertices, by the same
+BDF formula), so d_t is the material derivative and the triaxial sample shortens as a real one
+does; otherwise the mesh is fixed and convective terms v.grad are dropped, which is exact for
+flows along the layers of a shear cell (fields depending only on the coordinate across the flow).
+Rotational (Jaumann) terms of the strain equations are neglected as in the paper's equations.
+
+Quasi-static runs omit inertia (momentum = equilibrium with the viscous stress); ``inertia``
+adds rho D_t v.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import gsh_fem.dolfinx_env  # noqa: F401
+
+import basix.ufl
+import numpy as np
+import ufl
+from dolfinx import fem
+from dolfinx.fem.petsc import NonlinearProblem, assign
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from gsh_fem import dynamic_forms as df
+from gsh_fem import solvers
+from gsh_fem.assembly import TransformedSystem, dirichlet_dofs
+from gsh_fem.constraints import MPC, Periodic, periodic_rows_for
+from gsh_fem.domain import Domain
+from gsh_fem.errors import InputError
+from gsh_fem.material import law
+from gsh_fem.material.parameters import Material
+
+SCHEMES = ("be", "bdf2")
+TEMPERATURE_MODES = ("local", "diffusive", "prescribed")
+Value = float | Callable[[float], float]
+
+
+def _at(value: Value, t: float) -> float:
+    return float(value(t)) if callable(value) else float(value)
+
+
+@dataclass(frozen=True)
+class Velocity:
+    """Prescribed velocity (m/s) on a boundary: all components or some; each entry a number or
+    a function of time. A rigid platen moving at V is Velocity("top", (2,), (V,))."""
+
+    boundary: str | int
+    components: tuple[int, ...] | None = None
+    value: tuple[Value, ...] | None = None
+
+
+@dataclass(frozen=True)
+class Load:
+    """Cauchy traction on a boundary: a compressive pressure p (traction -p n) and/or a vector
+    (tension positive); entries are numbers or functions of time."""
+
+    boundary: str | int
+    pressure: Value = 0.0
+    vector: tuple[Value, ...] | None = None
+
+
+@dataclass(frozen=True)
+class UniformState:
+    """Initial state: uniform elastic strain u (3x3, tension positive), density, T_g."""
+
+    u: np.ndarray
+    rho: float
+    T_g: float
+
+
+def isotropic_state(mat: Material, rho: float, p: float, T_g: float = 0.0) -> UniformState:
+    """The isotropic elastic strain whose total stress at rest is p: (1 - alpha) B Delta^1.5 +
+    P_T = p [2c-2], with T_g given (e.g. the stationary value of the coming shear rate)."""
+    if not mat.rho_lp < rho < mat.rho_cp:
+        raise InputError(f"density {rho} kg/m^3 must lie in (rho_lp, rho_cp) = ({mat.rho_lp}, {mat.rho_cp})")
+    if not (p > 0 and math.isfinite(p)):
+        raise InputError(f"pressure p must be > 0 Pa, got {p}")
+    a = law.softening(rho, T_g, mat)[0] if T_g > 0 else 0.0
+    PT = law.seismic_pressure(rho, T_g, mat)
+    if PT >= p:
+        raise InputError(f"T_g = {T_g} /s gives a seismic pressure {PT:.3g} Pa >= p = {p} Pa")
+    Delta = ((p - PT) / ((1 - a) * law.B_of_rho(rho, mat))) ** (2.0 / 3.0)
+    return UniformState(-Delta / 3 * np.eye(3), rho, T_g)
+
+
+@dataclass
+class DynamicOptions:
+    """Numerical parameters of the time stepper (effects measured in benchmarks/time_schemes.py)."""
+
+    degree: int = 1                 # velocity P_k; u, rho (and local T_g) in DG_{k-1}
+    scheme: str = "bdf2"
+    inertia: bool = False
+    temperature: str = "local"
+    T_prescribed: Value = 0.0       # T_g (1/s) when temperature = "prescribed"
+    lagrangian: bool = True
+    rtol: float = 1e-4              # local error per step, relative to the state's scales
+    T_floor: float = 1e-6           # 1/s: T_g below this counts as zero in the error norm
+    dt_min: float = 1e-12           # s
+    dt_max: float = math.inf
+    growth: float = 2.0             # largest step-size ratio (BDF2 zero-stable below 2.414)
+    max_newton: int = 15
+    newton_tol: float = 1e-9        # scaled residual (relative strain/stress per unit volume)
+    contact_strain: float = 0.0     # delta of forms.contact_compression (0 = exact law)
+    linear_solver: str = "direct"
+    quadrature_degree: int | None = None
+    petsc_options: dict = field(default_factory=dict)
+    verbose: bool = True
+
+    def validate(self) -> None:
+        if self.degree not in (1, 2, 3):
+            raise InputError(f"degree must be 1, 2 or 3, got {self.degree}")
+        if self.scheme not in SCHEMES:
+            raise InputError(f"scheme '{self.scheme}' is unknown; choose one of {SCHEMES}")
+        if self.temperature not in TEMPERATURE_MODES:
+            raise InputError(f"temperature '{self.temperature}' is unknown; choose one of {TEMPERATURE_MODES}")
+        if self.temperature == "diffusive" and self.degree < 2 and False:
+            pass
+        for name, lo, hi in (("rtol", 1e-12, 0.5), ("growth", 1.0, 2.4), ("newton_tol", 1e-15, 1e-3),
+                             ("T_floor", 0.0, 1e3), ("contact_strain", 0.0, 1e-2)):
+            val = getattr(self, name)
+            if not (lo <= val <= hi):
+                raise InputError(f"option {name} = {val} must lie in [{lo}, {hi}]")
+        if not 0 < self.dt_min <= self.dt_max:
+            raise InputError(f"need 0 < dt_min <= dt_max, got {self.dt_min}, {self.dt_max}")
+        if self.max_newton < 1:
+            raise InputError(f"max_newton must be >= 1, got {self.max_newton}")
+
+
+@dataclass
+class StepReport:
+    converged: bool
+    newton: int
+    linear: int
+    error: float | None
+    reason: str
+
+
+class DynamicProblem:
+    """GSH time stepping on a Domain; knows nothing of a particular scene.
+
+    ``advance(dt)`` takes one step (kept only if ``accept()`` follows); ``stepping.run`` drives
+    adaptive steps, checkpoints and progress output."""
+
+    def __init__(self, domain: Domain, material: Material, initial: UniformState,
+                 supports: Sequence[Velocity] = (), loads: Sequence[Load] = (),
+                 constraints: Sequence[Periodic] = (), gravity: Sequence[float] | None = None,
+                 v_T: Value = 0.0, options: DynamicOptions | None = None):
+        self.domain, self.mat = domain, material
+        self.opts = opts = options or DynamicOptions()
+        opts.validate()
+        material.require("b0", "a", "transport")
+        msh = domain.mesh
+        self.comm, gdim = msh.comm, domain.gdim
+        self.gdim = gdim
+        if not material.rho_lp < initial.rho < material.rho_cp:
+            raise InputError(f"initial density {initial.rho} must lie in (rho_lp, rho_cp)")
+        if initial.T_g < 0:
+            raise InputError(f"initial T_g must be >= 0, got {initial.T_g}")
+        g = tuple(gravity) if gravity is not None else (0.0,) * gdim
+        if len(g) != gdim:
+            raise InputError(f"gravity needs {gdim} components, got {gravity!r}")
+        for s in supports:
+            domain.tag(s.boundary)
+            comps = s.components if s.components is not None else tuple(range(gdim))
+            if not all(0 <= c < gdim for c in comps):
+                raise InputError(f"velocity on '{s.boundary}': components must be in [0, {gdim})")
+            if s.value is not None and len(s.value) != len(comps):
+                raise InputError(f"velocity on '{s.boundary}': one value per component needed")
+        for ld in loads:
+            domain.tag(ld.boundary)
+            if ld.vector is not None and len(ld.vector) != gdim:
+                raise InputError(f"load on '{ld.boundary}' needs {gdim} vector components")
+        if opts.lagrangian and msh.geometry.cmap.degree != 1:
+            raise InputError("the Lagrangian frame needs an affine (degree-1) mesh geometry")
+
+        # --- spaces ----------------------------------------------------------------------
+        cell, k = msh.basix_cell(), opts.degree
+        nc = len(df.COMPONENTS[gdim])
+        elements = [basix.ufl.element("Lagrange", cell, k, shape=(gdim,)),
+                    basix.ufl.element("DG", cell, k - 1, shape=(nc,)),
+                    basix.ufl.element("DG", cell, k - 1)]
+        if opts.temperature == "local":
+            elements.append(basix.ufl.element("DG", cell, k - 1))
+        elif opts.temperature == "diffusive":
+            elements.append(basix.ufl.element("Lagrange", cell, 1))
+        self.W = fem.functionspace(msh, basix.ufl.mixed_element(elements))
+        self.n_fields = len(elements)
+        self.z = fem.Function(self.W, name="state")
+        self.z_n = fem.Function(self.W)
+        self.z_nm1 = fem.Function(self.W)
+        self._maps = [np.asarray(self.W.sub(i).collapse()[1]).reshape(-1) for i in range(self.n_fields)]
+        self.n_owned = self.W.dofmap.index_map.size_local
+
+        # --- scales ----------------------------------------------------------------------
+        Delta0 = max(-float(np.trace(initial.u)), 1e-8)
+        p0 = float(law.B_of_rho(initial.rho, material)) * Delta0**1.5
+        lo, hi = domain.bounding_box()
+        L = float(np.max(hi - lo))
+        T_s = max(initial.T_g, 1e-3)
+        self.scales = df.Scales(p=p0, Delta=Delta0, rho=initial.rho,
+                                s=float(law.b_of_rho(initial.rho, material)) * initial.rho * T_s, length=L)
+        self.volume0 = domain.volume()
+
+        # --- time, coefficients, loads ------------------------------------------------------
+        self.t = 0.0
+        self.steps = 0
+        self._c = lambda v: fem.Constant(msh, PETSc.ScalarType(v))
+        self.bdf = df.BDF(self._c(1.0), self._c(-1.0), self._c(0.0), self._c(1.0))
+        self.v_T = v_T
+        self._v_T = self._c(_at(v_T, 0.0))
+        self._T_pres = self._c(_at(opts.T_prescribed, 0.0))
+        self.gravity = fem.Constant(msh, np.array(g, dtype=PETSc.ScalarType))
+        self.supports, self.loads = list(supports), list(loads)
+        self.bcs, self._bc_values = self._make_bcs()
+        self._load_values: list[tuple[fem.Constant, Value]] = []
+        self._build_forms()
+        self._set_initial(initial)
+        self._build_solver(constraints)
+        self._geometry_setup()
+        self._past: list[tuple[float, np.ndarray, np.ndarray | None]] = []  # accepted (t, z, x)
+        self._remember()
+        self._dt_next: float | None = None  # the step size the stepper would try next
+        self.timers = {"assembly+solve": 0.0, "steps": 0}
+
+    # --- set-up ------------------------------------------------------------------------------
+    def _make_bcs(self):
+        fdim = self.domain.mesh.topology.dim - 1
+        bcs, values = [], []
+        Vv = self.W.sub(0)
+        for s in self.supports:
+            comps = s.components if s.components is not None else tuple(range(self.gdim))
+            vals = s.value if s.value is not None else (0.0,) * len(comps)
+            facets = self.domain.facets(s.boundary)
+            for c, val in zip(comps, vals, strict=True):
+                const = self._c(_at(val, 0.0))
+                dofs = fem.locate_dofs_topological(Vv.sub(c), fdim, facets)
+                bcs.append(fem.dirichletbc(const, dofs, Vv.sub(c)))
+                values.append((const, val))
+        return bcs, values
+
+    def _split(self, z: fem.Function):
+        parts = ufl.split(z)
+        v, c, rho = parts[0], parts[1], parts[2]
+        T = parts[3] if self.n_fields == 4 else self._T_pres
+        return v, df.strain_from_components(c, self.gdim), c, rho, T
+
+    def _build_forms(self) -> None:
+        msh, mat, sc, gdim = self.domain.mesh, self.mat, self.scales, self.gdim
+        v, u, c, rho, T = self._split(self.z)
+        v_n, _, c_n, rho_n, T_n = self._split(self.z_n)
+        v_m, _, c_m, rho_m, T_m = self._split(self.z_nm1)
+        tests = ufl.TestFunctions(self.W)
+        w, q, r = tests[0], tests[1], tests[2]
+        qdeg = self.opts.quadrature_degree or max(2 * self.opts.degree, 2)
+        dx = ufl.dx(domain=msh, metadata={"quadrature_degree": qdeg})
+        ds = ufl.Measure("ds", domain=msh, subdomain_data=self.domain.facet_tags)
+        Dt = self.bdf.Dt
+        vrate = df.forms.strain_tensor(v)
+        delta = self.opts.contact_strain * sc.Delta
+        sigma = df.total_stress(u, rho, T, vrate, mat, delta)
+        self.sigma, self.vrate, self.u_ufl, self.rho_ufl, self.T_ufl = sigma, vrate, u, rho, T
+
+        mom = -ufl.inner(df.in_plane(sigma, gdim), ufl.grad(w)) * dx - rho * ufl.dot(self.gravity, w) * dx
+        if self.opts.inertia:
+            mom += rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
+        n = ufl.FacetNormal(msh)
+        for ld in self.loads:
+            p = self._c(_at(ld.pressure, 0.0))
+            self._load_values.append((p, ld.pressure))
+            tvec = -p * n
+            if ld.vector is not None:
+                comps = [self._c(_at(e, 0.0)) for e in ld.vector]
+                self._load_values.extend(zip(comps, ld.vector, strict=True))
+                tvec = tvec + ufl.as_vector(comps)
+            mom -= ufl.dot(tvec, w) * ds(self.domain.tag(ld.boundary))
+        self._momentum_scale = sc.length / sc.p
+        F = self._momentum_scale * mom
+        rhs = df.strain_rate_rhs(u, rho, T, vrate, mat)
+        comps = df.COMPONENTS[gdim]
+        F += sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k] for k, (i, j) in enumerate(comps)) / sc.Delta * dx
+        F += (Dt(rho, rho_n, rho_m) + rho * ufl.tr(vrate)) * r / sc.rho * dx
+        if self.n_fields == 4:
+            th = tests[3]
+            s = lambda rr, TT: df.entropy(rr, TT, mat)  # noqa: E731
+            F += (Dt(s(rho, T), s(rho_n, T_n), s(rho_m, T_m))
+                  - df.entropy_rhs(rho, T, vrate, self._v_T, mat)) * th / sc.s * dx
+            if self.opts.temperature == "diffusive":
+                kappa = law.conductivity(rho, df.positive(T), mat)
+                F += kappa * ufl.dot(ufl.grad(T), ufl.grad(th)) / sc.s * dx
+        self.F_ufl = F
+        self.J_ufl = ufl.derivative(F, self.z)
+        self._dx = dx
+
+    def _set_initial(self, s: UniformState) -> None:
+        comps = df.COMPONENTS[self.gdim]
+        arr = self.z.x.array
+        arr[self._maps[0]] = 0.0
+        for k, (i, j) in enumerate(comps):
+            arr[self._maps[1][k::len(comps)]] = s.u[i, j]
+        arr[self._maps[2]] = s.rho
+        if self.n_fields == 4:
+            arr[self._maps[3]] = s.T_g
+        self.z.x.scatter_forward()
+        self.z_n.x.array[:] = arr
+        self.z_nm1.x.array[:] = arr
+
+    def _build_solver(self, constraints: Sequence[Periodic]) -> None:
+        o = self.opts
+        opts = {"snes_type": "newtonls", "snes_linesearch_type": "basic", "snes_max_it": o.max_newton,
+                "snes_rtol": 1e-14, "snes_stol": 0.0,
+                "snes_atol": o.newton_tol * self.volume0 / math.sqrt(self.W.dofmap.index_map.size_global),
+                **solvers.linear_solver_options(o.linear_solver, self.gdim, symmetric=False)}
+        if o.linear_solver == "iterative":
+            opts.update({"ksp_type": "gmres", "pc_type": "ilu"} if self.comm.size == 1 else
+                        {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu"})
+        opts.update(o.petsc_options)
+        self._prefix = solvers.unique_prefix("gsh_dynamic")
+        self.problem = NonlinearProblem(self.F_ufl, self.z, bcs=self.bcs, J=self.J_ufl,
+                                        petsc_options_prefix=self._prefix, petsc_options=opts)
+        solvers.clear_options(self._prefix, opts)
+        self.snes = self.problem.solver
+        self.mpc = None
+        if constraints:
+            subs = (0, 3) if o.temperature == "diffusive" else (0,)
+            self.mpc = _mixed_mpc(self.W, self.domain, constraints, dirichlet_dofs(self.bcs), subs)
+            self.system = TransformedSystem(self.problem.F, self.problem.J, self.z, self.bcs,
+                                            self.problem.A, self.problem.b, self.mpc, None)
+            self.snes.setFunction(self.system.residual, self.problem.b)
+            self.snes.setJacobian(self.system.jacobian, self.system.matrix(), None)
+
+    def _geometry_setup(self) -> None:
+        if not self.opts.lagrangian:
+            self._g2v = None
+            return
+        msh = self.domain.mesh
+        self._Vg = fem.functionspace(msh, ("Lagrange", 1, (self.gdim,)))
+        self._vg = fem.Function(self._Vg)
+        g2v = np.empty(len(msh.geometry.x), dtype=np.int64)
+        g2v[msh.geometry.dofmap.reshape(-1)] = self._Vg.dofmap.list.reshape(-1)
+        xv = self._Vg.tabulate_dof_coordinates()[g2v]
+        if not np.allclose(xv, msh.geometry.x, atol=1e-12 * self.scales.length):
+            raise RuntimeError("geometry nodes and P1 dofs do not coincide")
+        self._g2v = g2v
+
+    # --- state access --------------------------------------------------------------------
+    def field_array(self, i: int, z: fem.Function | None = None) -> np.ndarray:
+        """Owned dof values of sub-field i (0 v, 1 u components, 2 rho, 3 T_g)."""
+        m = self._maps[i]
+        return (self.z if z is None else z).x.array[m[m < self.n_owned]]
+
+    def _vertex_velocity(self) -> np.ndarray:
+        self._vg.interpolate(self.z.sub(0).collapse())
+        self._vg.x.scatter_forward()
+        vv = self._vg.x.array.reshape(-1, self.gdim)[self._g2v]
+        out = np.zeros_like(self.domain.mesh.geometry.x)
+        out[:, : self.gdim] = vv
+        return out
+
+    def _remember(self) -> None:
+        x = self.domain.mesh.geometry.x.copy() if self._g2v is not None else None
+        self._past.insert(0, (self.t, self.z.x.array.copy(), x))
+        del self._past[3:]
+
+    # --- one step --------------------------------------------------------------------------
+    def _order(self) -> int:
+        return 2 if self.opts.scheme == "bdf2" and len(self._past) >= 2 else 1
+
+    def _set_coefficients(self, dt: float) -> None:
+        if self._order() == 2:
+            w = dt / (self._past[0][0] - self._past[1][0])
+            a = ((1 + 2 * w) / (1 + w), -(1 + w), w * w / (1 + w))
+        else:
+            a = (1.0, -1.0, 0.0)
+        for const, val in zip((self.bdf.a0, self.bdf.a1, self.bdf.a2, self.bdf.dt), (*a, dt), strict=True):
+            const.value = val
+        self._a = a
+
+    def _extrapolate(self, t: float, npts: int) -> np.ndarray:
+        pts = self._past[:npts]
+        out = np.zeros_like(pts[0][1])
+        for i, (ti, zi, _) in enumerate(pts):
+            li = 1.0
+            for j, (tj, _, _) in enumerate(pts):
+                if j != i:
+                    li *= (t - tj) / (ti - tj)
+            out += li * zi
+        return out
+
+    def _update_time_functions(self, t: float) -> None:
+        for const, val in (*self._bc_values, *self._load_values):
+            const.value = _at(val, t)
+        self._v_T.value = _at(self.v_T, t)
+        self._T_pres.value = _at(self.opts.T_prescribed, t)
+
+    def _set_geometry(self, x_vel: np.ndarray, dt: float) -> None:
+        """x_{n+1} from the BDF formula (a0 x + a1 x_n + a2 x_nm1)/dt = v."""
+        a0, a1, a2 = self._a
+        x_n = self._past[0][2]
+        x_m = self._past[1][2] if a2 != 0 else 0.0
+        self.domain.mesh.geometry.x[:] = (dt * x_vel - a1 * x_n - a2 * x_m) / a0
+
+    def advance(self, dt: float) -> StepReport:
+        """Try one step of size dt from the last accepted state (undone unless accept())."""
+        t1 = self.t + dt
+        self._set_coefficients(dt)
+        self._update_time_functions(t1)
+        self.z_n.x.array[:] = self._past[0][1]
+        if self._a[2] != 0:
+            self.z_nm1.x.array[:] = self._past[1][1]
+        npred = min(len(self._past), self._order() + 1)
+        pred = self._extrapolate(t1, npred) if npred > 1 else self._past[0][1].copy()
+        self.z.x.array[:] = pred
+        if self._g2v is not None:
+            self._set_geometry(self._vertex_velocity(), dt)  # predicted end-of-step configuration
+        t0 = time.perf_counter()
+        x = self.problem.x
+        assign(self.z, x)
+        try:
+            self.snes.solve(None, x)
+            reason = self.snes.getConvergedReason()
+        except RuntimeError as exc:  # NaN/inf in assembly, PETSc error
+            reason, msg = -100, str(exc)
+        self.timers["assembly+solve"] += time.perf_counter() - t0
+        its, lits = self.snes.getIterationNumber(), self.snes.getLinearSolveIterations()
+        if reason <= 0:
+            self._restore()
+            why = "Newton diverged" if reason != -100 else f"assembly failed ({msg})"
+            return StepReport(False, its, lits, None, f"{why} (SNES reason {reason})")
+        if self.mpc is not None:
+            self.system.set_state(x)
+        else:
+            x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+            assign(x, self.z)
+            self.z.x.scatter_forward()
+        if not np.all(np.isfinite(self.z.x.array)):
+            self._restore()
+            return StepReport(False, its, lits, None, "non-finite state")
+        bad = self._out_of_range()
+        if bad:
+            self._restore()
+            return StepReport(False, its, lits, None, bad)
+        if self._g2v is not None:
+            self._set_geometry(self._vertex_velocity(), dt)
+        err = self._error(pred, dt) if npred > 1 else None
+        self._dt_try = dt
+        return StepReport(True, its, lits, err, "converged")
+
+    def _out_of_range(self) -> str:
+        rho = self.field_array(2)
+        lo = self.comm.allreduce(float(rho.min()) if len(rho) else np.inf, op=MPI.MIN)
+        hi = self.comm.allreduce(float(rho.max()) if len(rho) else -np.inf, op=MPI.MAX)
+        if hi >= self.mat.rho_cp or lo <= self.mat.rho_bar:
+            return f"density left (rho_bar, rho_cp): range [{lo:.6g}, {hi:.6g}] kg/m^3"
+        return ""
+
+    def _error(self, pred: np.ndarray, dt: float) -> float:
+        """Local error estimate from the predictor-corrector difference (Milne's device):
+        BE: dt/(2 dt + dt_prev) |z - z_pred| (linear predictor); BDF2: 2/11 (quadratic)."""
+        z = self.z.x.array
+        dt_prev = self.t - self._past[1][0]
+        C = 2.0 / 11.0 if self._order() == 2 else dt / (2 * dt + dt_prev)
+        norms = []
+        for i in range(1, self.n_fields):
+            m = self._maps[i]
+            m = m[m < self.n_owned]
+            d = np.abs(z[m] - pred[m])
+            scale = {1: max(self._global_max(np.abs(z[m])), 1e-12),
+                     2: self.scales.rho,
+                     3: max(self._global_max(np.abs(z[m])), self.opts.T_floor)}[i]
+            norms.append(self._global_max(d) / scale)
+        if self.opts.inertia:
+            m = self._maps[0]
+            m = m[m < self.n_owned]
+            norms.append(self._global_max(np.abs(z[m] - pred[m])) / max(self._global_max(np.abs(z[m])), 1e-30))
+        return C * max(norms)
+
+    def _global_max(self, a: np.ndarray) -> float:
+        return self.comm.allreduce(float(a.max()) if len(a) else 0.0, op=MPI.MAX)
+
+    def _restore(self) -> None:
+        self.z.x.array[:] = self._past[0][1]
+        if self._g2v is not None:
+            self.domain.mesh.geometry.x[:] = self._past[0][2]
+
+    def accept(self) -> None:
+        self.t += self._dt_try
+        self.steps += 1
+        self._remember()
+
+    # --- observables -------------------------------------------------------------------
+    def integral(self, expr: Any) -> float:
+        return self.comm.allreduce(fem.assemble_scalar(fem.form(expr * self._dx)), op=MPI.SUM)
+
+    def volume(self) -> float:
+        return self.integral(fem.Constant(self.domain.mesh, PETSc.ScalarType(1.0)))
+
+    def mean(self, expr: Any) -> float:
+        """Volume average over the current configuration."""
+        return self.integral(expr) / self.volume()
+
+    def mass(self) -> float:
+        return self.integral(self.rho_ufl)
+
+    def boundary_measure(self, boundary: str | int) -> float:
+        ds = ufl.Measure("ds", domain=self.domain.mesh, subdomain_data=self.domain.facet_tags)
+        one = fem.Constant(self.domain.mesh, PETSc.ScalarType(1.0))
+        return self.comm.allreduce(fem.assemble_scalar(fem.form(one * ds(self.domain.tag(boundary)))))
+
+    def reaction(self, boundary: str | int) -> np.ndarray:
+        """Force (N; N/m in plane strain) the boundary's supports exert on the body: the
+        residual at the velocity dofs they hold (consistent with the discrete balance)."""
+        b = fem.petsc.assemble_vector(self.problem.F)
+        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        arr = b.getArray(readonly=True)
+        fdim = self.domain.mesh.topology.dim - 1
+        tag = self.domain.tag(boundary)
+        out = np.zeros(self.gdim)
+        claimed: set[int] = set()
+        for s in self.supports:
+            comps = s.components if s.components is not None else tuple(range(self.gdim))
+            for c in comps:
+                d = fem.locate_dofs_topological(self.W.sub(0).sub(c), fdim, self.domain.facets(s.boundary))
+                d = set(d[d < self.n_owned].tolist()) - claimed
+                claimed |= d
+                if self.domain.tag(s.boundary) == tag:
+                    out[c] += sum(arr[i] for i in d)
+        b.destroy()
+        self.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)
+        return out / self._momentum_scale
+
+    def num_dofs(self) -> int:
+        return self.W.dofmap.index_map.size_global
+
+
+def _mixed_mpc(W: fem.FunctionSpace, domain: Domain, constraints: Sequence[Periodic],
+               dirichlet_local: np.ndarray, subs: Sequence[int]) -> MPC:
+    """Periodic constraints on the continuous sub-fields of a mixed space (velocity and a
+    diffusive T_g); DG fields need none."""
+    rows: dict[int, list[tuple[int, float]]] = {}
+    for i in subs:
+        periodic_rows_for(W, i, constraints, dirichlet_local, rows)
+    return MPC(W, rows)

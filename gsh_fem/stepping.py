@@ -1,0 +1,96 @@
+"""Adaptive time stepping of a DynamicProblem: error control, retries, progress, checkpoints.
+
+Step-size rule: a step is kept when Newton converged and the local error estimate is at most
+``rtol``; the next step is dt * clip(0.9 (rtol/err)^(1/(p+1)), 0.2, growth) for a scheme of
+order p, and no larger than 1.5 dt when Newton needed more than 6 iterations. A failed step
+(Newton diverged, density out of range, error too large) is retried smaller, down to dt_min;
+below it the run stops with status ``diverged`` and says why, when and where it stood.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from gsh_fem.dynamic import DynamicProblem
+from gsh_fem.errors import InputError
+
+
+@dataclass
+class RunResult:
+    status: str                 # "ok" | "diverged" | "stopped" (by the callback)
+    t: float
+    steps: int
+    rejected: int
+    newton: int
+    linear: int
+    message: str
+    seconds: float
+    dt_last: float
+    history: list[dict] = field(default_factory=list)
+
+
+def run(problem: DynamicProblem, t_end: float, dt0: float,
+        on_step: Callable[[DynamicProblem], bool | None] | None = None,
+        checkpoint: str | Path | None = None, checkpoint_every: int = 0,
+        progress_every: int = 10, max_steps: int = 1_000_000) -> RunResult:
+    """Advance to t_end from problem.t with adaptive steps starting at dt0. ``on_step(problem)``
+    runs after every accepted step (record curves there); returning True stops the run."""
+    from gsh_fem import checkpoint as ckpt
+
+    o = problem.opts
+    if not (t_end > problem.t and math.isfinite(t_end)):
+        raise InputError(f"t_end = {t_end} must be finite and after the current time {problem.t}")
+    if not (o.dt_min <= dt0 <= o.dt_max):
+        raise InputError(f"dt0 = {dt0} must lie in [dt_min, dt_max] = [{o.dt_min}, {o.dt_max}]")
+    rank0 = problem.comm.rank == 0
+    dt = dt0 if problem._dt_next is None else problem._dt_next
+    t_start = time.perf_counter()
+    rejected = newton = linear = 0
+    status, message = "ok", "reached t_end"
+    hist: list[dict] = []
+    for _ in range(max_steps):
+        if problem.t >= t_end * (1 - 1e-12):
+            break
+        dt = min(dt, o.dt_max, t_end - problem.t)
+        rep = problem.advance(dt)
+        newton += rep.newton
+        linear += rep.linear
+        order = 2 if (o.scheme == "bdf2" and problem.steps >= 1) else 1
+        if not rep.converged or (rep.error is not None and rep.error > o.rtol):
+            rejected += 1
+            if rep.converged:
+                dt *= max(0.2, 0.9 * (o.rtol / rep.error) ** (1.0 / (order + 1)))
+            else:
+                dt /= 4
+            if dt < o.dt_min:
+                status = "diverged"
+                message = (f"step size fell below dt_min = {o.dt_min:g} s at t = {problem.t:.6g} s: "
+                           f"{rep.reason}")
+                break
+            continue
+        problem.accept()
+        hist.append({"t": problem.t, "dt": dt, "newton": rep.newton, "error": rep.error})
+        if rank0 and o.verbose and progress_every and problem.steps % progress_every == 0:
+            err = f"{rep.error:.2e}" if rep.error is not None else "-"
+            print(f"  step {problem.steps:5d}  t = {problem.t:.5g} s  dt = {dt:.3g} s  "
+                  f"Newton {rep.newton}  error {err}", flush=True)
+        fac = o.growth if rep.error is None else min(
+            o.growth, max(0.2, 0.9 * (o.rtol / max(rep.error, 1e-300)) ** (1.0 / (order + 1))))
+        if rep.newton > 6:
+            fac = min(fac, 1.5)
+        dt *= fac
+        problem._dt_next = dt
+        if checkpoint is not None and checkpoint_every and problem.steps % checkpoint_every == 0:
+            ckpt.save(problem, checkpoint)
+        if on_step is not None and on_step(problem):
+            status, message = "stopped", f"stopped by the scene at t = {problem.t:.6g} s"
+            break
+    else:
+        status, message = "diverged", f"{max_steps} steps did not reach t = {t_end} s"
+    problem._dt_next = dt
+    return RunResult(status, problem.t, problem.steps, rejected, newton, linear, message,
+                     time.perf_counter() - t_start, dt, hist)
