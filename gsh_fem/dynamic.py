@@ -110,7 +110,7 @@ class DynamicOptions:
     degree: int = 1                 # velocity P_k; u, rho (and local T_g) in DG_{k-1}
     scheme: str = "bdf2"
     inertia: bool = False
-    temperature: str = "local"
+    temperature: str = "diffusive"  # see the module docstring: "local" is unstable for dense samples
     T_prescribed: Value = 0.0       # T_g (1/s) when temperature = "prescribed"
     lagrangian: bool = True
     rtol: float = 1e-4              # local error per step, relative to the state's scales
