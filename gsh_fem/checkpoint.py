@@ -24,7 +24,7 @@ def _cells(problem: DynamicProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     tdim = msh.topology.dim
     n = msh.topology.index_map(tdim).size_local
     orig = np.asarray(msh.topology.original_cell_index[:n], dtype=np.int64)
-    return orig, problem.W.dofmap.list[:n], msh.geometry.dofmap[:n]
+    return orig, problem.W.dofmap.list[:n], msh.geometry.dofmaps[0][:n]
 
 
 def save(problem: DynamicProblem, path: str | Path) -> Path:
@@ -75,9 +75,10 @@ def load(problem: DynamicProblem, path: str | Path) -> None:
     n_all = msh.topology.index_map(tdim).size_local + msh.topology.index_map(tdim).num_ghosts
     orig = np.asarray(msh.topology.original_cell_index[:n_all], dtype=np.int64)
     pos = np.searchsorted(data["orig"], orig)
-    if np.any(pos >= len(data["orig"])) or np.any(data["orig"][np.minimum(pos, len(data["orig"]) - 1)] != orig):
+    n_saved = len(data["orig"])
+    if np.any(pos >= n_saved) or np.any(data["orig"][np.minimum(pos, n_saved - 1)] != orig):
         raise InputError(f"checkpoint '{path}' does not hold this mesh's cells")
-    dofs, geo = problem.W.dofmap.list[:n_all], msh.geometry.dofmap[:n_all]
+    dofs, geo = problem.W.dofmap.list[:n_all], msh.geometry.dofmaps[0][:n_all]
     past = []
     for k, t in enumerate(data["times"]):
         z = np.zeros_like(problem.z.x.array)

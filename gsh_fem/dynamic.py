@@ -132,9 +132,8 @@ class DynamicOptions:
         if self.scheme not in SCHEMES:
             raise InputError(f"scheme '{self.scheme}' is unknown; choose one of {SCHEMES}")
         if self.temperature not in TEMPERATURE_MODES:
-            raise InputError(f"temperature '{self.temperature}' is unknown; choose one of {TEMPERATURE_MODES}")
-        if self.temperature == "diffusive" and self.degree < 2 and False:
-            pass
+            raise InputError(f"temperature '{self.temperature}' is unknown; "
+                             f"choose one of {TEMPERATURE_MODES}")
         for name, lo, hi in (("rtol", 1e-12, 0.5), ("growth", 1.0, 2.4), ("newton_tol", 1e-15, 1e-3),
                              ("T_floor", 0.0, 1e3), ("contact_strain", 0.0, 1e-2)):
             val = getattr(self, name)
@@ -190,7 +189,7 @@ class DynamicProblem:
             domain.tag(ld.boundary)
             if ld.vector is not None and len(ld.vector) != gdim:
                 raise InputError(f"load on '{ld.boundary}' needs {gdim} vector components")
-        if opts.lagrangian and msh.geometry.cmap.degree != 1:
+        if opts.lagrangian and msh.geometry.cmaps[0].degree != 1:
             raise InputError("the Lagrangian frame needs an affine (degree-1) mesh geometry")
 
         # --- spaces ----------------------------------------------------------------------
@@ -297,7 +296,8 @@ class DynamicProblem:
         F = self._momentum_scale * mom
         rhs = df.strain_rate_rhs(u, rho, T, vrate, mat)
         comps = df.COMPONENTS[gdim]
-        F += sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k] for k, (i, j) in enumerate(comps)) / sc.Delta * dx
+        F += sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k]
+                 for k, (i, j) in enumerate(comps)) / sc.Delta * dx
         F += (Dt(rho, rho_n, rho_m) + rho * ufl.tr(vrate)) * r / sc.rho * dx
         if self.n_fields == 4:
             th = tests[3]
@@ -310,6 +310,8 @@ class DynamicProblem:
         self.F_ufl = F
         self.J_ufl = ufl.derivative(F, self.z)
         self._dx = dx
+        self._one = fem.Constant(msh, PETSc.ScalarType(1.0))
+        self._forms: dict[Any, tuple[Any, fem.Form]] = {}
 
     def _set_initial(self, s: UniformState) -> None:
         comps = df.COMPONENTS[self.gdim]
@@ -356,7 +358,7 @@ class DynamicProblem:
         self._Vg = fem.functionspace(msh, ("Lagrange", 1, (self.gdim,)))
         self._vg = fem.Function(self._Vg)
         g2v = np.empty(len(msh.geometry.x), dtype=np.int64)
-        g2v[msh.geometry.dofmap.reshape(-1)] = self._Vg.dofmap.list.reshape(-1)
+        g2v[msh.geometry.dofmaps[0].reshape(-1)] = self._Vg.dofmap.list.reshape(-1)
         xv = self._Vg.tabulate_dof_coordinates()[g2v]
         if not np.allclose(xv, msh.geometry.x, atol=1e-12 * self.scales.length):
             raise RuntimeError("geometry nodes and P1 dofs do not coincide")
@@ -476,23 +478,32 @@ class DynamicProblem:
     def _error(self, pred: np.ndarray, dt: float) -> float:
         """Local error estimate from the predictor-corrector difference (Milne's device):
         BE: dt/(2 dt + dt_prev) |z - z_pred| (linear predictor); BDF2: 2/11 (quadratic)."""
-        z = self.z.x.array
         dt_prev = self.t - self._past[1][0]
         C = 2.0 / 11.0 if self._order() == 2 else dt / (2 * dt + dt_prev)
+        return C * self.scaled_difference(pred)
+
+    def scaled_difference(self, other: np.ndarray) -> float:
+        """max |z - other| over the state fields, each relative to its scale: elastic strain to
+        its largest component, density to rho_scale, T_g to max(T_g, T_floor), and (with
+        inertia) velocity to its largest value."""
+        z = self.z.x.array
         norms = []
-        for i in range(1, self.n_fields):
+        for i in range(0 if self.opts.inertia else 1, self.n_fields):
             m = self._maps[i]
             m = m[m < self.n_owned]
-            d = np.abs(z[m] - pred[m])
-            scale = {1: max(self._global_max(np.abs(z[m])), 1e-12),
-                     2: self.scales.rho,
-                     3: max(self._global_max(np.abs(z[m])), self.opts.T_floor)}[i]
-            norms.append(self._global_max(d) / scale)
-        if self.opts.inertia:
-            m = self._maps[0]
-            m = m[m < self.n_owned]
-            norms.append(self._global_max(np.abs(z[m] - pred[m])) / max(self._global_max(np.abs(z[m])), 1e-30))
-        return C * max(norms)
+            d = self._global_max(np.abs(z[m] - other[m]))
+            size = self._global_max(np.abs(z[m]))
+            scale = {0: max(size, 1e-30), 1: max(size, 1e-12), 2: self.scales.rho,
+                     3: max(size, self.opts.T_floor)}[i]
+            norms.append(d / scale)
+        return max(norms)
+
+    def undo_last(self) -> None:
+        """Forget the last accepted step (the start-up error check of stepping.run)."""
+        self._past.pop(0)
+        self.t = self._past[0][0]
+        self.steps -= 1
+        self._restore()
 
     def _global_max(self, a: np.ndarray) -> float:
         return self.comm.allreduce(float(a.max()) if len(a) else 0.0, op=MPI.MAX)
@@ -509,10 +520,15 @@ class DynamicProblem:
 
     # --- observables -------------------------------------------------------------------
     def integral(self, expr: Any) -> float:
-        return self.comm.allreduce(fem.assemble_scalar(fem.form(expr * self._dx)), op=MPI.SUM)
+        """Integral over the current configuration (the compiled form is cached per expression
+        object: keep the expression to evaluate it again cheaply)."""
+        key = id(expr)
+        if key not in self._forms:
+            self._forms[key] = (expr, fem.form(expr * self._dx))
+        return self.comm.allreduce(fem.assemble_scalar(self._forms[key][1]), op=MPI.SUM)
 
     def volume(self) -> float:
-        return self.integral(fem.Constant(self.domain.mesh, PETSc.ScalarType(1.0)))
+        return self.integral(self._one)
 
     def mean(self, expr: Any) -> float:
         """Volume average over the current configuration."""
@@ -522,9 +538,13 @@ class DynamicProblem:
         return self.integral(self.rho_ufl)
 
     def boundary_measure(self, boundary: str | int) -> float:
-        ds = ufl.Measure("ds", domain=self.domain.mesh, subdomain_data=self.domain.facet_tags)
-        one = fem.Constant(self.domain.mesh, PETSc.ScalarType(1.0))
-        return self.comm.allreduce(fem.assemble_scalar(fem.form(one * ds(self.domain.tag(boundary)))))
+        """Length/area of a boundary in the current configuration."""
+        tag = self.domain.tag(boundary)
+        key = ("ds", tag)
+        if key not in self._forms:
+            ds = ufl.Measure("ds", domain=self.domain.mesh, subdomain_data=self.domain.facet_tags)
+            self._forms[key] = (None, fem.form(self._one * ds(tag)))
+        return self.comm.allreduce(fem.assemble_scalar(self._forms[key][1]), op=MPI.SUM)
 
     def reaction(self, boundary: str | int) -> np.ndarray:
         """Force (N; N/m in plane strain) the boundary's supports exert on the body: the
@@ -532,21 +552,31 @@ class DynamicProblem:
         b = fem.petsc.assemble_vector(self.problem.F)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         arr = b.getArray(readonly=True)
-        fdim = self.domain.mesh.topology.dim - 1
-        tag = self.domain.tag(boundary)
         out = np.zeros(self.gdim)
-        claimed: set[int] = set()
-        for s in self.supports:
-            comps = s.components if s.components is not None else tuple(range(self.gdim))
-            for c in comps:
-                d = fem.locate_dofs_topological(self.W.sub(0).sub(c), fdim, self.domain.facets(s.boundary))
-                d = set(d[d < self.n_owned].tolist()) - claimed
-                claimed |= d
-                if self.domain.tag(s.boundary) == tag:
-                    out[c] += sum(arr[i] for i in d)
+        for c, dofs in self._held_dofs(self.domain.tag(boundary)):
+            out[c] += arr[dofs].sum()
         b.destroy()
         self.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)
         return out / self._momentum_scale
+
+    def _held_dofs(self, tag: int) -> list[tuple[int, np.ndarray]]:
+        """(component, owned velocity dofs) the supports on boundary ``tag`` hold (a dof held
+        by two supports counts for the first)."""
+        if ("held", tag) not in self._forms:
+            fdim = self.domain.mesh.topology.dim - 1
+            claimed: set[int] = set()
+            held = []
+            for s in self.supports:
+                comps = s.components if s.components is not None else tuple(range(self.gdim))
+                for c in comps:
+                    d = fem.locate_dofs_topological(self.W.sub(0).sub(c), fdim,
+                                                    self.domain.facets(s.boundary))
+                    d = set(d[d < self.n_owned].tolist()) - claimed
+                    claimed |= d
+                    if self.domain.tag(s.boundary) == tag:
+                        held.append((c, np.array(sorted(d), dtype=np.int64)))
+            self._forms[("held", tag)] = (None, held)
+        return self._forms[("held", tag)][1]
 
     def num_dofs(self) -> int:
         return self.W.dofmap.index_map.size_global

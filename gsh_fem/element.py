@@ -12,9 +12,10 @@ given (rate control) or free, fixed by a condition on the same component of the 
     d_t(b rho T_g) + b rho T_g v_ll = eta1 v_s^2 + zeta1 v_ll^2 - gamma0 T_g - gamma1 T_g^2 + eta1 v_T^2
     sigma = (1 - alpha) pi + P_T I - zeta_g v_ll I - alpha1 P_Delta u* - eta_g v*     [2c-2]
 
-Time stepping: backward Euler (L-stable: the relaxation lambda T_g dt may be huge) solved by
-Newton with a finite-difference Jacobian on the state and the free rates together; step
-doubling gives the error estimate and a Richardson-extrapolated (second-order) result.
+Time stepping: variable-step BDF2 (started by backward Euler; both stable for relaxation rates
+lambda T_g dt >> 1) solved by Newton with a finite-difference Jacobian on the state and the
+free rates together; the local error is estimated from the predictor-corrector difference as
+in the FEM stepper (stepping.py).
 """
 
 from __future__ import annotations
@@ -128,14 +129,23 @@ class ElementTest:
     def _unpack(self, z: np.ndarray) -> tuple[ElementState, np.ndarray]:
         return ElementState(tensor(z[:6]), float(z[6]), float(z[7])), z[8:]
 
-    def _residual(self, z: np.ndarray, s0: ElementState, t1: float, dt: float) -> np.ndarray:
+    def _residual(self, z: np.ndarray, past: list[np.ndarray], a: tuple[float, float, float],
+                  t1: float, dt: float) -> np.ndarray:
+        """BDF residual a0 y + a1 y_n + a2 y_nm1 - dt f(y) for y = (u, rho, s_g = b rho T_g),
+        and the control conditions on the free rates."""
         s, w = self._unpack(z)
         v = self.rates(w, t1)
         du, drho, dsg = self.derivatives(s, v)
-        b0, b1 = law.b_of_rho(s0.rho, self.mat), law.b_of_rho(s.rho, self.mat)
-        r_u = voigt(s.u - s0.u - dt * du)
-        r_rho = (s.rho - s0.rho - dt * drho) / s0.rho
-        r_s = (b1 * s.rho * s.T_g - b0 * s0.rho * s0.T_g - dt * dsg)
+        hist = [self._unpack(p)[0] for p in past]
+        coef = (a[1], a[2])[: len(hist)]
+
+        def bdf(value, olds):
+            return a[0] * value + sum(c * o for c, o in zip(coef, olds, strict=True))
+
+        sg = lambda st: law.b_of_rho(st.rho, self.mat) * st.rho * st.T_g  # noqa: E731
+        r_u = voigt(bdf(s.u, [h.u for h in hist]) - dt * du)
+        r_rho = (bdf(s.rho, [h.rho for h in hist]) - dt * drho) / hist[0].rho
+        r_s = bdf(sg(s), [sg(h) for h in hist]) - dt * dsg
         sig = None
         r_c = []
         for k in self.free:
@@ -148,48 +158,61 @@ class ElementTest:
                 r_c.append((s.u[i, j] - self._value(k, t1)) / self._strain_scale)
         return np.r_[r_u / self._strain_scale, r_rho, r_s / self._entropy_scale, r_c]
 
-    def _jacobian(self, z: np.ndarray, r: np.ndarray, s0: ElementState, t1: float, dt: float) -> np.ndarray:
+    def _jacobian(self, z: np.ndarray, r: np.ndarray, *args) -> np.ndarray:
         J = np.empty((len(r), len(z)))
         for c in range(len(z)):
             h = 1e-7 * max(abs(z[c]), self._z_scale[c])
             zc = z.copy()
             zc[c] += h
-            J[:, c] = (self._residual(zc, s0, t1, dt) - r) / h
+            J[:, c] = (self._residual(zc, *args) - r) / h
         return J
 
-    def _step(self, s0: ElementState, w0: np.ndarray, t0: float,
-              dt: float) -> tuple[ElementState, np.ndarray]:
-        """Backward Euler step; Newton reuses the last Jacobian (refreshed when it stalls)."""
-        z = self._pack(s0, w0)
+    def _solve(self, z: np.ndarray, past: list[np.ndarray], a: tuple[float, float, float],
+               t1: float, dt: float) -> np.ndarray:
+        """Newton from the predictor z; reuses the last Jacobian (refreshed when it stalls)."""
+        args = (past, a, t1, dt)
         fresh = False
         prev = np.inf
         for it in range(40):
             try:
                 with np.errstate(all="raise"):
-                    r = self._residual(z, s0, t0 + dt, dt)
+                    r = self._residual(z, *args)
             except (FloatingPointError, OverflowError, ZeroDivisionError):
-                raise RuntimeError(f"element test: state out of range at t = {t0 + dt:.4g}") from None
+                raise RuntimeError(f"element test: state out of range at t = {t1:.4g}") from None
             norm = float(np.max(np.abs(r)))
             if not np.isfinite(norm):
-                raise RuntimeError(f"element test: non-finite residual at t = {t0 + dt:.4g}")
+                raise RuntimeError(f"element test: non-finite residual at t = {t1:.4g}")
             if norm < 1e-11:
-                return self._unpack(z)
+                return z
             if self._J is None or (not fresh and (norm > 0.2 * prev or it >= 6)):
-                self._J, fresh = self._jacobian(z, r, s0, t0 + dt, dt), True
+                self._J, fresh = self._jacobian(z, r, *args), True
             prev = norm
             dz = np.linalg.solve(self._J, -r)
             z = z + dz
             z[7] = max(z[7], 0.0)  # T_g >= 0
             z[6] = min(max(z[6], self.mat.rho_lp * 0.5), self.mat.rho_cp * (1 - 1e-12))  # rho < rho_cp
             if np.max(np.abs(dz) / self._z_scale) < 1e-12:
-                return self._unpack(z)
-        raise RuntimeError(f"element test: Newton did not converge at t = {t0 + dt:.4g} (dt = {dt:.3g})")
+                return z
+        raise RuntimeError(f"element test: Newton did not converge at t = {t1:.4g} (dt = {dt:.3g})")
+
+    def _step(self, s0: ElementState, w0: np.ndarray, t0: float,
+              dt: float) -> tuple[ElementState, np.ndarray]:
+        """One backward-Euler step (kept for step-by-step comparisons with the FEM)."""
+        z0 = self._pack(s0, w0)
+        return self._unpack(self._solve(z0.copy(), [z0], (1.0, -1.0, 0.0), t0 + dt, dt))
+
+    def _scaled(self, d: np.ndarray, z: np.ndarray) -> float:
+        scale = np.maximum(np.abs(z[:8]), self._z_scale[:8])  # relative, floored by the scales
+        scale[:6] = max(float(np.max(np.abs(z[:6]))), self._z_scale[0])  # strain: one scale
+        return float(np.max(np.abs(d[:8]) / scale))
 
     # --- integration ---------------------------------------------------------------------------
     def run(self, s: ElementState, t_end: float, dt0: float, record: Callable | None = None,
             max_steps: int = 200000) -> ElementState:
-        """Integrate to t_end with step doubling (error per step <= rtol of the state scale);
-        ``record(t, state, rates, stress)`` is called after every accepted step."""
+        """Integrate to t_end by variable-step BDF2 (L-stable start by backward Euler, the
+        first step checked by halving) with the predictor-corrector error estimate of the FEM
+        stepper (stepping.py): local error <= rtol of the state scale. ``record(t, state,
+        rates, stress)`` is called after every accepted step."""
         D0 = max(abs(np.trace(s.u)), 1e-6)
         self._strain_scale = D0
         self._stress_scale = float(law.B_of_rho(s.rho, self.mat)) * D0**1.5
@@ -197,40 +220,66 @@ class ElementTest:
         rate_scale = max([abs(self._value(k, 0.0)) for k in range(6) if self.controls[k][0] == "rate"]
                          + [1e-6])
         self._z_scale = np.r_[np.full(6, D0), s.rho, max(s.T_g, 1e-3), np.full(len(self.free), rate_scale)]
-        t, dt = 0.0, dt0
-        w = np.zeros(len(self.free))
         self._J = None
         self.steps = 0
+        past = [(0.0, self._pack(s, np.zeros(len(self.free))))]  # accepted (t, z), newest first
+        t, dt = 0.0, dt0
         for _ in range(max_steps):
             if t >= t_end * (1 - 1e-12):
                 break
             dt = min(dt, t_end - t)
             try:
-                full, wf = self._step(s, w, t, dt)
-                half, wh = self._step(s, w, t, dt / 2)
-                two, w2 = self._step(half, wh, t + dt / 2, dt / 2)
+                z, err, order = self._attempt(past, t, dt)
             except RuntimeError:
                 self._J = None
                 dt /= 4  # a failed step is retried smaller
                 if dt < 1e-14 * max(t_end, 1.0):
                     raise
                 continue
-            zf, z2 = self._pack(full, wf), self._pack(two, w2)
-            scale = np.maximum(np.abs(z2[:8]), self._z_scale[:8])  # relative, floored by the scales
-            scale[:6] = max(float(np.max(np.abs(z2[:6]))), self._z_scale[0])  # strain: one scale
-            err = float(np.max(np.abs(z2 - zf)[:8] / scale))
             if err <= self.rtol:
-                s, w = self._unpack(2 * z2 - zf)  # Richardson: second order
-                s.T_g = max(s.T_g, 0.0)
+                if len(past) == 1:  # the first step was taken as two halves
+                    past.insert(0, (t + dt / 2, self._half))
                 t += dt
+                past.insert(0, (t, z))
+                del past[3:]
                 self.steps += 1
                 if record is not None:
+                    st, w = self._unpack(z)
                     v = self.rates(w, t)
-                    record(t, s, v, self.stress(s, v))
-            dt *= min(4.0, max(0.2, 0.9 * (self.rtol / max(err, 1e-300)) ** 0.5))
+                    record(t, st, v, self.stress(st, v))
+            dt *= min(2.0, max(0.2, 0.9 * (self.rtol / max(err, 1e-300)) ** (1.0 / (order + 1))))
         else:
             raise RuntimeError(f"element test: {max_steps} steps did not reach t = {t_end}")
-        return s
+        return self._unpack(past[0][1])[0]
+
+    def _attempt(self, past: list[tuple[float, np.ndarray]], t: float,
+                 dt: float) -> tuple[np.ndarray, float, int]:
+        """(new z, error estimate, order) of one step of size dt from the accepted history."""
+        t1 = t + dt
+        if len(past) == 1:  # no history: whole step against two halves (backward Euler)
+            z0 = past[0][1]
+            be = (1.0, -1.0, 0.0)
+            full = self._solve(z0.copy(), [z0], be, t1, dt)
+            half = self._solve(z0.copy(), [z0], be, t + dt / 2, dt / 2)
+            two = self._solve(half.copy(), [half], be, t1, dt / 2)
+            self._half = half
+            return two, self._scaled(two - full, two), 1
+        pts = past[:3] if len(past) >= 2 else past
+        pred = np.zeros_like(pts[0][1])
+        for i, (ti, zi) in enumerate(pts):
+            li = 1.0
+            for j, (tj, _) in enumerate(pts):
+                if j != i:
+                    li *= (t1 - tj) / (ti - tj)
+            pred += li * zi
+        w = dt / (past[0][0] - past[1][0])
+        a = ((1 + 2 * w) / (1 + w), -(1 + w), w * w / (1 + w))
+        z = self._solve(pred.copy(), [past[0][1], past[1][1]], a, t1, dt)
+        if len(pts) == 3:
+            C = 2.0 / 11.0
+        else:  # BDF2 against a linear predictor: the error constant of the quadratic term
+            C = 1.0 / 3.0
+        return z, C * self._scaled(z - pred, z), 2
 
 
 def drained_triaxial(mat: Material, rho0: float, p0: float, rate: float, eps_end: float,

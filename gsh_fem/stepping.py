@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gsh_fem.dynamic import DynamicProblem
+from gsh_fem.dynamic import DynamicProblem, StepReport
 from gsh_fem.errors import InputError
 
 
@@ -36,9 +36,10 @@ class RunResult:
 def run(problem: DynamicProblem, t_end: float, dt0: float,
         on_step: Callable[[DynamicProblem], bool | None] | None = None,
         checkpoint: str | Path | None = None, checkpoint_every: int = 0,
-        progress_every: int = 10, max_steps: int = 1_000_000) -> RunResult:
-    """Advance to t_end from problem.t with adaptive steps starting at dt0. ``on_step(problem)``
-    runs after every accepted step (record curves there); returning True stops the run."""
+        progress_every: int = 10, max_steps: int = 1_000_000, fixed: bool = False) -> RunResult:
+    """Advance to t_end from problem.t with adaptive steps starting at dt0 (``fixed``: constant
+    steps dt0, no error control, for convergence studies). ``on_step(problem)`` runs after
+    every accepted step (record curves there); returning True stops the run."""
     from gsh_fem import checkpoint as ckpt
 
     o = problem.opts
@@ -56,7 +57,17 @@ def run(problem: DynamicProblem, t_end: float, dt0: float,
         if problem.t >= t_end * (1 - 1e-12):
             break
         dt = min(dt, o.dt_max, t_end - problem.t)
-        rep = problem.advance(dt)
+        if fixed:
+            rep = problem.advance(dt)
+            if not rep.converged:
+                status = "diverged"
+                message = f"fixed step {dt:g} s failed at t = {problem.t:.6g} s: {rep.reason}"
+                break
+            rep.error = None
+        elif len(problem._past) == 1:  # no history: check the first step by step halving
+            rep = _first_step(problem, dt)
+        else:
+            rep = problem.advance(dt)
         newton += rep.newton
         linear += rep.linear
         order = 2 if (o.scheme == "bdf2" and problem.steps >= 1) else 1
@@ -82,7 +93,7 @@ def run(problem: DynamicProblem, t_end: float, dt0: float,
             o.growth, max(0.2, 0.9 * (o.rtol / max(rep.error, 1e-300)) ** (1.0 / (order + 1))))
         if rep.newton > 6:
             fac = min(fac, 1.5)
-        dt *= fac
+        dt = dt0 if fixed else dt * fac
         problem._dt_next = dt
         if checkpoint is not None and checkpoint_every and problem.steps % checkpoint_every == 0:
             ckpt.save(problem, checkpoint)
@@ -94,3 +105,28 @@ def run(problem: DynamicProblem, t_end: float, dt0: float,
     problem._dt_next = dt
     return RunResult(status, problem.t, problem.steps, rejected, newton, linear, message,
                      time.perf_counter() - t_start, dt, hist)
+
+
+def _first_step(problem: DynamicProblem, dt: float) -> StepReport:
+    """The first step has no history for an error estimate: take it whole and as two halves;
+    their difference estimates the error (backward Euler: about that of the halved result).
+    On success the first half is already accepted and the second is pending, like advance()."""
+    full = problem.advance(dt)
+    if not full.converged:
+        return full
+    z_full = problem.z.x.array.copy()
+    problem._restore()
+    half = problem.advance(dt / 2)
+    if not half.converged:
+        return half
+    problem.accept()
+    second = problem.advance(dt / 2)
+    its = full.newton + half.newton + second.newton
+    lits = full.linear + half.linear + second.linear
+    if not second.converged:
+        problem.undo_last()
+        return StepReport(False, its, lits, None, second.reason)
+    err = problem.scaled_difference(z_full)
+    if err > problem.opts.rtol:
+        problem.undo_last()
+    return StepReport(True, its, lits, err, "converged")

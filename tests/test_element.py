@@ -36,7 +36,7 @@ def test_approach_to_critical_state_closed_form():
     D_c = u_c * a1 / Lam1
     D0 = 1e-3
     rec = []
-    test = ElementTest(MAT, shear_controls(rate), rtol=1e-5)
+    test = ElementTest(MAT, shear_controls(rate), rtol=1e-6)
     test.run(ElementState(-D0 / 3 * np.eye(3), RHO, T), 10 / (Lam1 * vs), 1e-3,
              record=lambda t, s, v, sig: rec.append((t, *invariants(s.u), s.T_g)))
     t, D, us, Tg = (np.array(c) for c in zip(*rec, strict=True))
@@ -82,7 +82,7 @@ def test_held_elastic_shear_strain_temperature_decay():
     b = law.b_of_rho(RHO, mat)
     A = mat.transport.gamma1 / (b * RHO) * (1 - 0.25)
     t_end = 20 / (A * T0)
-    ElementTest(mat, controls, rtol=1e-5).run(ElementState(u, RHO, T0), t_end, 1e-5,
+    ElementTest(mat, controls, rtol=1e-6).run(ElementState(u, RHO, T0), t_end, 1e-5,
                                               record=lambda t, s, v, sig: rec.append((t, s.T_g, s.u[0, 1])))
     t, Tg, u12s = (np.array(c) for c in zip(*rec, strict=True))
     np.testing.assert_allclose(u12s, u12, rtol=1e-9)
@@ -154,8 +154,9 @@ def test_tapping_compacts_at_constant_pressure():
     t, rho, P = (np.array(c) for c in zip(*rec, strict=True))
     np.testing.assert_allclose(P, p0, rtol=1e-6)
     assert np.all(np.diff(rho) > 0) and rho[-1] < MAT.rho_cp
-    rate_early = (rho[len(rho) // 10] - rho[0]) / t[len(rho) // 10]
-    rate_late = (rho[-1] - rho[len(rho) // 2]) / (t[-1] - t[len(rho) // 2])
+    r = lambda tt: float(np.interp(tt, t, rho))  # noqa: E731
+    rate_early = (r(0.2) - r(0.0)) / 0.2  # over the first 10% of the time
+    rate_late = (r(2.0) - r(1.0)) / 1.0  # over the last half
     assert rate_late < 0.5 * rate_early  # compaction slows down
 
 

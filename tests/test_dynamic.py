@@ -1,0 +1,180 @@
+"""FEM time stepping of GSH against the element tests and the paper's closed forms."""
+
+import math
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from gsh_fem import checkpoint
+from gsh_fem.domain import box
+from gsh_fem.dynamic import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.element import ElementState, ElementTest, drained_triaxial
+from gsh_fem.errors import InputError
+from gsh_fem.material import law, load_material
+from gsh_fem.stepping import run
+
+MAT = load_material()
+P0 = 1e5
+
+
+def stationary(rho, vs):
+    return float(law.stationary_T_g(rho, vs, 0.0, MAT))
+
+
+def drained_box(rho, rate, dim=2, cells=2, top=None, **opts):
+    """Sample [0,1]^d (height 1): smooth platens, symmetry planes, lateral pressure P0; the top
+    platen moves at -rate (or at ``top(t)``)."""
+    T0 = stationary(rho, math.sqrt(2 / 3) * rate)
+    dom = box(MPI.COMM_WORLD, [1.0] * dim, [cells] * dim)
+    up = "yz"[dim - 2]
+    sup = [Velocity(f"{ax}0", (i,)) for i, ax in enumerate("xyz"[:dim])]
+    sup.append(Velocity(f"{up}1", (dim - 1,), (top or -rate,)))
+    loads = [Load(f"{ax}1", P0) for ax in "xyz"[: dim - 1]]
+    o = {"verbose": False, **opts}
+    return DynamicProblem(dom, MAT, isotropic_state(MAT, rho, P0, T0), sup, loads,
+                          options=DynamicOptions(**o)), T0
+
+
+def components(pb):
+    return pb.field_array(1).reshape(-1, 4 if pb.gdim == 2 else 6)
+
+
+@pytest.mark.parametrize("rho", [1420.0, 1570.0])
+def test_fem_equals_element_test_step_by_step(rho):
+    """A homogeneous plane-strain sample (Eulerian, backward Euler, fixed steps) equals the element
+    test's backward-Euler steps under the same mixed control to Newton tolerance."""
+    rate, dt = 1e-2, 0.05
+    pb, T0 = drained_box(rho, rate, scheme="be", lagrangian=False)
+    et = ElementTest(MAT, [("stress", P0), ("rate", -rate)] + [("rate", 0.0)] * 4)
+    s = ElementState(isotropic_state(MAT, rho, P0, T0).u, rho, T0)
+    D0 = -np.trace(s.u)
+    et._strain_scale, et._stress_scale = D0, float(law.B_of_rho(rho, MAT)) * D0**1.5
+    et._entropy_scale = law.b_of_rho(rho, MAT) * rho * T0
+    et._z_scale, et._J = np.r_[np.full(6, D0), rho, T0, rate], None
+    w = np.zeros(1)
+    for n in range(12):
+        rep = pb.advance(dt)
+        assert rep.converged, rep
+        pb.accept()
+        s, w = et._step(s, w, n * dt, dt)
+    c = components(pb)
+    ref = np.array([s.u[0, 0], s.u[1, 1], s.u[2, 2], s.u[0, 1]])
+    assert np.abs(c - ref).max() < 1e-9 * D0
+    assert np.abs(pb.field_array(2) - s.rho).max() < 1e-10 * rho
+    assert np.abs(pb.field_array(3) - s.T_g).max() < 1e-9 * T0
+    # the lateral symmetry plane carries exactly the confining force; the platen the axial one
+    assert pb.reaction("x0")[0] == pytest.approx(P0, rel=1e-9)
+    sig = et.stress(s, et.rates(w, 12 * dt))
+    assert -pb.reaction("y1")[1] == pytest.approx(sig[1, 1], rel=1e-8)
+
+
+def test_fem_approach_to_critical_state_closed_form():
+    """Isochoric pure shear at constant rate from T_g stationary: u_s and Delta of the FEM follow
+    [3b-6] (adaptive BDF2)."""
+    rho, rate = 1500.0, 1e-2
+    vs = math.sqrt(2) * rate
+    T = stationary(rho, vs)
+    a, a1 = law.softening(rho, T, MAT)
+    lam, lam1 = law.relaxation_rates(rho, MAT)
+    Lam, Lam1 = lam * T / vs, lam1 * T / vs
+    u_c = (1 - a) / Lam
+    D_c = u_c * a1 / Lam1
+    D0 = 1e-3
+    dom = box(MPI.COMM_WORLD, [1.0, 1.0], [2, 2])
+    sup = [Velocity("x0", (0,)), Velocity("y0", (1,)), Velocity("x1", (0,), (rate,)),
+           Velocity("y1", (1,), (-rate,))]
+    from gsh_fem.dynamic import UniformState
+
+    pb = DynamicProblem(dom, MAT, UniformState(-D0 / 3 * np.eye(3), rho, T), sup,
+                        options=DynamicOptions(rtol=1e-6, lagrangian=False, verbose=False))
+    rec = []
+
+    def on(p):
+        c = components(p)[0]
+        u = np.array([[c[0], c[3], 0], [c[3], c[1], 0], [0, 0, c[2]]])
+        D = -np.trace(u)
+        rec.append((p.t, D, np.linalg.norm(u + D / 3 * np.eye(3))))
+
+    r = run(pb, 6 / (Lam1 * vs), 1e-3, on_step=on)
+    assert r.status == "ok"
+    t, D, us = (np.array(c) for c in zip(*rec, strict=True))
+    eps = vs * t
+    f1, f2 = Lam1 / (Lam - Lam1), D0 / D_c - Lam / (Lam - Lam1)
+    np.testing.assert_allclose(us, u_c * (1 - np.exp(-Lam * eps)), rtol=2e-4, atol=1e-6 * u_c)
+    np.testing.assert_allclose(D, D_c * (1 + f1 * np.exp(-Lam * eps) + f2 * np.exp(-Lam1 * eps)), rtol=2e-4)
+    np.testing.assert_allclose(pb.field_array(3), T, rtol=1e-7)
+
+
+def test_drained_triaxial_lagrangian_matches_element_test():
+    """3D sample in the moving (Lagrangian) frame: platen force / current area - confining
+    pressure = q of the element test; mass is conserved; dense samples peak."""
+    rho, rate, eps_end = 1570.0, 1e-3, 0.06
+    # constant true strain rate: the platen speed follows the current height H0 exp(-rate t)
+    pb, _ = drained_box(rho, rate, dim=3, cells=1, rtol=1e-5, top=lambda t: -rate * math.exp(-rate * t))
+    m0 = pb.mass()
+    rec = []
+    r = run(pb, eps_end / rate, 1e-2, on_step=lambda p: rec.append(
+        (p.t, -p.reaction("z1")[2] / p.boundary_measure("z1"),
+         p.reaction("x0")[0] / p.boundary_measure("x0"))))
+    assert r.status == "ok"
+    t, s_ax, s_lat = (np.array(c) for c in zip(*rec, strict=True))
+    np.testing.assert_allclose(s_lat, P0, rtol=1e-8)
+    c = drained_triaxial(MAT, rho, P0, rate, eps_end, rtol=1e-6)
+    q_el = np.interp(rate * t, c["axial_strain"], c["q"])
+    assert np.abs(s_ax - P0 - q_el).max() < 3e-3 * P0
+    assert abs(pb.mass() / m0 - 1) < 1e-6
+    q = s_ax - P0
+    assert q.max() > 1.2 * P0 and q[-1] < q.max()  # a peak: the dense sample dilates
+
+
+def test_dense_sample_stays_uniform():
+    """Default discretisation (P1 / DG0 / continuous T_g): a dense plane-strain sample on a
+    multi-cell mesh stays homogeneous (a cell-wise rho-T_g mode grows with DG T_g)."""
+    pb, _ = drained_box(1570.0, 1e-3, cells=3)
+    r = run(pb, 20.0, 0.1)
+    assert r.status == "ok"
+    c = components(pb)
+    assert np.ptp(c, axis=0).max() < 1e-9 * np.abs(c).max()
+
+
+def _final_q(scheme, dt):
+    pb, _ = drained_box(1570.0, 1e-2, scheme=scheme, lagrangian=False)
+    r = run(pb, 1.0, dt, fixed=True)
+    assert r.status == "ok" and r.rejected == 0
+    return -pb.reaction("y1")[1] - P0
+
+
+def test_time_scheme_orders():
+    """Fixed steps: backward Euler converges at first order, BDF2 at second."""
+    ref = _final_q("bdf2", 1 / 1024)
+    for scheme, order in (("be", 1), ("bdf2", 2)):
+        e1, e2 = (abs(_final_q(scheme, dt) - ref) for dt in (1 / 32, 1 / 64))
+        assert math.log2(e1 / e2) == pytest.approx(order, abs=0.25), scheme
+
+
+def test_checkpoint_restart_reproduces_the_run(tmp_path):
+    """Stop, write a checkpoint, build a new problem, load it: the continued run ends where the
+    uninterrupted one does, to the last digit."""
+    ck = tmp_path / "state.npz"
+    full, _ = drained_box(1570.0, 1e-3, cells=2)
+    run(full, 8.0, 0.1, checkpoint=ck, checkpoint_every=7)
+    fresh, _ = drained_box(1570.0, 1e-3, cells=2)
+    checkpoint.load(fresh, ck)
+    steps_at_ck = fresh.steps
+    assert 0 < steps_at_ck < full.steps
+    run(fresh, 8.0, 0.1)
+    assert fresh.steps == full.steps and fresh.t == full.t
+    np.testing.assert_array_equal(fresh.z.x.array, full.z.x.array)
+
+
+def test_bad_input_is_refused_early():
+    with pytest.raises(InputError, match="scheme"):
+        drained_box(1500.0, 1e-3, scheme="rk4")
+    with pytest.raises(InputError, match="density"):
+        isotropic_state(MAT, 1650.0, P0)
+    with pytest.raises(InputError, match="growth"):
+        drained_box(1500.0, 1e-3, growth=5.0)
+    pb, _ = drained_box(1500.0, 1e-3)
+    with pytest.raises(InputError, match="dt0"):
+        run(pb, 1.0, 1e-14)
