@@ -95,11 +95,10 @@ def isotropic_state(mat: Material, rho: float, p: float, T_g: float = 0.0) -> Un
         raise InputError(f"density {rho} kg/m^3 must lie in (rho_lp, rho_cp) = ({mat.rho_lp}, {mat.rho_cp})")
     if not (p > 0 and math.isfinite(p)):
         raise InputError(f"pressure p must be > 0 Pa, got {p}")
-    a = law.softening(rho, T_g, mat)[0] if T_g > 0 else 0.0
     PT = law.seismic_pressure(rho, T_g, mat)
     if PT >= p:
         raise InputError(f"T_g = {T_g} /s gives a seismic pressure {PT:.3g} Pa >= p = {p} Pa")
-    Delta = ((p - PT) / ((1 - a) * law.B_of_rho(rho, mat))) ** (2.0 / 3.0)
+    Delta = law.isotropic_compression(rho, p, T_g, mat)
     return UniformState(-Delta / 3 * np.eye(3), rho, T_g)
 
 
@@ -107,7 +106,8 @@ def isotropic_state(mat: Material, rho: float, p: float, T_g: float = 0.0) -> Un
 class DynamicOptions:
     """Numerical parameters of the time stepper (effects measured in benchmarks/time_schemes.py)."""
 
-    degree: int = 1                 # velocity P_k; u, rho (and local T_g) in DG_{k-1}
+    degree: int = 1                 # velocity P_k; elastic strain u in DG_{k-1}
+    density: str = "cellwise"       # rho in DG_{k-1} ("cellwise": mass per cell) or P1 ("continuous")
     scheme: str = "bdf2"
     inertia: bool = False
     temperature: str = "diffusive"  # see the module docstring: "local" is unstable for dense samples
@@ -129,6 +129,8 @@ class DynamicOptions:
     def validate(self) -> None:
         if self.degree not in (1, 2, 3):
             raise InputError(f"degree must be 1, 2 or 3, got {self.degree}")
+        if self.density not in ("continuous", "cellwise"):
+            raise InputError(f"density '{self.density}' must be 'continuous' or 'cellwise'")
         if self.scheme not in SCHEMES:
             raise InputError(f"scheme '{self.scheme}' is unknown; choose one of {SCHEMES}")
         if self.temperature not in TEMPERATURE_MODES:
@@ -194,12 +196,14 @@ class DynamicProblem:
 
         # --- spaces ----------------------------------------------------------------------
         cell, k = msh.basix_cell(), opts.degree
+        m = k - 1
         nc = len(df.COMPONENTS[gdim])
         elements = [basix.ufl.element("Lagrange", cell, k, shape=(gdim,)),
-                    basix.ufl.element("DG", cell, k - 1, shape=(nc,)),
-                    basix.ufl.element("DG", cell, k - 1)]
+                    basix.ufl.element("DG", cell, m, shape=(nc,)),
+                    basix.ufl.element("Lagrange", cell, 1) if opts.density == "continuous"
+                    else basix.ufl.element("DG", cell, m)]
         if opts.temperature == "local":
-            elements.append(basix.ufl.element("DG", cell, k - 1))
+            elements.append(basix.ufl.element("DG", cell, m))
         elif opts.temperature == "diffusive":
             elements.append(basix.ufl.element("Lagrange", cell, 1))
         self.W = fem.functionspace(msh, basix.ufl.mixed_element(elements))

@@ -20,7 +20,6 @@ in the FEM stepper (stepping.py).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -283,22 +282,24 @@ class ElementTest:
 
 
 def drained_triaxial(mat: Material, rho0: float, p0: float, rate: float, eps_end: float,
-                     extension: bool = False, rtol: float = 1e-4) -> dict[str, np.ndarray]:
+                     extension: bool = False, rtol: float = 1e-4,
+                     plane_strain: bool = False) -> dict[str, np.ndarray]:
     """Drained triaxial compression (or extension) at lateral stress p0 and axial strain rate
-    ``rate`` (> 0), from a sample already shearing at that rate (T_g stationary, elastic strain
-    isotropic with (1 - alpha) pi = p0 I). Returns curves against the axial strain."""
-    vs = math.sqrt(2.0 / 3.0) * rate
-    T0 = float(law.stationary_T_g(rho0, vs, 0.0, mat))
-    a, _ = law.softening(rho0, T0, mat)
-    D0 = (p0 / ((1 - a) * float(law.B_of_rho(rho0, mat)))) ** (2.0 / 3.0)
+    ``rate`` (> 0), from a sample already shearing at that rate (T_g = law.triaxial_T_g,
+    elastic strain isotropic with total stress p0). ``plane_strain``: no strain rate along x2
+    and no stress control there (the plane-strain test of problems/triaxial.py --dim 2, whose
+    axial direction is x1 here). Returns curves against the axial strain (compression > 0)."""
+    T0 = law.triaxial_T_g(rho0, rate, mat)
+    D0 = law.isotropic_compression(rho0, p0, T0, mat)
     axial = rate if extension else -rate
-    test = ElementTest(mat, [("stress", p0), ("stress", p0), ("rate", axial),
+    second = ("rate", 0.0) if plane_strain else ("stress", p0)
+    test = ElementTest(mat, [("stress", p0), second, ("rate", axial),
                              ("rate", 0.0), ("rate", 0.0), ("rate", 0.0)], rtol=rtol)
     rec: list[tuple] = []
     test.run(ElementState(-D0 / 3 * np.eye(3), rho0, T0), eps_end / rate, 1e-3 * eps_end / rate,
-             record=lambda t, s, v, sig: rec.append((t, s.rho, sig[2, 2], sig[0, 0], s.T_g)))
-    t, rho, s_ax, s_lat, T = (np.array(c) for c in zip(*rec, strict=True))
-    p = (s_ax + 2 * s_lat) / 3
+             record=lambda t, s, v, sig: rec.append((t, s.rho, sig[2, 2], sig[0, 0], sig[1, 1], s.T_g)))
+    t, rho, s_ax, s_lat, s_2, T = (np.array(c) for c in zip(*rec, strict=True))
+    p = (s_ax + s_lat + s_2) / 3
     return {"axial_strain": rate * t, "rho": rho, "q": s_ax - s_lat, "p": p, "T_g": T,
             "volumetric_strain": np.log(rho / rho0), "void_ratio": mat.rho_g / rho - 1,
             "steps": np.array(test.steps)}

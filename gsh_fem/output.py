@@ -186,3 +186,25 @@ def gather_cell_grid(f: fem.Function, disp: fem.Function | None = None):
         offset += len(xx)
     return (np.concatenate(topo_all), np.concatenate(types_all), np.concatenate(x_all),
             np.concatenate(v_all), np.concatenate(d_all) if disp is not None else None)
+
+
+class FieldSeries:
+    """Fields over time in one XDMF file (mesh written once, in the configuration at creation;
+    a ``displacement`` field shows the motion: ParaView's Warp By Vector). Published atomically
+    by ``close()``, so a crashed run leaves no half-written series."""
+
+    def __init__(self, out: SceneOutput, name: str, functions: Sequence[fem.Function]):
+        self.out, self.name = out, name
+        self.functions = list(functions)
+        self.xdmf = io.XDMFFile(out.comm, str(out.tmp / f"{name}.xdmf"), "w")
+        self.xdmf.write_mesh(self.functions[0].function_space.mesh)
+        self.count = 0
+
+    def write(self, t: float) -> None:
+        for f in self.functions:
+            self.xdmf.write_function(_xdmf_compatible(f), t)
+        self.count += 1
+
+    def close(self) -> None:
+        self.xdmf.close()
+        self.out._publish([f"{self.name}.xdmf", f"{self.name}.h5"])

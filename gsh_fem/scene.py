@@ -45,6 +45,42 @@ def parser(description: str) -> argparse.ArgumentParser:
     return p
 
 
+def dynamic_parser(description: str) -> argparse.ArgumentParser:
+    """Common options of time-stepped scenes; scenes add their own."""
+    from gsh_fem.dynamic import SCHEMES, TEMPERATURE_MODES, DynamicOptions
+
+    d = DynamicOptions()
+    p = argparse.ArgumentParser(description=description,
+                                epilog="PETSc options (e.g. -snes_monitor -ksp_type gmres) pass through.")
+    p.add_argument("--material", default=None, help="material TOML file (default: glass beads)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a material parameter, e.g. --set B0=3e9 (repeatable)")
+    p.add_argument("--degree", type=int, default=d.degree, help="velocity degree k (strain DG k-1)")
+    p.add_argument("--scheme", default=d.scheme, choices=SCHEMES, help="time scheme")
+    p.add_argument("--rtol", type=float, default=d.rtol, help="local error per step, default %(default)g")
+    p.add_argument("--temperature", default=d.temperature, choices=TEMPERATURE_MODES,
+                   help="T_g field: diffusive (continuous, with kappa), local (DG) or prescribed")
+    p.add_argument("--linear-solver", default="direct", choices=solvers.LINEAR_SOLVERS)
+    p.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
+                   help="write a checkpoint every N steps (0: never)")
+    p.add_argument("--restart", action="store_true", help="continue from the checkpoint in the results")
+    p.add_argument("--write-every", type=int, default=10, metavar="N", help="fields to XDMF every N steps")
+    p.add_argument("--results", default=None, help="results root folder (default ./results)")
+    p.add_argument("--msh", default=None, help="use this gmsh .msh file instead of building one")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    return p
+
+
+def dynamic_options_from_args(args: argparse.Namespace, petsc: dict, **extra: Any):
+    from gsh_fem.dynamic import DynamicOptions
+
+    opts = DynamicOptions(degree=args.degree, scheme=args.scheme, rtol=args.rtol,
+                          temperature=args.temperature, linear_solver=args.linear_solver,
+                          petsc_options=petsc, verbose=not args.quiet, **extra)
+    opts.validate()
+    return opts
+
+
 def parse(p: argparse.ArgumentParser, argv: list[str] | None = None) -> tuple[argparse.Namespace, dict]:
     """(scene args, PETSc options). Unknown '--' options are refused; '-x' ones go to PETSc."""
     argv = list(sys.argv[1:] if argv is None else argv)

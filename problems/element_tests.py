@@ -18,6 +18,7 @@ from gsh_fem.element import drained_triaxial
 from gsh_fem.errors import InputError
 from gsh_fem.material import load_material
 from gsh_fem.material.friction import friction_angle_coulomb, friction_angle_drucker_prager
+from gsh_fem.plots import triaxial_png
 
 
 def main(argv=None) -> int:
@@ -56,32 +57,9 @@ def main(argv=None) -> int:
               f"{np.max(c['q'] / c['p']):.3f}), critical friction angle {phi_c:.1f} deg (Coulomb; "
               f"{phi_dp:.1f} deg in the paper's Drucker-Prager form), "
               f"{int(c['steps'])} steps in {c['seconds']:.2f} s")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(2, 3, figsize=(13, 7))
-    for r, c in curves.items():
-        e = c["axial_strain"]
-        ax[0, 0].plot(e, c["q"] / 1e3, label=f"rho0 = {r:.0f}")
-        ax[0, 1].plot(e, c["p"] / 1e3)
-        ax[0, 2].plot(e, -c["volumetric_strain"])
-        ax[1, 0].plot(e, c["T_g"])
-        ax[1, 1].plot(np.log(c["p"]), c["void_ratio"])
-        ax[1, 2].plot(c["p"] / 1e3, c["q"] / 1e3)
-    labels = [("axial strain", "q (kPa)"), ("axial strain", "p (kPa)"),
-              ("axial strain", "volumetric strain (+ dilation)"), ("axial strain", "T_g (1/s)"),
-              ("ln p", "void ratio e"), ("p (kPa)", "q (kPa)")]
-    for a, (xl, yl) in zip(ax.flat, labels, strict=True):
-        a.set_xlabel(xl)
-        a.set_ylabel(yl)
-        a.grid(alpha=0.3)
-    ax[0, 0].legend()
-    fig.suptitle(f"GSH drained triaxial {'extension' if args.extension else 'compression'}, "
-                 f"sigma_lateral = {args.p0 / 1e3:g} kPa, rate {args.rate:g}/s")
-    fig.tight_layout()
-    fig.savefig(out / "triaxial.png", dpi=110)
+    title = (f"GSH drained triaxial {'extension' if args.extension else 'compression'}, "
+             f"sigma_lateral = {args.p0 / 1e3:g} kPa, rate {args.rate:g}/s")
+    triaxial_png(out / "triaxial.png", {f"rho0 = {r:.0f}": c for r, c in curves.items()}, title)
     print(f"wrote {out}")
     return 0
 
