@@ -38,7 +38,8 @@ def triaxial_sample(comm: MPI.Comm, diameter: float, height: float, h: float, di
             o, a, b = occ.addPoint(0, 0, 0), occ.addPoint(R, 0, 0), occ.addPoint(0, R, 0)
             loop = occ.addCurveLoop([occ.addLine(o, a), occ.addCircleArc(a, o, b), occ.addLine(b, o)])
             disc = occ.addPlaneSurface([loop])
-            occ.extrude([(2, disc)], 0, 0, height, numElements=[max(1, round(height / (h * edge_refinement)))])
+            layers = max(1, round(height / (h * edge_refinement)))
+            occ.extrude([(2, disc)], 0, 0, height, numElements=[layers])
         occ.synchronize()
         up = dim - 1
         tol = 1e-5 * max(R, height)  # gmsh pads bounding boxes by ~1e-7
