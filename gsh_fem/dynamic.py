@@ -345,6 +345,7 @@ class DynamicProblem:
                                         petsc_options_prefix=self._prefix, petsc_options=opts)
         solvers.clear_options(self._prefix, opts)
         self.snes = self.problem.solver
+        self._set_convergence_test()
         self.mpc = None
         if constraints:
             subs = (0, 3) if o.temperature == "diffusive" else (0,)
@@ -353,6 +354,38 @@ class DynamicProblem:
                                             self.problem.A, self.problem.b, self.mpc, None)
             self.snes.setFunction(self.system.residual, self.problem.b)
             self.snes.setJacobian(self.system.jacobian, self.system.matrix(), None)
+
+    def _set_convergence_test(self) -> None:
+        """Newton stops when the scaled residual is below newton_tol, or when the last update
+        of the state (elastic strain, density, T_g, each relative to its scale) is below
+        1e-10: at tiny steps the residual's round-off floor (~eps/dt) can exceed any fixed
+        tolerance while the state has long converged."""
+        inv = np.zeros(self.n_owned)
+        T_s = max(self.scales.s / (float(law.b_of_rho(self.scales.rho, self.mat)) * self.scales.rho), 1e-6)
+        for i, scale in ((1, self.scales.Delta), (2, self.scales.rho), (3, T_s)):
+            if i < self.n_fields:
+                m = self._maps[i]
+                inv[m[m < self.n_owned]] = 1.0 / scale
+        atol = self.snes.getTolerances()[1]
+        max_it = self.opts.max_newton
+        R = PETSc.SNES.ConvergedReason
+
+        def test(snes, it, norms):
+            fnorm = norms[2]
+            if not math.isfinite(fnorm):
+                return R.DIVERGED_FNORM_NAN
+            if fnorm <= atol:
+                return R.CONVERGED_FNORM_ABS
+            if it > 0:
+                dx = snes.getSolutionUpdate().getArray(readonly=True)
+                step = float(np.max(np.abs(dx[: self.n_owned]) * inv)) if self.n_owned else 0.0
+                if self.comm.allreduce(step, op=MPI.MAX) < 1e-10:
+                    return R.CONVERGED_SNORM_RELATIVE
+            if it >= max_it:
+                return R.DIVERGED_MAX_IT
+            return R.ITERATING
+
+        self.snes.setConvergenceTest(test)
 
     def _geometry_setup(self) -> None:
         if not self.opts.lagrangian:
@@ -548,6 +581,15 @@ class DynamicProblem:
         if key not in self._forms:
             ds = ufl.Measure("ds", domain=self.domain.mesh, subdomain_data=self.domain.facet_tags)
             self._forms[key] = (None, fem.form(self._one * ds(tag)))
+        return self.comm.allreduce(fem.assemble_scalar(self._forms[key][1]), op=MPI.SUM)
+
+    def boundary_integral(self, expr: Any, boundary: str | int) -> float:
+        """Integral of expr over a boundary (current configuration; cached per expression)."""
+        tag = self.domain.tag(boundary)
+        key = ("dsi", id(expr), tag)
+        if key not in self._forms:
+            ds = ufl.Measure("ds", domain=self.domain.mesh, subdomain_data=self.domain.facet_tags)
+            self._forms[key] = (expr, fem.form(expr * ds(tag)))
         return self.comm.allreduce(fem.assemble_scalar(self._forms[key][1]), op=MPI.SUM)
 
     def reaction(self, boundary: str | int) -> np.ndarray:

@@ -199,8 +199,13 @@ class FieldSeries:
         self.xdmf = io.XDMFFile(out.comm, str(out.tmp / f"{name}.xdmf"), "w")
         self.xdmf.write_mesh(self.functions[0].function_space.mesh)
         self.count = 0
+        self.last: float | None = None
 
     def write(self, t: float) -> None:
+        """Append the fields at time t (a repeated time is skipped)."""
+        if self.last is not None and t <= self.last:
+            return
+        self.last = t
         for f in self.functions:
             self.xdmf.write_function(_xdmf_compatible(f), t)
         self.count += 1

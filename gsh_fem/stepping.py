@@ -79,8 +79,10 @@ def run(problem: DynamicProblem, t_end: float, dt0: float,
                 dt /= 4
             if dt < o.dt_min:
                 status = "diverged"
-                message = (f"step size fell below dt_min = {o.dt_min:g} s at t = {problem.t:.6g} s: "
-                           f"{rep.reason}")
+                why = rep.reason if not rep.converged else (
+                    f"local error {rep.error:.3g} > rtol = {o.rtol:g} at every step size (a jump in "
+                    "the state: is a load applied suddenly? ramp it)")
+                message = f"step size fell below dt_min = {o.dt_min:g} s at t = {problem.t:.6g} s: {why}"
                 break
             continue
         problem.accept()

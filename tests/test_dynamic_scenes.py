@@ -1,0 +1,82 @@
+"""Time-stepped scenes: triaxial FEM = element test (1 and 2 ranks), shear-cell physics."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tests.conftest import ROOT
+from tests.test_mpi import mpirun
+
+
+def scene(name, ranks, out, *extra):
+    cmd = [mpirun(), "-n", str(ranks), sys.executable, str(ROOT / "problems" / f"{name}.py"),
+           "--results", str(out), "--quiet", *extra]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    summary = json.loads((out / name / "summary.json").read_text())
+    return r.returncode, summary
+
+
+TRIAXIAL = ("--h", "0.025", "--strain", "0.06", "--densities", "1420,1570", "--rtol", "1e-5")
+
+
+@pytest.mark.parametrize("dim", ["3", "2"])
+def test_triaxial_scene_equals_element_test_on_one_and_two_ranks(tmp_path, dim):
+    """Smooth platens keep the sample homogeneous: the lab readings (platen force / area,
+    platen travel, volume) equal the element test; 1 and 2 ranks agree; the dense sample peaks
+    and dilates, the loose one contracts."""
+    rc1, s1 = scene("triaxial", 1, tmp_path / "n1", "--dim", dim, *TRIAXIAL)
+    rc2, s2 = scene("triaxial", 2, tmp_path / "n2", "--dim", dim, *TRIAXIAL)
+    assert rc1 == rc2 == 0 and s1["status"] == s2["status"] == "ok", (s1.get("message"), s2.get("message"))
+    for rho in ("1420", "1570"):
+        r1, r2 = s1["results"][rho], s2["results"][rho]
+        assert r1["element_test_q_deviation_over_p0"] < 1e-2  # time error at rtol 1e-5 (7e-4 at 1e-6)
+        for key in ("rho_end", "q_over_p_end", "q_over_p_peak", "volumetric_strain_end"):
+            assert r2[key] == pytest.approx(r1[key], rel=1e-6), key
+    loose, dense = s1["results"]["1420"], s1["results"]["1570"]
+    assert loose["volumetric_strain_end"] > 0 and not loose["dilates_after_compaction"]
+    assert dense["dilates_after_compaction"] and dense["q_over_p_peak"] > dense["q_over_p_end"] + 0.05
+    for f in ("triaxial.png", "curves_1420.csv", "fields_1570.xdmf", "fields_1570.h5"):
+        assert (tmp_path / "n2" / "triaxial" / f).stat().st_size > 0
+
+
+def test_triaxial_checkpoint_restart_on_two_ranks(tmp_path):
+    """A run checkpointed on 1 rank and restarted on 2 ends where the uninterrupted run ends."""
+    args = ("--dim", "2", "--h", "0.025", "--strain", "0.03", "--densities", "1570")
+    _, full = scene("triaxial", 1, tmp_path, *args, "--checkpoint-every", "15")
+    assert full["status"] == "ok"
+    (tmp_path / "triaxial" / "summary.json").unlink()
+    rc, again = scene("triaxial", 2, tmp_path, *args, "--restart")
+    assert rc == 0 and again["status"] == "ok"
+    a, b = full["results"]["1570"], again["results"]["1570"]
+    for key in ("rho_end", "q_over_p_end", "volumetric_strain_end"):
+        assert b[key] == pytest.approx(a[key], rel=1e-9), key
+    assert b["steps"] == a["steps"]
+
+
+def test_shear_cell_bagnold_scaling(tmp_path):
+    """Rate-controlled simple shear at constant normal stress: rate independent at low rate,
+    tau - tau_c ~ rate^2 at high rate [3b-17]; T_g = v_s in the hypoplastic regime [TgVs]."""
+    rc, s = scene("shear_cell", 2, tmp_path, "--rates", "0.01,100,200,400", "--ny", "4", "--strain", "1")
+    assert rc == 0 and s["status"] == "ok"
+    runs = s["results"]["runs"]
+    assert runs[0]["T_g"] == pytest.approx(0.01 / 2**0.5, rel=2e-2)
+    assert s["results"]["bagnold"]["exponent"] == pytest.approx(2.0, abs=0.1)
+    prof = s["results"]["profile"]
+    v = prof["v_x"]
+    assert v[0] == pytest.approx(0.0, abs=1e-12) and v[-1] == pytest.approx(400 * 0.02, rel=1e-9)
+
+
+@pytest.mark.parametrize("tau,creeps", [(6e4, True), (9e4, False)])
+def test_shear_cell_creep_below_and_acceleration_above_critical_stress(tmp_path, tau, creeps):
+    """Stress control: below the critical stress (~0.82 p at this density) the layer creeps to
+    rest (T_g decays); above it the shear rate runs away [scs] to the Bagnold branch."""
+    rc, s = scene("shear_cell", 1, tmp_path, "--mode", "stress", "--tau", str(tau), "--time", "1",
+                  "--ny", "4")
+    assert s["status"] in ("ok", "runaway")
+    rate = s["results"]["final_shear_rate"]
+    if creeps:
+        assert 0 <= rate < 1e-2 and s["results"]["runs"][0]["T_g"] < 1e-2
+    else:
+        assert rate > 10.0
