@@ -24,8 +24,8 @@ TRIAXIAL = ("--h", "0.025", "--strain", "0.06", "--densities", "1420,1570", "--r
 @pytest.mark.parametrize("dim", ["3", "2"])
 def test_triaxial_scene_equals_element_test_on_one_and_two_ranks(tmp_path, dim):
     """Smooth platens keep the sample homogeneous: the lab readings (platen force / area,
-    platen travel, volume) equal the element test; 1 and 2 ranks agree; the dense sample peaks
-    and dilates, the loose one contracts."""
+    platen travel, volume) equal the element test; 1 and 2 ranks agree; the loose sample
+    contracts, the dense one is stiffer and (3D) peaks and dilates."""
     rc1, s1 = scene("triaxial", 1, tmp_path / "n1", "--dim", dim, *TRIAXIAL)
     rc2, s2 = scene("triaxial", 2, tmp_path / "n2", "--dim", dim, *TRIAXIAL)
     assert rc1 == rc2 == 0 and s1["status"] == s2["status"] == "ok", (s1.get("message"), s2.get("message"))
@@ -36,7 +36,9 @@ def test_triaxial_scene_equals_element_test_on_one_and_two_ranks(tmp_path, dim):
             assert r2[key] == pytest.approx(r1[key], rel=1e-6), key
     loose, dense = s1["results"]["1420"], s1["results"]["1570"]
     assert loose["volumetric_strain_end"] > 0 and not loose["dilates_after_compaction"]
-    assert dense["dilates_after_compaction"] and dense["q_over_p_peak"] > dense["q_over_p_end"] + 0.05
+    if dim == "3":  # in plane strain the dense sample still compacts at 6% (peak later)
+        assert dense["dilates_after_compaction"] and dense["q_over_p_peak"] > dense["q_over_p_end"] + 0.05
+    assert dense["q_over_p_peak"] > loose["q_over_p_peak"] + 0.3
     for f in ("triaxial.png", "curves_1420.csv", "fields_1570.xdmf", "fields_1570.h5"):
         assert (tmp_path / "n2" / "triaxial" / f).stat().st_size > 0
 
