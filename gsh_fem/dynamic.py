@@ -113,7 +113,7 @@ class DynamicOptions:
     temperature: str = "diffusive"  # see the module docstring: "local" is unstable for dense samples
     T_prescribed: Value = 0.0       # T_g (1/s) when temperature = "prescribed"
     lagrangian: bool = True
-    rtol: float = 1e-4              # local error per step, relative to the state's scales
+    rtol: float = 1e-5              # local error per step, relative to the state scales
     T_floor: float = 1e-6           # 1/s: T_g below this counts as zero in the error norm
     dt_min: float = 1e-12           # s
     dt_max: float = math.inf
