@@ -170,3 +170,61 @@ def test_triaxial_is_rate_independent_in_the_hypoplastic_regime():
     qs = np.interp(e, slow["axial_strain"], slow["q"] / slow["p"])
     qf = np.interp(e, fast["axial_strain"], fast["q"] / fast["p"])
     np.testing.assert_allclose(qf, qs, rtol=0.03)
+
+
+def test_incremental_nonlinearity_and_retracing():
+    """Hypoplastic rate (1e-3 /s): unloading is stiffer than loading at the reversal point and
+    the loop does not retrace (residual q); quasi-elastic rate (1e-7 /s, T_g ~ v_s^2 eta1/gamma0,
+    alpha ~ 0): the unloading path retraces the loading path."""
+    def loop(rate, eps_max):
+        rho, p0 = 1420.0, 1e5  # (dense samples: Newton fails at the reversal, see the README)
+        T0 = law.triaxial_T_g(rho, rate, MAT)
+        D0 = law.isotropic_compression(rho, p0, T0, MAT)
+        t1 = eps_max / rate
+        rec = []
+        state = ElementState(-D0 / 3 * np.eye(3), rho, T0)
+        for leg, axial in enumerate((-rate, rate)):  # load, then unload (a fresh start at the reversal)
+            test = ElementTest(MAT, [("stress", p0), ("stress", p0), ("rate", axial)] + [("rate", 0.0)] * 3,
+                               rtol=1e-6)
+            state = test.run(state, t1, 1e-4 * t1, record=lambda t, s, v, sig, leg=leg: rec.append(
+                (t + leg * t1, sig[2, 2] - sig[0, 0])))
+        t, q = (np.array(c) for c in zip(*rec, strict=True))
+        eps = np.where(t <= t1, rate * t, rate * (2 * t1 - t))
+        return t, eps, q, t1
+
+    t, eps, q, t1 = loop(1e-3, 2e-3)
+    load = (t < t1) & (t > 0.8 * t1)
+    unload = (t > t1) & (t < 1.2 * t1)
+    k_load = np.polyfit(eps[load], q[load], 1)[0]
+    k_unload = np.polyfit(eps[unload], q[unload], 1)[0]
+    assert k_unload > 1.5 * k_load > 0  # incremental nonlinearity
+    assert abs(q[-1]) > 0.1 * q.max()  # no retracing in the hypoplastic regime
+    t, eps, q, t1 = loop(1e-7, 2e-5)
+    assert abs(q[-1]) < 0.02 * q.max()  # quasi-elastic: back to the start
+
+
+def test_critical_state_is_lode_independent_for_drucker_prager():
+    """With C = 0 the energy depends on u_s only, so loose samples in drained compression and
+    extension end on the same critical ratio |q|/p (at different pressures and densities: the
+    pressure rises in compression and falls in extension)."""
+    from gsh_fem.element import drained_triaxial
+
+    comp = drained_triaxial(MAT, 1420.0, 1e5, 1e-3, 0.4)
+    ext = drained_triaxial(MAT, 1420.0, 1e5, 1e-3, 0.4, extension=True)
+    r_c, r_e = comp["q"][-1] / comp["p"][-1], ext["q"][-1] / ext["p"][-1]
+    assert r_e < 0 < r_c
+    assert abs(r_e) == pytest.approx(r_c, rel=1e-2)
+    assert ext["p"][-1] < 1e5 < comp["p"][-1]
+
+
+def test_isochoric_shear_keeps_density_and_huge_relaxation_steps_are_stable():
+    """Constant-volume shear keeps rho exactly; with T_g = 10 /s (lambda T_g = 1750 /s) and a
+    first step of 1 s (lambda T_g dt ~ 2e3) the L-stable start relaxes u* without oscillation."""
+    s = ElementTest(MAT, shear_controls(10.0), rtol=1e-5).run(
+        ElementState(-1e-3 / 3 * np.eye(3), RHO, 10.0), 5.0, 1.0)
+    assert s.rho == pytest.approx(RHO, rel=1e-12)
+    D, us = invariants(s.u)
+    T = float(law.stationary_T_g(RHO, math.sqrt(2) * 10.0, 0.0, MAT))
+    a, _ = law.softening(RHO, T, MAT)
+    lam, _ = law.relaxation_rates(RHO, MAT)
+    assert us == pytest.approx((1 - a) * math.sqrt(2) * 10.0 / (lam * T), rel=1e-3)  # u_s = (1-a) v_s/(lam T)
