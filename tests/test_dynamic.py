@@ -178,3 +178,22 @@ def test_bad_input_is_refused_early():
     pb, _ = drained_box(1500.0, 1e-3)
     with pytest.raises(InputError, match="dt0"):
         run(pb, 1.0, 1e-14)
+
+
+def test_inertia_free_fall_is_exact():
+    """With inertia and no supports, a uniformly compressed sample (held by a pressure) falls freely:
+    v = g t everywhere (BDF2 is exact for it), the elastic state untouched."""
+    from gsh_fem.dynamic import UniformState
+
+    dom = box(MPI.COMM_WORLD, [1.0, 1.0], [2, 2])
+    pb = DynamicProblem(dom, MAT, UniformState(-1e-3 / 3 * np.eye(3), 1500.0, 0.0),
+                        loads=[Load(b, float(law.B_of_rho(1500.0, MAT)) * 1e-3**1.5)
+                               for b in ("x0", "x1", "y0", "y1")],
+                        gravity=(0.0, -9.81), options=DynamicOptions(inertia=True, verbose=False))
+    r = run(pb, 0.01, 1e-4)
+    assert r.status == "ok"
+    v = pb.field_array(0).reshape(-1, 2)
+    np.testing.assert_allclose(v[:, 1], -9.81 * pb.t, rtol=1e-8)
+    np.testing.assert_allclose(v[:, 0], 0.0, atol=1e-10)
+    c = components(pb)
+    np.testing.assert_allclose(c[:, :3], -1e-3 / 3, rtol=1e-8)
