@@ -228,3 +228,29 @@ def test_isochoric_shear_keeps_density_and_huge_relaxation_steps_are_stable():
     a, _ = law.softening(RHO, T, MAT)
     lam, _ = law.relaxation_rates(RHO, MAT)
     assert us == pytest.approx((1 - a) * math.sqrt(2) * 10.0 / (lam * T), rel=1e-3)  # u_s = (1-a) v_s/(lam T)
+
+
+@pytest.mark.parametrize("rho", [1420.0, 1570.0])
+def test_undrained_triaxial_goes_to_the_critical_pressure_of_its_density(rho):
+    """Isochoric (undrained) triaxial compression keeps rho; the pressure moves to the critical
+    value of that density, P_c = (1 - alpha) sqrt(D_c)(B D_c + A u_c^2/(2 D_c)) [3b-3a, 2b-2a]:
+    down for the loose sample (static-liquefaction-like), up for the dense one."""
+    rate, p0 = 1e-3, 1e5
+    vs = math.sqrt(1.5) * rate
+    T = float(law.stationary_T_g(rho, vs, 0.0, MAT))
+    D0 = law.isotropic_compression(rho, p0, T, MAT)
+    rec = []
+    controls = [("rate", rate / 2), ("rate", rate / 2), ("rate", -rate)] + [("rate", 0.0)] * 3
+    s = ElementTest(MAT, controls, rtol=1e-6).run(
+        ElementState(-D0 / 3 * np.eye(3), rho, T), 0.6 / rate, 1e-3,
+        record=lambda t, st, v, sig: rec.append(np.trace(sig) / 3))
+    assert s.rho == pytest.approx(rho, rel=1e-12)
+    a, a1 = law.softening(rho, T, MAT)
+    lam, lam1 = law.relaxation_rates(rho, MAT)
+    Lam, Lam1 = lam * T / vs, lam1 * T / vs
+    u_c = (1 - a) / Lam
+    D_c = u_c * a1 / Lam1
+    B = float(law.B_of_rho(rho, MAT))
+    P_c = (1 - a) * math.sqrt(D_c) * (B * D_c + B / MAT.xi * u_c**2 / (2 * D_c))
+    assert rec[-1] == pytest.approx(P_c, rel=1e-3)
+    assert (rec[-1] < 0.5 * p0) if rho < 1500 else (rec[-1] > 2 * p0)  # loose loses, dense gains
