@@ -41,8 +41,8 @@ from dolfinx.fem.petsc import NonlinearProblem, assign
 from mpi4py import MPI
 from petsc4py import PETSc
 
+from gsh_fem import bdf, solvers
 from gsh_fem import dynamic_forms as df
-from gsh_fem import solvers
 from gsh_fem.assembly import TransformedSystem, dirichlet_dofs
 from gsh_fem.constraints import MPC, Periodic, periodic_rows_for
 from gsh_fem.domain import Domain
@@ -425,25 +425,11 @@ class DynamicProblem:
         return 2 if self.opts.scheme == "bdf2" and len(self._past) >= 2 else 1
 
     def _set_coefficients(self, dt: float) -> None:
-        if self._order() == 2:
-            w = dt / (self._past[0][0] - self._past[1][0])
-            a = ((1 + 2 * w) / (1 + w), -(1 + w), w * w / (1 + w))
-        else:
-            a = (1.0, -1.0, 0.0)
+        dt_prev = self._past[0][0] - self._past[1][0] if self._order() == 2 else None
+        a = bdf.coefficients(dt, dt_prev)
         for const, val in zip((self.bdf.a0, self.bdf.a1, self.bdf.a2, self.bdf.dt), (*a, dt), strict=True):
             const.value = val
         self._a = a
-
-    def _extrapolate(self, t: float, npts: int) -> np.ndarray:
-        pts = self._past[:npts]
-        out = np.zeros_like(pts[0][1])
-        for i, (ti, zi, _) in enumerate(pts):
-            li = 1.0
-            for j, (tj, _, _) in enumerate(pts):
-                if j != i:
-                    li *= (t - tj) / (ti - tj)
-            out += li * zi
-        return out
 
     def _update_time_functions(self, t: float) -> None:
         for const, val in (*self._bc_values, *self._load_values):
@@ -467,7 +453,8 @@ class DynamicProblem:
         if self._a[2] != 0:
             self.z_nm1.x.array[:] = self._past[1][1]
         npred = min(len(self._past), self._order() + 1)
-        pred = self._extrapolate(t1, npred) if npred > 1 else self._past[0][1].copy()
+        pts = [(t, z) for t, z, _ in self._past[:npred]]
+        pred = bdf.extrapolate(pts, t1) if npred > 1 else self._past[0][1].copy()
         self.z.x.array[:] = pred
         if self._g2v is not None:
             self._set_geometry(self._vertex_velocity(), dt)  # predicted end-of-step configuration
@@ -500,7 +487,10 @@ class DynamicProblem:
             return StepReport(False, its, lits, None, bad)
         if self._g2v is not None:
             self._set_geometry(self._vertex_velocity(), dt)
-        err = self._error(pred, dt) if npred > 1 else None
+        err = None
+        if npred > 1:
+            C = bdf.error_constant(self._order(), npred, dt, self.t - self._past[1][0])
+            err = C * self.scaled_difference(pred)
         self._dt_try = dt
         return StepReport(True, its, lits, err, "converged")
 
@@ -511,13 +501,6 @@ class DynamicProblem:
         if hi >= self.mat.rho_cp or lo <= self.mat.rho_bar:
             return f"density left (rho_bar, rho_cp): range [{lo:.6g}, {hi:.6g}] kg/m^3"
         return ""
-
-    def _error(self, pred: np.ndarray, dt: float) -> float:
-        """Local error estimate from the predictor-corrector difference (Milne's device):
-        BE: dt/(2 dt + dt_prev) |z - z_pred| (linear predictor); BDF2: 2/11 (quadratic)."""
-        dt_prev = self.t - self._past[1][0]
-        C = 2.0 / 11.0 if self._order() == 2 else dt / (2 * dt + dt_prev)
-        return C * self.scaled_difference(pred)
 
     def scaled_difference(self, other: np.ndarray) -> float:
         """max |z - other| over the state fields, each relative to its scale: elastic strain to

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from gsh_fem import bdf
 from gsh_fem.errors import InputError
 from gsh_fem.material import law, pointwise
 from gsh_fem.material.parameters import Material
@@ -263,21 +264,11 @@ class ElementTest:
             two = self._solve(half.copy(), [half], be, t1, dt / 2)
             self._half = half
             return two, self._scaled(two - full, two), 1
-        pts = past[:3] if len(past) >= 2 else past
-        pred = np.zeros_like(pts[0][1])
-        for i, (ti, zi) in enumerate(pts):
-            li = 1.0
-            for j, (tj, _) in enumerate(pts):
-                if j != i:
-                    li *= (t1 - tj) / (ti - tj)
-            pred += li * zi
-        w = dt / (past[0][0] - past[1][0])
-        a = ((1 + 2 * w) / (1 + w), -(1 + w), w * w / (1 + w))
+        pts = past[:3]
+        pred = bdf.extrapolate(pts, t1)
+        a = bdf.coefficients(dt, past[0][0] - past[1][0])
         z = self._solve(pred.copy(), [past[0][1], past[1][1]], a, t1, dt)
-        if len(pts) == 3:
-            C = 2.0 / 11.0
-        else:  # BDF2 against a linear predictor: the error constant of the quadratic term
-            C = 1.0 / 3.0
+        C = bdf.error_constant(2, len(pts), dt, past[0][0] - past[1][0])
         return z, C * self._scaled(z - pred, z), 2
 
 

@@ -74,12 +74,8 @@ def test_fem_approach_to_critical_state_closed_form():
     [3b-6] (adaptive BDF2)."""
     rho, rate = 1500.0, 1e-2
     vs = math.sqrt(2) * rate
-    T = stationary(rho, vs)
-    a, a1 = law.softening(rho, T, MAT)
-    lam, lam1 = law.relaxation_rates(rho, MAT)
-    Lam, Lam1 = lam * T / vs, lam1 * T / vs
-    u_c = (1 - a) / Lam
-    D_c = u_c * a1 / Lam1
+    c = law.critical_state(rho, vs, MAT)
+    T, Lam, Lam1, u_c, D_c = c["T_g"], c["Lambda"], c["Lambda1"], c["u_c"], c["Delta_c"]
     D0 = 1e-3
     dom = box(MPI.COMM_WORLD, [1.0, 1.0], [2, 2])
     sup = [Velocity("x0", (0,)), Velocity("y0", (1,)), Velocity("x1", (0,), (rate,)),

@@ -28,12 +28,8 @@ def test_approach_to_critical_state_closed_form():
     """Constant density and rate, T_g stationary from the start: u_s and Delta follow [3b-6]."""
     rate = 1e-2
     vs = math.sqrt(2) * rate
-    T = float(law.stationary_T_g(RHO, vs, 0.0, MAT))
-    a, a1 = law.softening(RHO, T, MAT)
-    lam, lam1 = law.relaxation_rates(RHO, MAT)
-    Lam, Lam1 = lam * T / vs, lam1 * T / vs
-    u_c = (1 - a) / Lam
-    D_c = u_c * a1 / Lam1
+    c = law.critical_state(RHO, vs, MAT)
+    T, Lam, Lam1, u_c, D_c = c["T_g"], c["Lambda"], c["Lambda1"], c["u_c"], c["Delta_c"]
     D0 = 1e-3
     rec = []
     test = ElementTest(MAT, shear_controls(rate), rtol=1e-6)
@@ -237,7 +233,8 @@ def test_undrained_triaxial_goes_to_the_critical_pressure_of_its_density(rho):
     down for the loose sample (static-liquefaction-like), up for the dense one."""
     rate, p0 = 1e-3, 1e5
     vs = math.sqrt(1.5) * rate
-    T = float(law.stationary_T_g(rho, vs, 0.0, MAT))
+    c = law.critical_state(rho, vs, MAT)
+    T, a, u_c, D_c = c["T_g"], c["alpha"], c["u_c"], c["Delta_c"]
     D0 = law.isotropic_compression(rho, p0, T, MAT)
     rec = []
     controls = [("rate", rate / 2), ("rate", rate / 2), ("rate", -rate)] + [("rate", 0.0)] * 3
@@ -245,11 +242,6 @@ def test_undrained_triaxial_goes_to_the_critical_pressure_of_its_density(rho):
         ElementState(-D0 / 3 * np.eye(3), rho, T), 0.6 / rate, 1e-3,
         record=lambda t, st, v, sig: rec.append(np.trace(sig) / 3))
     assert s.rho == pytest.approx(rho, rel=1e-12)
-    a, a1 = law.softening(rho, T, MAT)
-    lam, lam1 = law.relaxation_rates(rho, MAT)
-    Lam, Lam1 = lam * T / vs, lam1 * T / vs
-    u_c = (1 - a) / Lam
-    D_c = u_c * a1 / Lam1
     B = float(law.B_of_rho(rho, MAT))
     P_c = (1 - a) * math.sqrt(D_c) * (B * D_c + B / MAT.xi * u_c**2 / (2 * D_c))
     assert rec[-1] == pytest.approx(P_c, rel=1e-3)

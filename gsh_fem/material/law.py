@@ -174,3 +174,14 @@ def isotropic_compression(rho: float, p: float, T_g: float, mat: Material) -> fl
     (1 - alpha) B Delta^1.5 + P_T = p [2c-2]."""
     a = softening(rho, T_g, mat)[0] if T_g > 0 else 0.0
     return float(((p - seismic_pressure(rho, T_g, mat)) / ((1 - a) * B_of_rho(rho, mat))) ** (2.0 / 3.0))
+
+
+def critical_state(rho: float, v_s: float, mat: Material) -> dict[str, float]:
+    """Critical state at constant density and shear rate v_s, T_g stationary [3b-3a, 3b-4]:
+    T_g, Lambda = lambda T_g/v_s, Lambda1, u_c = (1 - alpha)/Lambda, Delta_c = u_c alpha1/Lambda1."""
+    T = float(stationary_T_g(rho, v_s, 0.0, mat))
+    a, a1 = softening(rho, T, mat)
+    lam, lam1 = relaxation_rates(rho, mat)
+    Lam, Lam1 = lam * T / v_s, lam1 * T / v_s
+    u_c = (1 - a) / Lam
+    return {"T_g": T, "alpha": a, "Lambda": Lam, "Lambda1": Lam1, "u_c": u_c, "Delta_c": u_c * a1 / Lam1}
