@@ -21,7 +21,7 @@ in the FEM stepper (stepping.py).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,18 +31,28 @@ from gsh_fem.material import law, pointwise
 from gsh_fem.material.parameters import Material
 
 VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+_I = np.eye(3)
 Control = tuple[str, float | Callable[[float], float]]  # ("rate" | "stress" | "strain", value)
 
 
+_TO_TENSOR = np.array([0, 5, 4, 5, 1, 3, 4, 3, 2])  # Voigt index of each tensor entry
+_ROWS, _COLS = (np.array(ix) for ix in zip(*VOIGT, strict=True))
+
+
 def tensor(c: np.ndarray) -> np.ndarray:
-    t = np.zeros((3, 3))
-    for k, (i, j) in enumerate(VOIGT):
-        t[i, j] = t[j, i] = c[k]
-    return t
+    return np.asarray(c, dtype=float)[_TO_TENSOR].reshape(3, 3)
 
 
 def voigt(t: np.ndarray) -> np.ndarray:
-    return np.array([t[i, j] for i, j in VOIGT])
+    return t[_ROWS, _COLS]
+
+
+class ControlLostError(RuntimeError):
+    """No strain rate satisfies the stress/strain controls: the homogeneous test cannot go on."""
+
+    def __init__(self, message: str, t: float) -> None:
+        super().__init__(message)
+        self.t = t
 
 
 @dataclass
@@ -65,7 +75,7 @@ class ElementTest:
     controls: list[Control]
     v_T: float = 0.0
     rtol: float = 1e-5
-    history: list[dict] = field(default_factory=list)
+    dt_min: float = 1e-9  # relative to t_end: below it a failing step ends the run
 
     def __post_init__(self) -> None:
         self.mat.require("b0", "a", "transport")
@@ -90,33 +100,33 @@ class ElementTest:
     def stress(self, s: ElementState, v: np.ndarray) -> np.ndarray:
         """Total stress [2c-2] (compression positive)."""
         m, rho, T = self.mat, s.rho, max(s.T_g, 0.0)
-        pi = pointwise.stress(s.u, rho, m)
-        P_D = np.trace(pi) / 3
+        pi = pointwise.stress_one(s.u, rho, m)
+        P_D = (pi[0, 0] + pi[1, 1] + pi[2, 2]) / 3
         a, a1 = law.softening(rho, T, m)
         eta, zeta = law.viscosities(rho, T, m)
-        ustar = s.u - np.trace(s.u) / 3 * np.eye(3)
-        vstar = v - np.trace(v) / 3 * np.eye(3)
+        vll = v[0, 0] + v[1, 1] + v[2, 2]
+        ustar = s.u - (s.u[0, 0] + s.u[1, 1] + s.u[2, 2]) / 3 * _I
+        vstar = v - vll / 3 * _I
         PT = law.seismic_pressure(rho, T, m)
-        return ((1 - a) * pi + (PT - zeta * np.trace(v)) * np.eye(3)
-                - a1 * P_D * ustar - eta * vstar)
+        return (1 - a) * pi + (PT - zeta * vll) * _I - a1 * P_D * ustar - eta * vstar
 
     def derivatives(self, s: ElementState, v: np.ndarray) -> tuple[np.ndarray, float, float]:
         """(d_t u, d_t rho, d_t s_g) at a state and rate, s_g = b rho T_g."""
         m, rho, T = self.mat, s.rho, max(s.T_g, 0.0)
         a, a1 = law.softening(rho, T, m)
         lam, lam1 = law.relaxation_rates(rho, m)
-        Delta = -np.trace(s.u)
-        ustar = s.u + Delta / 3 * np.eye(3)
-        vll = np.trace(v)
-        vstar = v - vll / 3 * np.eye(3)
-        dDelta = -(1 - a) * vll + a1 * np.sum(ustar * vstar) - lam1 * T * Delta
+        Delta = -(s.u[0, 0] + s.u[1, 1] + s.u[2, 2])
+        ustar = s.u + Delta / 3 * _I
+        vll = v[0, 0] + v[1, 1] + v[2, 2]
+        vstar = v - vll / 3 * _I
+        dDelta = -(1 - a) * vll + a1 * float(np.vdot(ustar, vstar)) - lam1 * T * Delta
         dustar = (1 - a) * vstar - lam * T * ustar
-        du = dustar - dDelta / 3 * np.eye(3)
+        du = dustar - dDelta / 3 * _I
         drho = -rho * vll
         eta1, _ = law.eta1_gamma1(rho, m)
         t = m.transport
         zeta1 = t.zeta1 * ((m.rho_cp - rho) / (m.rho_cp - t.rho_ref)) ** t.n_zeta1
-        vs2 = np.sum(vstar * vstar)
+        vs2 = float(np.vdot(vstar, vstar))
         b = law.b_of_rho(rho, m)
         ds = (eta1 * (vs2 + self.v_T**2) + zeta1 * vll**2 - law.temperature_relaxation(rho, T, m) * T
               - b * rho * T * vll)
@@ -124,95 +134,134 @@ class ElementTest:
 
     # --- one implicit step ---------------------------------------------------------------------
     def _pack(self, s: ElementState, w: np.ndarray) -> np.ndarray:
-        return np.r_[voigt(s.u), s.rho, s.T_g, w]
+        return np.concatenate((voigt(s.u), (s.rho, s.T_g), w))
 
     def _unpack(self, z: np.ndarray) -> tuple[ElementState, np.ndarray]:
         return ElementState(tensor(z[:6]), float(z[6]), float(z[7])), z[8:]
 
-    def _residual(self, z: np.ndarray, past: list[np.ndarray], a: tuple[float, float, float],
-                  t1: float, dt: float) -> np.ndarray:
-        """BDF residual a0 y + a1 y_n + a2 y_nm1 - dt f(y) for y = (u, rho, s_g = b rho T_g),
-        and the control conditions on the free rates."""
+    def _balanced(self, z: np.ndarray) -> np.ndarray:
+        """The balanced quantities y = (u in Voigt order, rho, s_g = b rho T_g) of a packed z."""
+        s_g = law.b_of_rho(z[6], self.mat) * z[6] * z[7]
+        return np.concatenate((z[:7], (s_g,)))
+
+    def _parts(self, z: np.ndarray, t1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(y, f, c) at z: the balanced quantities, their time derivatives f(y) and the
+        control conditions on the free rates (scaled)."""
         s, w = self._unpack(z)
         v = self.rates(w, t1)
         du, drho, dsg = self.derivatives(s, v)
-        hist = [self._unpack(p)[0] for p in past]
-        coef = (a[1], a[2])[: len(hist)]
-
-        def bdf(value, olds):
-            return a[0] * value + sum(c * o for c, o in zip(coef, olds, strict=True))
-
-        sg = lambda st: law.b_of_rho(st.rho, self.mat) * st.rho * st.T_g  # noqa: E731
-        r_u = voigt(bdf(s.u, [h.u for h in hist]) - dt * du)
-        r_rho = (bdf(s.rho, [h.rho for h in hist]) - dt * drho) / hist[0].rho
-        r_s = bdf(sg(s), [sg(h) for h in hist]) - dt * dsg
         sig = None
-        r_c = []
-        for k in self.free:
-            kind = self.controls[k][0]
+        c = np.empty(len(self.free))
+        for n, k in enumerate(self.free):
             i, j = VOIGT[k]
-            if kind == "stress":
+            if self.controls[k][0] == "stress":
                 sig = self.stress(s, v) if sig is None else sig
-                r_c.append((sig[i, j] - self._value(k, t1)) / self._stress_scale)
+                c[n] = (sig[i, j] - self._value(k, t1)) / self._stress_scale
             else:
-                r_c.append((s.u[i, j] - self._value(k, t1)) / self._strain_scale)
-        return np.r_[r_u / self._strain_scale, r_rho, r_s / self._entropy_scale, r_c]
+                c[n] = (s.u[i, j] - self._value(k, t1)) / self._strain_scale
+        return self._balanced(z), np.concatenate((voigt(du), (drho, dsg))), c
 
-    def _jacobian(self, z: np.ndarray, r: np.ndarray, *args) -> np.ndarray:
-        J = np.empty((len(r), len(z)))
-        for c in range(len(z)):
-            h = 1e-7 * max(abs(z[c]), self._z_scale[c])
-            zc = z.copy()
-            zc[c] += h
-            J[:, c] = (self._residual(zc, *args) - r) / h
-        return J
+    def _residual(self, parts: tuple, old: np.ndarray, a0: float, dt: float) -> np.ndarray:
+        """BDF residual a0 y + old - dt f(y) (old = a1 y_n + a2 y_nm1), scaled, and the
+        control conditions."""
+        y, f, c = parts
+        return np.concatenate(((a0 * y + old - dt * f) * self._residual_scale, c))
+
+    def _jacobian(self, z: np.ndarray, parts: tuple, t1: float) -> tuple[np.ndarray, ...]:
+        """Finite-difference derivatives of (y, f, c) in z: the Newton matrix for any (a0, dt)
+        is assembled from them without new evaluations (see _matrix)."""
+        y, f, c = parts
+        dy, df, dc = (np.empty((len(x), len(z))) for x in parts)
+        for k in range(len(z)):
+            h = 1e-7 * max(abs(z[k]), self._z_scale[k])
+            zk = z.copy()
+            zk[k] += h
+            yk, fk, ck = self._parts(zk, t1)
+            dy[:, k], df[:, k], dc[:, k] = (yk - y) / h, (fk - f) / h, (ck - c) / h
+        return dy, df, dc
+
+    def _matrix(self, a0: float, dt: float) -> np.ndarray:
+        dy, df, dc = self._J
+        return np.vstack(((a0 * dy - dt * df) * self._residual_scale[:, None], dc))
 
     def _solve(self, z: np.ndarray, past: list[np.ndarray], a: tuple[float, float, float],
                t1: float, dt: float) -> np.ndarray:
-        """Newton from the predictor z; reuses the last Jacobian (refreshed when it stalls)."""
-        args = (past, a, t1, dt)
-        fresh = False
-        prev = np.inf
-        for it in range(40):
+        """Newton from the predictor z; reuses the last derivatives (refreshed when it stalls)."""
+        old = sum(c * self._balanced(p) for c, p in zip(a[1:1 + len(past)], past, strict=True))
+        self._residual_scale = np.r_[np.full(6, 1 / self._strain_scale), 1 / past[0][6],
+                                     1 / self._entropy_scale]
+        def evaluate(zt: np.ndarray) -> tuple[tuple, np.ndarray, float] | None:
+            """(parts, residual, norm) at zt, None where the state leaves the law's domain."""
             try:
                 with np.errstate(all="raise"):
-                    r = self._residual(z, *args)
-            except (FloatingPointError, OverflowError, ZeroDivisionError):
-                raise RuntimeError(f"element test: state out of range at t = {t1:.4g}") from None
+                    parts = self._parts(zt, t1)
+                    r = self._residual(parts, old, a[0], dt)
+            except (FloatingPointError, OverflowError, ZeroDivisionError, ValueError):
+                return None
             norm = float(np.max(np.abs(r)))
-            if not np.isfinite(norm):
-                raise RuntimeError(f"element test: non-finite residual at t = {t1:.4g}")
+            return (parts, r, norm) if np.isfinite(norm) else None
+
+        now = evaluate(z)
+        if now is None:
+            raise RuntimeError(f"element test: state out of range at t = {t1:.4g}")
+        parts, r, norm = now
+        K = None if self._J is None else self._matrix(a[0], dt)
+        fresh, prev = False, np.inf
+        for it in range(40):
             if norm < 1e-11:
                 return z
-            if self._J is None or (not fresh and (norm > 0.2 * prev or it >= 6)):
-                self._J, fresh = self._jacobian(z, r, *args), True
+            if K is None or (not fresh and (norm > 0.2 * prev or it >= 6)):
+                self._J, fresh = self._jacobian(z, parts, t1), True
+                K = self._matrix(a[0], dt)
+            dz = np.linalg.solve(K, -r)
+            step, trial = 1.0, None
+            for _ in range(30):  # the full Newton step, shortened only where it leaves the domain
+                zt = self._clip(z + step * dz)
+                trial = evaluate(zt)
+                if trial is not None:
+                    break
+                step /= 2
+            if trial is None:
+                break
             prev = norm
-            dz = np.linalg.solve(self._J, -r)
-            z = z + dz
-            z[7] = max(z[7], 0.0)  # T_g >= 0
-            z[6] = min(max(z[6], self.mat.rho_lp * 0.5), self.mat.rho_cp * (1 - 1e-12))  # rho < rho_cp
-            if np.max(np.abs(dz) / self._z_scale) < 1e-12:
+            z, (parts, r, norm) = zt, trial
+            if np.max(np.abs(step * dz) / self._z_scale) < 1e-12:
                 return z
         raise RuntimeError(f"element test: Newton did not converge at t = {t1:.4g} (dt = {dt:.3g})")
 
-    def _step(self, s0: ElementState, w0: np.ndarray, t0: float,
-              dt: float) -> tuple[ElementState, np.ndarray]:
-        """One backward-Euler step (kept for step-by-step comparisons with the FEM)."""
+    def _clip(self, z: np.ndarray) -> np.ndarray:
+        """T_g >= 0 and rho below random close packing."""
+        z[7] = max(z[7], 0.0)
+        z[6] = min(max(z[6], self.mat.rho_lp * 0.5), self.mat.rho_cp * (1 - 1e-12))
+        return z
+
+    def step(self, s0: ElementState, w0: np.ndarray, t0: float,
+             dt: float) -> tuple[ElementState, np.ndarray]:
+        """One backward-Euler step from (s0, free rates w0) at t0 (step-by-step comparisons
+        with the FEM); scales from s0 unless a run has set them."""
+        if not hasattr(self, "_z_scale"):
+            self._set_scales(s0)
         z0 = self._pack(s0, w0)
         return self._unpack(self._solve(z0.copy(), [z0], (1.0, -1.0, 0.0), t0 + dt, dt))
+
+    def probe(self, s0: ElementState, w: np.ndarray, t0: float, dt: float) -> np.ndarray:
+        """Total stress after one backward-Euler step of size dt from s0 with the free rates set
+        to w: where no w brings the controlled stresses back to their targets as dt -> 0, the
+        mixed control has no solution (a diagnostic of ControlLostError)."""
+        controls = list(self.controls)
+        for k, wk in zip(self.free, w, strict=True):
+            controls[k] = ("rate", float(wk))
+        fixed = ElementTest(self.mat, controls, v_T=self.v_T)
+        s1, _ = fixed.step(s0, np.zeros(0), t0, dt)
+        return fixed.stress(s1, fixed.rates(np.zeros(0), t0 + dt))
 
     def _scaled(self, d: np.ndarray, z: np.ndarray) -> float:
         scale = np.maximum(np.abs(z[:8]), self._z_scale[:8])  # relative, floored by the scales
         scale[:6] = max(float(np.max(np.abs(z[:6]))), self._z_scale[0])  # strain: one scale
         return float(np.max(np.abs(d[:8]) / scale))
 
-    # --- integration ---------------------------------------------------------------------------
-    def run(self, s: ElementState, t_end: float, dt0: float, record: Callable | None = None,
-            max_steps: int = 200000) -> ElementState:
-        """Integrate to t_end by variable-step BDF2 (L-stable start by backward Euler, the
-        first step checked by halving) with the predictor-corrector error estimate of the FEM
-        stepper (stepping.py): local error <= rtol of the state scale. ``record(t, state,
-        rates, stress)`` is called after every accepted step."""
+    def _set_scales(self, s: ElementState) -> None:
+        """Residual and state scales from the initial state (strain Delta0, its stress, ...)."""
         D0 = max(abs(np.trace(s.u)), 1e-6)
         self._strain_scale = D0
         self._stress_scale = float(law.B_of_rho(s.rho, self.mat)) * D0**1.5
@@ -221,6 +270,15 @@ class ElementTest:
                          + [1e-6])
         self._z_scale = np.r_[np.full(6, D0), s.rho, max(s.T_g, 1e-3), np.full(len(self.free), rate_scale)]
         self._J = None
+
+    # --- integration ---------------------------------------------------------------------------
+    def run(self, s: ElementState, t_end: float, dt0: float, record: Callable | None = None,
+            max_steps: int = 200000) -> ElementState:
+        """Integrate to t_end by variable-step BDF2 (L-stable start by backward Euler, the
+        first step checked by halving) with the predictor-corrector error estimate of the FEM
+        stepper (stepping.py): local error <= rtol of the state scale. ``record(t, state,
+        rates, stress)`` is called after every accepted step."""
+        self._set_scales(s)
         self.steps = 0
         past = [(0.0, self._pack(s, np.zeros(len(self.free))))]  # accepted (t, z), newest first
         t, dt = 0.0, dt0
@@ -230,11 +288,11 @@ class ElementTest:
             dt = min(dt, t_end - t)
             try:
                 z, err, order = self._attempt(past, t, dt)
-            except RuntimeError:
+            except RuntimeError as failure:
                 self._J = None
                 dt /= 4  # a failed step is retried smaller
-                if dt < 1e-14 * max(t_end, 1.0):
-                    raise
+                if dt < self.dt_min * t_end:
+                    raise (self._lost(t, past[0][1]) if self.free else failure) from failure
                 continue
             if err <= self.rtol:
                 if len(past) == 1:  # the first step was taken as two halves
@@ -251,6 +309,16 @@ class ElementTest:
         else:
             raise RuntimeError(f"element test: {max_steps} steps did not reach t = {t_end}")
         return self._unpack(past[0][1])[0]
+
+    def _lost(self, t: float, z: np.ndarray) -> ControlLostError:
+        st, w = self._unpack(z)
+        held = ", ".join(f"{self.controls[k][0]} {VOIGT[k][0] + 1}{VOIGT[k][1] + 1}" for k in self.free)
+        sig = self.stress(st, self.rates(w, t))
+        return ControlLostError(
+            f"element test: no strain rate keeps the controlled {held} beyond t = {t:.4g} s (steps down to "
+            f"{self.dt_min:g} t_end fail): the mixed control is lost (Nova's loss of controllability; "
+            f"a real sample would localise or collapse here). Last state: rho = {st.rho:.2f}, "
+            f"p = {np.trace(sig) / 3:.4g} Pa, T_g = {st.T_g:.3g} /s, free rates {np.round(w, 8)}", t)
 
     def _attempt(self, past: list[tuple[float, np.ndarray]], t: float,
                  dt: float) -> tuple[np.ndarray, float, int]:

@@ -49,15 +49,12 @@ def test_fem_equals_element_test_step_by_step(rho):
     et = ElementTest(MAT, [("stress", P0), ("rate", -rate)] + [("rate", 0.0)] * 4)
     s = ElementState(isotropic_state(MAT, rho, P0, T0).u, rho, T0)
     D0 = -np.trace(s.u)
-    et._strain_scale, et._stress_scale = D0, float(law.B_of_rho(rho, MAT)) * D0**1.5
-    et._entropy_scale = law.b_of_rho(rho, MAT) * rho * T0
-    et._z_scale, et._J = np.r_[np.full(6, D0), rho, T0, rate], None
     w = np.zeros(1)
     for n in range(12):
         rep = pb.advance(dt)
         assert rep.converged, rep
         pb.accept()
-        s, w = et._step(s, w, n * dt, dt)
+        s, w = et.step(s, w, n * dt, dt)
     c = components(pb)
     ref = np.array([s.u[0, 0], s.u[1, 1], s.u[2, 2], s.u[0, 1]])
     assert np.abs(c - ref).max() < 1e-9 * D0

@@ -173,7 +173,7 @@ def test_incremental_nonlinearity_and_retracing():
     the loop does not retrace (residual q); quasi-elastic rate (1e-7 /s, T_g ~ v_s^2 eta1/gamma0,
     alpha ~ 0): the unloading path retraces the loading path."""
     def loop(rate, eps_max):
-        rho, p0 = 1420.0, 1e5  # (dense samples: Newton fails at the reversal, see the README)
+        rho, p0 = 1420.0, 1e5  # (dense samples lose control at the reversal: ControlLostError)
         T0 = law.triaxial_T_g(rho, rate, MAT)
         D0 = law.isotropic_compression(rho, p0, T0, MAT)
         t1 = eps_max / rate
@@ -246,3 +246,71 @@ def test_undrained_triaxial_goes_to_the_critical_pressure_of_its_density(rho):
     P_c = (1 - a) * math.sqrt(D_c) * (B * D_c + B / MAT.xi * u_c**2 / (2 * D_c))
     assert rec[-1] == pytest.approx(P_c, rel=1e-3)
     assert (rec[-1] < 0.5 * p0) if rho < 1500 else (rec[-1] > 2 * p0)  # loose loses, dense gains
+
+
+def creep_start(mat, frac, T0=1e-2, p0=1e5):
+    """A sample at rho = RHO with u_s = frac u_c, creeping at the rate that holds u* (d_t u* = 0):
+    v_s0 = lambda T0 u_s/(1 - alpha). Returns (state, u12, v_s0, stress at that rate)."""
+    a, _ = law.softening(RHO, T0, mat)
+    lam, _ = law.relaxation_rates(RHO, mat)
+    u12 = frac * (1 - a) / lam / math.sqrt(2)
+    u = -law.isotropic_compression(RHO, p0, T0, mat) / 3 * np.eye(3)
+    u[0, 1] = u[1, 0] = u12
+    s0 = ElementState(u, RHO, T0)
+    v12 = lam * T0 * u12 / (1 - a)
+    v = np.zeros((3, 3))
+    v[0, 1] = v[1, 0] = v12
+    return s0, u12, math.sqrt(2) * v12, ElementTest(mat, [("rate", 0.0)] * 6).stress(s0, v)
+
+
+@pytest.mark.parametrize("frac", [0.5, 0.8])
+def test_logarithmic_creep(frac):
+    """Shear held below critical (gamma0 = 0, alpha constant): T_g = T0/(1 + A T0 t) and the
+    shear strain creeps logarithmically, eps_s = ln(1 + C v0 t)/C, C = A T0/v0 [3b-9..3b-11].
+    Exact when the elastic shear strain is held (the paper's setting); with every stress held
+    (the lab test) the sample also compacts, which changes A by a few per cent."""
+    mat = MAT.with_(transport=Transport(**{**MAT.transport.__dict__, "gamma0": 0.0, "T_alpha": 1e-12}))
+    s0, u12, v0, sig = creep_start(mat, frac)
+    A = mat.transport.gamma1 / (law.b_of_rho(RHO, mat) * RHO) * (1 - frac**2)
+    C = A * s0.T_g / v0
+    held_strain = [("rate", 0.0)] * 5 + [("strain", u12)]
+    held_stress = [("stress", sig[0, 0]), ("stress", sig[1, 1]), ("stress", sig[2, 2]),
+                   ("rate", 0.0), ("rate", 0.0), ("stress", sig[0, 1])]
+    t_end = 100 / (A * s0.T_g)  # T_g falls a hundredfold
+    for controls, tol in ((held_strain, 2e-3), (held_stress, 0.04)):
+        rec = []
+        ElementTest(mat, controls, rtol=1e-6).run(
+            s0, t_end, 1e-6 * t_end, record=lambda t, s, v, sg, rec=rec: rec.append(
+                (t, math.sqrt(2) * v[0, 1], s.rho, sg[0, 1])))
+        t, vs, rho, tau = (np.array(c) for c in zip(*rec, strict=True))
+        t, vs = np.r_[0.0, t], np.r_[v0, vs]
+        eps = np.r_[0.0, np.cumsum(0.5 * (vs[1:] + vs[:-1]) * np.diff(t))]  # trapezoidal
+        ref = np.log(1 + C * v0 * t) / C
+        assert np.abs(eps - ref).max() < tol * ref[-1]
+        assert ref[-1] < 0.1 * v0 * t_end  # logarithmic: far below the initial rate continued
+    np.testing.assert_allclose(tau, sig[0, 1], rtol=1e-9)  # the lab test held the shear stress
+    assert rho[-1] > RHO  # and compacted while creeping
+
+
+def test_dense_drained_extension_loses_control_and_says_so():
+    """Dense (rho = 1570) drained extension from the shearing isotropic state: for every lateral
+    strain rate the lateral stress falls (shear heating relaxes it faster than lateral
+    contraction loads it), so no rate holds the confining pressure. The element test stops with
+    ControlLostError; the probe shows the cause. At rho = 1500 a root exists and the test runs."""
+    from gsh_fem.element import ControlLostError, drained_triaxial
+
+    p0, rate = 1e5, 1e-3
+    controls = [("stress", p0), ("stress", p0), ("rate", rate)] + [("rate", 0.0)] * 3
+    w = np.linspace(-5e-3, 3e-3, 17)
+    for rho in (1500.0, 1570.0):
+        T0 = law.triaxial_T_g(rho, rate, MAT)
+        s0 = ElementState(-law.isotropic_compression(rho, p0, T0, MAT) / 3 * np.eye(3), rho, T0)
+        probe = ElementTest(MAT, controls)
+        lateral = np.array([probe.probe(s0, np.array([wk, wk]), 0.0, 1e-4)[0, 0] - p0 for wk in w])
+        if rho == 1500.0:
+            assert lateral.max() > 0 > lateral.min()  # some lateral rate holds p0
+            assert drained_triaxial(MAT, rho, p0, rate, 0.05, extension=True)["q"][-1] < 0
+        else:
+            assert lateral.max() < 0  # none does
+            with pytest.raises(ControlLostError, match="no strain rate keeps the controlled stress 11"):
+                drained_triaxial(MAT, rho, p0, rate, 0.05, extension=True)

@@ -25,8 +25,8 @@ _PARAMS = ("xi", "C_over_B", "D1", "D2", "D3", "B0")
 
 
 @functools.lru_cache(maxsize=1)
-def _compiled() -> tuple[Any, Any, Any]:
-    """Lambdified (energy, gradient, Hessian) of the law in the six Voigt components."""
+def _symbolic() -> tuple[Any, Any, list]:
+    """(arguments, energy, gradient) of the law in the six Voigt components, in sympy."""
     import sympy as sp
 
     comps = sp.symbols("u11 u22 u33 u23 u13 u12", real=True)
@@ -40,13 +40,43 @@ def _compiled() -> tuple[Any, Any, Any]:
     us2 = sum(ustar[i, j] ** 2 for i in range(3) for j in range(3))
     ut3 = (ustar * ustar * ustar).trace()
     w = law.elastic_energy(Delta, us2, ut3, B, par, sp)
-    grad = [sp.diff(w, c) for c in comps]
-    hess = [[sp.diff(g, c) for c in comps] for g in grad]
     args = (*comps, B, *(getattr(par, k) for k in _PARAMS))
+    return args, w, [sp.diff(w, c) for c in comps]
+
+
+@functools.lru_cache(maxsize=1)
+def _compiled() -> tuple[Any, Any, Any]:
+    """Lambdified (energy, gradient, Hessian), vectorised over NumPy arrays."""
+    import sympy as sp
+
+    args, w, grad = _symbolic()
+    hess = [[sp.diff(g, c) for c in args[:6]] for g in grad]
     f_w = sp.lambdify(args, w, "numpy", cse=True)
     f_g = sp.lambdify(args, grad, "numpy", cse=True)
     f_h = sp.lambdify(args, hess, "numpy", cse=True)
     return f_w, f_g, f_h
+
+
+@functools.lru_cache(maxsize=1)
+def _compiled_scalar() -> Any:
+    """The gradient compiled for one tensor of Python floats (``math``): ten times cheaper
+    than the vectorised function on a single point (element tests)."""
+    import sympy as sp
+
+    args, _, grad = _symbolic()
+    return sp.lambdify(args, grad, "math", cse=True)
+
+
+def stress_one(u: np.ndarray, rho: float, mat: Material) -> np.ndarray:
+    """``stress`` of a single strain tensor (3, 3), for the element tests' inner loops.
+    Raises ValueError outside the energy's domain (Delta <= 0 is zero stress)."""
+    if -(u[0, 0] + u[1, 1] + u[2, 2]) <= 0:
+        return np.zeros((3, 3))
+    g = _compiled_scalar()(*(float(u[i, j]) for i, j in _VOIGT), float(law.B_of_rho(rho, mat)),
+                           *(getattr(mat, k) for k in _PARAMS))
+    return -np.array([[g[0], 0.5 * g[5], 0.5 * g[4]],
+                      [0.5 * g[5], g[1], 0.5 * g[3]],
+                      [0.5 * g[4], 0.5 * g[3], g[2]]])
 
 
 def _args(u: np.ndarray, B: Any, mat: Material) -> tuple:
