@@ -330,6 +330,22 @@ class DynamicProblem:
         self.z_n.x.array[:] = arr
         self.z_nm1.x.array[:] = arr
 
+    def set_velocity(self, velocity: Callable[[np.ndarray], np.ndarray]) -> None:
+        """Start from the velocity field ``velocity(x)`` (shape (gdim, n)) instead of rest: a
+        perturbation such as a standing wave. Only before the first step."""
+        if self.steps:
+            raise InputError("set_velocity: the run has started; set the velocity before the first step")
+        V, vmap = self.W.sub(0).collapse()
+        f = fem.Function(V)
+        f.interpolate(velocity)
+        f.x.scatter_forward()
+        self.z.x.array[np.asarray(vmap).reshape(-1)] = f.x.array
+        self.z.x.scatter_forward()
+        self.z_n.x.array[:] = self.z.x.array
+        self.z_nm1.x.array[:] = self.z.x.array
+        self._past = []
+        self._remember()
+
     def _build_solver(self, constraints: Sequence[Periodic]) -> None:
         o = self.opts
         opts = {"snes_type": "newtonls", "snes_linesearch_type": "basic", "snes_max_it": o.max_newton,

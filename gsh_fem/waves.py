@@ -1,0 +1,111 @@
+"""Plane-wave analysis of a uniform GSH state (no mesh): elastic waves and stability.
+
+``acoustic_speeds``: the quasi-static elastic wave speeds c_qs, square roots of the
+eigenvalues of the acoustic tensor Q_ik = K_ijkl q_j q_l / rho, K = d^2 w/du du [ew4]
+(stress-induced anisotropy: they depend on the elastic strain, not only on Delta).
+
+``modes``: growth rates s of perturbations exp(i q.x + s t) of the full balance equations
+linearised about a uniform state (u, rho, T_g) that may itself be shearing at a uniform rate
+(frozen coefficients): the strain equations [2c-7xx, 2c-8], mass, the T_g balance [2c-4] with
+diffusion kappa q^2, and momentum with inertia (rho s v = -i q.sigma) or without it (q.sigma = 0,
+quasi-static: v eliminated). The derivatives are those of the element test (element.py), taken
+by finite differences, so the analysis uses exactly the equations the FEM solves. Without
+T_g, alpha and the lambda-terms vanish and s = +-i c_qs |q|; with T_g and alpha1 = 0 it is the
+telegraph equation s^2 + lambda T_g s + (1 - alpha)^2 c_qs^2 q^2 = 0 [ew1..ew3]. Re(s) > 0
+for some direction q means the uniform state is unstable (ill-posed when the rate does not
+depend on |q|).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gsh_fem.element import VOIGT, ElementState, ElementTest, tensor, voigt
+from gsh_fem.material import law, pointwise
+from gsh_fem.material.parameters import Material
+
+_C = np.array([1.0, 1.0, 1.0, math.sqrt(2), math.sqrt(2), math.sqrt(2)])  # Mandel factors
+
+
+def stiffness(u: np.ndarray, rho: float, mat: Material) -> np.ndarray:
+    """K_ijkl = d^2 w / du_ij du_kl (3, 3, 3, 3), from the Mandel tangent."""
+    H = pointwise.tangent(u, rho, mat) / np.outer(_C, _C)
+    K = np.empty((3, 3, 3, 3))
+    for a, (i, j) in enumerate(VOIGT):
+        for b, (k, l) in enumerate(VOIGT):
+            for ii, jj in {(i, j), (j, i)}:
+                for kk, ll in {(k, l), (l, k)}:
+                    K[ii, jj, kk, ll] = H[a, b]
+    return K
+
+
+def acoustic_speeds(u: np.ndarray, rho: float, mat: Material, direction) -> np.ndarray:
+    """Quasi-static elastic wave speeds c_qs (m/s, ascending) along ``direction`` [ew4]."""
+    q = np.asarray(direction, dtype=float)
+    q = q / np.linalg.norm(q)
+    Q = np.einsum("ijkl,j,l->ik", stiffness(u, rho, mat), q, q) / rho
+    return np.sqrt(np.linalg.eigvalsh(Q))
+
+
+def modes(mat: Material, u: np.ndarray, rho: float, T_g: float, q, rate: np.ndarray | None = None,
+          inertia: bool = True, temperature: str = "evolving") -> np.ndarray:
+    """Growth rates s (1/s, complex, sorted by descending real part) of plane-wave perturbations
+    with wave vector q (1/m) about the uniform state (u, rho, T_g) shearing at ``rate`` (strain
+    rate tensor, default 0). ``temperature``: "evolving" (T_g balance with diffusion) or
+    "prescribed" (T_g fixed, as DynamicOptions(temperature="prescribed"))."""
+    q = np.asarray(q, dtype=float)
+    V0 = np.zeros((3, 3)) if rate is None else np.asarray(rate, dtype=float)
+    et = ElementTest(mat, [("rate", 0.0)] * 6)
+    b = lambda r: float(law.b_of_rho(r, mat))  # noqa: E731
+    evolving = temperature == "evolving"
+    y0 = np.r_[voigt(u), rho, b(rho) * rho * T_g] if evolving else np.r_[voigt(u), rho]
+
+    def state(y):
+        T = y[7] / (b(y[6]) * y[6]) if evolving else T_g
+        return ElementState(tensor(y[:6]), y[6], T)
+
+    def rhs(y, V):
+        du, drho, ds = et.derivatives(state(y), V)
+        return np.r_[voigt(du), drho, ds][: len(y)]
+
+    def sig(y, V):
+        return et.stress(state(y), V)
+
+    n = len(y0)
+    scale_y = np.r_[np.full(6, max(abs(np.trace(u)), 1e-6)), rho, max(abs(y0[-1]), 1e-12)][:n]
+    f0, s0 = rhs(y0, V0), sig(y0, V0)
+    Fy, Sy = np.empty((n, n)), np.empty((3, 3, n))
+    for k in range(n):
+        h = 1e-7 * scale_y[k]
+        yk = y0.copy()
+        yk[k] += h
+        Fy[:, k], Sy[:, :, k] = (rhs(yk, V0) - f0) / h, (sig(yk, V0) - s0) / h
+    hv = 1e-7 * max(float(np.abs(V0).max()), 1e-6)
+    FV, SV = np.empty((n, 3, 3)), np.empty((3, 3, 3, 3))
+    for i in range(3):
+        for j in range(3):
+            E = np.zeros((3, 3))
+            E[i, j] = E[j, i] = hv if i == j else 0.5 * hv  # symmetric perturbations
+            FV[:, i, j] = (rhs(y0, V0 + E) - f0) / hv
+            SV[:, :, i, j] = (sig(y0, V0 + E) - s0) / hv
+    if evolving:  # diffusion of T_g: d_t s_g gains -kappa q^2 delta T_g
+        kappa = float(law.conductivity(rho, T_g, mat))
+        dT_ds = 1.0 / (b(rho) * rho)
+        Fy[7, 7] -= kappa * float(q @ q) * dT_ds
+    # delta V = sym(i q (x) v): rate maps for a velocity amplitude v (3 complex components)
+    Rv = np.zeros((3, 3, 3), dtype=complex)  # delta V_ij = Rv[i, j, k] v_k
+    for k in range(3):
+        Rv[:, k, k] += 0.5j * q
+        Rv[k, :, k] += 0.5j * q
+    A_yv = np.einsum("nij,ijk->nk", FV, Rv)  # d_t delta y from v
+    S_v = np.einsum("abij,ijk->abk", SV, Rv)  # delta sigma from v
+    M_y = -1j * np.einsum("b,abn->an", q, Sy)  # -i q.delta sigma from delta y
+    M_v = -1j * np.einsum("b,abk->ak", q, S_v)  # -i q.delta sigma from v
+    if inertia:
+        A = np.block([[Fy.astype(complex), A_yv], [M_y / rho, M_v / rho]])
+    else:  # 0 = M_y y + M_v v
+        A = Fy - A_yv @ np.linalg.solve(M_v, M_y)
+    s = np.linalg.eigvals(A)
+    return s[np.argsort(-s.real)]

@@ -1,0 +1,123 @@
+"""Elastic waves [ew1..ew4]: the plane-wave analysis (waves.py) against closed forms, and the
+inertial FEM against it (standing waves in a strip, periodic across)."""
+
+import math
+
+import numpy as np
+import pytest
+import ufl
+from mpi4py import MPI
+
+from gsh_fem import waves
+from gsh_fem.constraints import Periodic
+from gsh_fem.domain import box
+from gsh_fem.dynamic import DynamicOptions, DynamicProblem, UniformState, Velocity
+from gsh_fem.material import law, load_material
+from gsh_fem.material.parameters import Transport
+from gsh_fem.stepping import run
+
+MAT = load_material()
+RHO, D = 1500.0, 1e-3
+ISO = -D / 3 * np.eye(3)
+Q = np.array([math.pi, 0.0, 0.0])  # half a wavelength over the 1 m strip
+
+
+def with_transport(**changes):
+    return MAT.with_(transport=Transport(**{**MAT.transport.__dict__, **changes}))
+
+
+def test_acoustic_speeds_isotropic_closed_form():
+    """Isotropic Delta: c_s^2 = A sqrt(Delta)/rho, c_p^2 = (3/2 B + 4/3 A) sqrt(Delta)/rho
+    (bulk modulus d^2 w/d Delta^2 = 3/2 B sqrt(Delta), shear modulus A sqrt(Delta))."""
+    B = float(law.B_of_rho(RHO, MAT))
+    A = B / MAT.xi
+    c = waves.acoustic_speeds(ISO, RHO, MAT, [1.0, 2.0, -0.5])
+    s = math.sqrt(A * math.sqrt(D) / RHO)
+    np.testing.assert_allclose(c, [s, s, math.sqrt((1.5 * B + 4 / 3 * A) * math.sqrt(D) / RHO)], rtol=1e-10)
+    aniso = np.diag([-0.5 * D, -0.25 * D, -0.25 * D])  # stress-induced anisotropy of the P wave
+    assert waves.acoustic_speeds(aniso, RHO, MAT, [1, 0, 0])[2] > 1.02 * waves.acoustic_speeds(
+        aniso, RHO, MAT, [0, 1, 0])[2]
+
+
+def test_modes_at_zero_temperature_are_undamped_elastic_waves():
+    s = waves.modes(MAT, ISO, RHO, 0.0, Q, temperature="prescribed")
+    c_s = waves.acoustic_speeds(ISO, RHO, MAT, Q)[0]
+    shear = np.sort(np.abs(s.imag))[[-6, -5, -4, -3]]  # two polarisations, +-i omega each
+    np.testing.assert_allclose(shear, c_s * math.pi, rtol=1e-6)
+    assert np.abs(s.real).max() < 1e-6 * c_s * math.pi
+
+
+def test_modes_give_the_telegraph_equation():
+    """alpha1 = 0, T_g prescribed: shear waves obey s^2 + lambda T_g s + (1 - alpha)^2 c_qs^2 q^2
+    = 0 [ew1..ew3], underdamped at T_g = 1e-2 /s, close to critical damping at 1 /s."""
+    mat = with_transport(alpha1_bar=0.0, eta1=1e-9)  # no viscous damping eta q^2/rho either
+    for T in (1e-2, 1.0):
+        a, _ = law.softening(RHO, T, mat)
+        lam, _ = law.relaxation_rates(RHO, mat)
+        k = (1 - a) * waves.acoustic_speeds(ISO, RHO, mat, Q)[0] * math.pi
+        expected = np.roots([1.0, lam * T, k * k])
+        s = waves.modes(mat, ISO, RHO, T, Q, temperature="prescribed")
+        for root in expected:
+            assert np.min(np.abs(s - root)) < 1e-5 * abs(root)
+
+
+def standing_wave(mat, u, T, comp=1, per_period=100, periods=1.5, V=1e-4, nx=32):
+    """FEM strip [0, 1] x [0, 1/16], walls at x = 0, 1, periodic in y, inertial, T_g prescribed;
+    initial velocity V sin(pi x) along ``comp``. Returns (t, modal amplitude) and omega_0."""
+    H = 1 / 16
+    dom = box(MPI.COMM_WORLD, [1.0, H], [nx, 2])
+    per = Periodic(lambda x: np.isclose(x[1], H), lambda x: np.vstack([x[0], x[1] - H, x[2]]))
+    opts = DynamicOptions(inertia=True, temperature="prescribed", T_prescribed=T, lagrangian=False,
+                          verbose=False)
+    pb = DynamicProblem(dom, mat, UniformState(u, RHO, T), [Velocity("x0"), Velocity("x1")],
+                        constraints=[per], options=opts)
+
+    def v0(x):
+        out = np.zeros((2, x.shape[1]))
+        out[comp] = V * np.sin(math.pi * x[0])
+        return out
+
+    pb.set_velocity(v0)
+    x = ufl.SpatialCoordinate(dom.mesh)
+    amplitude = pb.z.sub(0)[comp] * ufl.sin(math.pi * x[0]) * 2 / H / V
+    omega = waves.acoustic_speeds(u, RHO, mat, Q)[2 if comp == 0 else 0] * math.pi
+    rec = [(0.0, pb.integral(amplitude))]
+    r = run(pb, periods * 2 * math.pi / omega, 2 * math.pi / omega / per_period, fixed=True,
+            on_step=lambda p: rec.append((p.t, p.integral(amplitude))))
+    assert r.status == "ok"
+    t, a = np.array(rec).T
+    return t, a
+
+
+def zero_crossings(t, a):
+    return np.array([t[i] - a[i] * (t[i + 1] - t[i]) / (a[i + 1] - a[i])
+                     for i in range(len(a) - 1) if a[i] * a[i + 1] < 0])
+
+
+def test_fem_standing_shear_wave_at_zero_temperature():
+    """T_g = 0 (the h -> infinity limit: pure elasticity) in a uniaxially strained state: the FEM
+    shear wave oscillates at c_qs q, undamped."""
+    u = np.diag([-0.5 * D, -0.25 * D, -0.25 * D])
+    t, a = standing_wave(MAT, u, 0.0, per_period=200)
+    zc = zero_crossings(t, a)
+    omega = math.pi / np.mean(np.diff(zc))
+    assert omega == pytest.approx(waves.acoustic_speeds(u, RHO, MAT, Q)[0] * math.pi, rel=1e-3)
+    assert np.abs(a).max() == pytest.approx(1.0, rel=2e-3) and abs(a[-1] + 1) < 3e-3  # not damped
+
+
+@pytest.mark.parametrize("alpha1_bar", [0.0, 88.0])
+def test_fem_damped_shear_wave_follows_the_plane_wave_analysis(alpha1_bar):
+    """T_g = 1 /s (lambda T_g = 175 /s, alpha = 0.75): strongly damped shear wave. The base
+    state must be stationary, so lambda1 -> 0 here (otherwise Delta relaxes at lambda1 T_g and
+    the wave speed drifts). a(t) = e^{-g t}(cos w t + g/w sin w t) with s = -g +- i w from
+    waves.modes: the closed-form telegraph for alpha1 = 0, the alpha1 P_Delta u* stiffening else."""
+    mat = with_transport(alpha1_bar=alpha1_bar, lambda1=1e-9)
+    T = 1.0
+    s = waves.modes(mat, ISO, RHO, T, Q, temperature="prescribed")
+    osc = s[np.abs(s.imag) > 1]
+    sm = osc[np.argmin(np.abs(osc.imag))]
+    g, w = -sm.real, abs(sm.imag)
+    t, a = standing_wave(mat, ISO, T)
+    ref = np.exp(-g * t) * (np.cos(w * t) + g / w * np.sin(w * t))
+    assert np.abs(a - ref).max() < 3e-3
+    assert g == pytest.approx(0.5 * law.relaxation_rates(RHO, mat)[0] * T, rel=2e-4)  # + eta q^2/2rho
