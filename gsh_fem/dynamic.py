@@ -333,11 +333,18 @@ class DynamicProblem:
     def set_velocity(self, velocity: Callable[[np.ndarray], np.ndarray]) -> None:
         """Start from the velocity field ``velocity(x)`` (shape (gdim, n)) instead of rest: a
         perturbation such as a standing wave. Only before the first step."""
+        self.set_field(0, velocity)
+
+    def set_field(self, i: int, values: Callable[[np.ndarray], np.ndarray]) -> None:
+        """Replace the initial sub-field i (0 velocity, 2 density, 3 T_g) by ``values(x)``:
+        perturbations of the uniform state (stability checks). Only before the first step."""
         if self.steps:
-            raise InputError("set_velocity: the run has started; set the velocity before the first step")
-        V, vmap = self.W.sub(0).collapse()
+            raise InputError("set_field: the run has started; change the initial state before the first step")
+        if i not in (0, 2, 3) or i >= self.n_fields:
+            raise InputError(f"set_field: field {i} must be 0 (v), 2 (rho) or 3 (T_g, if it is a field)")
+        V, vmap = self.W.sub(i).collapse()
         f = fem.Function(V)
-        f.interpolate(velocity)
+        f.interpolate(values)
         f.x.scatter_forward()
         self.z.x.array[np.asarray(vmap).reshape(-1)] = f.x.array
         self.z.x.scatter_forward()
@@ -540,6 +547,14 @@ class DynamicProblem:
         self.t = self._past[0][0]
         self.steps -= 1
         self._restore()
+
+    def spread(self, i: int) -> float:
+        """(max - min)/|mean of the extremes| of sub-field i over all ranks: how far the state is
+        from uniform (a homogeneous test should keep this at round-off)."""
+        a = self.field_array(i)
+        hi = self.comm.allreduce(float(a.max()) if len(a) else -math.inf, op=MPI.MAX)
+        lo = self.comm.allreduce(float(a.min()) if len(a) else math.inf, op=MPI.MIN)
+        return (hi - lo) / max(abs(hi + lo) / 2, 1e-300)
 
     def _global_max(self, a: np.ndarray) -> float:
         return self.comm.allreduce(float(a.max()) if len(a) else 0.0, op=MPI.MAX)

@@ -8,8 +8,9 @@ eigenvalues of the acoustic tensor Q_ik = K_ijkl q_j q_l / rho, K = d^2 w/du du 
 linearised about a uniform state (u, rho, T_g) that may itself be shearing at a uniform rate
 (frozen coefficients): the strain equations [2c-7xx, 2c-8], mass, the T_g balance [2c-4] with
 diffusion kappa q^2, and momentum with inertia (rho s v = -i q.sigma) or without it (q.sigma = 0,
-quasi-static: v eliminated). The derivatives are those of the element test (element.py), taken
-by finite differences, so the analysis uses exactly the equations the FEM solves. Without
+quasi-static: v eliminated, the viscous stress dropped). The derivatives are those of the
+element test (element.py), taken by finite differences, so the analysis uses exactly the
+equations the FEM solves. Without
 T_g, alpha and the lambda-terms vanish and s = +-i c_qs |q|; with T_g and alpha1 = 0 it is the
 telegraph equation s^2 + lambda T_g s + (1 - alpha)^2 c_qs^2 q^2 = 0 [ew1..ew3]. Re(s) > 0
 for some direction q means the uniform state is unstable (ill-posed when the rate does not
@@ -50,14 +51,15 @@ def acoustic_speeds(u: np.ndarray, rho: float, mat: Material, direction) -> np.n
 
 
 def modes(mat: Material, u: np.ndarray, rho: float, T_g: float, q, rate: np.ndarray | None = None,
-          inertia: bool = True, temperature: str = "evolving") -> np.ndarray:
+          inertia: bool = True, temperature: str = "evolving", v_T: float = 0.0) -> np.ndarray:
     """Growth rates s (1/s, complex, sorted by descending real part) of plane-wave perturbations
     with wave vector q (1/m) about the uniform state (u, rho, T_g) shearing at ``rate`` (strain
     rate tensor, default 0). ``temperature``: "evolving" (T_g balance with diffusion) or
-    "prescribed" (T_g fixed, as DynamicOptions(temperature="prescribed"))."""
+    "prescribed" (T_g fixed, as DynamicOptions(temperature="prescribed")); ``v_T`` the ambient
+    agitation."""
     q = np.asarray(q, dtype=float)
     V0 = np.zeros((3, 3)) if rate is None else np.asarray(rate, dtype=float)
-    et = ElementTest(mat, [("rate", 0.0)] * 6)
+    et = ElementTest(mat, [("rate", 0.0)] * 6, v_T=v_T)
     b = lambda r: float(law.b_of_rho(r, mat))  # noqa: E731
     evolving = temperature == "evolving"
     y0 = np.r_[voigt(u), rho, b(rho) * rho * T_g] if evolving else np.r_[voigt(u), rho]
@@ -82,18 +84,22 @@ def modes(mat: Material, u: np.ndarray, rho: float, T_g: float, q, rate: np.ndar
         yk = y0.copy()
         yk[k] += h
         Fy[:, k], Sy[:, :, k] = (rhs(yk, V0) - f0) / h, (sig(yk, V0) - s0) / h
-    hv = 1e-7 * max(float(np.abs(V0).max()), 1e-6)
+    hv = 1e-6 * max(float(np.abs(V0).max()), 1e-6)  # rhs: quadratic in V (shear heating)
+    eta, zeta = law.viscosities(rho, T_g, mat)
+    hs = 1e-3 * float(np.abs(s0).max()) / max(float(eta + zeta), 1e-300)  # stress: linear in V
     FV, SV = np.empty((n, 3, 3)), np.empty((3, 3, 3, 3))
     for i in range(3):
         for j in range(3):
             E = np.zeros((3, 3))
-            E[i, j] = E[j, i] = hv if i == j else 0.5 * hv  # symmetric perturbations
-            FV[:, i, j] = (rhs(y0, V0 + E) - f0) / hv
-            SV[:, :, i, j] = (sig(y0, V0 + E) - s0) / hv
+            E[i, j] = E[j, i] = 1.0 if i == j else 0.5  # symmetric perturbations
+            FV[:, i, j] = (rhs(y0, V0 + hv * E) - rhs(y0, V0 - hv * E)) / (2 * hv)
+            SV[:, :, i, j] = (sig(y0, V0 + hs * E) - s0) / hs
     if evolving:  # diffusion of T_g: d_t s_g gains -kappa q^2 delta T_g
         kappa = float(law.conductivity(rho, T_g, mat))
-        dT_ds = 1.0 / (b(rho) * rho)
-        Fy[7, 7] -= kappa * float(q @ q) * dT_ds
+        h = 1e-7 * rho  # delta T_g = (delta s_g - T_g d(b rho)/d rho delta rho)/(b rho)
+        dbrho = (b(rho + h) * (rho + h) - b(rho - h) * (rho - h)) / (2 * h)
+        Fy[7, 7] -= kappa * float(q @ q) / (b(rho) * rho)
+        Fy[7, 6] += kappa * float(q @ q) * T_g * dbrho / (b(rho) * rho)
     # delta V = sym(i q (x) v): rate maps for a velocity amplitude v (3 complex components)
     Rv = np.zeros((3, 3, 3), dtype=complex)  # delta V_ij = Rv[i, j, k] v_k
     for k in range(3):
@@ -105,7 +111,24 @@ def modes(mat: Material, u: np.ndarray, rho: float, T_g: float, q, rate: np.ndar
     M_v = -1j * np.einsum("b,abk->ak", q, S_v)  # -i q.delta sigma from v
     if inertia:
         A = np.block([[Fy.astype(complex), A_yv], [M_y / rho, M_v / rho]])
-    else:  # 0 = M_y y + M_v v
-        A = Fy - A_yv @ np.linalg.solve(M_v, M_y)
+    else:  # q.sigma = 0 with the viscous part dropped (eta s / stiffness ~ 1e-8): the state
+        # stays on ker(M_y) and v follows from d_t (M_y y) = 0 (an index-2 reduction)
+        v_of_y = -np.linalg.solve(M_y @ A_yv, M_y @ Fy)
+        _, sv, Vh = np.linalg.svd(M_y)
+        N = Vh[int(np.sum(sv > 1e-12 * sv[0])):].conj().T  # orthonormal basis of ker(M_y)
+        A = N.conj().T @ (Fy + A_yv @ v_of_y) @ N
     s = np.linalg.eigvals(A)
     return s[np.argsort(-s.real)]
+
+
+def max_growth(mat: Material, u: np.ndarray, rho: float, T_g: float, rate: np.ndarray, q_norm: float,
+               inertia: bool = False, angles: int = 19) -> tuple[float, float]:
+    """(largest Re s, its angle in degrees from the x3 axis) over wave vectors of length
+    q_norm in the x1-x3 plane (0 to 90 degrees: the base states here are symmetric)."""
+    best = (-math.inf, 0.0)
+    for th in np.linspace(0.0, 90.0, angles):
+        t = math.radians(th)
+        s = modes(mat, u, rho, T_g, q_norm * np.array([math.sin(t), 0.0, math.cos(t)]), rate=rate,
+                  inertia=inertia)
+        best = max(best, (float(s[0].real), float(th)))
+    return best

@@ -25,7 +25,7 @@ import gsh_fem.dolfinx_env  # noqa: F401
 import numpy as np
 from mpi4py import MPI
 
-from gsh_fem import checkpoint, scene
+from gsh_fem import checkpoint, scene, waves
 from gsh_fem.dynamic import DynamicProblem, Load, Velocity, isotropic_state
 from gsh_fem.dynamic_output import DynamicFields, yield_ratio
 from gsh_fem.element import drained_triaxial
@@ -37,7 +37,7 @@ from gsh_fem.plots import triaxial_png
 from gsh_fem.stepping import run
 from meshes.triaxial import triaxial_sample
 
-KEYS = ("axial_strain", "q", "p", "volumetric_strain", "void_ratio", "T_g", "rho", "Y_max", "t")
+KEYS = ("axial_strain", "q", "p", "volumetric_strain", "void_ratio", "T_g", "rho", "Y_max", "T_spread", "t")
 
 
 def arguments():
@@ -94,7 +94,8 @@ class LabReadings:
         self.rows.append({"t": pb.t, "axial_strain": math.log(self.H0 / H), "q": s_ax - p0,
                           "p": (s_ax + p0 + third) / 3, "volumetric_strain": math.log(self.V0 / V),
                           "void_ratio": pb.mat.rho_g * V / self.M - 1, "T_g": pb.mean(pb.T_ufl),
-                          "rho": self.M / V, "Y_max": yield_ratio(pb)})
+                          "rho": self.M / V, "Y_max": yield_ratio(pb),
+                          "T_spread": pb.spread(3) if pb.n_fields == 4 else 0.0})
 
     def curves(self) -> dict[str, np.ndarray]:
         return {k: np.array([r[k] for r in self.rows]) for k in KEYS}
@@ -136,6 +137,19 @@ def test_one(dom, mat, rho0, args, petsc, out) -> tuple[str, dict, dict]:
     return res.status, c, {"run": res, "problem": pb}
 
 
+def uniform_stability(mat, ref: dict, q: float, rate: float) -> dict:
+    """Plane-wave stability (waves.max_growth, quasi-static) of the uniform states of the
+    element-test path at |q| = q: where Re s >> rate, the equations do not keep the sample
+    uniform and the FEM curve holds only while nothing seeds the growing mode."""
+    idx = np.unique(np.linspace(0, len(ref["axial_strain"]) - 1, 12).astype(int))
+    g = [(waves.max_growth(mat, ref["u"][i], ref["rho"][i], ref["T_g"][i], ref["rate"][i], q, angles=10)[0],
+          float(ref["axial_strain"][i])) for i in idx]
+    unstable = [e for gi, e in g if gi > 10 * rate]
+    gmax, at = max(g)
+    return {"q_per_m": q, "max_growth_rate_per_s": gmax, "at_axial_strain": at,
+            "unstable_until_axial_strain": max(unstable) if unstable else None}
+
+
 def summarise(mat, rho0, c, info, args, ref) -> dict:
     res = info["run"]
     ratio = c["q"] / c["p"]
@@ -154,6 +168,8 @@ def summarise(mat, rho0, c, info, args, ref) -> dict:
         "static_yield_crossed_at_axial_strain":
             float(c["axial_strain"][crossing[0]]) if len(crossing) else None,
         "element_test_q_deviation_over_p0": float(np.max(np.abs(c["q"] - e_ref)) / args.p0),
+        "T_spread_max": float(c["T_spread"].max()),
+        "uniform_state_stability": uniform_stability(mat, ref, math.pi / args.h, args.rate),
         "steps": res.steps, "rejected_steps": res.rejected, "newton_iterations": res.newton,
         "linear_iterations": res.linear, "seconds": res.seconds, "message": res.message}
 
@@ -207,6 +223,12 @@ def main(args, petsc, out):
                   f"{v['q_over_p_peak']:.3f} at {v['peak_axial_strain']:.3f}; Y_max {v['Y_max']:.2f}; "
                   f"vs element test {v['element_test_q_deviation_over_p0']:.2e} p0; {v['steps']} steps, "
                   f"{v['seconds']:.1f} s", flush=True)
+            st = v["uniform_state_stability"]
+            if st["unstable_until_axial_strain"] is not None:
+                print(f"  the uniform state is unstable up to {st['unstable_until_axial_strain']:.3f} strain "
+                      f"(growth {st['max_growth_rate_per_s']:.3g} /s at |q| = {st['q_per_m']:.3g} /m, "
+                      f"waves.modes): the curve holds while the sample stays uniform (T_g spread "
+                      f"reached {v['T_spread_max']:.1e})", flush=True)
     return status, {"message": "; ".join(messages), "parameters": mat.as_dict(), "mesh": mesh_info,
                     "options": {k: getattr(args, k) for k in ("dim", "platens", "p0", "rate", "strain",
                                                               "degree", "scheme", "rtol", "temperature")},

@@ -190,3 +190,23 @@ def test_inertia_free_fall_is_exact():
     np.testing.assert_allclose(v[:, 0], 0.0, atol=1e-10)
     c = components(pb)
     np.testing.assert_allclose(c[:, :3], -1e-3 / 3, rtol=1e-8)
+
+
+def test_dense_uniform_state_loses_uniformity_as_the_plane_wave_analysis_predicts():
+    """waves.modes: drained compression at rho0 = 1570 is unstable (Re s ~ 1e2 /s), at 1500 not.
+    FEM on a 4x4 box from a uniform start, fixed BDF2 steps of 0.01 s: round-off grows until the
+    dense sample is far from uniform (or Newton fails), the loose one stays uniform. With steps
+    of 0.1 s (s dt >> 1) BDF2 damps the growing modes and the dense sample stays uniform: the
+    implicit scheme, not the physics, keeps long-step dense runs homogeneous."""
+    def spread_history(rho, dt):
+        pb, _ = drained_box(rho, 1e-3, cells=4)
+        hist = []
+        res = run(pb, 1.5, dt, fixed=True, on_step=lambda p: hist.append(p.spread(3)) or hist[-1] > 1e-3)
+        return res, max(hist)
+
+    res, s = spread_history(1570.0, 0.01)
+    assert res.status in ("stopped", "diverged")  # far from uniform within 1.5 s
+    res, s = spread_history(1500.0, 0.01)
+    assert res.status == "ok" and s < 1e-8
+    res, s = spread_history(1570.0, 0.1)
+    assert res.status == "ok" and s < 1e-8
