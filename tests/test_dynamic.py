@@ -210,3 +210,28 @@ def test_dense_uniform_state_loses_uniformity_as_the_plane_wave_analysis_predict
     assert res.status == "ok" and s < 1e-8
     res, s = spread_history(1570.0, 0.1)
     assert res.status == "ok" and s < 1e-8
+
+
+def test_fem_next_to_random_close_packing_equals_the_element_test():
+    """rho = 1598.4, within 1e-3 of rho_cp (B diverging, lambda1 and b nearly zero): isochoric
+    plane-strain shear of a box, all velocities given, backward Euler steps; FEM = element test."""
+    rho, rate, dt = 1598.4, 1e-2, 0.05
+    T0 = stationary(rho, 2 * rate)
+    dom = box(MPI.COMM_WORLD, [1.0, 1.0], [2, 2])
+    sup = [Velocity("x0", (0,)), Velocity("x1", (0,), (rate,)), Velocity("y0", (1,)),
+           Velocity("y1", (1,), (-rate,))]
+    pb = DynamicProblem(dom, MAT, isotropic_state(MAT, rho, P0, T0), sup,
+                        options=DynamicOptions(scheme="be", lagrangian=False, verbose=False))
+    et = ElementTest(MAT, [("rate", rate), ("rate", -rate)] + [("rate", 0.0)] * 4)
+    s = ElementState(isotropic_state(MAT, rho, P0, T0).u, rho, T0)
+    for n in range(10):
+        rep = pb.advance(dt)
+        assert rep.converged, rep
+        pb.accept()
+        s, _ = et.step(s, np.zeros(0), n * dt, dt)
+    c = components(pb)
+    D0 = -np.trace(s.u)
+    assert np.abs(c - [s.u[0, 0], s.u[1, 1], s.u[2, 2], s.u[0, 1]]).max() < 1e-9 * D0
+    np.testing.assert_allclose(pb.field_array(2), rho, rtol=1e-12)
+    np.testing.assert_allclose(pb.field_array(3), s.T_g, rtol=1e-8)
+    assert abs(s.u[0, 0] - s.u[1, 1]) > D0  # the state did move: shear strain of order Delta

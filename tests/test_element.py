@@ -226,11 +226,13 @@ def test_isochoric_shear_keeps_density_and_huge_relaxation_steps_are_stable():
     assert us == pytest.approx((1 - a) * math.sqrt(2) * 10.0 / (lam * T), rel=1e-3)  # u_s = (1-a) v_s/(lam T)
 
 
-@pytest.mark.parametrize("rho", [1420.0, 1570.0])
+@pytest.mark.parametrize("rho", [1420.0, 1570.0, 1598.4])
 def test_undrained_triaxial_goes_to_the_critical_pressure_of_its_density(rho):
     """Isochoric (undrained) triaxial compression keeps rho; the pressure moves to the critical
     value of that density, P_c = (1 - alpha) sqrt(D_c)(B D_c + A u_c^2/(2 D_c)) [3b-3a, 2b-2a]:
-    down for the loose sample (static-liquefaction-like), up for the dense one."""
+    down for the loose sample (static-liquefaction-like), up for the dense one. rho = 1598.4 is
+    within 1e-3 of rho_cp: B diverges slowly, lambda1 ~ (rho_cp - rho) nearly vanishes, so the
+    approach takes ~10/Lambda1 of strain and ends near 100 MPa (Delta ~ 0.1: the law's limit)."""
     rate, p0 = 1e-3, 1e5
     vs = math.sqrt(1.5) * rate
     c = law.critical_state(rho, vs, MAT)
@@ -238,8 +240,9 @@ def test_undrained_triaxial_goes_to_the_critical_pressure_of_its_density(rho):
     D0 = law.isotropic_compression(rho, p0, T, MAT)
     rec = []
     controls = [("rate", rate / 2), ("rate", rate / 2), ("rate", -rate)] + [("rate", 0.0)] * 3
+    strain = max(0.6, 12 / c["Lambda1"])
     s = ElementTest(MAT, controls, rtol=1e-6).run(
-        ElementState(-D0 / 3 * np.eye(3), rho, T), 0.6 / rate, 1e-3,
+        ElementState(-D0 / 3 * np.eye(3), rho, T), strain / rate, 1e-3,
         record=lambda t, st, v, sig: rec.append(np.trace(sig) / 3))
     assert s.rho == pytest.approx(rho, rel=1e-12)
     B = float(law.B_of_rho(rho, MAT))
