@@ -16,7 +16,7 @@ import numpy as np
 
 from gsh_fem.element import drained_triaxial
 from gsh_fem.errors import InputError
-from gsh_fem.material import load_material
+from gsh_fem.material import load_material, pointwise
 from gsh_fem.material.friction import friction_angle_coulomb, friction_angle_drucker_prager
 from gsh_fem.plots import triaxial_png
 
@@ -53,10 +53,13 @@ def main(argv=None) -> int:
         s1, s3 = c["p"][-1] + 2 * c["q"][-1] / 3, c["p"][-1] - c["q"][-1] / 3
         phi_c = float(np.degrees(friction_angle_coulomb(np.diag([s3, s3, s1]))))
         phi_dp = float(np.degrees(friction_angle_drucker_prager(ratio * np.sqrt(2 / 3))))
+        Y = pointwise.yield_ratio(c["u"], c["rho"], mat)
+        cross = (f"crosses the static yield surface at {c['axial_strain'][np.argmax(Y > 1)]:.3f} strain"
+                 if np.any(Y > 1) else "inside the static yield surface")
         print(f"rho0 = {r:.0f}: end rho = {c['rho'][-1]:.1f}, q/p = {ratio:.3f} (peak "
               f"{np.max(c['q'] / c['p']):.3f}), critical friction angle {phi_c:.1f} deg (Coulomb; "
               f"{phi_dp:.1f} deg in the paper's Drucker-Prager form), "
-              f"{int(c['steps'])} steps in {c['seconds']:.2f} s")
+              f"Y_max {Y.max():.2f} ({cross}), {int(c['steps'])} steps in {c['seconds']:.2f} s")
     title = (f"GSH drained triaxial {'extension' if args.extension else 'compression'}, "
              f"sigma_lateral = {args.p0 / 1e3:g} kPa, rate {args.rate:g}/s")
     triaxial_png(out / "triaxial.png", {f"rho0 = {r:.0f}": c for r, c in curves.items()}, title)

@@ -30,7 +30,7 @@ from gsh_fem.dynamic import DynamicProblem, Load, Velocity, isotropic_state
 from gsh_fem.dynamic_output import DynamicFields, yield_ratio
 from gsh_fem.element import drained_triaxial
 from gsh_fem.errors import InputError
-from gsh_fem.material import law
+from gsh_fem.material import law, pointwise
 from gsh_fem.material.friction import friction_angle_coulomb
 from gsh_fem.output import FieldSeries
 from gsh_fem.plots import triaxial_png
@@ -157,6 +157,13 @@ def summarise(mat, rho0, c, info, args, ref) -> dict:
     s1, s3 = c["p"][-1] + 2 * c["q"][-1] / 3, c["p"][-1] - c["q"][-1] / 3
     crossing = np.nonzero(c["Y_max"] > 1)[0]
     e_ref = np.interp(c["axial_strain"], ref["axial_strain"], ref["q"])
+    Y_ref = pointwise.yield_ratio(ref["u"], ref["rho"], mat)
+    stab = uniform_stability(mat, ref, math.pi / args.h, args.rate)
+    message = res.message
+    if res.status != "ok" and stab["unstable_until_axial_strain"] is not None:
+        message += (f" - the uniform state is unstable here (growth {stab['max_growth_rate_per_s']:.3g} /s, "
+                    f"waves.modes): a non-uniform mode took over (localisation, which needs a length scale "
+                    f"this model does not have)")
     return {
         "rho0": rho0, "rho_end": float(c["rho"][-1]), "q_over_p_end": float(ratio[-1]),
         "q_over_p_peak": float(ratio[ipk]), "peak_axial_strain": float(c["axial_strain"][ipk]),
@@ -169,9 +176,12 @@ def summarise(mat, rho0, c, info, args, ref) -> dict:
             float(c["axial_strain"][crossing[0]]) if len(crossing) else None,
         "element_test_q_deviation_over_p0": float(np.max(np.abs(c["q"] - e_ref)) / args.p0),
         "T_spread_max": float(c["T_spread"].max()),
-        "uniform_state_stability": uniform_stability(mat, ref, math.pi / args.h, args.rate),
+        "uniform_state_stability": stab,
+        "element_test_Y_max": float(Y_ref.max()),
+        "element_test_static_yield_crossed_at_axial_strain":
+            float(ref["axial_strain"][np.argmax(Y_ref > 1)]) if np.any(Y_ref > 1) else None,
         "steps": res.steps, "rejected_steps": res.rejected, "newton_iterations": res.newton,
-        "linear_iterations": res.linear, "seconds": res.seconds, "message": res.message}
+        "linear_iterations": res.linear, "seconds": res.seconds, "message": message}
 
 
 def main(args, petsc, out):
@@ -203,7 +213,7 @@ def main(args, petsc, out):
         curves[label] = c
         curves[f"{label} (element test)"] = ref
         results[f"{r:.0f}"] = summarise(mat, r, c, info, args, ref)
-        messages.append(f"{r:.0f}: {info['run'].message}")
+        messages.append(f"{r:.0f}: {results[f'{r:.0f}']['message']}")
         if st != "ok":
             status = "diverged"
         if out.comm.rank == 0:

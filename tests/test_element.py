@@ -317,3 +317,20 @@ def test_dense_drained_extension_loses_control_and_says_so():
             assert lateral.max() < 0  # none does
             with pytest.raises(ControlLostError, match="no strain rate keeps the controlled stress 11"):
                 drained_triaxial(MAT, rho, p0, rate, 0.05, extension=True)
+
+
+def test_densest_peak_crosses_the_static_yield_surface():
+    """The peak of a denser sample (1580) lies beyond the static yield surface (Y > 1 before
+    the peak of q/p: the paper expects shear bands there); the default dense sample (1570) stays
+    inside it (Y_max 0.77)."""
+    from gsh_fem.element import drained_triaxial
+    from gsh_fem.material import pointwise
+
+    Y_max = {}
+    for rho in (1570.0, 1580.0):
+        c = drained_triaxial(MAT, rho, 1e5, 1e-3, 0.1)
+        Y = pointwise.yield_ratio(c["u"], c["rho"], MAT)
+        Y_max[rho] = Y.max()
+        if rho == 1580.0:
+            assert c["axial_strain"][np.argmax(Y > 1)] < c["axial_strain"][np.argmax(c["q"] / c["p"])]
+    assert Y_max[1570.0] < 0.9 and Y_max[1580.0] > 1.1
