@@ -18,22 +18,18 @@ import numpy as np
 
 from benchmarks.common import RESULTS
 from gsh_fem import waves
-from gsh_fem.element import ElementState, ElementTest
-from gsh_fem.material import law, load_material
+from gsh_fem.element import ElementState
+from gsh_fem.material import load_material
 from gsh_fem.material.parameters import Transport
+from gsh_fem.soil_tests import drained_triaxial
 
 P0, RATE, STRAIN = 1e5, 1e-3, 1e-3
 
 
 def triaxial_state(mat, rho0: float):
     """(u, rho, T_g, strain rate) of drained compression at STRAIN, from the element test."""
-    T0 = law.triaxial_T_g(rho0, RATE, mat)
-    D0 = law.isotropic_compression(rho0, P0, T0, mat)
-    test = ElementTest(mat, [("stress", P0), ("stress", P0), ("rate", -RATE)] + [("rate", 0.0)] * 3)
-    last = {}
-    test.run(ElementState(-D0 / 3 * np.eye(3), rho0, T0), STRAIN / RATE, 1e-4,
-             record=lambda t, s, v, sig: last.update(s=s.copy(), v=v.copy()))
-    return last["s"], last["v"]
+    c = drained_triaxial(mat, rho0, P0, RATE, STRAIN)
+    return ElementState(c["u"][-1], c["rho"][-1], c["T_g"][-1]), c["rate"][-1]
 
 
 def main() -> None:

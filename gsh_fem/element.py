@@ -339,28 +339,3 @@ class ElementTest:
         C = bdf.error_constant(2, len(pts), dt, past[0][0] - past[1][0])
         return z, C * self._scaled(z - pred, z), 2
 
-
-def drained_triaxial(mat: Material, rho0: float, p0: float, rate: float, eps_end: float,
-                     extension: bool = False, rtol: float = 1e-4,
-                     plane_strain: bool = False) -> dict[str, np.ndarray]:
-    """Drained triaxial compression (or extension) at lateral stress p0 and axial strain rate
-    ``rate`` (> 0), from a sample already shearing at that rate (T_g = law.triaxial_T_g,
-    elastic strain isotropic with total stress p0). ``plane_strain``: no strain rate along x2
-    and no stress control there (the plane-strain test of problems/triaxial.py --dim 2, whose
-    axial direction is x1 here). Returns curves against the axial strain (compression > 0), and
-    the states (elastic strain ``u``, strain rate ``rate``: (n, 3, 3)) for waves.modes."""
-    T0 = law.triaxial_T_g(rho0, rate, mat)
-    D0 = law.isotropic_compression(rho0, p0, T0, mat)
-    axial = rate if extension else -rate
-    second = ("rate", 0.0) if plane_strain else ("stress", p0)
-    test = ElementTest(mat, [("stress", p0), second, ("rate", axial),
-                             ("rate", 0.0), ("rate", 0.0), ("rate", 0.0)], rtol=rtol)
-    rec: list[tuple] = []
-    test.run(ElementState(-D0 / 3 * np.eye(3), rho0, T0), eps_end / rate, 1e-3 * eps_end / rate,
-             record=lambda t, s, v, sig: rec.append((t, s.rho, sig[2, 2], sig[0, 0], sig[1, 1], s.T_g,
-                                                     s.u.copy(), v.copy())))
-    t, rho, s_ax, s_lat, s_2, T, u, v = (np.array(c) for c in zip(*rec, strict=True))
-    p = (s_ax + s_lat + s_2) / 3
-    return {"axial_strain": rate * t, "rho": rho, "q": s_ax - s_lat, "p": p, "T_g": T,
-            "volumetric_strain": np.log(rho / rho0), "void_ratio": mat.rho_g / rho - 1,
-            "u": u, "rate": v, "steps": np.array(test.steps)}

@@ -40,3 +40,34 @@ def triaxial_png(path: str | Path, curves: Mapping[str, Mapping[str, np.ndarray]
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def panels_png(path: str | Path, curves: Mapping[str, Mapping[str, np.ndarray]],
+               panels: list[tuple[str, str, str, str]], title: str) -> None:
+    """One panel per (x key, y key, x label, y label); a key "log:k" plots log10 of k.
+    ``curves``: label -> arrays."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def values(c, key):
+        if key.startswith("log:"):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                return np.log10(np.asarray(c[key[4:]]))
+        return np.asarray(c[key])
+
+    n = len(panels)
+    fig, ax = plt.subplots(1, n, figsize=(3.4 * n + 1, 3.6), squeeze=False)
+    for label, c in curves.items():
+        for a, (xk, yk, _, _) in zip(ax[0], panels, strict=True):
+            a.plot(values(c, xk), values(c, yk), label=label, lw=1.6)
+    for a, (_, _, xl, yl) in zip(ax[0], panels, strict=True):
+        a.set_xlabel(xl)
+        a.set_ylabel(yl)
+        a.grid(alpha=0.3)
+    ax[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

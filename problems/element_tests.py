@@ -1,7 +1,13 @@
-"""Uniform element tests (no mesh): drained triaxial compression of loose and dense samples and
-the approach to the critical state, as curves (CSV) and pictures (PNG) in results/element_tests/.
+"""Uniform element tests (no mesh): the soil-lab programs of gsh_fem/soil_tests.py as curves (CSV)
+and pictures (PNG) in results/element_tests/.
 
-    python problems/element_tests.py [--p0 1e5] [--rate 1e-3] [--strain 0.4] [--densities 1420,1570]
+    python problems/element_tests.py [--test triaxial|extension|undrained|isotropic|simple-shear|
+                                             creep|tapping|all] [--densities 1420,1570] [--p0 1e5]
+
+triaxial/extension/undrained: --rate (axial, 1/s), --strain; isotropic: --p1, --duration (one
+ramp, then unloading); simple-shear: --rate (gamma_dot), --strain (gamma), --constant-volume;
+creep: --fraction (held elastic shear strain over the critical one, T_g of shearing at --rate),
+--duration; tapping: --v-T, --duration.
 """
 
 from __future__ import annotations
@@ -14,57 +20,118 @@ from pathlib import Path
 
 import numpy as np
 
-from gsh_fem.element import drained_triaxial
+from gsh_fem import soil_tests
+from gsh_fem.element import ControlLostError
 from gsh_fem.errors import InputError
-from gsh_fem.material import load_material, pointwise
+from gsh_fem.material import law, load_material, pointwise
 from gsh_fem.material.friction import friction_angle_coulomb, friction_angle_drucker_prager
-from gsh_fem.plots import triaxial_png
+from gsh_fem.plots import panels_png, triaxial_png
+
+TESTS = ("triaxial", "extension", "undrained", "isotropic", "simple-shear", "creep", "tapping")
+COLUMNS = ("t", "p", "q", "tau", "axial_strain", "shear_strain", "volumetric_strain", "void_ratio",
+           "rho", "T_g", "Y")
+PANELS = {
+    "isotropic": [("log:p", "void_ratio", "log10 p (Pa)", "void ratio e"), ("t", "p", "t (s)", "p (Pa)"),
+                  ("t", "T_g", "t (s)", "T_g (1/s)")],
+    "simple-shear": [("shear_strain", "tau", "shear strain gamma", "tau (Pa)"),
+                     ("shear_strain", "volumetric_strain", "gamma", "compaction ln(rho/rho0)"),
+                     ("shear_strain", "T_g", "gamma", "T_g (1/s)")],
+    "creep": [("log:t", "shear_strain", "log10 t (s)", "creep shear strain"),
+              ("log:t", "log:T_g", "log10 t (s)", "log10 T_g (1/s)"),
+              ("log:t", "volumetric_strain", "log10 t (s)", "compaction ln(rho/rho0)")],
+    "tapping": [("t", "rho", "t (s)", "rho (kg/m^3)"), ("t", "T_g", "t (s)", "T_g (1/s)")],
+}
+
+
+def arguments(argv):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--test", default="triaxial", choices=(*TESTS, "all"))
+    p.add_argument("--material", default=None)
+    p.add_argument("--densities", default="1420,1570", help="initial densities, kg/m^3")
+    p.add_argument("--p0", type=float, default=1e5, help="confining / normal / initial pressure, Pa")
+    p.add_argument("--rate", type=float, default=1e-3, help="axial strain rate or shear rate, 1/s")
+    p.add_argument("--strain", type=float, default=0.4, help="final axial or shear strain")
+    p.add_argument("--p1", type=float, default=1e6, help="isotropic: largest pressure, Pa")
+    p.add_argument("--duration", type=float, default=None, help="isotropic / creep / tapping: s")
+    p.add_argument("--constant-volume", action="store_true", help="simple shear at constant volume")
+    p.add_argument("--fraction", type=float, default=0.5, help="creep: held u_s / u_c")
+    p.add_argument("--v-T", type=float, default=0.1, help="tapping: ambient agitation, 1/s")
+    p.add_argument("--results", default="results")
+    return p.parse_args(argv)
+
+
+def run_one(name: str, mat, rho: float, a) -> dict:
+    if name in ("triaxial", "extension"):
+        return soil_tests.drained_triaxial(mat, rho, a.p0, a.rate, a.strain, extension=name == "extension")
+    if name == "undrained":
+        return soil_tests.undrained_triaxial(mat, rho, a.p0, a.rate, a.strain)
+    if name == "isotropic":
+        return soil_tests.isotropic_compression(mat, rho, a.p0, a.p1, a.duration or 1.0)
+    if name == "simple-shear":
+        return soil_tests.simple_shear(mat, rho, a.p0, a.rate, a.strain, constant_volume=a.constant_volume)
+    if name == "creep":
+        T0 = law.critical_state(rho, a.rate / np.sqrt(2), mat)["T_g"]  # just stopped shearing at --rate
+        return soil_tests.creep(mat, rho, a.p0, a.fraction, T0, a.duration or 100.0)
+    return soil_tests.tapping(mat, rho, a.p0, a.v_T, a.duration or 2.0)
+
+
+def describe(name: str, c: dict, mat) -> str:
+    r = c["q"][-1] / c["p"][-1] if "q" in c else None
+    text = f"end rho {c['rho'][-1]:.1f}, p {c['p'][-1]:.4g} Pa"
+    if name in ("triaxial", "extension", "undrained"):
+        text += (f", q/p {r:.3f} (peak {np.max(np.abs(c['q'] / c['p'])):.3f}), friction angle "
+                 f"{np.degrees(friction_angle_coulomb(c['sigma'][-1])):.1f} deg (Coulomb; "
+                 f"{np.degrees(friction_angle_drucker_prager(abs(r) * np.sqrt(2 / 3))):.1f} deg in the "
+                 f"paper's Drucker-Prager form)")
+    if "tau" in c:
+        text += f", tau {c['tau'][-1]:.4g} Pa"
+    if "shear_strain" in c:
+        text += f", shear strain {c['shear_strain'][-1]:.4g}"
+    Y = c["Y"]
+    where = (f"crosses the static yield surface at t = {c['t'][np.argmax(Y > 1)]:.3g} s" if np.any(Y > 1)
+             else "inside the static yield surface")
+    text += f", Y_max {Y.max():.2f} ({where})"
+    return text
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--material", default=None)
-    p.add_argument("--p0", type=float, default=1e5, help="confining (lateral) stress, Pa")
-    p.add_argument("--rate", type=float, default=1e-3, help="axial strain rate, 1/s")
-    p.add_argument("--strain", type=float, default=0.4, help="final axial strain")
-    p.add_argument("--densities", default="1420,1570", help="initial densities, kg/m^3")
-    p.add_argument("--extension", action="store_true", help="triaxial extension instead")
-    p.add_argument("--results", default="results")
-    args = p.parse_args(argv)
-    mat = load_material(args.material)
-    rhos = [float(r) for r in args.densities.split(",")]
+    a = arguments(argv)
+    mat = load_material(a.material)
+    rhos = [float(r) for r in a.densities.split(",")]
     for r in rhos:
         if not mat.rho_lp < r < mat.rho_cp:
             raise InputError(f"density {r} outside (rho_lp, rho_cp) = ({mat.rho_lp}, {mat.rho_cp})")
-    out = Path(args.results) / "element_tests"
+    out = Path(a.results) / "element_tests"
     out.mkdir(parents=True, exist_ok=True)
-    curves = {}
-    for r in rhos:
-        t0 = time.perf_counter()
-        c = drained_triaxial(mat, r, args.p0, args.rate, args.strain, args.extension)
-        c["seconds"] = time.perf_counter() - t0
-        curves[r] = c
-        with open(out / f"triaxial_{r:.0f}.csv", "w", newline="") as fh:
-            w = csv.writer(fh)
-            keys = ["axial_strain", "q", "p", "volumetric_strain", "void_ratio", "T_g", "rho"]
-            w.writerow(keys)
-            w.writerows(zip(*(c[k] for k in keys), strict=True))
-        ratio = c["q"][-1] / c["p"][-1]
-        s1, s3 = c["p"][-1] + 2 * c["q"][-1] / 3, c["p"][-1] - c["q"][-1] / 3
-        phi_c = float(np.degrees(friction_angle_coulomb(np.diag([s3, s3, s1]))))
-        phi_dp = float(np.degrees(friction_angle_drucker_prager(ratio * np.sqrt(2 / 3))))
-        Y = pointwise.yield_ratio(c["u"], c["rho"], mat)
-        cross = (f"crosses the static yield surface at {c['axial_strain'][np.argmax(Y > 1)]:.3f} strain"
-                 if np.any(Y > 1) else "inside the static yield surface")
-        print(f"rho0 = {r:.0f}: end rho = {c['rho'][-1]:.1f}, q/p = {ratio:.3f} (peak "
-              f"{np.max(c['q'] / c['p']):.3f}), critical friction angle {phi_c:.1f} deg (Coulomb; "
-              f"{phi_dp:.1f} deg in the paper's Drucker-Prager form), "
-              f"Y_max {Y.max():.2f} ({cross}), {int(c['steps'])} steps in {c['seconds']:.2f} s")
-    title = (f"GSH drained triaxial {'extension' if args.extension else 'compression'}, "
-             f"sigma_lateral = {args.p0 / 1e3:g} kPa, rate {args.rate:g}/s")
-    triaxial_png(out / "triaxial.png", {f"rho0 = {r:.0f}": c for r, c in curves.items()}, title)
+    status = 0
+    for name in TESTS if a.test == "all" else (a.test,):
+        curves = {}
+        for r in rhos:
+            t0 = time.perf_counter()
+            try:
+                c = run_one(name, mat, r, a)
+            except ControlLostError as err:
+                print(f"{name} rho0 = {r:.0f}: {err}")
+                status = 1
+                continue
+            c["Y"] = pointwise.yield_ratio(c["u"], c["rho"], mat)
+            curves[f"rho0 = {r:.0f}"] = c
+            with open(out / f"{name}_{r:.0f}.csv", "w", newline="") as fh:
+                w = csv.writer(fh)
+                keys = [k for k in COLUMNS if k in c]
+                w.writerow(keys)
+                w.writerows(zip(*(c[k] for k in keys), strict=True))
+            print(f"{name} rho0 = {r:.0f}: {describe(name, c, mat)}; {int(c['steps'])} steps in "
+                  f"{time.perf_counter() - t0:.2f} s")
+        if not curves:
+            continue
+        title = f"GSH element test: {name}, p0 = {a.p0 / 1e3:g} kPa"
+        if name in PANELS:
+            panels_png(out / f"{name}.png", curves, PANELS[name], title)
+        else:
+            triaxial_png(out / f"{name}.png", curves, title)
     print(f"wrote {out}")
-    return 0
+    return status
 
 
 if __name__ == "__main__":

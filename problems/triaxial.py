@@ -28,12 +28,12 @@ from mpi4py import MPI
 from gsh_fem import checkpoint, scene, waves
 from gsh_fem.dynamic import DynamicProblem, Load, Velocity, isotropic_state
 from gsh_fem.dynamic_output import DynamicFields, yield_ratio
-from gsh_fem.element import drained_triaxial
 from gsh_fem.errors import InputError
 from gsh_fem.material import law, pointwise
 from gsh_fem.material.friction import friction_angle_coulomb
 from gsh_fem.output import FieldSeries
 from gsh_fem.plots import triaxial_png
+from gsh_fem.soil_tests import drained_triaxial
 from gsh_fem.stepping import run
 from meshes.triaxial import triaxial_sample
 

@@ -9,9 +9,10 @@ from mpi4py import MPI
 from gsh_fem import checkpoint
 from gsh_fem.domain import box
 from gsh_fem.dynamic import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
-from gsh_fem.element import ElementState, ElementTest, drained_triaxial
+from gsh_fem.element import ElementState, ElementTest
 from gsh_fem.errors import InputError
 from gsh_fem.material import law, load_material
+from gsh_fem.soil_tests import drained_triaxial
 from gsh_fem.stepping import run
 
 MAT = load_material()

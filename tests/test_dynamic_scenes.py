@@ -100,3 +100,25 @@ def test_shear_cell_creep_below_and_acceleration_above_critical_stress(tmp_path,
         assert 0 <= rate < 1e-2 and s["results"]["runs"][0]["T_g"] < 1e-2
     else:
         assert rate > 10.0
+
+
+def test_element_tests_scene_runs_every_program(tmp_path):
+    """problems/element_tests.py --test all on a loose sample: one CSV and PNG per program, the
+    curves physically ordered (triaxial compaction, creep strain growing ever slower)."""
+    import csv
+
+    r = subprocess.run([sys.executable, str(ROOT / "problems" / "element_tests.py"), "--test", "all",
+                        "--densities", "1420", "--results", str(tmp_path)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    out = tmp_path / "element_tests"
+    for name in ("triaxial", "extension", "undrained", "isotropic", "simple-shear", "creep", "tapping"):
+        assert (out / f"{name}.png").stat().st_size > 1000
+        rows = list(csv.DictReader(open(out / f"{name}_1420.csv")))
+        assert len(rows) > 10
+    creep = list(csv.DictReader(open(out / "creep_1420.csv")))
+    g = [float(row["shear_strain"]) for row in creep]
+    t = [float(row["t"]) for row in creep]
+    assert g[-1] > g[len(g) // 2] > 0
+    rate_mid = (g[len(g) // 2] - g[len(g) // 2 - 1]) / (t[len(g) // 2] - t[len(g) // 2 - 1])
+    rate_end = (g[-1] - g[-2]) / (t[-1] - t[-2])
+    assert rate_end < 0.5 * rate_mid  # decelerating creep

@@ -100,7 +100,7 @@ def test_triaxial_loose_contracts_dense_dilates_to_one_critical_state():
     """Pressure-controlled (drained) triaxial compression, paper Fig. 3: the loose sample
     contracts monotonically; the dense one contracts, then dilates, with a peak of q/p; both
     end on one critical state (density and stress ratio)."""
-    from gsh_fem.element import drained_triaxial
+    from gsh_fem.soil_tests import drained_triaxial
 
     loose = drained_triaxial(MAT, 1420.0, 1e5, 1e-3, 0.4)
     dense = drained_triaxial(MAT, 1570.0, 1e5, 1e-3, 0.4)
@@ -138,16 +138,11 @@ def test_tapping_compacts_at_constant_pressure():
     """Ambient agitation under a held isotropic pressure relaxes the elastic strain, which the
     grains make up by compacting: the density rises monotonically, ever more slowly as the
     relaxation rate lambda1 T_g ~ (rho_cp - rho) dies out near random close packing."""
-    p0, vT = 1e5, 0.1
-    T = float(law.stationary_T_g(RHO, vT, 0.0, MAT))
-    a, _ = law.softening(RHO, T, MAT)
-    B = float(law.B_of_rho(RHO, MAT))
-    controls = [("stress", p0)] * 3 + [("rate", 0.0)] * 3
-    rec = []
-    ElementTest(MAT, controls, v_T=vT, rtol=1e-4).run(  # start already agitated: (1 - alpha) pi = p0
-        ElementState(-(p0 / ((1 - a) * B)) ** (2 / 3) / 3 * np.eye(3), RHO, T), 2.0, 1e-4,
-        record=lambda t, s, v, sig: rec.append((t, s.rho, np.trace(sig) / 3)))
-    t, rho, P = (np.array(c) for c in zip(*rec, strict=True))
+    from gsh_fem.soil_tests import tapping
+
+    p0 = 1e5
+    c = tapping(MAT, RHO, p0, 0.1, 2.0)  # starts already agitated: (1 - alpha) pi + P_T = p0
+    t, rho, P = c["t"], c["rho"], c["p"]
     np.testing.assert_allclose(P, p0, rtol=1e-6)
     assert np.all(np.diff(rho) > 0) and rho[-1] < MAT.rho_cp
     r = lambda tt: float(np.interp(tt, t, rho))  # noqa: E731
@@ -158,7 +153,7 @@ def test_tapping_compacts_at_constant_pressure():
 
 def test_triaxial_is_rate_independent_in_the_hypoplastic_regime():
     """Curves against strain coincide across two decades of rate (T_g ~ v_s)."""
-    from gsh_fem.element import drained_triaxial
+    from gsh_fem.soil_tests import drained_triaxial
 
     slow = drained_triaxial(MAT, 1570.0, 1e5, 1e-3, 0.15)
     fast = drained_triaxial(MAT, 1570.0, 1e5, 1e-1, 0.15)
@@ -203,7 +198,7 @@ def test_critical_state_is_lode_independent_for_drucker_prager():
     """With C = 0 the energy depends on u_s only, so loose samples in drained compression and
     extension end on the same critical ratio |q|/p (at different pressures and densities: the
     pressure rises in compression and falls in extension)."""
-    from gsh_fem.element import drained_triaxial
+    from gsh_fem.soil_tests import drained_triaxial
 
     comp = drained_triaxial(MAT, 1420.0, 1e5, 1e-3, 0.4)
     ext = drained_triaxial(MAT, 1420.0, 1e5, 1e-3, 0.4, extension=True)
@@ -251,48 +246,28 @@ def test_undrained_triaxial_goes_to_the_critical_pressure_of_its_density(rho):
     assert (rec[-1] < 0.5 * p0) if rho < 1500 else (rec[-1] > 2 * p0)  # loose loses, dense gains
 
 
-def creep_start(mat, frac, T0=1e-2, p0=1e5):
-    """A sample at rho = RHO with u_s = frac u_c, creeping at the rate that holds u* (d_t u* = 0):
-    v_s0 = lambda T0 u_s/(1 - alpha). Returns (state, u12, v_s0, stress at that rate)."""
-    a, _ = law.softening(RHO, T0, mat)
-    lam, _ = law.relaxation_rates(RHO, mat)
-    u12 = frac * (1 - a) / lam / math.sqrt(2)
-    u = -law.isotropic_compression(RHO, p0, T0, mat) / 3 * np.eye(3)
-    u[0, 1] = u[1, 0] = u12
-    s0 = ElementState(u, RHO, T0)
-    v12 = lam * T0 * u12 / (1 - a)
-    v = np.zeros((3, 3))
-    v[0, 1] = v[1, 0] = v12
-    return s0, u12, math.sqrt(2) * v12, ElementTest(mat, [("rate", 0.0)] * 6).stress(s0, v)
-
-
 @pytest.mark.parametrize("frac", [0.5, 0.8])
 def test_logarithmic_creep(frac):
     """Shear held below critical (gamma0 = 0, alpha constant): T_g = T0/(1 + A T0 t) and the
     shear strain creeps logarithmically, eps_s = ln(1 + C v0 t)/C, C = A T0/v0 [3b-9..3b-11].
     Exact when the elastic shear strain is held (the paper's setting); with every stress held
     (the lab test) the sample also compacts, which changes A by a few per cent."""
+    from gsh_fem.soil_tests import creep
+
     mat = MAT.with_(transport=Transport(**{**MAT.transport.__dict__, "gamma0": 0.0, "T_alpha": 1e-12}))
-    s0, u12, v0, sig = creep_start(mat, frac)
+    T0 = 1e-2
     A = mat.transport.gamma1 / (law.b_of_rho(RHO, mat) * RHO) * (1 - frac**2)
-    C = A * s0.T_g / v0
-    held_strain = [("rate", 0.0)] * 5 + [("strain", u12)]
-    held_stress = [("stress", sig[0, 0]), ("stress", sig[1, 1]), ("stress", sig[2, 2]),
-                   ("rate", 0.0), ("rate", 0.0), ("stress", sig[0, 1])]
-    t_end = 100 / (A * s0.T_g)  # T_g falls a hundredfold
-    for controls, tol in ((held_strain, 2e-3), (held_stress, 0.04)):
-        rec = []
-        ElementTest(mat, controls, rtol=1e-6).run(
-            s0, t_end, 1e-6 * t_end, record=lambda t, s, v, sg, rec=rec: rec.append(
-                (t, math.sqrt(2) * v[0, 1], s.rho, sg[0, 1])))
-        t, vs, rho, tau = (np.array(c) for c in zip(*rec, strict=True))
-        t, vs = np.r_[0.0, t], np.r_[v0, vs]
-        eps = np.r_[0.0, np.cumsum(0.5 * (vs[1:] + vs[:-1]) * np.diff(t))]  # trapezoidal
-        ref = np.log(1 + C * v0 * t) / C
-        assert np.abs(eps - ref).max() < tol * ref[-1]
+    t_end = 100 / (A * T0)  # T_g falls a hundredfold
+    for hold, tol in (("strain", 2e-3), ("stress", 0.04)):
+        c = creep(mat, RHO, 1e5, frac, T0, t_end, hold=hold)
+        v0 = float(c["v0"])
+        C = A * T0 / v0
+        ref = np.log(1 + C * v0 * c["t"]) / C
+        eps_s = c["shear_strain"] / math.sqrt(2)  # gamma = 2 eps_12, eps_s = sqrt(2) eps_12
+        assert np.abs(eps_s - ref).max() < tol * ref[-1]
         assert ref[-1] < 0.1 * v0 * t_end  # logarithmic: far below the initial rate continued
-    np.testing.assert_allclose(tau, sig[0, 1], rtol=1e-9)  # the lab test held the shear stress
-    assert rho[-1] > RHO  # and compacted while creeping
+    np.testing.assert_allclose(c["tau"], c["tau"][0], rtol=1e-9)  # the lab test held the shear stress
+    assert c["rho"][-1] > RHO  # and compacted while creeping
 
 
 def test_dense_drained_extension_loses_control_and_says_so():
@@ -300,7 +275,8 @@ def test_dense_drained_extension_loses_control_and_says_so():
     strain rate the lateral stress falls (shear heating relaxes it faster than lateral
     contraction loads it), so no rate holds the confining pressure. The element test stops with
     ControlLostError; the probe shows the cause. At rho = 1500 a root exists and the test runs."""
-    from gsh_fem.element import ControlLostError, drained_triaxial
+    from gsh_fem.element import ControlLostError
+    from gsh_fem.soil_tests import drained_triaxial
 
     p0, rate = 1e5, 1e-3
     controls = [("stress", p0), ("stress", p0), ("rate", rate)] + [("rate", 0.0)] * 3
@@ -323,8 +299,8 @@ def test_densest_peak_crosses_the_static_yield_surface():
     """The peak of a denser sample (1580) lies beyond the static yield surface (Y > 1 before
     the peak of q/p: the paper expects shear bands there); the default dense sample (1570) stays
     inside it (Y_max 0.77)."""
-    from gsh_fem.element import drained_triaxial
     from gsh_fem.material import pointwise
+    from gsh_fem.soil_tests import drained_triaxial
 
     Y_max = {}
     for rho in (1570.0, 1580.0):
@@ -334,3 +310,39 @@ def test_densest_peak_crosses_the_static_yield_surface():
         if rho == 1580.0:
             assert c["axial_strain"][np.argmax(Y > 1)] < c["axial_strain"][np.argmax(c["q"] / c["p"])]
     assert Y_max[1570.0] < 0.9 and Y_max[1580.0] > 1.1
+
+
+def test_isotropic_compression_elastic_closed_form_and_plastic_compaction():
+    """Isotropic loading 100 kPa -> 1 MPa -> 100 kPa. From rest without compressional heating
+    (zeta1 -> 0) T_g stays 0 and the response is elastic: p = B(rho)(Delta0 + ln(rho/rho0))^1.5
+    at every step, the unloading retraces. With zeta1 = 0.5 Pa s^2 and a 1 s ramp the compaction
+    heats the grains, Delta relaxes, and the sample ends denser: an open loop in e - ln p."""
+    from gsh_fem.soil_tests import isotropic_compression
+
+    cold = MAT.with_(transport=Transport(**{**MAT.transport.__dict__, "zeta1": 1e-12}))
+    c = isotropic_compression(cold, RHO, 1e5, 1e6, 100.0, T0=0.0, rtol=1e-7)
+    D0 = law.isotropic_compression(RHO, 1e5, 0.0, cold)
+    closed = law.B_of_rho(c["rho"], cold) * (D0 + np.log(c["rho"] / RHO)) ** 1.5
+    np.testing.assert_allclose(c["p"], closed, rtol=1e-6)  # the time error of Delta vs ln(rho)
+    np.testing.assert_allclose(c["p"], c["p_target"], rtol=1e-8)
+    assert c["rho"][-1] == pytest.approx(RHO, rel=1e-9) and np.abs(c["T_g"]).max() < 1e-12
+    hot = isotropic_compression(MAT, RHO, 1e5, 1e6, 1.0)  # T_g ~ 1e-3 /s: hypoplastic
+    assert hot["rho"][-1] > 1.01 * RHO  # compacted for good (1520)
+    assert hot["rho"].max() > c["rho"].max() + 10  # far softer on loading than the elastic sample
+
+
+def test_simple_shear_at_constant_volume_reaches_the_pure_shear_critical_state():
+    """Without rotation terms, simple shear (v_12 only) is pure shear in other axes: at constant
+    volume it ends at u_c, Delta_c of law.critical_state for v_s = gamma_dot/sqrt(2) [3b-3a];
+    at constant normal stress the loose layer contracts."""
+    from gsh_fem.soil_tests import simple_shear
+
+    rate = 1e-2
+    c = simple_shear(MAT, RHO, 1e5, rate, 0.5, constant_volume=True)
+    crit = law.critical_state(RHO, rate / math.sqrt(2), MAT)
+    D, us = invariants(c["u"][-1])
+    assert us == pytest.approx(crit["u_c"], rel=1e-3) and D == pytest.approx(crit["Delta_c"], rel=1e-3)
+    np.testing.assert_allclose(c["rho"], RHO, rtol=1e-12)
+    loose = simple_shear(MAT, 1420.0, 1e5, rate, 0.5)
+    np.testing.assert_allclose(loose["sigma"][:, 1, 1], 1e5, rtol=1e-6)
+    assert loose["rho"][-1] > 1430.0

@@ -123,16 +123,13 @@ def test_fem_damped_shear_wave_follows_the_plane_wave_analysis(alpha1_bar):
     assert g == pytest.approx(0.5 * law.relaxation_rates(RHO, mat)[0] * T, rel=2e-4)  # + eta q^2/2rho
 
 
-def triaxial_state(mat, rho0, strain=1e-3, p0=1e5, rate=1e-3):
-    from gsh_fem.element import ElementState, ElementTest
+def triaxial_state(mat, rho0, strain=1e-3):
+    """(state, strain rate) of drained compression (p0 = 100 kPa, 1e-3 /s) at ``strain``."""
+    from gsh_fem.element import ElementState
+    from gsh_fem.soil_tests import drained_triaxial
 
-    T0 = law.triaxial_T_g(rho0, rate, mat)
-    D0 = law.isotropic_compression(rho0, p0, T0, mat)
-    test = ElementTest(mat, [("stress", p0), ("stress", p0), ("rate", -rate)] + [("rate", 0.0)] * 3)
-    last = {}
-    test.run(ElementState(-D0 / 3 * np.eye(3), rho0, T0), strain / rate, 1e-4,
-             record=lambda t, s, v, sig: last.update(s=s.copy(), v=v.copy()))
-    return last["s"], last["v"]
+    c = drained_triaxial(mat, rho0, 1e5, 1e-3, strain)
+    return ElementState(c["u"][-1], c["rho"][-1], c["T_g"][-1]), c["rate"][-1]
 
 
 def test_quasi_static_uniform_triaxial_states_loose_stable_dense_ill_posed():

@@ -70,6 +70,8 @@ def _compiled_scalar() -> Any:
 def stress_one(u: np.ndarray, rho: float, mat: Material) -> np.ndarray:
     """``stress`` of a single strain tensor (3, 3), for the element tests' inner loops.
     Raises ValueError outside the energy's domain (Delta <= 0 is zero stress)."""
+    if not mat.rho_bar < rho < mat.rho_cp:
+        raise ValueError(f"density {rho} outside the energy's domain (rho_bar, rho_cp)")
     if -(u[0, 0] + u[1, 1] + u[2, 2]) <= 0:
         return np.zeros((3, 3))
     g = _compiled_scalar()(*(float(u[i, j]) for i, j in _VOIGT), float(law.B_of_rho(rho, mat)),

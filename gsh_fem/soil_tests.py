@@ -1,0 +1,173 @@
+"""Laboratory programs on the uniform element test (element.py): what a soil lab runs.
+
+Each function sets the six controls of an ElementTest, integrates and returns curves as arrays
+(one entry per accepted step, the initial state first): time ``t``, stresses (compression
+positive) ``p``, ``q`` or ``tau``, ``rho``, ``volumetric_strain`` = ln(rho/rho0) (compaction
+> 0), ``void_ratio`` = rho_g/rho - 1, ``T_g``, and the states ``u`` and strain rates ``rate``
+((n, 3, 3), e.g. for waves.modes), ``steps``. Samples start "already shearing" where a rate is
+given (T_g at its stationary value, law.triaxial_T_g) so that the curve shows the material,
+not the start-up of T_g.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from gsh_fem.element import Control, ElementState, ElementTest
+from gsh_fem.errors import InputError
+from gsh_fem.material import law
+from gsh_fem.material.parameters import Material
+
+Curves = dict[str, np.ndarray]
+
+
+def _check(mat: Material, rho0: float, **positive: float) -> None:
+    if not mat.rho_lp < rho0 < mat.rho_cp:
+        raise InputError(f"rho0 = {rho0} must lie in (rho_lp, rho_cp) = ({mat.rho_lp}, {mat.rho_cp})")
+    for name, value in positive.items():
+        if not (value > 0 and math.isfinite(value)):
+            raise InputError(f"{name} = {value} must be > 0")
+
+
+def _record(mat: Material, controls: list[Control], state: ElementState, t_end: float, rtol: float,
+            v_T: float = 0.0, dt0: float | None = None) -> tuple[Curves, ElementTest]:
+    test = ElementTest(mat, controls, v_T=v_T, rtol=rtol)
+    rows: list[tuple] = []
+
+    def keep(t: float, s: ElementState, v: np.ndarray, sig: np.ndarray) -> None:
+        rows.append((t, s.u.copy(), s.rho, s.T_g, v.copy(), sig.copy()))
+
+    v0 = test.rates(np.zeros(len(test.free)), 0.0)
+    keep(0.0, state, v0, test.stress(state, v0))
+    test.run(state, t_end, dt0 or 1e-3 * t_end, record=keep)
+    t, u, rho, T, v, sig = (np.array(c) for c in zip(*rows, strict=True))
+    return {"t": t, "u": u, "rho": rho, "T_g": T, "rate": v, "sigma": sig,
+            "p": np.trace(sig, axis1=1, axis2=2) / 3, "volumetric_strain": np.log(rho / rho[0]),
+            "void_ratio": mat.rho_g / rho - 1, "steps": np.array(test.steps)}, test
+
+
+def _shearing_start(mat: Material, rho0: float, p0: float, rate: float) -> ElementState:
+    T0 = law.triaxial_T_g(rho0, rate, mat)
+    return ElementState(-law.isotropic_compression(rho0, p0, T0, mat) / 3 * np.eye(3), rho0, T0)
+
+
+def drained_triaxial(mat: Material, rho0: float, p0: float, rate: float, eps_end: float,
+                     extension: bool = False, rtol: float = 1e-4, plane_strain: bool = False) -> Curves:
+    """Drained triaxial compression (or extension) at lateral stress p0, axial strain rate
+    ``rate`` (> 0) along x3. ``plane_strain``: no strain rate along x2 and no stress control
+    there (problems/triaxial.py --dim 2). Adds ``axial_strain`` (compression > 0) and ``q``."""
+    _check(mat, rho0, p0=p0, rate=rate, eps_end=eps_end)
+    second = ("rate", 0.0) if plane_strain else ("stress", p0)
+    controls = [("stress", p0), second, ("rate", rate if extension else -rate)] + [("rate", 0.0)] * 3
+    c, _ = _record(mat, controls, _shearing_start(mat, rho0, p0, rate), eps_end / rate, rtol)
+    c["axial_strain"] = rate * c["t"]
+    c["q"] = c["sigma"][:, 2, 2] - c["sigma"][:, 0, 0]
+    return c
+
+
+def undrained_triaxial(mat: Material, rho0: float, p0: float, rate: float, eps_end: float,
+                       rtol: float = 1e-5) -> Curves:
+    """Isochoric (undrained, dry-sample analogue) triaxial compression: v = rate diag(1/2, 1/2,
+    -1); the pressure moves toward the critical pressure of rho0 [3b-3a]."""
+    _check(mat, rho0, p0=p0, rate=rate, eps_end=eps_end)
+    controls = [("rate", rate / 2), ("rate", rate / 2), ("rate", -rate)] + [("rate", 0.0)] * 3
+    c, _ = _record(mat, controls, _shearing_start(mat, rho0, p0, rate), eps_end / rate, rtol)
+    c["axial_strain"] = rate * c["t"]
+    c["q"] = c["sigma"][:, 2, 2] - c["sigma"][:, 0, 0]
+    return c
+
+
+def isotropic_compression(mat: Material, rho0: float, p0: float, p1: float, duration: float,
+                          unload: bool = True, T0: float | None = None, rtol: float = 1e-5) -> Curves:
+    """Isotropic stress ramped from p0 to p1 (log-linear in time over ``duration``) and, with
+    ``unload``, back to p0 over the same time; no shear. T_g is produced by compaction
+    (zeta1 v_ll^2), so the e-ln p curve leaves the elastic line. T0: initial T_g; None = the
+    stationary value of the initial loading rate (a sample already being loaded), 0 = at rest
+    (then only slow ramps run: the sudden softening alpha(T_g) as T_g appears cannot be
+    followed). Returns the curves against time with the target pressure ``p_target``."""
+    _check(mat, rho0, p0=p0, p1=p1, duration=duration)
+    if T0 is None:
+        t = mat.transport
+        D0 = law.isotropic_compression(rho0, p0, 0.0, mat)
+        v_ll = 2 / 3 * math.log(p1 / p0) / duration * D0 / (1 - t.alpha_bar)  # d ln p/dt = 1.5 dD/D
+        T0 = float(law.stationary_T_g(rho0, 0.0, v_ll, mat))
+
+    def target(t: float) -> float:
+        s = t / duration if t <= duration or not unload else 2.0 - t / duration
+        return p0 * (p1 / p0) ** min(max(s, 0.0), 1.0)
+
+    state = ElementState(-law.isotropic_compression(rho0, p0, T0, mat) / 3 * np.eye(3), rho0, T0)
+    controls = [("stress", target)] * 3 + [("rate", 0.0)] * 3
+    c, _ = _record(mat, controls, state, duration * (2 if unload else 1), rtol, dt0=1e-4 * duration)
+    c["p_target"] = np.array([target(t) for t in c["t"]])
+    return c
+
+
+def simple_shear(mat: Material, rho0: float, p0: float, shear_rate: float, gamma_end: float,
+                 constant_volume: bool = False, rtol: float = 1e-5) -> Curves:
+    """Simple shear v_12 = shear_rate/2 (engineering rate gamma_dot = shear_rate) at constant
+    normal stress sigma_22 = p0 (the layer may dilate) or at constant volume; the other rates
+    are zero (no Jaumann terms, as in the paper). Adds ``shear_strain`` and ``tau`` = sigma_12."""
+    _check(mat, rho0, p0=p0, shear_rate=shear_rate, gamma_end=gamma_end)
+    T0 = float(law.stationary_T_g(rho0, shear_rate / math.sqrt(2), 0.0, mat))
+    state = ElementState(-law.isotropic_compression(rho0, p0, T0, mat) / 3 * np.eye(3), rho0, T0)
+    normal = ("rate", 0.0) if constant_volume else ("stress", p0)
+    controls = [("rate", 0.0), normal] + [("rate", 0.0)] * 3 + [("rate", shear_rate / 2)]
+    c, _ = _record(mat, controls, state, gamma_end / shear_rate, rtol)
+    c["shear_strain"] = shear_rate * c["t"]
+    c["tau"] = c["sigma"][:, 0, 1]
+    return c
+
+
+def creep(mat: Material, rho0: float, p0: float, fraction: float, T0: float, t_end: float,
+          hold: str = "stress", rtol: float = 1e-6) -> Curves:
+    """Creep below the critical state [3b-9..3b-11]: a sample with elastic shear strain u_12 =
+    ``fraction`` u_c/sqrt(2) (u_s = fraction u_c, u_c = (1 - alpha)/lambda) and T_g = T0, moving
+    at the rate that keeps u* steady (v_12 = lambda T0 u_12/(1 - alpha)), is held: ``hold`` =
+    "stress" keeps its normal and shear stresses (the lab test), "strain" keeps u_12 with every
+    other rate zero (the paper's setting). T_g decays as T0/(1 + A T0 t) and the shear strain
+    creeps logarithmically. Adds ``shear_strain`` gamma (the integral of 2 v_12; eps_s of
+    [3b-11] is gamma/sqrt(2)), ``tau`` and the initial creep rate ``v0`` of v_s = sqrt(2) v_12."""
+    _check(mat, rho0, p0=p0, fraction=fraction, T0=T0, t_end=t_end)
+    if hold not in ("stress", "strain"):
+        raise InputError(f"creep: hold '{hold}' must be 'stress' or 'strain'")
+    a, _ = law.softening(rho0, T0, mat)
+    lam, _ = law.relaxation_rates(rho0, mat)
+    u12 = fraction * (1 - a) / lam / math.sqrt(2)
+    u = -law.isotropic_compression(rho0, p0, T0, mat) / 3 * np.eye(3)
+    u[0, 1] = u[1, 0] = u12
+    state = ElementState(u, rho0, T0)
+    v = np.zeros((3, 3))
+    v[0, 1] = v[1, 0] = lam * T0 * u12 / (1 - a)
+    sig = ElementTest(mat, [("rate", 0.0)] * 6).stress(state, v)
+    if hold == "stress":
+        controls: list[Control] = [("stress", sig[0, 0]), ("stress", sig[1, 1]), ("stress", sig[2, 2]),
+                                   ("rate", 0.0), ("rate", 0.0), ("stress", sig[0, 1])]
+    else:
+        controls = [("rate", 0.0)] * 5 + [("strain", u12)]
+    c, _ = _record(mat, controls, state, t_end, rtol, dt0=1e-6 * t_end)
+    c["rate"][0], c["sigma"][0] = v, sig  # the motion and stress before the hold
+    c["p"][0] = np.trace(sig) / 3
+    g = 2 * c["rate"][:, 0, 1]
+    c["shear_strain"] = np.r_[0.0, np.cumsum(0.5 * (g[1:] + g[:-1]) * np.diff(c["t"]))]
+    c["tau"] = c["sigma"][:, 0, 1]
+    c["v0"] = np.array(math.sqrt(2) * v[0, 1])
+    return c
+
+
+def tapping(mat: Material, rho0: float, p0: float, v_T: float | Callable[[float], float],
+            t_end: float, rtol: float = 1e-4) -> Curves:
+    """Ambient agitation v_T (an equivalent shear rate [v_T]) under a held isotropic pressure:
+    the elastic strain relaxes and the grains compact toward random close packing."""
+    vT0 = float(v_T(0.0)) if callable(v_T) else float(v_T)
+    _check(mat, rho0, p0=p0, t_end=t_end, v_T=vT0)
+    if callable(v_T):
+        raise InputError("tapping: v_T must be a number (a constant agitation)")
+    T = float(law.stationary_T_g(rho0, vT0, 0.0, mat))
+    state = ElementState(-law.isotropic_compression(rho0, p0, T, mat) / 3 * np.eye(3), rho0, T)
+    c, _ = _record(mat, [("stress", p0)] * 3 + [("rate", 0.0)] * 3, state, t_end, rtol, v_T=vT0,
+                   dt0=1e-4 * t_end)
+    return c
