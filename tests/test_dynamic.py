@@ -41,12 +41,12 @@ def components(pb):
     return pb.field_array(1).reshape(-1, 4 if pb.gdim == 2 else 6)
 
 
-@pytest.mark.parametrize("rho", [1420.0, 1570.0])
-def test_fem_equals_element_test_step_by_step(rho):
-    """A homogeneous plane-strain sample (Eulerian, backward Euler, fixed steps) equals the element
-    test's backward-Euler steps under the same mixed control to Newton tolerance."""
+def fem_vs_element(rho, cells=2):
+    """A homogeneous plane-strain sample (Eulerian, backward Euler, 12 fixed steps) and the element
+    test's backward-Euler steps under the same mixed control: the largest relative deviations
+    over all ranks (strain / Delta0, rho, T_g, the lateral and the platen reaction)."""
     rate, dt = 1e-2, 0.05
-    pb, T0 = drained_box(rho, rate, scheme="be", lagrangian=False)
+    pb, T0 = drained_box(rho, rate, cells=cells, scheme="be", lagrangian=False)
     et = ElementTest(MAT, [("stress", P0), ("rate", -rate)] + [("rate", 0.0)] * 4)
     s = ElementState(isotropic_state(MAT, rho, P0, T0).u, rho, T0)
     D0 = -np.trace(s.u)
@@ -56,15 +56,37 @@ def test_fem_equals_element_test_step_by_step(rho):
         assert rep.converged, rep
         pb.accept()
         s, w = et.step(s, w, n * dt, dt)
-    c = components(pb)
     ref = np.array([s.u[0, 0], s.u[1, 1], s.u[2, 2], s.u[0, 1]])
-    assert np.abs(c - ref).max() < 1e-9 * D0
-    assert np.abs(pb.field_array(2) - s.rho).max() < 1e-10 * rho
-    assert np.abs(pb.field_array(3) - s.T_g).max() < 1e-9 * T0
-    # the lateral symmetry plane carries exactly the confining force; the platen the axial one
-    assert pb.reaction("x0")[0] == pytest.approx(P0, rel=1e-9)
+    worst = lambda a: pb.comm.allreduce(float(np.abs(a).max()) if a.size else 0.0, op=MPI.MAX)  # noqa: E731
     sig = et.stress(s, et.rates(w, 12 * dt))
-    assert -pb.reaction("y1")[1] == pytest.approx(sig[1, 1], rel=1e-8)
+    return {"u": worst(components(pb) - ref) / D0, "rho": worst(pb.field_array(2) - s.rho) / rho,
+            "T_g": worst(pb.field_array(3) - s.T_g) / T0,
+            "lateral": abs(pb.reaction("x0")[0] / P0 - 1),  # carries exactly the confining force
+            "platen": abs(-pb.reaction("y1")[1] / sig[1, 1] - 1)}
+
+
+TIGHT = {"u": 1e-9, "rho": 1e-10, "T_g": 1e-9, "lateral": 1e-9, "platen": 1e-8}
+
+
+@pytest.mark.parametrize("rho", [1420.0, 1570.0])
+def test_fem_equals_element_test_step_by_step(rho):
+    dev = fem_vs_element(rho)
+    assert all(dev[k] < TIGHT[k] for k in TIGHT), dev
+
+
+def test_fem_equals_element_test_step_by_step_on_two_ranks():
+    import json
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+    from tests.test_mpi import mpirun
+
+    r = subprocess.run([mpirun(), "-n", "2", sys.executable, str(ROOT / "tests" / "fem_vs_element_mpi.py"),
+                        "1570"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    dev = json.loads(r.stdout.strip().splitlines()[-1])
+    assert all(dev[k] < TIGHT[k] for k in TIGHT), dev
 
 
 def test_fem_approach_to_critical_state_closed_form():
