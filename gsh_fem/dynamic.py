@@ -115,6 +115,7 @@ class DynamicOptions:
     lagrangian: bool = True
     rtol: float = 1e-5              # local error per step, relative to the state scales
     T_floor: float = 1e-6           # 1/s: T_g below this counts as zero in the error norm
+    v_floor: float = 1e-6           # m/s: so do velocities below this (inertial runs)
     dt_min: float = 1e-12           # s
     dt_max: float = math.inf
     growth: float = 2.0             # largest step-size ratio (BDF2 zero-stable below 2.414)
@@ -137,7 +138,7 @@ class DynamicOptions:
             raise InputError(f"temperature '{self.temperature}' is unknown; "
                              f"choose one of {TEMPERATURE_MODES}")
         for name, lo, hi in (("rtol", 1e-12, 0.5), ("growth", 1.0, 2.4), ("newton_tol", 1e-15, 1e-3),
-                             ("T_floor", 0.0, 1e3), ("contact_strain", 0.0, 1e-2)):
+                             ("T_floor", 0.0, 1e3), ("v_floor", 0.0, 1e3), ("contact_strain", 0.0, 1e-2)):
             val = getattr(self, name)
             if not (lo <= val <= hi):
                 raise InputError(f"option {name} = {val} must lie in [{lo}, {hi}]")
@@ -164,7 +165,7 @@ class DynamicProblem:
 
     def __init__(self, domain: Domain, material: Material, initial: UniformState,
                  supports: Sequence[Velocity] = (), loads: Sequence[Load] = (),
-                 constraints: Sequence[Periodic] = (), gravity: Sequence[float] | None = None,
+                 constraints: Sequence[Periodic] = (), gravity: Sequence[Value] | None = None,
                  v_T: Value = 0.0, options: DynamicOptions | None = None):
         self.domain, self.mat = domain, material
         self.opts = opts = options or DynamicOptions()
@@ -232,7 +233,8 @@ class DynamicProblem:
         self.v_T = v_T
         self._v_T = self._c(_at(v_T, 0.0))
         self._T_pres = self._c(_at(opts.T_prescribed, 0.0))
-        self.gravity = fem.Constant(msh, np.array(g, dtype=PETSc.ScalarType))
+        self._gravity_values = g  # each a number or a function of time (a ramp)
+        self.gravity = fem.Constant(msh, np.array([_at(gi, 0.0) for gi in g], dtype=PETSc.ScalarType))
         self.supports, self.loads = list(supports), list(loads)
         self.bcs, self._bc_values = self._make_bcs()
         self._load_values: list[tuple[fem.Constant, Value]] = []
@@ -459,6 +461,7 @@ class DynamicProblem:
             const.value = _at(val, t)
         self._v_T.value = _at(self.v_T, t)
         self._T_pres.value = _at(self.opts.T_prescribed, t)
+        self.gravity.value[:] = [_at(gi, t) for gi in self._gravity_values]
 
     def _set_geometry(self, x_vel: np.ndarray, dt: float) -> None:
         """x_{n+1} from the BDF formula (a0 x + a1 x_n + a2 x_nm1)/dt = v."""
@@ -528,7 +531,7 @@ class DynamicProblem:
     def scaled_difference(self, other: np.ndarray) -> float:
         """max |z - other| over the state fields, each relative to its scale: elastic strain to
         its largest component, density to rho_scale, T_g to max(T_g, T_floor), and (with
-        inertia) velocity to its largest value."""
+        inertia) velocity to max(its largest value, v_floor)."""
         z = self.z.x.array
         norms = []
         for i in range(0 if self.opts.inertia else 1, self.n_fields):
@@ -536,7 +539,7 @@ class DynamicProblem:
             m = m[m < self.n_owned]
             d = self._global_max(np.abs(z[m] - other[m]))
             size = self._global_max(np.abs(z[m]))
-            scale = {0: max(size, 1e-30), 1: max(size, 1e-12), 2: self.scales.rho,
+            scale = {0: max(size, self.opts.v_floor, 1e-30), 1: max(size, 1e-12), 2: self.scales.rho,
                      3: max(size, self.opts.T_floor)}[i]
             norms.append(d / scale)
         return max(norms)

@@ -196,20 +196,24 @@ def test_bad_input_is_refused_early():
         run(pb, 1.0, 1e-14)
 
 
-def test_inertia_free_fall_is_exact():
+@pytest.mark.parametrize("ramp", [None, 0.02])
+def test_inertia_free_fall_is_exact(ramp):
     """With inertia and no supports, a uniformly compressed sample (held by a pressure) falls freely:
-    v = g t everywhere (BDF2 is exact for it), the elastic state untouched."""
+    v = g t everywhere (BDF2 is exact for it), the elastic state untouched; with gravity ramped
+    up as g t/tau, v = g t^2/(2 tau) (to the first backward-Euler step's error)."""
     from gsh_fem.dynamic import UniformState
 
     dom = box(MPI.COMM_WORLD, [1.0, 1.0], [2, 2])
+    g = -9.81 if ramp is None else (lambda t: -9.81 * t / ramp)
     pb = DynamicProblem(dom, MAT, UniformState(-1e-3 / 3 * np.eye(3), 1500.0, 0.0),
                         loads=[Load(b, float(law.B_of_rho(1500.0, MAT)) * 1e-3**1.5)
                                for b in ("x0", "x1", "y0", "y1")],
-                        gravity=(0.0, -9.81), options=DynamicOptions(inertia=True, verbose=False))
+                        gravity=(0.0, g), options=DynamicOptions(inertia=True, verbose=False))
     r = run(pb, 0.01, 1e-4)
     assert r.status == "ok"
     v = pb.field_array(0).reshape(-1, 2)
-    np.testing.assert_allclose(v[:, 1], -9.81 * pb.t, rtol=1e-8)
+    exact = -9.81 * pb.t if ramp is None else -9.81 * pb.t**2 / (2 * ramp)
+    np.testing.assert_allclose(v[:, 1], exact, rtol=1e-8 if ramp is None else 1e-3)
     np.testing.assert_allclose(v[:, 0], 0.0, atol=1e-10)
     c = components(pb)
     np.testing.assert_allclose(c[:, :3], -1e-3 / 3, rtol=1e-8)
