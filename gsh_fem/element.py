@@ -208,7 +208,7 @@ class ElementTest:
         K = None if self._J is None else self._matrix(a[0], dt)
         fresh, prev = False, np.inf
         for it in range(40):
-            if norm < 1e-11:
+            if norm < 1e-10:  # scaled residual: 1e-6 of the rtol-level step errors
                 return z
             if K is None or (not fresh and (norm > 0.2 * prev or it >= 6)):
                 self._J, fresh = self._jacobian(z, parts, t1), True
