@@ -66,22 +66,10 @@ def test_shear_cell_bagnold_scaling(tmp_path):
     assert runs[0]["T_g"] == pytest.approx(0.01 / 2**0.5, rel=2e-2)
     assert s["results"]["bagnold"]["exponent"] == pytest.approx(2.0, abs=0.1)
     # the homogeneous layer equals the element test of simple shear at constant normal stress
-    import math
+    from gsh_fem.material import load_material
+    from gsh_fem.soil_tests import simple_shear
 
-    import numpy as np
-
-    from gsh_fem.element import ElementState, ElementTest
-    from gsh_fem.material import law, load_material
-
-    mat = load_material()
-    rate, rho, p0 = 100.0, 1500.0, 1e5
-    T0 = float(law.stationary_T_g(rho, rate / math.sqrt(2), 0.0, mat))
-    D0 = law.isotropic_compression(rho, p0, T0, mat)
-    et = ElementTest(mat, [("rate", 0.0), ("stress", p0)] + [("rate", 0.0)] * 3 + [("rate", rate / 2)],
-                     rtol=1e-6)
-    rec = []
-    et.run(ElementState(-D0 / 3 * np.eye(3), rho, T0), 1.0 / rate, 1e-4 / rate,
-           record=lambda t, st, v, sig: rec.append(-sig[0, 1]))
+    rec = -simple_shear(load_material(), 1500.0, 1e5, 100.0, 1.0, rtol=1e-6)["tau"]
     assert runs[1]["tau"] == pytest.approx(rec[-1], rel=1e-3)
     prof = s["results"]["profile"]
     v = prof["v_x"]

@@ -168,7 +168,7 @@ def test_incremental_nonlinearity_and_retracing():
     the loop does not retrace (residual q); quasi-elastic rate (1e-7 /s, T_g ~ v_s^2 eta1/gamma0,
     alpha ~ 0): the unloading path retraces the loading path."""
     def loop(rate, eps_max):
-        rho, p0 = 1420.0, 1e5  # (dense samples lose control at the reversal: ControlLostError)
+        rho, p0 = 1420.0, 1e5
         T0 = law.triaxial_T_g(rho, rate, MAT)
         D0 = law.isotropic_compression(rho, p0, T0, MAT)
         t1 = eps_max / rate

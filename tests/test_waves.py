@@ -132,30 +132,34 @@ def triaxial_state(mat, rho0, strain=1e-3):
     return ElementState(c["u"][-1], c["rho"][-1], c["T_g"][-1]), c["rate"][-1]
 
 
-def test_quasi_static_uniform_triaxial_states_loose_stable_dense_ill_posed():
-    """Plane-wave stability of drained triaxial compression (0.1% strain): rho0 = 1500 decays at
-    every |q|; rho0 = 1570 grows at ~1e2 /s already at the sample scale and like kappa q^2 at
+def test_quasi_static_uniform_triaxial_states_stable_up_to_1570_ill_posed_beyond():
+    """Plane-wave stability of drained triaxial compression (0.1% strain): rho0 = 1570 decays at
+    every |q|; rho0 = 1580 grows at ~1e3 /s already at the sample scale and like kappa q^2 at
     short wavelengths (anti-diffusion: no mesh converges). The coupling that drives it is the
-    softening alpha(T_g): with T_alpha -> 0 (alpha independent of T_g) the dense state is stable."""
-    s, v = triaxial_state(MAT, 1500.0)
+    softening alpha(T_g): with T_alpha -> 0 (alpha independent of T_g) 1580 is stable, with the
+    earlier T_alpha = 1e-5 /s 1570 was not (the reason for the default 3e-6)."""
+    s, v = triaxial_state(MAT, 1570.0)
     for q in (1.0, 1e4):
         assert waves.max_growth(MAT, s.u, s.rho, s.T_g, v, q)[0] < 0
-    s, v = triaxial_state(MAT, 1570.0)
+    s, v = triaxial_state(MAT, 1580.0)
     g1, g3, g4 = (waves.max_growth(MAT, s.u, s.rho, s.T_g, v, q)[0] for q in (1.0, 1e3, 1e4))
     assert g1 > 1e4 * 1e-3  # far faster than the deformation (strain rate 1e-3 /s)
     assert g4 - g1 == pytest.approx(100 * (g3 - g1), rel=0.05)  # the excess grows like q^2
     flat = with_transport(T_alpha=1e-9)
-    s, v = triaxial_state(flat, 1570.0)
+    s, v = triaxial_state(flat, 1580.0)
     assert waves.max_growth(flat, s.u, s.rho, s.T_g, v, 1e4)[0] < 0
+    earlier = with_transport(T_alpha=1e-5)
+    s, v = triaxial_state(earlier, 1570.0)
+    assert waves.max_growth(earlier, s.u, s.rho, s.T_g, v, 1.0)[0] > 10.0
 
 
 def test_inertial_short_waves_are_anti_damped_by_temperature_diffusion():
-    """With inertia, even a loose shearing state (rho0 = 1500) has longitudinal waves whose
-    amplitude grows like kappa q^2: heating softens (d alpha/d T_g > 0), and T_g diffusion
-    lags the compression. No growth without diffusion or without the T_g dependence of alpha."""
-    s, v = triaxial_state(MAT, 1500.0)
+    """With inertia, a shearing state (rho0 = 1540) has longitudinal waves whose amplitude grows
+    like kappa q^2: heating softens (d alpha/d T_g > 0), and T_g diffusion lags the compression.
+    No growth without diffusion or without the T_g dependence of alpha."""
+    s, v = triaxial_state(MAT, 1540.0)
     g3, g4 = (waves.max_growth(MAT, s.u, s.rho, s.T_g, v, q, inertia=True)[0] for q in (1e3, 1e4))
     assert g3 > 0 and 80 < g4 / g3 < 130  # ~ q^2
     for mat in (with_transport(kappa1=1e-12), with_transport(T_alpha=1e-9)):
-        s, v = triaxial_state(mat, 1500.0)
+        s, v = triaxial_state(mat, 1540.0)
         assert waves.max_growth(mat, s.u, s.rho, s.T_g, v, 1e4, inertia=True)[0] < 0
