@@ -22,7 +22,8 @@ BOUNDARIES = ("bottom", "top", "side", "sym_x")
 
 
 def triaxial_sample(comm: MPI.Comm, diameter: float, height: float, h: float, dim: int = 3,
-                    edge_refinement: float = 1.0, msh_file: str | Path | None = None) -> Domain:
+                    edge_refinement: float = 1.0, msh_file: str | Path | None = None,
+                    layered: bool = True) -> Domain:
     positive(diameter=diameter, height=height, edge_refinement=edge_refinement)
     check_h(h, diameter, height)
     if dim not in (2, 3):
@@ -39,7 +40,7 @@ def triaxial_sample(comm: MPI.Comm, diameter: float, height: float, h: float, di
             loop = occ.addCurveLoop([occ.addLine(o, a), occ.addCircleArc(a, o, b), occ.addLine(b, o)])
             disc = occ.addPlaneSurface([loop])
             layers = max(1, round(height / (h * edge_refinement)))
-            occ.extrude([(2, disc)], 0, 0, height, numElements=[layers])
+            occ.extrude([(2, disc)], 0, 0, height, numElements=[layers] if layered else [])
         occ.synchronize()
         up = dim - 1
         tol = 1e-5 * max(R, height)  # gmsh pads bounding boxes by ~1e-7
@@ -66,5 +67,5 @@ def triaxial_sample(comm: MPI.Comm, diameter: float, height: float, h: float, di
 
     dom = build(comm, "triaxial", dim, make, msh_file)
     dom.info.update({"diameter": diameter, "height": height, "h": h, "dim": dim,
-                     "edge_refinement": edge_refinement})
+                     "edge_refinement": edge_refinement, "layered": layered})
     return dom

@@ -46,6 +46,8 @@ def arguments():
     p.add_argument("--diameter", type=float, default=0.05, help="sample diameter / width, m")
     p.add_argument("--height", type=float, default=0.1, help="sample height, m")
     p.add_argument("--h", type=float, default=0.0125, help="mesh size, m")
+    p.add_argument("--mesh", default="layered", choices=("layered", "free"),
+                   help="3D: layered (vertical membrane facets: exact for a uniform sample) or free")
     p.add_argument("--platens", default="smooth", choices=("smooth", "rough"),
                    help="smooth: lubricated (free radial slip); rough: no slip")
     p.add_argument("--p0", type=float, default=1e5, help="confining pressure, Pa")
@@ -201,7 +203,8 @@ def main(args, petsc, out):
 
         dom = read_msh(args.msh, MPI.COMM_WORLD, args.dim, required=("bottom", "top", "side", "sym_x"))
     else:
-        dom = triaxial_sample(MPI.COMM_WORLD, args.diameter, args.height, args.h, args.dim)
+        dom = triaxial_sample(MPI.COMM_WORLD, args.diameter, args.height, args.h, args.dim,
+                              layered=args.mesh == "layered")
     curves, results, status = {}, {}, "ok"
     messages = []
     x0 = dom.mesh.geometry.x.copy()  # every sample starts on the undeformed mesh
