@@ -31,11 +31,18 @@ def triaxial_png(path: str | Path, curves: Mapping[str, Mapping[str, np.ndarray]
     labels = [("axial strain", "q (kPa)"), ("axial strain", "p (kPa)"),
               ("axial strain", "volumetric strain (+ dilation)"), ("axial strain", "T_g (1/s)"),
               ("ln p", "void ratio e"), ("p (kPa)", "q (kPa)")]
+    _finish(fig, ax, labels, title, path)
+
+
+def _finish(fig, ax, labels, title: str, path) -> None:
+    """Axis labels and grids, the legend in the first panel, title; save and close."""
+    import matplotlib.pyplot as plt
+
     for a, (xl, yl) in zip(ax.flat, labels, strict=True):
         a.set_xlabel(xl)
         a.set_ylabel(yl)
         a.grid(alpha=0.3)
-    ax[0, 0].legend(fontsize=8)
+    ax.flat[0].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -62,12 +69,4 @@ def panels_png(path: str | Path, curves: Mapping[str, Mapping[str, np.ndarray]],
     for label, c in curves.items():
         for a, (xk, yk, _, _) in zip(ax[0], panels, strict=True):
             a.plot(values(c, xk), values(c, yk), label=label, lw=1.6)
-    for a, (_, _, xl, yl) in zip(ax[0], panels, strict=True):
-        a.set_xlabel(xl)
-        a.set_ylabel(yl)
-        a.grid(alpha=0.3)
-    ax[0, 0].legend(fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _finish(fig, ax, [(xl, yl) for _, _, xl, yl in panels], title, path)
