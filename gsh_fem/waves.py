@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from gsh_fem.element import VOIGT, ElementState, ElementTest, tensor, voigt
+from gsh_fem.errors import InputError
 from gsh_fem.material import law, pointwise
 from gsh_fem.material.parameters import Material
 
@@ -58,6 +59,12 @@ def modes(mat: Material, u: np.ndarray, rho: float, T_g: float, q, rate: np.ndar
     "prescribed" (T_g fixed, as DynamicOptions(temperature="prescribed")); ``v_T`` the ambient
     agitation."""
     q = np.asarray(q, dtype=float)
+    if q.shape != (3,) or not np.all(np.isfinite(q)):
+        raise InputError(f"modes: q must be a finite 3-vector (1/m), got {q!r}")
+    if temperature not in ("evolving", "prescribed"):
+        raise InputError(f"modes: temperature '{temperature}' must be 'evolving' or 'prescribed'")
+    if not mat.rho_bar < rho < mat.rho_cp or T_g < 0:
+        raise InputError(f"modes: need rho_bar < rho = {rho} < rho_cp and T_g = {T_g} >= 0")
     V0 = np.zeros((3, 3)) if rate is None else np.asarray(rate, dtype=float)
     et = ElementTest(mat, [("rate", 0.0)] * 6, v_T=v_T)
     b = lambda r: float(law.b_of_rho(r, mat))  # noqa: E731

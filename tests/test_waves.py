@@ -163,3 +163,14 @@ def test_inertial_short_waves_are_anti_damped_by_temperature_diffusion():
     for mat in (with_transport(kappa1=1e-12), with_transport(T_alpha=1e-9)):
         s, v = triaxial_state(mat, 1540.0)
         assert waves.max_growth(mat, s.u, s.rho, s.T_g, v, 1e4, inertia=True)[0] < 0
+
+
+def test_bad_input_is_refused():
+    from gsh_fem.errors import InputError
+
+    with pytest.raises(InputError, match="3-vector"):
+        waves.modes(MAT, ISO, RHO, 0.0, [1.0, 0.0])
+    with pytest.raises(InputError, match="temperature"):
+        waves.modes(MAT, ISO, RHO, 0.0, Q, temperature="hot")
+    with pytest.raises(InputError, match="rho_cp"):
+        waves.modes(MAT, ISO, 1650.0, 0.0, Q)
