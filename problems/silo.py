@@ -11,7 +11,16 @@ with an overload q on the top) is fitted to the cross-section average of sigma_z
 K follows from lambda = D/(2 mu_w K) (slab) or D/(4 mu_w K) (cylinder) and is compared with
 the ratio of wall normal stress to mean vertical stress.
 
+``--method dynamic`` fills the silo by the GSH dynamics instead (rough or frictionless walls): the
+grains start isotropically at the overload pressure with T_g = --T0, gravity is ramped up over
+--fill-time, T_g is produced by the shear the walls impose and relaxes the elastic strain there
+(hypoplastic: rate independent), and the run holds gravity until --hold-time, when T_g has
+decayed: the state left is static and inside the yield surface where the elastic one-step
+solution is not (the relaxation GSH prescribes for yielded regions). It needs an overload (the
+grains at the free surface must stay in contact, Delta > 0).
+
     mpirun -n 2 python problems/silo.py [--walls coulomb] [--mu-w 0.4] [--dim 3] [--overload 2000]
+    mpirun -n 2 python problems/silo.py --method dynamic --walls rough --overload 3000
 """
 
 from __future__ import annotations
@@ -22,14 +31,21 @@ import sys
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
+import ufl
+from dolfinx import fem
 from mpi4py import MPI
 
 from gsh_fem import scene
 from gsh_fem.constraints import Slip
 from gsh_fem.contact import CoulombWall
 from gsh_fem.domain import read_msh
+from gsh_fem.dynamic import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.dynamic_output import DynamicFields, yield_ratio
+from gsh_fem.errors import InputError
+from gsh_fem.output import FieldSeries
 from gsh_fem.probe import Probe
 from gsh_fem.static import StaticProblem, fixed, pressure, roller
+from gsh_fem.stepping import run
 from meshes.silo import silo, wall_normal
 
 G = 9.81
@@ -46,6 +62,11 @@ def cli():
     p.add_argument("--mu-w", type=float, default=0.4, help="wall friction coefficient")
     p.add_argument("--overload", type=float, default=0.0, help="pressure on the top surface, Pa")
     p.add_argument("--yield-treatment", default="plastic", choices=("plastic", "none"))
+    p.add_argument("--method", default="static", choices=("static", "dynamic"),
+                   help="static: one elastic solve; dynamic: filling by the GSH dynamics (see above)")
+    p.add_argument("--fill-time", type=float, default=1.0, help="dynamic: gravity ramp, s")
+    p.add_argument("--hold-time", type=float, default=5.0, help="dynamic: end of the run, s")
+    p.add_argument("--T0", type=float, default=1e-3, help="dynamic: initial T_g of the poured grains, 1/s")
     return p
 
 
@@ -78,15 +99,11 @@ def cross_section_points(dim: int, D: float, n: int = 9) -> tuple[np.ndarray, np
     return np.stack([(R * np.cos(TH)).reshape(-1), (R * np.sin(TH)).reshape(-1)], 1), w / w.sum()
 
 
-def main(args, petsc, out):
-    comm = MPI.COMM_WORLD
-    mat = scene.material_from_args(args)
+def solve_static(domain, mat, args, petsc, d, D, H, out):
+    """One elastic solve (walls rough, Coulomb or frictionless); (stress, reactions, status,
+    message, yield block, summary common part, wall report)."""
     opts = scene.options_from_args(args, petsc)
     opts.yield_treatment = args.yield_treatment
-    d, D = args.dim, args.diameter
-    H = args.height or (10 * D if d == 2 else 5 * D)
-    h = args.h or (D / 10 if d == 2 else D / 5)
-    domain = read_msh(args.msh, comm, d, ("base", "wall", "top")) if args.msh else silo(comm, D, H, h, d)
     up = d - 1
     normal = wall_normal(d, D)
     constraints, walls = [], []
@@ -105,7 +122,7 @@ def main(args, petsc, out):
     tractions = [pressure("top", args.overload)] if args.overload else []
     problem = StaticProblem(domain, mat, args.density, gravity=gravity, supports=supports,
                             tractions=tractions, options=opts, constraints=constraints, walls=walls)
-    if comm.rank == 0 and not args.quiet:
+    if MPI.COMM_WORLD.rank == 0 and not args.quiet:
         print(f"silo {d}D D={D} H={H}: {domain.num_cells()} cells, {problem.num_dofs()} dofs, "
               f"walls {args.walls}", flush=True)
     result = problem.solve()
@@ -113,6 +130,80 @@ def main(args, petsc, out):
     scene.write_fields(out, "silo", fields)
     out.field_png("P.png", fields["P"], "P (Pa)")
     out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
+    extra = {}
+    if problem.friction is not None:
+        extra["wall_contact"] = problem.friction.report(problem.system.full_residual(False))
+    forces = (float(problem.reaction("base")[up]), float(problem.reaction("wall")[up]))
+    common = scene.summary(problem, result, domain, mat, {})
+    return fields["stress"], forces, result.status, result.diagnostics, common, extra
+
+
+def fill_dynamically(domain, mat, args, petsc, d, D, H, out):
+    """GSH filling (see the module docstring): the same outputs as solve_static."""
+    if args.walls == "coulomb" or (args.walls == "frictionless" and d == 3):
+        raise InputError("--method dynamic takes --walls rough, or frictionless in 2D")
+    if not args.overload > 0:
+        raise InputError("--method dynamic needs --overload > 0 Pa: the grains at the free surface must "
+                         "stay in contact (Delta > 0); 3000 Pa works for the default 2D silo")
+    for name in ("fill_time", "hold_time", "T0"):
+        if not getattr(args, name) > 0:
+            raise InputError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
+    if args.hold_time <= args.fill_time:
+        raise InputError(f"--hold-time ({args.hold_time} s) must exceed --fill-time ({args.fill_time} s)")
+    up = d - 1
+    gravity: list = [0.0] * d
+    gravity[up] = lambda t: -G * min(t / args.fill_time, 1.0)
+    wall = Velocity("wall") if args.walls == "rough" else Velocity("wall", (0,))
+    # P1 velocity / DG0 strain (exact for uniform states), local error 1e-4; the mesh moves with
+    # the grains (the column settles and compacts: mass is conserved, the top surface sinks)
+    opts = DynamicOptions(degree=1, rtol=1e-4, linear_solver=args.linear_solver,
+                          petsc_options=petsc, verbose=not args.quiet)
+    pb = DynamicProblem(domain, mat, isotropic_state(mat, args.density, args.overload, args.T0),
+                        [Velocity("base"), wall], [Load("top", args.overload)], gravity=gravity, options=opts)
+    if MPI.COMM_WORLD.rank == 0 and not args.quiet:
+        print(f"silo {d}D D={D} H={H}, GSH filling: {domain.num_cells()} cells, {pb.num_dofs()} dofs, "
+              f"walls {args.walls}", flush=True)
+    history = []
+    res = run(pb, args.hold_time, 1e-4 * args.fill_time,
+              on_step=lambda p: history.append((p.t, float(p.reaction("base")[up]), yield_ratio(p))))
+    fields = DynamicFields(pb).update()
+    series = FieldSeries(out, "silo", list(fields.values()))
+    series.write(pb.t)
+    series.close()
+    out.field_png("P.png", fields["P"], "P (Pa)")
+    out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
+    Tf = fields["T_g"]
+    stress = fem.Function(fem.functionspace(domain.mesh, ("DG", 0, (3, 3))), name="stress")
+    stress.interpolate(fem.Expression(pb.sigma, stress.function_space.element.interpolation_points))
+    Yf = fields["Y"]
+    yielded = pb.integral(ufl.conditional(ufl.gt(Yf, 1.0), 1.0, 0.0)) / pb.volume()
+    t_hist = np.array([h[0] for h in history])
+    base_hist = np.array([h[1] for h in history])
+    settled = float(np.interp(0.6 * args.hold_time, t_hist, base_hist)) if len(t_hist) else float("nan")
+    diag = {"max_Y": float(max(h[2] for h in history)) if history else None,
+            "max_Y_end": yield_ratio(pb), "yielded_volume_fraction_end": yielded}
+    T_max = pb.comm.allreduce(float(Tf.x.array.max()) if Tf.x.array.size else 0.0, op=MPI.MAX)
+    dynamics = {"steps": res.steps, "rejected_steps": res.rejected, "newton_iterations": res.newton,
+                "seconds": res.seconds, "T_g_max_end": T_max, "base_force_at_0.6_hold": settled}
+    extra = {"mass": pb.mass(), "section": pb.boundary_measure("top"), "dynamics": dynamics}
+    forces = (float(pb.reaction("base")[up]), float(pb.reaction("wall")[up]))
+    common = {"message": res.message, "parameters": mat.as_dict(),
+              "mesh": {**domain.describe(), "dofs": pb.num_dofs()}}
+    status = "ok" if res.status == "ok" else "diverged"
+    return stress, forces, status, diag, common, extra
+
+
+def main(args, petsc, out):
+    comm = MPI.COMM_WORLD
+    mat = scene.material_from_args(args)
+    d, D = args.dim, args.diameter
+    H = args.height or (10 * D if d == 2 else 5 * D)
+    h = args.h or (D / 10 if d == 2 else D / 5)
+    domain = read_msh(args.msh, comm, d, ("base", "wall", "top")) if args.msh else silo(comm, D, H, h, d)
+    up = d - 1
+    solve = fill_dynamically if args.method == "dynamic" else solve_static
+    stress, (base_force, wall_force), status, diagnostics, common, extra = solve(
+        domain, mat, args, petsc, d, D, H, out)
 
     # profiles against depth z = H - height
     depth = np.linspace(0.0, H, 61)[1:-1]
@@ -125,7 +216,7 @@ def main(args, petsc, out):
         for k, o in enumerate(offsets):
             pts[k::len(offsets), : d - 1] = o
             pts[k::len(offsets), up] = H - depth
-        return Probe(domain.mesh, pts)(fields["stress"]).reshape(len(depth), len(offsets), 3, 3)
+        return Probe(domain.mesh, pts)(stress).reshape(len(depth), len(offsets), 3, 3)
 
     s_sec = at(xs)
     s_axis = at([centre])[:, 0]
@@ -134,12 +225,12 @@ def main(args, petsc, out):
     sigma_axis, sigma_wall_zz, sigma_wall_n = s_axis[:, up, up], s_wall[:, up, up], s_wall[:, 0, 0]
     rho, q = args.density, args.overload
     volume = domain.volume()  # of the mesh (a polygonal cylinder is slightly smaller)
-    weight, section = rho * G * volume, volume / H
-    base = problem.reaction("base")
-    results = {"walls": args.walls, "mu_w": args.mu_w if args.walls == "coulomb" else None,
+    weight = G * extra.pop("mass", rho * volume)  # the dynamic filling compacts: its own mass
+    section = extra.pop("section", volume / H)  # area of the top surface
+    results = {"method": args.method, "walls": args.walls,
+               "mu_w": args.mu_w if args.walls == "coulomb" else None,
                "overload": q, "weight": weight + q * section,
-               "base_force": float(base[up]), "wall_force": float(problem.reaction("wall")[up]),
-               "yield": result.diagnostics}
+               "base_force": base_force, "wall_force": wall_force, "yield": diagnostics, **extra}
     results["base_fraction_of_weight"] = results["base_force"] / results["weight"]
     fit = (depth > 0.05 * H) & (depth < 0.9 * H)
     if args.walls != "frictionless":
@@ -156,8 +247,6 @@ def main(args, petsc, out):
         results.update(K_axis_mean=float(np.mean(s_axis[fit, 0, 0] / sigma_axis[fit])),
                        K_wall_mean=float(np.mean(sigma_wall_n[fit] / sigma_wall_zz[fit])),
                        sigma_avg_rel_error_max=float(np.max(np.abs(sigma_avg[fit] - hydro) / hydro)))
-    if problem.friction is not None:
-        results["wall_contact"] = problem.friction.report(problem.system.full_residual(False))
     results["profile"] = {"depth": depth, "sigma_zz_mean": sigma_avg, "sigma_zz_axis": sigma_axis,
                           "sigma_zz_wall": sigma_wall_zz, "sigma_n_wall": sigma_wall_n}
 
@@ -186,14 +275,13 @@ def main(args, petsc, out):
         ax[1].invert_yaxis()
         ax[1].set_xlabel("K")
         ax[1].legend(fontsize=8)
-        fig.suptitle(f"GSH silo {d}D, walls {args.walls}, status {result.status}")
+        fig.suptitle(f"GSH silo {d}D, walls {args.walls}, {args.method}, status {status}")
         fig.tight_layout()
         fig.savefig(path, dpi=110)
         plt.close(fig)
 
     out.png("profiles.png", draw)
-    summary = scene.summary(problem, result, domain, mat, results)
-    return result.status, summary
+    return status, {**common, "results": results}
 
 
 if __name__ == "__main__":

@@ -47,6 +47,26 @@ def test_silo_coulomb_saturates_like_janssen(tmp_path):
     assert res["wall_contact"]["slipping"] > 0.9 * res["wall_contact"]["wall_nodes"]
 
 
+def test_silo_rough_walls_relaxed_by_the_gsh_dynamics(tmp_path):
+    """No-slip walls: the one-step elastic solution ends as yield; filling by the GSH dynamics
+    (gravity ramped, T_g from the wall shear relaxing the elastic strain) ends static (T_g
+    decayed) inside the yield surface, the walls carrying most of the weight; base + wall
+    forces = the weight of the (compacted) grains; frictionless walls give base force = weight."""
+    common = ("--height", "0.8", "--h", "0.04", "--overload", "3000")
+    r, st = scene("silo", tmp_path / "s", "--walls", "rough", *common)
+    assert st["status"] == "yield"
+    r, s = scene("silo", tmp_path / "d", "--walls", "rough", "--method", "dynamic", *common)
+    assert r.returncode == 0, r.stderr
+    res = s["results"]
+    assert res["base_force"] + res["wall_force"] == pytest.approx(res["weight"], rel=1e-6)
+    assert res["base_fraction_of_weight"] < 0.5 and res["yield"]["max_Y_end"] < 1.0
+    assert res["dynamics"]["T_g_max_end"] < 0.5 * 1e-3  # decayed from the poured T0 = 1e-3 /s
+    assert res["janssen_fit_rel_rms"] < 0.1
+    r, f = scene("silo", tmp_path / "f", "--walls", "frictionless", "--method", "dynamic", *common)
+    assert r.returncode == 0, r.stderr
+    assert f["results"]["base_force"] == pytest.approx(f["results"]["weight"], rel=1e-6)
+
+
 def test_silo_3d_slip_walls_are_uniaxial(tmp_path):
     r, s = scene("silo", tmp_path, "--dim", "3", "--walls", "frictionless", "--height", "0.5", "--h", "0.08")
     assert r.returncode == 0, r.stderr
