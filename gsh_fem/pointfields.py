@@ -54,7 +54,7 @@ class QuadratureProbe:
         u = self._strain.eval(msh, c).reshape(len(c), nq, 3, 3)
         dV = self._detJ.eval(msh, c).reshape(len(c), nq) * self.weights
         x = np.zeros((len(c), nq, 3))
-        xv = self._x.eval(msh, c).reshape(len(c), nq, -1)
+        xv = self._x.eval(msh, c).reshape(len(c), nq, msh.geometry.dim)  # (a rank may own no cell)
         x[..., : xv.shape[-1]] = xv
         if self._rho is None:
             rho = np.full((len(c), nq), self._rho_value)

@@ -146,9 +146,10 @@ def run(name: str, main: Callable[[argparse.Namespace, dict, SceneOutput], tuple
         if comm.rank == 0:
             print(f"error: {exc}", file=sys.stderr, flush=True)
     except Exception as exc:  # a crash still leaves a complete summary saying why
-        summary.update(status="error", message=f"{type(exc).__name__}: {exc}")
-        if comm.rank == 0:
-            traceback.print_exc()
+        where = f" (on rank {comm.rank} of {comm.size})" if comm.size > 1 else ""
+        summary.update(status="error", message=f"{type(exc).__name__}{where}: {exc}")
+        print(f"error{where}:", file=sys.stderr, flush=True)
+        traceback.print_exc()
         summary.setdefault("timings", {})["total"] = time.perf_counter() - t0
         _write_or_abort(out, summary, comm)  # other ranks may wait in a collective: stop them
         return 1
@@ -161,19 +162,19 @@ def run(name: str, main: Callable[[argparse.Namespace, dict, SceneOutput], tuple
 
 
 def _write_or_abort(out: SceneOutput, summary: dict, comm: MPI.Comm) -> None:
-    """After an unexpected exception: rank 0 writes the summary without collectives, then the
-    job is aborted if other ranks are still alive (they may wait in a collective forever)."""
+    """After an unexpected exception: the failing rank writes the summary without collectives
+    (the others may wait in a collective forever), then the job is aborted."""
     import json
     import os
     import tempfile
 
     from gsh_fem.output import _jsonable
 
-    if comm.rank == 0:
-        fd, tmp = tempfile.mkstemp(dir=out.dir, prefix=".summary-", suffix=".json")
-        with os.fdopen(fd, "w") as fh:
-            json.dump(_jsonable(summary), fh, indent=2)
-        os.replace(tmp, out.dir / "summary.json")
+    out.dir.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.dir, prefix=".summary-", suffix=".json")
+    with os.fdopen(fd, "w") as fh:
+        json.dump(_jsonable(summary), fh, indent=2)
+    os.replace(tmp, out.dir / "summary.json")
     if comm.size > 1:
         sys.stderr.flush()
         comm.Abort(1)
