@@ -1,7 +1,8 @@
 """Convergence of the static scenes' key numbers under mesh refinement, with run times.
 
 Runs each scene script (as a user does) at decreasing mesh sizes and records its key number:
-silo lambda (Janssen fit), pile dip_ratio, sheet response half width / h, incline stability
+silo lambda (Janssen fit), the dynamically filled rough silo's base load fraction, pile
+dip_ratio, sheet response half width / h, incline stability
 angle. Writes results/benchmarks/scene_convergence.csv and .png and prints a markdown table.
 
     python -m benchmarks.scene_convergence [--ranks 1] [--quick]
@@ -21,12 +22,16 @@ from benchmarks.common import RESULTS, markdown, write_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 
-CASES = {  # scene: (mesh argument values, extra arguments, key, label)
-    "silo": (["--h", ["0.04", "0.02", "0.01", "0.005"]], [], "lambda_fit", "Janssen lambda (m)"),
-    "pile": (["--h", ["0.1", "0.05", "0.033", "0.02"]], ["--slope", "15", "--construction", "surface"],
-             "dip_ratio", "dip ratio (15 deg, surface shells)"),
-    "sheet": (["--cells", ["4", "8", "12", "24"]], ["--thicknesses", "0.1"], None, "HWHM / h"),
-    "incline": (["--cells", ["3", "6", "12", "24"]], [], "stability_angle_deg", "stability angle (deg)"),
+CASES = {  # case: (scene, mesh argument values, extra arguments, key, label)
+    "silo": ("silo", ["--h", ["0.04", "0.02", "0.01", "0.005"]], [], "lambda_fit", "Janssen lambda (m)"),
+    "silo-dynamic": ("silo", ["--h", ["0.04", "0.02", "0.01"]],
+                     ["--method", "dynamic", "--walls", "rough", "--overload", "3000"],
+                     "base_fraction_of_weight", "base / weight (rough walls, GSH filling)"),
+    "pile": ("pile", ["--h", ["0.1", "0.05", "0.033", "0.02"]],
+             ["--slope", "15", "--construction", "surface"], "dip_ratio", "dip ratio (15 deg, surface shells)"),
+    "sheet": ("sheet", ["--cells", ["4", "8", "12", "24"]], ["--thicknesses", "0.1"], None, "HWHM / h"),
+    "incline": ("incline", ["--cells", ["3", "6", "12", "24"]], [], "stability_angle_deg",
+                "stability angle (deg)"),
 }
 
 
@@ -45,25 +50,27 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--ranks", type=int, default=1)
     p.add_argument("--quick", action="store_true", help="the three coarsest meshes only")
+    p.add_argument("--only", default=None, choices=list(CASES), help="one case")
     args = p.parse_args()
     rows = []
-    for scene, ((flag, values), extra, key, label) in CASES.items():
+    cases = {args.only: CASES[args.only]} if args.only else CASES
+    for case, (scene, (flag, values), extra, key, label) in cases.items():
         for v in values[:3] if args.quick else values:
             s, sec = run(scene, [flag, v, *extra], args.ranks)
             res = s.get("results", {})
             value = res["sheets"][0]["hwhm_over_h"] if scene == "sheet" else res.get(key, float("nan"))
-            rows.append({"scene": scene, "quantity": label, "mesh_value": f"{flag} {v}",
+            rows.append({"scene": case, "quantity": label, "mesh_value": f"{flag} {v}",
                          "dofs": s.get("mesh", {}).get("dofs", 0), "status": s["status"],
                          "value": value, "seconds": sec})
             print(rows[-1], flush=True)
     keys = ["scene", "quantity", "mesh_value", "dofs", "status", "value", "seconds"]
-    tag = f"{args.ranks}" + ("_quick" if args.quick else "")
+    tag = f"{args.ranks}" + ("_quick" if args.quick else "") + (f"_{args.only}" if args.only else "")
     write_csv(RESULTS / f"scene_convergence_{tag}.csv", rows)
     print(markdown(rows, keys, {"value": ".5g", "seconds": ".1f"}))
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 4, figsize=(15, 3.5))
-    for ax, scene in zip(axes, CASES, strict=True):
+    fig, axes = plt.subplots(1, len(cases), figsize=(3.8 * len(cases), 3.5), squeeze=False)
+    for ax, scene in zip(axes[0], cases, strict=True):
         sel = [r for r in rows if r["scene"] == scene]
         ax.plot([r["seconds"] for r in sel], [r["value"] for r in sel], "o-")
         for r in sel:
