@@ -141,12 +141,13 @@ def test_one(dom, mat, rho0, args, petsc, out) -> tuple[str, dict, dict]:
 
 def uniform_stability(mat, ref: dict, q: float, rate: float) -> dict:
     """Plane-wave stability (waves.max_growth, quasi-static) of the uniform states of the
-    element-test path at |q| = q: where Re s >> rate, the equations do not keep the sample
-    uniform and the FEM curve holds only while nothing seeds the growing mode."""
+    element-test path at |q| = q: where Re s > 100 rate (an e-fold per 1% of strain), the
+    equations do not keep the sample uniform and the FEM curve holds only while nothing seeds
+    the growing mode."""
     idx = np.unique(np.linspace(0, len(ref["axial_strain"]) - 1, 12).astype(int))
     g = [(waves.max_growth(mat, ref["u"][i], ref["rho"][i], ref["T_g"][i], ref["rate"][i], q, angles=10)[0],
           float(ref["axial_strain"][i])) for i in idx]
-    unstable = [e for gi, e in g if gi > 10 * rate]
+    unstable = [e for gi, e in g if gi > 100 * rate]  # an e-fold per 1% of strain or faster
     gmax, at = max(g)
     return {"q_per_m": q, "max_growth_rate_per_s": gmax, "at_axial_strain": at,
             "unstable_until_axial_strain": max(unstable) if unstable else None}
