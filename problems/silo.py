@@ -187,7 +187,11 @@ def fill_dynamically(domain, mat, args, petsc, d, D, H, out):
                 "seconds": res.seconds, "T_g_max_end": T_max, "base_force_at_0.6_hold": settled}
     extra = {"mass": pb.mass(), "section": pb.boundary_measure("top"), "dynamics": dynamics}
     forces = (float(pb.reaction("base")[up]), float(pb.reaction("wall")[up]))
-    common = {"message": res.message, "parameters": mat.as_dict(),
+    message = res.message
+    if res.status != "ok":
+        message += (f" - max Y {diag['max_Y_end']:.3g}; the grains where the free surface meets a rough wall "
+                    "pass the yield surface when the overload is too small: raise --overload")
+    common = {"message": message, "parameters": mat.as_dict(),
               "mesh": {**domain.describe(), "dofs": pb.num_dofs()}}
     status = "ok" if res.status == "ok" else "diverged"
     return stress, forces, status, diag, common, extra
