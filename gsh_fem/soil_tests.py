@@ -106,6 +106,19 @@ def isotropic_compression(mat: Material, rho0: float, p0: float, p1: float, dura
     return c
 
 
+def oedometric(mat: Material, rho0: float, p0: float, sigma: Callable[[float], float], t_end: float,
+               T0: float, rtol: float = 1e-6) -> Curves:
+    """Confined (oedometric) compression: no lateral strain, the vertical stress sigma_33
+    following ``sigma(t)`` from an isotropic start at p0 with T_g = T0 (what each depth of a
+    silo between frictionless walls goes through). Adds ``K`` = sigma_11/sigma_33."""
+    _check(mat, rho0, p0=p0, t_end=t_end, T0=T0)
+    state = ElementState(-law.isotropic_compression(rho0, p0, T0, mat) / 3 * np.eye(3), rho0, T0)
+    controls = [("rate", 0.0), ("rate", 0.0), ("stress", sigma)] + [("rate", 0.0)] * 3
+    c, _ = _record(mat, controls, state, t_end, rtol, dt0=1e-4 * t_end)
+    c["K"] = c["sigma"][:, 0, 0] / c["sigma"][:, 2, 2]
+    return c
+
+
 def simple_shear(mat: Material, rho0: float, p0: float, shear_rate: float, gamma_end: float,
                  constant_volume: bool = False, rtol: float = 1e-5) -> Curves:
     """Simple shear v_12 = shear_rate/2 (engineering rate gamma_dot = shear_rate) at constant

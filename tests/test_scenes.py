@@ -65,6 +65,19 @@ def test_silo_rough_walls_relaxed_by_the_gsh_dynamics(tmp_path):
     r, f = scene("silo", tmp_path / "f", "--walls", "frictionless", "--method", "dynamic", *common)
     assert r.returncode == 0, r.stderr
     assert f["results"]["base_force"] == pytest.approx(f["results"]["weight"], rel=1e-6)
+    # frictionless walls: every depth is an oedometric element test under its own stress ramp
+    import numpy as np
+
+    from gsh_fem.material import load_material
+    from gsh_fem.soil_tests import oedometric
+
+    prof = f["results"]["profile"]
+    depth, s_zz, s_n = (np.array(prof[k]) for k in ("depth", "sigma_zz_wall", "sigma_n_wall"))
+    for z in (0.2, 0.4, 0.6):
+        i = int(np.argmin(np.abs(depth - z)))
+        ramp = lambda t, s=s_zz[i]: 3000.0 + (s - 3000.0) * min(t, 1.0)  # noqa: E731 (--fill-time 1)
+        K = oedometric(load_material(), 1500.0, 3000.0, ramp, 5.0, 1e-3)["K"][-1]
+        assert s_n[i] / s_zz[i] == pytest.approx(K, rel=1e-3)
 
 
 def test_silo_3d_slip_walls_are_uniaxial(tmp_path):
