@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from gsh_fem.element import VOIGT, ElementState, ElementTest, tensor, voigt
 from gsh_fem.errors import InputError
@@ -43,7 +44,7 @@ def stiffness(u: np.ndarray, rho: float, mat: Material) -> np.ndarray:
     return K
 
 
-def acoustic_speeds(u: np.ndarray, rho: float, mat: Material, direction) -> np.ndarray:
+def acoustic_speeds(u: np.ndarray, rho: float, mat: Material, direction: ArrayLike) -> np.ndarray:
     """Quasi-static elastic wave speeds c_qs (m/s, ascending) along ``direction`` [ew4]."""
     q = np.asarray(direction, dtype=float)
     q = q / np.linalg.norm(q)
@@ -51,7 +52,7 @@ def acoustic_speeds(u: np.ndarray, rho: float, mat: Material, direction) -> np.n
     return np.sqrt(np.linalg.eigvalsh(Q))
 
 
-def modes(mat: Material, u: np.ndarray, rho: float, T_g: float, q, rate: np.ndarray | None = None,
+def modes(mat: Material, u: np.ndarray, rho: float, T_g: float, q: ArrayLike, rate: np.ndarray | None = None,
           inertia: bool = True, temperature: str = "evolving", v_T: float = 0.0) -> np.ndarray:
     """Growth rates s (1/s, complex, sorted by descending real part) of plane-wave perturbations
     with wave vector q (1/m) about the uniform state (u, rho, T_g) shearing at ``rate`` (strain
