@@ -171,16 +171,12 @@ def creep(mat: Material, rho0: float, p0: float, fraction: float, T0: float, t_e
     return c
 
 
-def tapping(mat: Material, rho0: float, p0: float, v_T: float | Callable[[float], float],
-            t_end: float, rtol: float = 1e-4) -> Curves:
-    """Ambient agitation v_T (an equivalent shear rate [v_T]) under a held isotropic pressure:
-    the elastic strain relaxes and the grains compact toward random close packing."""
-    vT0 = float(v_T(0.0)) if callable(v_T) else float(v_T)
-    _check(mat, rho0, p0=p0, t_end=t_end, v_T=vT0)
-    if callable(v_T):
-        raise InputError("tapping: v_T must be a number (a constant agitation)")
-    T = float(law.stationary_T_g(rho0, vT0, 0.0, mat))
+def tapping(mat: Material, rho0: float, p0: float, v_T: float, t_end: float, rtol: float = 1e-4) -> Curves:
+    """Constant ambient agitation v_T (an equivalent shear rate [v_T]) under a held isotropic
+    pressure: the elastic strain relaxes and the grains compact toward random close packing."""
+    _check(mat, rho0, p0=p0, t_end=t_end, v_T=v_T)
+    T = float(law.stationary_T_g(rho0, v_T, 0.0, mat))
     state = ElementState(-law.isotropic_compression(rho0, p0, T, mat) / 3 * np.eye(3), rho0, T)
-    c, _ = _record(mat, [("stress", p0)] * 3 + [("rate", 0.0)] * 3, state, t_end, rtol, v_T=vT0,
+    c, _ = _record(mat, [("stress", p0)] * 3 + [("rate", 0.0)] * 3, state, t_end, rtol, v_T=v_T,
                    dt0=1e-4 * t_end)
     return c
