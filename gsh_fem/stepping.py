@@ -33,6 +33,10 @@ class RunResult:
     history: list[dict] = field(default_factory=list)
 
 
+STALL_STEPS = 200       # accepted steps after which t must have moved by
+STALL_FRACTION = 1e-3   # this fraction of max(t, 1e-3 t_end), or the run is reported as stalled
+
+
 def run(problem: DynamicProblem, t_end: float, dt0: float,
         on_step: Callable[[DynamicProblem], bool | None] | None = None,
         checkpoint: str | Path | None = None, checkpoint_every: int = 0,
@@ -53,6 +57,8 @@ def run(problem: DynamicProblem, t_end: float, dt0: float,
     rejected = newton = linear = 0
     status, message = "ok", "reached t_end"
     hist: list[dict] = []
+    last_failure = ""
+    mark = (problem.steps, problem.t)  # stall check: STALL_STEPS accepted steps must move t
     for _ in range(max_steps):
         if problem.t >= t_end * (1 - 1e-12):
             break
@@ -73,6 +79,7 @@ def run(problem: DynamicProblem, t_end: float, dt0: float,
         order = 2 if (o.scheme == "bdf2" and problem.steps >= 1) else 1
         if not rep.converged or (rep.error is not None and rep.error > o.rtol):
             rejected += 1
+            last_failure = rep.reason if not rep.converged else f"local error {rep.error:.3g}"
             if rep.converged:
                 dt *= max(0.2, 0.9 * (o.rtol / rep.error) ** (1.0 / (order + 1)))
             else:
@@ -87,6 +94,14 @@ def run(problem: DynamicProblem, t_end: float, dt0: float,
             continue
         problem.accept()
         hist.append({"t": problem.t, "dt": dt, "newton": rep.newton, "error": rep.error})
+        if problem.steps - mark[0] >= STALL_STEPS:
+            if problem.t - mark[1] < STALL_FRACTION * max(abs(problem.t), 1e-3 * t_end):
+                status = "diverged"
+                message = (f"stalled at t = {problem.t:.6g} s: {STALL_STEPS} steps moved t by only "
+                           f"{problem.t - mark[1]:.3g} s (steps of {dt:.3g} s succeed, longer ones fail: "
+                           f"{last_failure})")
+                break
+            mark = (problem.steps, problem.t)
         if rank0 and o.verbose and progress_every and problem.steps % progress_every == 0:
             err = f"{rep.error:.2e}" if rep.error is not None else "-"
             print(f"  step {problem.steps:5d}  t = {problem.t:.5g} s  dt = {dt:.3g} s  "

@@ -9,7 +9,13 @@ base pressure against radius, ``dip_ratio`` = pressure under the apex / maximum,
 the maximum, and the yield ratio Y in the pile (slopes steeper than the GSH stability angle are
 beyond the static yield surface near the surface; the plastic treatment holds them there).
 
+``--method dynamic`` builds the pile by the GSH dynamics instead (gsh_fem/filling.py): gravity
+ramped up, T_g from the grains' motion relaxing the elastic strain, held until T_g has decayed;
+the free slope carries a small pressure (``--surface-pressure``) so that its grains stay in
+contact. Slopes beyond the static stability angle then stand.
+
     mpirun -n 2 python problems/pile.py [--slope 25] [--base rough] [--construction surface]
+    mpirun -n 2 python problems/pile.py --method dynamic --slope 30
 """
 
 from __future__ import annotations
@@ -24,6 +30,10 @@ from mpi4py import MPI
 
 from gsh_fem import scene
 from gsh_fem.domain import read_msh
+from gsh_fem.dynamic import Velocity
+from gsh_fem.errors import InputError
+from gsh_fem.filling import Filling, fill, surface_note
+from gsh_fem.output import FieldSeries
 from gsh_fem.probe import Probe
 from gsh_fem.static import StaticProblem, fixed, roller
 from meshes.pile import pile
@@ -42,6 +52,13 @@ def cli():
     p.add_argument("--construction", default="one-go", choices=("one-go", "horizontal", "surface"))
     p.add_argument("--layers", type=int, default=8, help="layers of a staged construction")
     p.add_argument("--yield-treatment", default="plastic", choices=("plastic", "none"))
+    p.add_argument("--method", default="static", choices=("static", "dynamic"),
+                   help="static: elastic solve(s); dynamic: built by the GSH dynamics (see above)")
+    p.add_argument("--surface-pressure", type=float, default=500.0, help="dynamic: on the slope, Pa")
+    p.add_argument("--fill-time", type=float, default=1.0, help="dynamic: gravity ramp, s")
+    p.add_argument("--hold-time", type=float, default=1e4,
+                   help="dynamic: latest end, s (the run ends once T_g < 0.1 T_alpha everywhere)")
+    p.add_argument("--T0", type=float, default=1e-3, help="dynamic: initial T_g of the poured grains, 1/s")
     return p
 
 
@@ -58,17 +75,12 @@ def layer_of(x: np.ndarray, dim: int, R: float, theta: float, n: int, kind: str)
     return np.clip(k, 0, n - 1).astype(int)
 
 
-def main(args, petsc, out):
+def solve_static(domain, mat, args, petsc, d, R, theta, out):
+    """Elastic solve(s), in one go or staged; (stress, base force, status, yield block, stage
+    statuses, summary common part, mass of grains)."""
     comm = MPI.COMM_WORLD
-    mat = scene.material_from_args(args)
     opts = scene.options_from_args(args, petsc)
     opts.yield_treatment = args.yield_treatment
-    d, R, theta = args.dim, args.radius, math.radians(args.slope)
-    h = args.h or (R / 30 if d == 2 else R / 8)
-    if args.msh:
-        domain = read_msh(args.msh, comm, d, ("base", "axis", "surface"))
-    else:
-        domain = pile(comm, R, args.slope, h, d)
     up = d - 1
     supports = [fixed("base")] if args.base == "rough" else [roller("base", up)]
     supports.append(roller("axis", 0))
@@ -102,11 +114,60 @@ def main(args, petsc, out):
                 print(f"  layer {k + 1}/{args.layers} added", flush=True)
             result = problem.resolve()
             stages.append(result.status)
-
     fields = problem.fields()
     scene.write_fields(out, "pile", fields)
     out.field_png("P.png", fields["P"], "P (Pa)")
     out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
+    common = scene.summary(problem, result, domain, mat, {})
+    return (fields["stress"], float(problem.reaction("base")[up]), result.status, result.diagnostics, stages,
+            common, args.density * domain.volume())
+
+
+def build_dynamically(domain, mat, args, petsc, d, R, theta, out):
+    """The pile built by the GSH dynamics (gsh_fem/filling.py); the outputs of solve_static."""
+    if args.construction != "one-go":
+        raise InputError("--method dynamic builds the pile by the dynamics: leave --construction at one-go")
+    up = d - 1
+    supports = [Velocity("base") if args.base == "rough" else Velocity("base", (up,)), Velocity("axis", (0,))]
+    if d == 3:
+        supports.append(Velocity("axis_y", (1,)))
+    how = Filling(fill_time=args.fill_time, hold_time=args.hold_time, T0=args.T0,
+                  p_surface=args.surface_pressure, linear_solver=args.linear_solver, petsc_options=petsc,
+                  verbose=not args.quiet)
+    if MPI.COMM_WORLD.rank == 0 and not args.quiet:
+        print(f"pile {d}D R={R} slope {args.slope} deg, GSH building: {domain.num_cells()} cells, "
+              f"base {args.base}", flush=True)
+    f = fill(domain, mat, args.density, supports, "surface", up, how)
+    series = FieldSeries(out, "pile", list(f.fields.values()))
+    series.write(f.problem.t)
+    series.close()
+    out.field_png("P.png", f.fields["P"], "P (Pa)")
+    out.field_png("Y.png", f.fields["Y"], "Y (yield ratio)")
+    res = f.result
+    diag = {"max_Y": f.max_Y, "max_Y_end": f.max_Y_end, "yielded_volume_fraction_end": f.yielded_fraction_end,
+            "T_g_max_end": f.T_g_max_end, "static": f.static, "t_end": f.problem.t, "steps": res.steps,
+            "seconds": res.seconds}
+    message = res.message + (surface_note(f) if res.status != "ok" else "")
+    common = {"message": message, "parameters": mat.as_dict(),
+              "mesh": {**domain.describe(), "dofs": f.problem.num_dofs()}}
+    return (f.stress, float(f.problem.reaction("base")[up]), "ok" if res.status == "ok" else "diverged", diag,
+            [], common, f.problem.mass())
+
+
+def main(args, petsc, out):
+    comm = MPI.COMM_WORLD
+    mat = scene.material_from_args(args)
+    d, R, theta = args.dim, args.radius, math.radians(args.slope)
+    h = args.h or (R / 30 if d == 2 else R / 8)
+    if args.msh:
+        domain = read_msh(args.msh, comm, d, ("base", "axis", "surface"))
+    else:
+        domain = pile(comm, R, args.slope, h, d)
+    up = d - 1
+    solve = build_dynamically if args.method == "dynamic" else solve_static
+    stress, base, status, diagnostics, stages, common, mass = solve(domain, mat, args, petsc, d, R, theta,
+                                                                    out)
+    staged = args.construction != "one-go"
 
     # base pressure: sigma_zz just above the base along a radius
     H = R * math.tan(theta)
@@ -114,22 +175,24 @@ def main(args, petsc, out):
     pts = np.zeros((len(r), 3))
     pts[:, 0] = r
     pts[:, up] = 1e-6 * H
-    s = Probe(domain.mesh, pts)(fields["stress"]).reshape(-1, 3, 3)
+    s = Probe(domain.mesh, pts)(stress).reshape(-1, 3, 3)
     p_base = s[:, up, up]
     i_max = int(np.nanargmax(p_base))
     weight_exact = args.density * G * (R * H / 2 if d == 2 else math.pi * R**2 * H / 12)
-    weight = args.density * G * domain.volume()
-    base = problem.reaction("base")[up]
+    weight = G * mass
+    projected = R if d == 2 else math.pi * R**2 / 4  # the slope's horizontal projection
+    surface_load = args.surface_pressure * projected if args.method == "dynamic" else 0.0
     integral = float(np.trapezoid(p_base, r) if d == 2 else np.trapezoid(p_base * r * math.pi / 2, r))
     results = {
-        "base": args.base, "construction": args.construction, "layers": args.layers if staged else 1,
-        "slope_deg": args.slope, "height": H, "weight": weight, "weight_exact_shape": weight_exact,
-        "base_force": float(base), "base_pressure_integral": integral,
+        "method": args.method, "base": args.base, "construction": args.construction,
+        "layers": args.layers if staged else 1, "slope_deg": args.slope, "height": H, "weight": weight,
+        "weight_exact_shape": weight_exact, "surface_load": surface_load,
+        "base_force": base, "base_pressure_integral": integral,
         "dip_ratio": float(p_base[0] / p_base[i_max]), "r_max_over_R": float(r[i_max] / R),
         "p_apex_over_rho_g_H": float(p_base[0] / (args.density * G * H)),
         "stability_angle_deg_infinite_layer": math.degrees(math.atan(
             math.sqrt(4 * mat.xi - 4 / 3) / (2 * mat.xi + 4 / 3))),
-        "stage_status": stages, "yield": result.diagnostics,
+        "stage_status": stages, "yield": diagnostics,
         "profile": {"r": r, "p_base": p_base}}
 
     def draw(path):
@@ -139,16 +202,15 @@ def main(args, petsc, out):
         ax.plot(r / R, p_base / (args.density * G * H), "o-", ms=2)
         ax.set_xlabel("r / R")
         ax.set_ylabel("base pressure / (rho g H)")
-        ax.set_title(f"GSH pile {d}D, slope {args.slope} deg, base {args.base}, {args.construction}: "
-                     f"dip ratio {results['dip_ratio']:.3f}", fontsize=9)
+        ax.set_title(f"GSH pile {d}D, slope {args.slope} deg, base {args.base}, {args.method}, "
+                     f"{args.construction}: dip ratio {results['dip_ratio']:.3f}", fontsize=9)
         ax.grid(alpha=0.3)
         fig.tight_layout()
         fig.savefig(path, dpi=110)
         plt.close(fig)
 
     out.png("base_pressure.png", draw)
-    summary = scene.summary(problem, result, domain, mat, results)
-    return result.status, summary
+    return status, {**common, "results": results}
 
 
 if __name__ == "__main__":

@@ -31,21 +31,18 @@ import sys
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
-import ufl
-from dolfinx import fem
 from mpi4py import MPI
 
 from gsh_fem import scene
 from gsh_fem.constraints import Slip
 from gsh_fem.contact import CoulombWall
 from gsh_fem.domain import read_msh
-from gsh_fem.dynamic import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
-from gsh_fem.dynamic_output import DynamicFields, yield_ratio
+from gsh_fem.dynamic import Velocity
 from gsh_fem.errors import InputError
+from gsh_fem.filling import Filling, fill, surface_note
 from gsh_fem.output import FieldSeries
 from gsh_fem.probe import Probe
 from gsh_fem.static import StaticProblem, fixed, pressure, roller
-from gsh_fem.stepping import run
 from meshes.silo import silo, wall_normal
 
 G = 9.81
@@ -65,7 +62,8 @@ def cli():
     p.add_argument("--method", default="static", choices=("static", "dynamic"),
                    help="static: one elastic solve; dynamic: filling by the GSH dynamics (see above)")
     p.add_argument("--fill-time", type=float, default=1.0, help="dynamic: gravity ramp, s")
-    p.add_argument("--hold-time", type=float, default=5.0, help="dynamic: end of the run, s")
+    p.add_argument("--hold-time", type=float, default=1e4,
+                   help="dynamic: latest end, s (the run ends once T_g < 0.1 T_alpha everywhere)")
     p.add_argument("--T0", type=float, default=1e-3, help="dynamic: initial T_g of the poured grains, 1/s")
     return p
 
@@ -139,62 +137,35 @@ def solve_static(domain, mat, args, petsc, d, D, H, out):
 
 
 def fill_dynamically(domain, mat, args, petsc, d, D, H, out):
-    """GSH filling (see the module docstring): the same outputs as solve_static."""
+    """GSH filling (gsh_fem/filling.py): the same outputs as solve_static."""
     if args.walls == "coulomb" or (args.walls == "frictionless" and d == 3):
         raise InputError("--method dynamic takes --walls rough, or frictionless in 2D")
     if not args.overload > 0:
         raise InputError("--method dynamic needs --overload > 0 Pa: the grains at the free surface must "
                          "stay in contact (Delta > 0); 3000 Pa works for the default 2D silo")
-    for name in ("fill_time", "hold_time", "T0"):
-        if not getattr(args, name) > 0:
-            raise InputError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
-    if args.hold_time <= args.fill_time:
-        raise InputError(f"--hold-time ({args.hold_time} s) must exceed --fill-time ({args.fill_time} s)")
     up = d - 1
-    gravity: list = [0.0] * d
-    gravity[up] = lambda t: -G * min(t / args.fill_time, 1.0)
     wall = Velocity("wall") if args.walls == "rough" else Velocity("wall", (0,))
-    # P1 velocity / DG0 strain (exact for uniform states), local error 1e-4; the mesh moves with
-    # the grains (the column settles and compacts: mass is conserved, the top surface sinks)
-    opts = DynamicOptions(degree=1, rtol=1e-4, linear_solver=args.linear_solver,
-                          petsc_options=petsc, verbose=not args.quiet)
-    pb = DynamicProblem(domain, mat, isotropic_state(mat, args.density, args.overload, args.T0),
-                        [Velocity("base"), wall], [Load("top", args.overload)], gravity=gravity, options=opts)
+    how = Filling(fill_time=args.fill_time, hold_time=args.hold_time, T0=args.T0, p_surface=args.overload,
+                  linear_solver=args.linear_solver, petsc_options=petsc, verbose=not args.quiet)
     if MPI.COMM_WORLD.rank == 0 and not args.quiet:
-        print(f"silo {d}D D={D} H={H}, GSH filling: {domain.num_cells()} cells, {pb.num_dofs()} dofs, "
-              f"walls {args.walls}", flush=True)
-    history = []
-    res = run(pb, args.hold_time, 1e-4 * args.fill_time,
-              on_step=lambda p: history.append((p.t, float(p.reaction("base")[up]), yield_ratio(p))))
-    fields = DynamicFields(pb).update()
-    series = FieldSeries(out, "silo", list(fields.values()))
+        print(f"silo {d}D D={D} H={H}, GSH filling: {domain.num_cells()} cells, walls {args.walls}",
+              flush=True)
+    f = fill(domain, mat, args.density, [Velocity("base"), wall], "top", up, how)
+    pb, res = f.problem, f.result
+    series = FieldSeries(out, "silo", list(f.fields.values()))
     series.write(pb.t)
     series.close()
-    out.field_png("P.png", fields["P"], "P (Pa)")
-    out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
-    Tf = fields["T_g"]
-    stress = fem.Function(fem.functionspace(domain.mesh, ("DG", 0, (3, 3))), name="stress")
-    stress.interpolate(fem.Expression(pb.sigma, stress.function_space.element.interpolation_points))
-    Yf = fields["Y"]
-    yielded = pb.integral(ufl.conditional(ufl.gt(Yf, 1.0), 1.0, 0.0)) / pb.volume()
-    t_hist = np.array([h[0] for h in history])
-    base_hist = np.array([h[1] for h in history])
-    settled = float(np.interp(0.6 * args.hold_time, t_hist, base_hist)) if len(t_hist) else float("nan")
-    diag = {"max_Y": float(max(h[2] for h in history)) if history else None,
-            "max_Y_end": yield_ratio(pb), "yielded_volume_fraction_end": yielded}
-    T_max = pb.comm.allreduce(float(Tf.x.array.max()) if Tf.x.array.size else 0.0, op=MPI.MAX)
+    out.field_png("P.png", f.fields["P"], "P (Pa)")
+    out.field_png("Y.png", f.fields["Y"], "Y (yield ratio)")
+    diag = {"max_Y": f.max_Y, "max_Y_end": f.max_Y_end, "yielded_volume_fraction_end": f.yielded_fraction_end}
     dynamics = {"steps": res.steps, "rejected_steps": res.rejected, "newton_iterations": res.newton,
-                "seconds": res.seconds, "T_g_max_end": T_max, "base_force_at_0.6_hold": settled}
+                "seconds": res.seconds, "T_g_max_end": f.T_g_max_end, "static": f.static, "t_end": pb.t}
     extra = {"mass": pb.mass(), "section": pb.boundary_measure("top"), "dynamics": dynamics}
     forces = (float(pb.reaction("base")[up]), float(pb.reaction("wall")[up]))
-    message = res.message
-    if res.status != "ok":
-        message += (f" - max Y {diag['max_Y_end']:.3g}; the grains where the free surface meets a rough wall "
-                    "pass the yield surface when the overload is too small: raise --overload")
+    message = res.message + (surface_note(f) if res.status != "ok" else "")
     common = {"message": message, "parameters": mat.as_dict(),
               "mesh": {**domain.describe(), "dofs": pb.num_dofs()}}
-    status = "ok" if res.status == "ok" else "diverged"
-    return stress, forces, status, diag, common, extra
+    return f.stress, forces, "ok" if res.status == "ok" else "diverged", diag, common, extra
 
 
 def main(args, petsc, out):

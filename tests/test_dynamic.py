@@ -237,3 +237,23 @@ def test_dense_uniform_state_loses_uniformity_as_the_plane_wave_analysis_predict
     assert res.status == "ok" and s < 1e-8
     res, s = spread_history(1580.0, 0.1)
     assert res.status == "ok" and s < 1e-8
+
+
+def test_a_stalled_run_stops_and_says_why():
+    """If from some time on only tiny steps succeed (here: beyond t = 0.05 s any step above 1e-9 s
+    is made to fail), the run does not crawl on for ever: after STALL_STEPS accepted steps that
+    barely move t it stops with the reason."""
+    from gsh_fem.dynamic import StepReport
+    from gsh_fem.stepping import STALL_STEPS
+
+    pb, _ = drained_box(1500.0, 1e-3)
+    real = pb.advance
+
+    def advance(dt):
+        ok = pb.t < 0.05 or dt <= 1e-9
+        return real(dt) if ok else StepReport(False, 1, 1, None, "made to fail")
+
+    pb.advance = advance
+    res = run(pb, 10.0, 1e-3)
+    assert res.status == "diverged" and "stalled" in res.message and "made to fail" in res.message
+    assert res.steps < 2 * STALL_STEPS + 100

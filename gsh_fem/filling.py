@@ -1,0 +1,110 @@
+"""Granular bodies built under gravity by the GSH dynamics (silo filling, pile pouring).
+
+The static solver loads the finished body in one elastic step; where that breaches the static
+yield surface (rough walls, steep slopes) GSH prescribes relaxation: while the grains move they
+are agitated (T_g > 0) and the elastic strain relaxes [2c-7xx, 2c-8]. Here gravity is ramped up
+over ``fill_time`` (hypoplastic, so the ramp time does not matter), the grains start
+isotropically at the surface pressure with the T_g of pouring ``T0``, and the run holds gravity
+until T_g has decayed everywhere below ``T_end`` (default 0.1 T_alpha, where the softening
+alpha(T_g) has switched off: the stress is the static pi(u) then, and the state left is the
+static one) or ``hold_time`` is reached (a state still creeping). T_g falls about as 1/t, so
+this takes ~100 s of model time and ~200 steps. The free surface needs a small pressure (its
+grains must stay in contact, Delta > 0): ``p_surface``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from gsh_fem.domain import Domain
+from gsh_fem.dynamic import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.dynamic_output import DynamicFields, yield_ratio
+from gsh_fem.errors import InputError
+from gsh_fem.material.parameters import Material
+from gsh_fem.stepping import RunResult, run
+
+G = 9.81
+
+
+@dataclass
+class Filling:
+    """How the body is built: gravity ramp, hold, T_g of pouring, pressure on the free surface."""
+
+    fill_time: float = 1.0   # s
+    hold_time: float = 1e4   # s: at the latest
+    T_end: float | None = None  # 1/s: T_g below which the body counts as static (0.1 T_alpha)
+    T0: float = 1e-3         # 1/s; near T_alpha the first step fails (see README)
+    p_surface: float = 3000.0  # Pa
+    rtol: float = 1e-4
+    linear_solver: str = "direct"
+    petsc_options: dict = field(default_factory=dict)
+    verbose: bool = True
+
+    def validate(self) -> None:
+        for name in ("fill_time", "hold_time", "T0", "p_surface"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"filling: {name} = {getattr(self, name)} must be > 0")
+        if self.hold_time <= self.fill_time:
+            raise InputError(f"filling: hold_time ({self.hold_time} s) must exceed fill_time "
+                             f"({self.fill_time} s)")
+
+
+@dataclass
+class Filled:
+    """The built body: the problem, its run, output fields, the total stress (DG0, 3x3,
+    compression positive), the largest yield ratio over the run, and the end state's numbers."""
+
+    problem: DynamicProblem
+    result: RunResult
+    fields: dict
+    stress: fem.Function
+    max_Y: float
+    max_Y_end: float
+    yielded_fraction_end: float
+    T_g_max_end: float
+    static: bool  # T_g fell below T_end everywhere
+
+
+def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity], surface: str,
+         up: int, how: Filling) -> Filled:
+    """Build the body on ``domain`` under gravity along -x_up (see the module docstring)."""
+    how.validate()
+    gravity: list = [0.0] * domain.gdim
+    gravity[up] = lambda t: -G * min(t / how.fill_time, 1.0)
+    # P1 velocity / DG0 strain (exact for uniform states); the mesh moves with the grains
+    opts = DynamicOptions(degree=1, rtol=how.rtol, linear_solver=how.linear_solver,
+                          petsc_options=how.petsc_options, verbose=how.verbose)
+    pb = DynamicProblem(domain, mat, isotropic_state(mat, rho, how.p_surface, how.T0), supports,
+                        [Load(surface, how.p_surface)], gravity=gravity, options=opts)
+    T_end = how.T_end if how.T_end is not None else 0.1 * mat.transport.T_alpha
+    Ys: list[float] = []
+
+    def step(p: DynamicProblem) -> bool:
+        Ys.append(yield_ratio(p))
+        return p.t > how.fill_time and _max(p, p.field_array(3)) < T_end  # static: stop
+
+    res = run(pb, how.hold_time, 1e-4 * how.fill_time, on_step=step)
+    fields = DynamicFields(pb).update()
+    stress = fem.Function(fem.functionspace(domain.mesh, ("DG", 0, (3, 3))), name="stress")
+    stress.interpolate(fem.Expression(pb.sigma, stress.function_space.element.interpolation_points))
+    yielded = pb.integral(ufl.conditional(ufl.gt(fields["Y"], 1.0), 1.0, 0.0)) / pb.volume()
+    T_max = _max(pb, pb.field_array(3))
+    if res.status == "stopped":  # T_g has decayed: that is the end of the filling, not a failure
+        res.status, res.message = "ok", f"static at t = {pb.t:.4g} s: T_g < {T_end:.3g} /s everywhere"
+    return Filled(pb, res, fields, stress, float(max(Ys)) if Ys else float("nan"), yield_ratio(pb),
+                  yielded, T_max, T_max < T_end)
+
+
+def _max(pb: DynamicProblem, a) -> float:
+    return pb.comm.allreduce(float(a.max()) if a.size else -float("inf"), op=MPI.MAX)
+
+
+def surface_note(filled: Filled) -> str:
+    """What to say when a filling fails: the usual cause and the remedy."""
+    return (f" - max Y {filled.max_Y_end:.3g}; grains at the free surface pass the yield surface "
+            "when the surface pressure is too small (next to a rough wall or base): raise it")
