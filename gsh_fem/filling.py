@@ -26,6 +26,7 @@ from gsh_fem.dynamic import DynamicOptions, DynamicProblem, Load, Velocity, isot
 from gsh_fem.dynamic_output import DynamicFields, yield_ratio
 from gsh_fem.errors import InputError
 from gsh_fem.material.parameters import Material
+from gsh_fem.output import FieldSeries
 from gsh_fem.stepping import RunResult, run
 
 G = 9.81
@@ -69,6 +70,30 @@ class Filled:
     T_g_max_end: float
     static: bool  # T_g fell below T_end everywhere
 
+    def write(self, out, name: str) -> None:
+        """Fields of the end state to ``name``.xdmf, P and Y pictures."""
+        series = FieldSeries(out, name, list(self.fields.values()))
+        series.write(self.problem.t)
+        series.close()
+        out.field_png("P.png", self.fields["P"], "P (Pa)")
+        out.field_png("Y.png", self.fields["Y"], "Y (yield ratio)")
+
+    def report(self, mat: Material, domain: Domain) -> tuple[str, dict, dict]:
+        """(status "ok"/"diverged", the yield and run block, the summary's common part); a
+        failure names the usual cause and the remedy."""
+        res, pb = self.result, self.problem
+        block = {"max_Y": self.max_Y, "max_Y_end": self.max_Y_end,
+                 "yielded_volume_fraction_end": self.yielded_fraction_end, "T_g_max_end": self.T_g_max_end,
+                 "static": self.static, "t_end": pb.t, "steps": res.steps, "rejected_steps": res.rejected,
+                 "newton_iterations": res.newton, "seconds": res.seconds}
+        message = res.message
+        if res.status != "ok":
+            message += (f" - max Y {self.max_Y_end:.3g}; grains at the free surface pass the yield surface "
+                        "when the surface pressure is too small (next to a rough wall or base): raise it")
+        common = {"message": message, "parameters": mat.as_dict(),
+                  "mesh": {**domain.describe(), "dofs": pb.num_dofs()}}
+        return ("ok" if res.status == "ok" else "diverged"), block, common
+
 
 def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity], surface: str,
          up: int, how: Filling) -> Filled:
@@ -102,9 +127,3 @@ def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity]
 
 def _max(pb: DynamicProblem, a) -> float:
     return pb.comm.allreduce(float(a.max()) if a.size else -float("inf"), op=MPI.MAX)
-
-
-def surface_note(filled: Filled) -> str:
-    """What to say when a filling fails: the usual cause and the remedy."""
-    return (f" - max Y {filled.max_Y_end:.3g}; grains at the free surface pass the yield surface "
-            "when the surface pressure is too small (next to a rough wall or base): raise it")

@@ -49,9 +49,13 @@ def _record(mat: Material, controls: list[Control], state: ElementState, t_end: 
             "void_ratio": mat.rho_g / rho - 1, "steps": np.array(test.steps)}, test
 
 
-def _shearing_start(mat: Material, rho0: float, p0: float, rate: float) -> ElementState:
-    T0 = law.triaxial_T_g(rho0, rate, mat)
+def _isotropic(mat: Material, rho0: float, p0: float, T0: float) -> ElementState:
+    """The isotropic elastic state whose total stress is p0 at T_g = T0."""
     return ElementState(-law.isotropic_compression(rho0, p0, T0, mat) / 3 * np.eye(3), rho0, T0)
+
+
+def _shearing_start(mat: Material, rho0: float, p0: float, rate: float) -> ElementState:
+    return _isotropic(mat, rho0, p0, law.triaxial_T_g(rho0, rate, mat))
 
 
 def drained_triaxial(mat: Material, rho0: float, p0: float, rate: float, eps_end: float,
@@ -99,7 +103,7 @@ def isotropic_compression(mat: Material, rho0: float, p0: float, p1: float, dura
         s = t / duration if t <= duration or not unload else 2.0 - t / duration
         return p0 * (p1 / p0) ** min(max(s, 0.0), 1.0)
 
-    state = ElementState(-law.isotropic_compression(rho0, p0, T0, mat) / 3 * np.eye(3), rho0, T0)
+    state = _isotropic(mat, rho0, p0, T0)
     controls = [("stress", target)] * 3 + [("rate", 0.0)] * 3
     c, _ = _record(mat, controls, state, duration * (2 if unload else 1), rtol, dt0=1e-4 * duration)
     c["p_target"] = np.array([target(t) for t in c["t"]])
@@ -112,7 +116,7 @@ def oedometric(mat: Material, rho0: float, p0: float, sigma: Callable[[float], f
     following ``sigma(t)`` from an isotropic start at p0 with T_g = T0 (what each depth of a
     silo between frictionless walls goes through). Adds ``K`` = sigma_11/sigma_33."""
     _check(mat, rho0, p0=p0, t_end=t_end, T0=T0)
-    state = ElementState(-law.isotropic_compression(rho0, p0, T0, mat) / 3 * np.eye(3), rho0, T0)
+    state = _isotropic(mat, rho0, p0, T0)
     controls = [("rate", 0.0), ("rate", 0.0), ("stress", sigma)] + [("rate", 0.0)] * 3
     c, _ = _record(mat, controls, state, t_end, rtol, dt0=1e-4 * t_end)
     c["K"] = c["sigma"][:, 0, 0] / c["sigma"][:, 2, 2]
@@ -126,7 +130,7 @@ def simple_shear(mat: Material, rho0: float, p0: float, shear_rate: float, gamma
     are zero (no Jaumann terms, as in the paper). Adds ``shear_strain`` and ``tau`` = sigma_12."""
     _check(mat, rho0, p0=p0, shear_rate=shear_rate, gamma_end=gamma_end)
     T0 = float(law.stationary_T_g(rho0, shear_rate / math.sqrt(2), 0.0, mat))
-    state = ElementState(-law.isotropic_compression(rho0, p0, T0, mat) / 3 * np.eye(3), rho0, T0)
+    state = _isotropic(mat, rho0, p0, T0)
     normal = ("rate", 0.0) if constant_volume else ("stress", p0)
     controls = [("rate", 0.0), normal] + [("rate", 0.0)] * 3 + [("rate", shear_rate / 2)]
     c, _ = _record(mat, controls, state, gamma_end / shear_rate, rtol)
@@ -150,9 +154,8 @@ def creep(mat: Material, rho0: float, p0: float, fraction: float, T0: float, t_e
     a, _ = law.softening(rho0, T0, mat)
     lam, _ = law.relaxation_rates(rho0, mat)
     u12 = fraction * (1 - a) / lam / math.sqrt(2)
-    u = -law.isotropic_compression(rho0, p0, T0, mat) / 3 * np.eye(3)
-    u[0, 1] = u[1, 0] = u12
-    state = ElementState(u, rho0, T0)
+    state = _isotropic(mat, rho0, p0, T0)
+    state.u[0, 1] = state.u[1, 0] = u12
     v = np.zeros((3, 3))
     v[0, 1] = v[1, 0] = lam * T0 * u12 / (1 - a)
     sig = ElementTest(mat, [("rate", 0.0)] * 6).stress(state, v)
@@ -176,7 +179,7 @@ def tapping(mat: Material, rho0: float, p0: float, v_T: float, t_end: float, rto
     pressure: the elastic strain relaxes and the grains compact toward random close packing."""
     _check(mat, rho0, p0=p0, t_end=t_end, v_T=v_T)
     T = float(law.stationary_T_g(rho0, v_T, 0.0, mat))
-    state = ElementState(-law.isotropic_compression(rho0, p0, T, mat) / 3 * np.eye(3), rho0, T)
+    state = _isotropic(mat, rho0, p0, T)
     c, _ = _record(mat, [("stress", p0)] * 3 + [("rate", 0.0)] * 3, state, t_end, rtol, v_T=v_T,
                    dt0=1e-4 * t_end)
     return c

@@ -32,8 +32,7 @@ from gsh_fem import scene
 from gsh_fem.domain import read_msh
 from gsh_fem.dynamic import Velocity
 from gsh_fem.errors import InputError
-from gsh_fem.filling import Filling, fill, surface_note
-from gsh_fem.output import FieldSeries
+from gsh_fem.filling import Filling, fill
 from gsh_fem.probe import Probe
 from gsh_fem.static import StaticProblem, fixed, roller
 from meshes.pile import pile
@@ -138,20 +137,9 @@ def build_dynamically(domain, mat, args, petsc, d, R, theta, out):
         print(f"pile {d}D R={R} slope {args.slope} deg, GSH building: {domain.num_cells()} cells, "
               f"base {args.base}", flush=True)
     f = fill(domain, mat, args.density, supports, "surface", up, how)
-    series = FieldSeries(out, "pile", list(f.fields.values()))
-    series.write(f.problem.t)
-    series.close()
-    out.field_png("P.png", f.fields["P"], "P (Pa)")
-    out.field_png("Y.png", f.fields["Y"], "Y (yield ratio)")
-    res = f.result
-    diag = {"max_Y": f.max_Y, "max_Y_end": f.max_Y_end, "yielded_volume_fraction_end": f.yielded_fraction_end,
-            "T_g_max_end": f.T_g_max_end, "static": f.static, "t_end": f.problem.t, "steps": res.steps,
-            "seconds": res.seconds}
-    message = res.message + (surface_note(f) if res.status != "ok" else "")
-    common = {"message": message, "parameters": mat.as_dict(),
-              "mesh": {**domain.describe(), "dofs": f.problem.num_dofs()}}
-    return (f.stress, float(f.problem.reaction("base")[up]), "ok" if res.status == "ok" else "diverged", diag,
-            [], common, f.problem.mass())
+    f.write(out, "pile")
+    status, block, common = f.report(mat, domain)
+    return f.stress, float(f.problem.reaction("base")[up]), status, block, [], common, f.problem.mass()
 
 
 def main(args, petsc, out):

@@ -39,8 +39,7 @@ from gsh_fem.contact import CoulombWall
 from gsh_fem.domain import read_msh
 from gsh_fem.dynamic import Velocity
 from gsh_fem.errors import InputError
-from gsh_fem.filling import Filling, fill, surface_note
-from gsh_fem.output import FieldSeries
+from gsh_fem.filling import Filling, fill
 from gsh_fem.probe import Probe
 from gsh_fem.static import StaticProblem, fixed, pressure, roller
 from meshes.silo import silo, wall_normal
@@ -151,21 +150,12 @@ def fill_dynamically(domain, mat, args, petsc, d, D, H, out):
         print(f"silo {d}D D={D} H={H}, GSH filling: {domain.num_cells()} cells, walls {args.walls}",
               flush=True)
     f = fill(domain, mat, args.density, [Velocity("base"), wall], "top", up, how)
-    pb, res = f.problem, f.result
-    series = FieldSeries(out, "silo", list(f.fields.values()))
-    series.write(pb.t)
-    series.close()
-    out.field_png("P.png", f.fields["P"], "P (Pa)")
-    out.field_png("Y.png", f.fields["Y"], "Y (yield ratio)")
-    diag = {"max_Y": f.max_Y, "max_Y_end": f.max_Y_end, "yielded_volume_fraction_end": f.yielded_fraction_end}
-    dynamics = {"steps": res.steps, "rejected_steps": res.rejected, "newton_iterations": res.newton,
-                "seconds": res.seconds, "T_g_max_end": f.T_g_max_end, "static": f.static, "t_end": pb.t}
-    extra = {"mass": pb.mass(), "section": pb.boundary_measure("top"), "dynamics": dynamics}
+    f.write(out, "silo")
+    status, block, common = f.report(mat, domain)
+    pb = f.problem
+    extra = {"mass": pb.mass(), "section": pb.boundary_measure("top")}
     forces = (float(pb.reaction("base")[up]), float(pb.reaction("wall")[up]))
-    message = res.message + (surface_note(f) if res.status != "ok" else "")
-    common = {"message": message, "parameters": mat.as_dict(),
-              "mesh": {**domain.describe(), "dofs": pb.num_dofs()}}
-    return f.stress, forces, "ok" if res.status == "ok" else "diverged", diag, common, extra
+    return f.stress, forces, status, block, common, extra
 
 
 def main(args, petsc, out):

@@ -61,7 +61,7 @@ def test_silo_rough_walls_relaxed_by_the_gsh_dynamics(tmp_path):
     res = s["results"]
     assert res["base_force"] + res["wall_force"] == pytest.approx(res["weight"], rel=1e-6)
     assert res["base_fraction_of_weight"] < 0.9 and res["yield"]["max_Y_end"] < 1.0  # walls still carry
-    assert res["dynamics"]["static"]  # T_g < 0.1 T_alpha everywhere: alpha = 0, stress = pi(u)
+    assert res["yield"]["static"]  # T_g < 0.1 T_alpha everywhere: alpha = 0, stress = pi(u)
     r, f = scene("silo", tmp_path / "f", "--walls", "frictionless", "--method", "dynamic", *common)
     assert r.returncode == 0, r.stderr
     assert f["results"]["base_force"] == pytest.approx(f["results"]["weight"], rel=1e-6)
@@ -76,7 +76,7 @@ def test_silo_rough_walls_relaxed_by_the_gsh_dynamics(tmp_path):
     for z in (0.2, 0.4, 0.6):
         i = int(np.argmin(np.abs(depth - z)))
         ramp = lambda t, s=s_zz[i]: 3000.0 + (s - 3000.0) * min(t, 1.0)  # noqa: E731 (--fill-time 1)
-        t_end = f["results"]["dynamics"]["t_end"]
+        t_end = f["results"]["yield"]["t_end"]
         K = oedometric(load_material(), 1500.0, 3000.0, ramp, t_end, 1e-3)["K"][-1]
         assert s_n[i] / s_zz[i] == pytest.approx(K, rel=1e-3)
 
