@@ -2,8 +2,9 @@
 
 Runs each scene script (as a user does) at decreasing mesh sizes and records its key number:
 silo lambda (Janssen fit), the dynamically filled rough silo's base load fraction, pile
-dip_ratio, sheet response half width / h, incline stability
-angle. Writes results/benchmarks/scene_convergence.csv and .png and prints a markdown table.
+dip_ratio (on a sinking base, and built in surface shells on a rigid one), sheet response half
+width / h, incline stability angle. Writes results/benchmarks/scene_convergence.csv and .png
+and prints a markdown table.
 
     python -m benchmarks.scene_convergence [--ranks 1] [--quick]
 """
@@ -27,9 +28,12 @@ CASES = {  # case: (scene, mesh argument values, extra arguments, key, label)
     "silo-dynamic": ("silo", ["--h", ["0.04", "0.02", "0.01"]],
                      ["--method", "dynamic", "--walls", "rough", "--overload", "3000"],
                      "base_fraction_of_weight", "base / weight (rough walls, GSH filling)"),
-    "pile": ("pile", ["--h", ["0.1", "0.05", "0.033", "0.02"]],
-             ["--slope", "15", "--construction", "surface"], "dip_ratio",
-             "dip ratio (15 deg, surface shells)"),
+    "pile": ("pile", ["--h", ["0.05", "0.033", "0.0167", "0.0111"]],
+             ["--slope", "25", "--base-sag", "1e-5", "--sag-radius", "0.3"], "dip_ratio",
+             "dip ratio (25 deg, base sinking 10 um over r < 0.3 R)"),
+    "pile-surface": ("pile", ["--h", ["0.1", "0.05", "0.033", "0.02"]],
+                     ["--slope", "15", "--construction", "surface"], "dip_ratio",
+                     "dip ratio (15 deg, 8 surface shells, rigid base)"),
     "sheet": ("sheet", ["--cells", ["4", "8", "12", "24"]], ["--thicknesses", "0.1"], None, "HWHM / h"),
     "incline": ("incline", ["--cells", ["3", "6", "12", "24"]], [], "stability_angle_deg",
                 "stability angle (deg)"),

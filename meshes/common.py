@@ -68,9 +68,12 @@ def box_of(occ, dim: int, tag: int) -> tuple[list[float], list[float]]:
 
 def physical_groups(model, dim: int, classify) -> dict[str, list[int]]:
     """Name every boundary entity by ``classify(centre, extent) -> name`` (None: no group), add
-    the facet groups and the cell group ``grains``; returns name -> entity tags."""
+    the facet groups and the cell group ``grains``; returns name -> entity tags. Interfaces
+    between two cell entities (a fragmented body) are not boundaries and get no group."""
     groups: dict[str, list[int]] = {}
     for d, tag in model.getEntities(dim - 1):
+        if len(model.getAdjacencies(d, tag)[0]) > 1:
+            continue
         name = classify(*box_of(model.occ, d, tag))
         if name is not None:
             groups.setdefault(name, []).append(tag)

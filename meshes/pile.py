@@ -4,6 +4,11 @@ The apex is on the axis x = 0 (2D) or x = y = 0 (3D); symmetry planes carry the 
 ``axis`` (x = 0) and, in 3D, ``axis_y`` (y = 0). Other groups: ``base`` (z = 0), ``surface``
 (the free slope), cells ``grains``. Refined toward the apex and the toe by the ratio
 ``refinement``.
+
+With ``layers = (kind, n, core)`` the mesh conforms to the layers of a staged construction
+(``problems/pile.py``), so that each stage's free surface is a straight line or a plane instead
+of a staircase of cell faces: ``horizontal``, n layers of equal height; ``surface``, a core pile
+of base radius ``core`` R and n - 1 shells of equal thickness parallel to the slope.
 """
 
 from __future__ import annotations
@@ -20,8 +25,17 @@ from meshes.common import box_of, build, check_h, physical_groups, positive, ref
 BOUNDARIES = ("base", "axis", "axis_y", "surface")
 
 
+def layer_scales(kind: str, n: int, core: float) -> list[float]:
+    """Interfaces of the construction layers: heights z/H (horizontal) or the scale s of the
+    similar pile each interface bounds (surface), innermost first."""
+    if kind == "horizontal":
+        return [k / n for k in range(1, n)]
+    return [core + (1.0 - core) * k / (n - 1) for k in range(n - 1)]
+
+
 def pile(comm: MPI.Comm, radius: float, slope_deg: float, h: float, dim: int = 2,
-         refinement: float = 0.3, msh_file: str | Path | None = None) -> Domain:
+         refinement: float = 0.3, msh_file: str | Path | None = None,
+         layers: tuple[str, int, float] | None = None) -> Domain:
     positive(radius=radius, slope_deg=slope_deg, refinement=refinement)
     if not 5.0 <= slope_deg <= 60.0:
         raise InputError(f"pile slope_deg = {slope_deg!r} must be in [5, 60] degrees")
@@ -30,14 +44,28 @@ def pile(comm: MPI.Comm, radius: float, slope_deg: float, h: float, dim: int = 2
 
     def make(model) -> None:
         occ = model.occ
-        if dim == 2:
-            p = [occ.addPoint(0, 0, 0), occ.addPoint(radius, 0, 0), occ.addPoint(0, height, 0)]
-            lines = [occ.addLine(p[0], p[1]), occ.addLine(p[1], p[2]), occ.addLine(p[2], p[0])]
-            occ.addPlaneSurface([occ.addCurveLoop(lines)])
-        else:
-            cone = occ.addCone(0, 0, 0, 0, 0, height, radius, 0)
+
+        def similar(s):  # the pile scaled by s about the base centre
+            if dim == 2:
+                p = [occ.addPoint(0, 0, 0), occ.addPoint(s * radius, 0, 0), occ.addPoint(0, s * height, 0)]
+                lines = [occ.addLine(p[0], p[1]), occ.addLine(p[1], p[2]), occ.addLine(p[2], p[0])]
+                return occ.addPlaneSurface([occ.addCurveLoop(lines)])
+            cone = occ.addCone(0, 0, 0, 0, 0, s * height, s * radius, 0)
             quarter = occ.addBox(0, 0, 0, 2 * radius, 2 * radius, 2 * height)
-            occ.intersect([(3, cone)], [(3, quarter)])
+            return occ.intersect([(3, cone)], [(3, quarter)])[0][0][1]
+
+        body = similar(1.0)
+        if layers is not None:
+            kind, n, core = layers
+            tools = []
+            for s in layer_scales(kind, n, core):
+                if kind == "surface":
+                    tools.append((dim, similar(s)))
+                else:  # the part of the pile below z = s H
+                    box = (occ.addRectangle(0, 0, 0, radius, s * height) if dim == 2
+                           else occ.addBox(0, 0, 0, radius, radius, s * height))
+                    tools += occ.intersect([(dim, box)], [(dim, similar(1.0))])[0]
+            occ.fragment([(dim, body)], tools)
         occ.synchronize()
         up, tol = dim - 1, 1e-5 * radius + 1e-6
 

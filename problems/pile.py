@@ -34,8 +34,8 @@ from gsh_fem.dynamic import Velocity
 from gsh_fem.errors import InputError
 from gsh_fem.filling import Filling, fill
 from gsh_fem.probe import Probe
-from gsh_fem.static import StaticProblem, fixed, roller
-from meshes.pile import pile
+from gsh_fem.static import StaticProblem, Support, fixed, roller
+from meshes.pile import layer_scales, pile
 
 G = 9.81
 
@@ -50,6 +50,13 @@ def cli():
     p.add_argument("--base", default="rough", choices=("rough", "frictionless"))
     p.add_argument("--construction", default="one-go", choices=("one-go", "horizontal", "surface"))
     p.add_argument("--layers", type=int, default=8, help="layers of a staged construction")
+    p.add_argument("--core", type=float, default=0.4,
+                   help="surface construction: base radius of the first (core) pile, fraction of R, [0, 1)")
+    p.add_argument("--base-sag", type=float, default=0.0,
+                   help="static, rough base: the base sinks by this much (m) under the apex, growing with "
+                        "the load (a yielding support; see base_support)")
+    p.add_argument("--sag-radius", type=float, default=0.3,
+                   help="radius of the sinking part of the base, as a fraction of R (0-1]")
     p.add_argument("--yield-treatment", default="plastic", choices=("plastic", "none"))
     p.add_argument("--method", default="static", choices=("static", "dynamic"),
                    help="static: elastic solve(s); dynamic: built by the GSH dynamics (see above)")
@@ -61,27 +68,49 @@ def cli():
     return p
 
 
-def layer_of(x: np.ndarray, dim: int, R: float, theta: float, n: int, kind: str) -> np.ndarray:
-    """Construction layer (0 first) of points x (columns)."""
+def layer_of(x: np.ndarray, dim: int, R: float, theta: float, n: int, kind: str, core: float) -> np.ndarray:
+    """Construction layer (0 first) of points x (columns), bounded by the interfaces of
+    ``meshes.pile.layer_scales``: the height z/H (horizontal) or the scale of the similar pile
+    through the point (surface) is counted against them."""
     H = R * math.tan(theta)
     z = x[dim - 1]
     r = x[0] if dim == 2 else np.hypot(x[0], x[1])
-    if kind == "horizontal":
-        k = np.floor(z / H * n)
-    else:  # distance to the final slope; the core (farthest from it) comes first
-        dist = (H - z - r * math.tan(theta)) * math.cos(theta)
-        k = n - 1 - np.floor(dist / (H * math.cos(theta)) * n)
-    return np.clip(k, 0, n - 1).astype(int)
+    s = z / H if kind == "horizontal" else (z + r * math.tan(theta)) / H
+    return np.searchsorted(layer_scales(kind, n, core), s).astype(int)
+
+
+def base_support(kind: str, sag: float, radius: float, d: int) -> Support:
+    """The base: rigid, or (rough) sinking under the apex as w(r) = -sag (1 - r^2/a^2)^2 for
+    r < a = ``radius`` (smooth at r = a), in proportion to the load: Savage's (1997) yielding
+    support, the base condition under which elastic piles are known to show a dip."""
+    if sag == 0.0:
+        return fixed("base") if kind == "rough" else roller("base", d - 1)
+    if sag < 0.0:
+        raise InputError(f"--base-sag must be >= 0 (a base that sinks under the pile), got {sag}")
+    if kind != "rough":
+        raise InputError("--base-sag needs --base rough (a frictionless base cannot hold a pile)")
+
+    def value(x):
+        r2 = x[0] ** 2 + (x[1] ** 2 if d == 3 else 0.0)
+        out = np.zeros((d, x.shape[1]))
+        out[d - 1] = -sag * np.clip(1.0 - r2 / radius**2, 0.0, None) ** 2
+        return out
+
+    return Support("base", None, value)
 
 
 def solve_static(domain, mat, args, petsc, d, R, theta, out):
-    """Elastic solve(s), in one go or staged; (stress, base force, status, yield block, stage
-    statuses, summary common part, mass of grains)."""
+    """Elastic solve(s), in one go or staged; (stress, base force, status, yield block, extra
+    results, summary common part, mass of grains)."""
     comm = MPI.COMM_WORLD
+    if args.base_sag:
+        # the apex region, at almost no pressure, is bent by the sinking base: line-search Newton
+        # stalls there on fine meshes (h = R/60), a trust region converges at every mesh tried
+        petsc = {"snes_type": "newtontr", **petsc}
     opts = scene.options_from_args(args, petsc)
     opts.yield_treatment = args.yield_treatment
     up = d - 1
-    supports = [fixed("base")] if args.base == "rough" else [roller("base", up)]
+    supports = [base_support(args.base, args.base_sag, args.sag_radius * R, d)]
     supports.append(roller("axis", 0))
     if d == 3:
         supports.append(roller("axis_y", 1))
@@ -101,7 +130,7 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
         tdim = msh.topology.dim
         n_cells = msh.topology.index_map(tdim).size_local + msh.topology.index_map(tdim).num_ghosts
         mid = msh.geometry.x[:, :d][msh.geometry.dofmaps[0][:n_cells]].mean(axis=1).T  # midpoints
-        layer = layer_of(mid, d, R, theta, args.layers, args.construction)
+        layer = layer_of(mid, d, R, theta, args.layers, args.construction, args.core)
         problem.deactivate_all_but(np.nonzero(layer == 0)[0])
         result = problem.solve()
         stages.append(result.status)
@@ -118,14 +147,22 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     out.field_png("P.png", fields["P"], "P (Pa)")
     out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
     common = scene.summary(problem, result, domain, mat, {})
-    return (fields["stress"], float(problem.reaction("base")[up]), result.status, result.diagnostics, stages,
+    extra = {"stage_status": stages, "base_sag": args.base_sag, "sag_radius_over_R": args.sag_radius}
+    # the pile's own compression on the axis: apex settlement relative to the base below it
+    H = R * math.tan(theta)
+    axis = np.zeros((2, 3))
+    axis[1, up] = 0.999 * H
+    w = Probe(domain.mesh, axis)(fields["displacement"]).reshape(2, d)[:, up]
+    extra["axis_compression"] = float(w[0] - w[1])
+    return (fields["stress"], float(problem.reaction("base")[up]), result.status, result.diagnostics, extra,
             common, args.density * domain.volume())
 
 
 def build_dynamically(domain, mat, args, petsc, d, R, theta, out):
     """The pile built by the GSH dynamics (gsh_fem/filling.py); the outputs of solve_static."""
-    if args.construction != "one-go":
-        raise InputError("--method dynamic builds the pile by the dynamics: leave --construction at one-go")
+    if args.construction != "one-go" or args.base_sag:
+        raise InputError("--method dynamic builds the pile by the dynamics on a rigid base: leave "
+                         "--construction at one-go and --base-sag at 0")
     up = d - 1
     supports = [Velocity("base") if args.base == "rough" else Velocity("base", (up,)), Velocity("axis", (0,))]
     if d == 3:
@@ -139,7 +176,7 @@ def build_dynamically(domain, mat, args, petsc, d, R, theta, out):
     f = fill(domain, mat, args.density, supports, "surface", up, how)
     f.write(out, "pile")
     status, block, common = f.report(mat, domain)
-    return f.stress, float(f.problem.reaction("base")[up]), status, block, [], common, f.problem.mass()
+    return f.stress, float(f.problem.reaction("base")[up]), status, block, {}, common, f.problem.mass()
 
 
 def main(args, petsc, out):
@@ -147,13 +184,19 @@ def main(args, petsc, out):
     mat = scene.material_from_args(args)
     d, R, theta = args.dim, args.radius, math.radians(args.slope)
     h = args.h or (R / 30 if d == 2 else R / 8)
+    if not 0.0 <= args.core < 1.0:
+        raise InputError(f"--core is a fraction of the base radius, in [0, 1); got {args.core}")
+    if not 0.0 < args.sag_radius <= 1.0:
+        raise InputError(f"--sag-radius is a fraction of the base radius, in (0, 1]; got {args.sag_radius}")
     if args.msh:
         domain = read_msh(args.msh, comm, d, ("base", "axis", "surface"))
     else:
-        domain = pile(comm, R, args.slope, h, d)
+        staged = args.construction != "one-go" and args.method == "static"
+        domain = pile(comm, R, args.slope, h, d,
+                      layers=(args.construction, args.layers, args.core) if staged else None)
     up = d - 1
     solve = build_dynamically if args.method == "dynamic" else solve_static
-    stress, base, status, diagnostics, stages, common, mass = solve(domain, mat, args, petsc, d, R, theta,
+    stress, base, status, diagnostics, extra, common, mass = solve(domain, mat, args, petsc, d, R, theta,
                                                                     out)
     staged = args.construction != "one-go"
 
@@ -180,7 +223,7 @@ def main(args, petsc, out):
         "p_apex_over_rho_g_H": float(p_base[0] / (args.density * G * H)),
         "stability_angle_deg_infinite_layer": math.degrees(math.atan(
             math.sqrt(4 * mat.xi - 4 / 3) / (2 * mat.xi + 4 / 3))),
-        "stage_status": stages, "yield": diagnostics,
+        **extra, "yield": diagnostics,
         "profile": {"r": r, "p_base": p_base}}
 
     def draw(path):

@@ -99,12 +99,38 @@ def test_pile_base_pressure_integrates_to_weight(tmp_path):
     assert 0 < res["dip_ratio"] <= 1
 
 
-def test_pile_layered_construction_runs_all_stages(tmp_path):
-    r, s = scene("pile", tmp_path, "--h", "0.08", "--construction", "horizontal", "--layers", "4")
+@pytest.mark.parametrize("construction, layers", [("horizontal", 4), ("surface", 8)])
+def test_pile_layered_construction_runs_all_stages_without_a_dip(tmp_path, construction, layers):
+    """15 deg, layers on a layer-conforming mesh: every stage converges, the base carries the
+    weight, and the maximum stays under the apex (Vanel et al.: none for horizontal layers; a
+    staircase of cells as the stage surface gave spurious 1-5% dips before)."""
+    r, s = scene("pile", tmp_path, "--h", "0.05", "--slope", "15", "--construction", construction,
+                 "--layers", str(layers))
     assert r.returncode == 0, r.stderr
     res = s["results"]
-    assert res["stage_status"] == ["ok"] * 4
+    assert res["stage_status"] == ["ok"] * layers
     assert res["base_force"] == pytest.approx(res["weight"], rel=1e-8)
+    assert res["dip_ratio"] > 0.999
+
+
+def test_pile_on_a_sinking_base_has_a_dip(tmp_path):
+    """A base sinking under the apex by 35% of the pile's own compression there (10 um over
+    r < 0.3 R) moves the maximum off the axis to the rim of the sinking part, on 1 and 2 ranks
+    alike; without it the maximum is on the axis."""
+    r, flat = scene("pile", tmp_path / "flat", "--h", "0.05")
+    assert flat["results"]["dip_ratio"] > 0.999
+    runs = []
+    for ranks in (1, 2):
+        r, s = scene("pile", tmp_path / f"sag{ranks}", "--h", "0.05", "--base-sag", "1e-5",
+                     "--sag-radius", "0.3", ranks=ranks)
+        assert r.returncode == 0, r.stderr
+        runs.append(s["results"])
+    res = runs[0]
+    assert 0.6 < res["dip_ratio"] < 0.85
+    assert 0.2 < res["r_max_over_R"] < 0.35
+    assert res["base_force"] == pytest.approx(res["weight"], rel=1e-8)
+    assert res["axis_compression"] == pytest.approx(flat["results"]["axis_compression"], rel=0.3)
+    assert runs[1]["dip_ratio"] == pytest.approx(res["dip_ratio"], rel=1e-6)
 
 
 def test_pile_steeper_than_the_stability_angle_stands_when_built_by_the_dynamics(tmp_path):
