@@ -25,6 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 CASES = {  # case: (scene, mesh argument values, extra arguments, key, label)
     "silo": ("silo", ["--h", ["0.04", "0.02", "0.01", "0.005"]], [], "lambda_fit", "Janssen lambda (m)"),
+    "silo-rough": ("silo", ["--h", ["0.04", "0.02", "0.01", "0.005"]], ["--walls", "rough"], "lambda_fit",
+                   "Janssen lambda (m), rough walls (grain-limited)"),
     "silo-dynamic": ("silo", ["--h", ["0.04", "0.02", "0.01"]],
                      ["--method", "dynamic", "--walls", "rough", "--overload", "3000"],
                      "base_fraction_of_weight", "base / weight (rough walls, GSH filling)"),

@@ -8,10 +8,18 @@ For fixed states the problem is smooth and Newton solves it (non-symmetric Jacob
 slipping nodes get + s mu n.J_normal); between solves the states are updated from the
 complementarity conditions until none changes. This is the discrete Coulomb law exactly,
 for a monotonic load path (no history is stored).
+
+A wall ``limited_by_grains`` (the rough wall of a static scene) caps each node's coefficient by
+what the grains next to it can carry: ``grain_limited_mu``, the ratio tau/sigma_n at which their
+stress, with its wall shear traction raised, reaches the static yield surface. Such a wall holds
+the grains until they yield next to it; then they slip along it, the thin shear band of real
+rough walls taken as slip at the wall. The caps are updated from the stress between solves,
+with the slip states, until neither changes.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -23,6 +31,7 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from gsh_fem.errors import InputError
+from gsh_fem.material.friction import grain_limited_mu
 
 
 @dataclass(frozen=True)
@@ -35,10 +44,18 @@ class CoulombWall:
     mu: float
     tangent: int
     normal: Callable[[np.ndarray], np.ndarray]
+    limited_by_grains: bool = False
 
     def __post_init__(self) -> None:
+        if self.limited_by_grains and self.mu == math.inf:
+            return  # a rough wall: only the grains next to it limit the friction
         if not (0 <= self.mu < 10) or self.mu != self.mu:
             raise InputError(f"wall friction mu = {self.mu!r} must be in [0, 10)")
+
+
+# under-relaxation of the grain-limited caps between solves: the plain update (1.0) cycles with
+# period two at a few nodes of the default rough silo; 0.5 damps that cycle
+RELAXATION = 0.5
 
 
 class FrictionNodes:
@@ -50,7 +67,7 @@ class FrictionNodes:
         fdim = domain.mesh.topology.dim - 1
         x = V.tabulate_dof_coordinates()
         fixed = set(fixed_local.tolist())
-        nodes, normals, mus, tang = [], [], [], []
+        nodes, normals, mus, tang, limited = [], [], [], [], []
         for w in walls:
             if not 0 <= w.tangent < bs:
                 raise InputError(f"wall '{w.boundary}': tangent axis must be in [0, {bs})")
@@ -67,11 +84,15 @@ class FrictionNodes:
             normals.append(n)
             mus.append(np.full(len(nd), w.mu))
             tang.append(np.full(len(nd), w.tangent))
+            limited.append(np.full(len(nd), w.limited_by_grains))
         cat = (lambda a, shape: np.concatenate(a) if a else np.zeros(shape))  # noqa: E731
         self.nodes = cat(nodes, (0,)).astype(np.int32)
         self.normal = cat(normals, (0, bs))
-        self.mu = cat(mus, (0,))
+        self.mu_wall = cat(mus, (0,))  # the walls' own coefficients
+        self.mu = self.mu_wall.copy()  # in force: capped by the grains where a wall is limited by them
         self.tangent = cat(tang, (0,)).astype(np.int32)
+        self.limited = cat(limited, (0,)).astype(bool)
+        self.x = x[self.nodes] if len(self.nodes) else np.zeros((0, 3))
         self.bs = bs
         self.t_dof = self.nodes * bs + self.tangent  # local unrolled indices
         self.state = np.ones(len(self.nodes), dtype=np.int8)  # +1/-1 slipping, 0 stuck
@@ -123,6 +144,33 @@ class FrictionNodes:
             A.setValues([row], cols, vals, addv=PETSc.InsertMode.ADD_VALUES)
         A.assemble()
 
+    @property
+    def any_limited(self) -> bool:
+        return bool(self.comm.allreduce(int(self.limited.any()), op=MPI.MAX))
+
+    def limit_by_grains(self, sigma: np.ndarray, xi: float, tol: float = 1e-3,
+                        F: np.ndarray | None = None) -> int:
+        """Cap mu at the limited nodes by ``grain_limited_mu`` of the stress ``sigma`` there
+        ((m, 3, 3), one per owned wall node). At a start (F None) the caps are set outright;
+        between solves they move by RELAXATION of the way, and the result is 1 (not settled)
+        while the wall friction force moves by more than ``tol`` of its total,
+        sum |d mu| N > tol sum mu N, N from the residual F without friction (a per-node test
+        never settles: next to the free surface, inside the yielded corner, a few caps keep
+        jumping by ~0.2 while carrying ~5% of the largest nodal force), else 0."""
+        new = self.mu_wall.copy()
+        lim = self.limited
+        new[lim] = np.minimum(self.mu_wall[lim], grain_limited_mu(sigma[lim], self.normal[lim],
+                                                                  self.tangent[lim], xi))
+        if F is None:
+            self.mu = new
+            return 0
+        new = self.mu + RELAXATION * (new - self.mu)
+        N = np.maximum(self.normal_force(F), 0.0)
+        moved = self.comm.allreduce(float(np.sum(np.abs(new - self.mu) * N)), op=MPI.SUM)
+        total = self.comm.allreduce(float(np.sum(new * N)), op=MPI.SUM)
+        self.mu = new
+        return int(moved > tol * total)
+
     def stuck_dofs(self) -> np.ndarray:
         return self.t_dof[self.state == 0]
 
@@ -148,5 +196,13 @@ class FrictionNodes:
         n = self.comm.allreduce(len(self.nodes))
         slipping = self.comm.allreduce(int(np.sum(self.state != 0)))
         pulling = self.comm.allreduce(int(np.sum(N < 0)))
-        return {"wall_nodes": n, "slipping": slipping, "stuck": n - slipping,
-                "nodes_with_wall_tension": pulling}
+        out = {"wall_nodes": n, "slipping": slipping, "stuck": n - slipping,
+               "nodes_with_wall_tension": pulling}
+        if self.any_limited:
+            mu = self.mu[self.limited]
+            out["grain_limited_mu"] = {
+                "min": self.comm.allreduce(float(mu.min(initial=np.inf)), op=MPI.MIN),
+                "max": self.comm.allreduce(float(mu.max(initial=-np.inf)), op=MPI.MAX),
+                "mean": self.comm.allreduce(float(mu.sum()), op=MPI.SUM)
+                / max(self.comm.allreduce(len(mu), op=MPI.SUM), 1)}
+        return out

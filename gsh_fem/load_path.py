@@ -49,6 +49,9 @@ class StaticOptions:
     predictor: str = "homogeneous"
     predictor_scaling: bool = True
     max_active_set: int = 30
+    # walls limited by the grains: their friction caps count as settled once no node's friction
+    # force moves by more than this fraction of the largest one
+    wall_mu_rtol: float = 1e-3
     homotopy: bool = True  # on a failed Newton solve, the floor homotopy (diagnosis, robustness)
     yield_treatment: str = "none"  # "plastic": yielded regions perfectly plastic, loose grains accepted
     # the plastic continuation has a cohesion-like energy as Delta -> 0: it is trusted for small
@@ -83,6 +86,8 @@ class StaticOptions:
              "one of bt, basic, cp, l2")
         need(self.yield_treatment in ("none", "plastic"), "yield_treatment", "'none' or 'plastic'")
         need(0 <= self.plastic_volume_limit <= 1, "plastic_volume_limit", "in [0, 1]")
+        need(1e-6 <= self.wall_mu_rtol <= 0.1, "wall_mu_rtol", "in [1e-6, 0.1]")
+        need(self.max_active_set >= 1, "max_active_set", ">= 1")
 
     @property
     def qdeg(self) -> int:
@@ -234,6 +239,7 @@ class LoadPath:
                 self._elastic_predictor()
             if self.friction is not None:
                 self.friction.start(self.disp.x.array)
+                self._limit_walls()
             return
         scale = (lam_new / lam_old) ** (2.0 / 3.0) if self.opts.predictor == "homogeneous" else 1.0
         self.disp.x.array[:] = scale * d_old
@@ -253,9 +259,17 @@ class LoadPath:
             scale = max(self.force_scale(), 1e-300)
             umax = self.comm.allreduce(float(np.max(np.abs(self.disp.x.array), initial=0.0)), op=MPI.MAX)
             changes = self.friction.update(F, self.disp.x.array, self.opts.rtol * scale, 1e-9 * umax)
+            changes += self._limit_walls(F)
             if changes == 0:
                 return conv, its, lin, rel, reason
         return False, its, lin, rel, -100  # the active set did not settle
+
+    def _limit_walls(self, F: np.ndarray | None = None) -> int:
+        """Walls limited by the grains: their friction caps from the current stress; the
+        number that moved (F: residual without friction; None at a start: no count)."""
+        if not self.friction.any_limited:
+            return 0
+        return self.friction.limit_by_grains(self.wall_stress(), self.mat.xi, self.opts.wall_mu_rtol, F)
 
     def _newton_once(self, max_it: int | None = None) -> tuple[bool, int, int, float, int]:
         snes = self.problem.solver
@@ -444,6 +458,7 @@ class LoadPath:
         self.floor.value = self.opts.stiffness_floor
         if self.friction is not None:
             self.friction.start(self.disp.x.array)
+            self._limit_walls()
         conv, eps = self._attempt("load", lam), self.opts.stiffness_floor
         if not conv and self.opts.homotopy:
             conv, eps = self._floor_homotopy(lam)

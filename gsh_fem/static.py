@@ -43,6 +43,7 @@ from gsh_fem.load_path import STATUSES, LoadPath, StaticOptions, StaticResult
 from gsh_fem.material import law
 from gsh_fem.material.parameters import Material
 from gsh_fem.pointfields import QuadratureProbe
+from gsh_fem.probe import Probe
 
 __all__ = ["STATUSES", "CoulombWall", "Periodic", "Slip", "StaticOptions", "StaticProblem",
            "StaticResult", "Support", "Traction", "fixed", "pressure", "roller"]
@@ -86,6 +87,10 @@ class StaticProblem(LoadPath):
                 raise InputError(f"traction on '{t.boundary}' needs {gdim} components")
         if not supports:
             raise InputError("a static problem needs at least one support (rigid-body motion)")
+        if any(w.limited_by_grains for w in walls) and not (
+                material.C_over_B == material.D1 == material.D2 == material.D3 == 0):
+            raise InputError("walls limited by the grains need the Drucker-Prager energy (C_over_B = D1 = D2 "
+                             "= D3 = 0): their friction cap uses its yield cone")
 
         self.V = fem.functionspace(msh, ("Lagrange", self.opts.degree, (gdim,)))
         self.disp = fem.Function(self.V, name="displacement")
@@ -307,6 +312,27 @@ class StaticProblem(LoadPath):
         e = self.strain
         floor = self.K_ref * ufl.tr(e) * ufl.Identity(3) + 2 * self.G_ref * ufl.dev(e)
         return forms.elastic_stress(e, self.B, self.mat, self._delta_ufl, self.plastic) - self.floor * floor
+
+    def wall_stress(self) -> np.ndarray:
+        """Stress pi (compression positive) at the owned Coulomb-wall nodes, (m, 3, 3): the
+        DG(k-1) interpolant evaluated just inside the wall (1e-6 of the body's size along the
+        inward normal, a third of that along the friction axis), so that each node reads one
+        cell whatever the partition (the DG stress jumps between the cells at a node)."""
+        fr = self.friction
+        if not hasattr(self, "_wall_sigma"):
+            msh, k = self.domain.mesh, max(self.opts.degree - 1, 0)
+            f = fem.Function(fem.functionspace(msh, ("DG", k, (3, 3))))
+            expr = fem.Expression(self.stress(), f.function_space.element.interpolation_points)
+            lo, hi = self.domain.bounding_box()
+            d = 1e-6 * float(np.max(hi - lo))
+            pts = fr.x[:, : self.domain.gdim] - d * fr.normal
+            pts[np.arange(len(pts)), fr.tangent] -= d / 3
+            every = self.comm.allgather(pts)
+            start = sum(len(p) for p in every[: self.comm.rank])
+            self._wall_sigma = (f, expr, Probe(msh, np.concatenate(every)), slice(start, start + len(pts)))
+        f, expr, probe, mine = self._wall_sigma
+        f.interpolate(expr)
+        return probe(f)[mine].reshape(-1, 3, 3)
 
     def activate(self, cells: np.ndarray) -> None:
         """Staged construction: the given local cells (owned and ghost) join the body now,

@@ -3,8 +3,11 @@
 Walls (``--walls``): ``frictionless`` (no normal displacement, free tangential: the stress is
 uniaxial and K = sigma_xx/sigma_zz = 0.4 away from the top), ``coulomb`` (wall friction mu_w,
 node-wise Coulomb law with an active set: slipping nodes feel mu_w N opposing the slip, stuck
-nodes hold; no penalty), ``rough`` (no slip: the layer next to the walls is beyond the static
-yield surface and is treated as perfectly plastic at it, see the README). 2D is a slab of width
+nodes hold; no penalty), ``rough`` (the wall holds the grains until those next to it reach the
+static yield surface, then they slip along it: a Coulomb wall whose coefficient at each node is
+what the grains there carry, ``material.friction.grain_limited_mu``) or ``no-slip`` (the wall never lets
+go: the layer next to it goes beyond the yield surface, and is treated as perfectly plastic at
+it, see the README). 2D is a slab of width
 D between two walls; 3D a cylinder of diameter D (the wall's normal condition is then an exact
 slip constraint). Janssen's law sigma_zz = rho g lambda (1 - exp(-z/lambda)) (+ q exp(-z/lambda)
 with an overload q on the top) is fitted to the cross-section average of sigma_zz; the apparent
@@ -54,7 +57,7 @@ def cli():
     p.add_argument("--height", type=float, default=None, help="H, m (default 10 D in 2D, 5 D in 3D)")
     p.add_argument("--h", type=float, default=None, help="mesh size, m (default D/10 in 2D, D/5 in 3D)")
     p.add_argument("--density", type=float, default=1500.0, help="kg/m^3")
-    p.add_argument("--walls", default="coulomb", choices=("frictionless", "coulomb", "rough"))
+    p.add_argument("--walls", default="coulomb", choices=("frictionless", "coulomb", "rough", "no-slip"))
     p.add_argument("--mu-w", type=float, default=0.4, help="wall friction coefficient")
     p.add_argument("--overload", type=float, default=0.0, help="pressure on the top surface, Pa")
     p.add_argument("--yield-treatment", default="plastic", choices=("plastic", "none"))
@@ -104,7 +107,7 @@ def solve_static(domain, mat, args, petsc, d, D, H, out):
     up = d - 1
     normal = wall_normal(d, D)
     constraints, walls = [], []
-    if args.walls == "rough":
+    if args.walls == "no-slip":
         supports = [fixed("base"), fixed("wall")]
     else:
         supports = [fixed("base")]
@@ -114,6 +117,8 @@ def solve_static(domain, mat, args, petsc, d, D, H, out):
             constraints.append(Slip("wall", normal))
         if args.walls == "coulomb":
             walls.append(CoulombWall("wall", args.mu_w, up, normal))
+        elif args.walls == "rough":
+            walls.append(CoulombWall("wall", math.inf, up, normal, limited_by_grains=True))
     gravity = [0.0] * d
     gravity[up] = -G
     tractions = [pressure("top", args.overload)] if args.overload else []
@@ -138,12 +143,13 @@ def solve_static(domain, mat, args, petsc, d, D, H, out):
 def fill_dynamically(domain, mat, args, petsc, d, D, H, out):
     """GSH filling (gsh_fem/filling.py): the same outputs as solve_static."""
     if args.walls == "coulomb" or (args.walls == "frictionless" and d == 3):
-        raise InputError("--method dynamic takes --walls rough, or frictionless in 2D")
+        raise InputError("--method dynamic takes --walls rough (= no-slip: the dynamics relax the grains "
+                         "next to the wall), no-slip, or frictionless in 2D")
     if not args.overload > 0:
         raise InputError("--method dynamic needs --overload > 0 Pa: the grains at the free surface must "
                          "stay in contact (Delta > 0); 3000 Pa works for the default 2D silo")
     up = d - 1
-    wall = Velocity("wall") if args.walls == "rough" else Velocity("wall", (0,))
+    wall = Velocity("wall") if args.walls in ("rough", "no-slip") else Velocity("wall", (0,))
     how = Filling(fill_time=args.fill_time, hold_time=args.hold_time, T0=args.T0, p_surface=args.overload,
                   linear_solver=args.linear_solver, petsc_options=petsc, verbose=not args.quiet)
     if MPI.COMM_WORLD.rank == 0 and not args.quiet:
@@ -203,8 +209,11 @@ def main(args, petsc, out):
         K_wall = sigma_wall_n[fit] / sigma_avg[fit]
         per_width = 2.0 if d == 2 else 4.0  # lambda = D/(2 mu K) slab, D/(4 mu K) cylinder
         deep = depth[fit] > lam
+        mu = args.mu_w if args.walls == "coulomb" else None
+        if args.walls == "rough" and "wall_contact" in extra:  # the friction the grains mobilise
+            mu = extra["wall_contact"]["grain_limited_mu"]["mean"]
         results.update(lambda_fit=lam, janssen_fit_rel_rms=rel_rms,
-                       K_janssen=D / (per_width * args.mu_w * lam) if args.walls == "coulomb" else None,
+                       K_janssen=D / (per_width * mu * lam) if mu else None,
                        K_wall_mean=float(np.mean(K_wall[deep] if np.any(deep) else K_wall)),
                        saturation=float(sigma_avg[-1] / (rho * G * lam)))
     else:

@@ -289,3 +289,32 @@ def test_material_is_validated():
                       ({"B0": float("nan")}, "B0"), ({"D2": "big"}, "D2")]:
         with pytest.raises(InputError, match=word):
             Material(**{**good, **bad})
+
+
+def test_grain_limited_wall_friction_is_the_yield_surface(mat):
+    """friction.grain_limited_mu: on the law's own yield ray (Y = 1 from the strain) the cap
+    equals the shear traction ratio already there, for a vertical wall (normal x, friction
+    along z) and a rotated one; inside the yield surface it lies above it; normal stresses
+    beyond the cone alone leave no friction."""
+    D = 1e-3
+    rng = np.random.default_rng(3)
+    for normal in (np.array([1.0, 0.0, 0.0]), np.array([math.cos(0.7), math.sin(0.7), 0.0])):
+        t = np.array([0.0, 0.0, 1.0])
+        for _ in range(5):
+            d = deviator_direction(rng.uniform(0, math.pi / 3)) * rng.uniform(0.2, 1.0)
+            shear = np.outer(t, normal) + np.outer(normal, t)
+            ustar = d + rng.uniform(0.3, 1.0) * shear
+            ustar /= np.linalg.norm(ustar)
+            for Y in (1.0, 0.6):
+                u = Y * math.sqrt(2 * mat.xi) * D * ustar - D / 3 * np.eye(3)
+                assert pointwise.yield_ratio(u, 1500.0, mat) == pytest.approx(Y, rel=1e-10)
+                s = pointwise.stress(u, 1500.0, mat)
+                ratio = abs(t @ s @ normal) / (normal @ s @ normal)
+                mu = friction.grain_limited_mu(s[None], normal[None, :2] if normal[2] == 0 else normal[None],
+                                               np.array([2]), mat.xi)[0]
+                if Y == 1.0:
+                    assert mu == pytest.approx(ratio, rel=1e-8)
+                else:
+                    assert mu > ratio * 1.05
+    beyond = np.diag([1.0, 1.0, 4.0])  # |dev| = sqrt(6) > sqrt(2/xi) P = 2.19: no law stress gets here
+    assert friction.grain_limited_mu(beyond[None], np.array([[1.0, 0.0]]), np.array([2]), mat.xi)[0] == 0.0

@@ -54,7 +54,7 @@ def test_silo_rough_walls_relaxed_by_the_gsh_dynamics(tmp_path):
     forces = the weight of the (compacted) grains; frictionless walls give base force = weight,
     and every depth went through the oedometric element test of its own stress ramp."""
     common = ("--height", "0.8", "--h", "0.04", "--overload", "3000")
-    r, st = scene("silo", tmp_path / "s", "--walls", "rough", *common)
+    r, st = scene("silo", tmp_path / "s", "--walls", "no-slip", *common)
     assert st["status"] == "yield"
     r, s = scene("silo", tmp_path / "d", "--walls", "rough", "--method", "dynamic", *common)
     assert r.returncode == 0, r.stderr
@@ -166,6 +166,29 @@ def test_incline_stability_angle_matches_closed_form(tmp_path):
     assert res["closed_form_deg"] == pytest.approx(exact)
     assert res["stability_angle_deg"] == pytest.approx(exact, rel=3e-3)
     assert res["paper_estimate_sb12_deg"] == pytest.approx(37.76, abs=0.01)
+
+
+def test_silo_rough_walls_hold_the_grains_up_to_their_yield(tmp_path):
+    """Rough walls limited by the grains: the strictly no-slip wall puts the wall layer beyond
+    yield (status yield); the grain-limited one converges, every wall node slips at the cap
+    (the grains next to the wall at the yield surface, mobilised mu ~ 0.87 < tan(phi) = 1.22),
+    the column saturates like Janssen's with lambda = D/(2 mu K) for the mobilised mu and the
+    measured wall stress ratio, base + wall = weight; 1 and 2 ranks agree."""
+    common = ("--height", "1.0", "--h", "0.04")
+    r, st = scene("silo", tmp_path / "s", "--walls", "no-slip", *common)
+    assert st["status"] == "yield"
+    r1, s1 = scene("silo", tmp_path / "n1", "--walls", "rough", *common)
+    r2, s2 = scene("silo", tmp_path / "n2", "--walls", "rough", *common, ranks=2)
+    assert r1.returncode == 0 and r2.returncode == 0, r2.stderr
+    res = s1["results"]
+    contact = res["wall_contact"]
+    assert contact["slipping"] == contact["wall_nodes"]
+    assert 0.7 < contact["grain_limited_mu"]["mean"] < 1.0
+    assert res["base_force"] + res["wall_force"] == pytest.approx(res["weight"], rel=1e-8)
+    assert res["K_janssen"] == pytest.approx(res["K_wall_mean"], rel=0.05)
+    assert res["saturation"] > 0.9
+    for key in ("lambda_fit", "base_force", "wall_force", "K_wall_mean"):
+        assert s2["results"][key] == pytest.approx(res[key], rel=1e-6), key
 
 
 def test_silo_coulomb_one_vs_two_ranks(tmp_path):

@@ -55,3 +55,22 @@ def friction_angle_lade_duncan(pi: ArrayLike) -> np.ndarray:
         lo = np.where(above, mid, lo)
         hi = np.where(above, hi, mid)
     return 0.5 * (lo + hi)
+
+
+def grain_limited_mu(sigma: np.ndarray, normal: np.ndarray, tangent: np.ndarray, xi: float) -> np.ndarray:
+    """Largest wall friction tau/sigma_n the grains next to a wall carry [2b-3]: with the
+    shear traction tau = t.sigma.n (t the unit vector of axis ``tangent``, n the wall normal)
+    replaced by tau*, the stress sigma (compression positive, (m, 3, 3)) reaches the static
+    yield cone |dev sigma| = sqrt(2/xi) P of the Drucker-Prager energy. tau* only changes the
+    deviator's (t, n) pair, so tau*^2 = ((2/xi) P^2 - |dev sigma|^2 + 2 tau^2)/2; 0 where the
+    normal stresses alone are beyond the cone or the grains carry no pressure."""
+    m = len(sigma)
+    n = np.zeros((m, 3))
+    n[:, : normal.shape[1]] = normal
+    P = np.trace(sigma, axis1=1, axis2=2) / 3
+    dev = sigma - P[:, None, None] * np.eye(3)
+    tau = np.einsum("ij,ij->i", sigma[np.arange(m), tangent], n)
+    sn = np.einsum("ij,ijk,ik->i", n, sigma, n)
+    t2 = ((2.0 / xi) * P**2 - np.einsum("ijk,ijk->i", dev, dev) + 2 * tau**2) / 2
+    ok = (P > 0) & (sn > 0) & (t2 > 0)
+    return np.where(ok, np.sqrt(np.where(ok, t2, 0.0)) / np.where(ok, sn, 1.0), 0.0)
