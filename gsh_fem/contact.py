@@ -45,17 +45,25 @@ class CoulombWall:
     tangent: int
     normal: Callable[[np.ndarray], np.ndarray]
     limited_by_grains: bool = False
+    # the yield ratio Y of the grains next to the wall when it lets go. At Y = 1 (and 0.9) the
+    # wall layer sits on the loss of convexity and the silo's lambda changes with the mesh
+    # without converging; 0.8 converges (README, silo)
+    grain_yield: float = 0.8
 
     def __post_init__(self) -> None:
+        if not 0.0 < self.grain_yield <= 1.0:
+            raise InputError(f"wall '{self.boundary}': grain_yield = {self.grain_yield!r} must be in (0, 1]")
         if self.limited_by_grains and self.mu == math.inf:
             return  # a rough wall: only the grains next to it limit the friction
         if not (0 <= self.mu < 10) or self.mu != self.mu:
             raise InputError(f"wall friction mu = {self.mu!r} must be in [0, 10)")
 
 
-# under-relaxation of the grain-limited caps between solves: the plain update (1.0) cycles with
-# period two at a few nodes of the default rough silo; 0.5 damps that cycle
-RELAXATION = 0.5
+# damping of the grain-limited caps between solves, node by node: a node's step is halved each
+# time it reverses, for good. Nodes next to the free surface, in the yielded corner, have caps
+# that wander between 0 and 0.7 from round to round (the stress there sits on the yield cone,
+# where every ratio is self-consistent); the damping lets them settle, the others keep full steps
+SHRINK = 0.5
 
 
 class FrictionNodes:
@@ -67,7 +75,7 @@ class FrictionNodes:
         fdim = domain.mesh.topology.dim - 1
         x = V.tabulate_dof_coordinates()
         fixed = set(fixed_local.tolist())
-        nodes, normals, mus, tang, limited = [], [], [], [], []
+        nodes, normals, mus, tang, limited, grain_yield = [], [], [], [], [], []
         for w in walls:
             if not 0 <= w.tangent < bs:
                 raise InputError(f"wall '{w.boundary}': tangent axis must be in [0, {bs})")
@@ -85,6 +93,7 @@ class FrictionNodes:
             mus.append(np.full(len(nd), w.mu))
             tang.append(np.full(len(nd), w.tangent))
             limited.append(np.full(len(nd), w.limited_by_grains))
+            grain_yield.append(np.full(len(nd), w.grain_yield))
         cat = (lambda a, shape: np.concatenate(a) if a else np.zeros(shape))  # noqa: E731
         self.nodes = cat(nodes, (0,)).astype(np.int32)
         self.normal = cat(normals, (0, bs))
@@ -92,6 +101,7 @@ class FrictionNodes:
         self.mu = self.mu_wall.copy()  # in force: capped by the grains where a wall is limited by them
         self.tangent = cat(tang, (0,)).astype(np.int32)
         self.limited = cat(limited, (0,)).astype(bool)
+        self.grain_yield = cat(grain_yield, (0,))
         self.x = x[self.nodes] if len(self.nodes) else np.zeros((0, 3))
         self.bs = bs
         self.t_dof = self.nodes * bs + self.tangent  # local unrolled indices
@@ -152,23 +162,29 @@ class FrictionNodes:
                         F: np.ndarray | None = None) -> int:
         """Cap mu at the limited nodes by ``grain_limited_mu`` of the stress ``sigma`` there
         ((m, 3, 3), one per owned wall node). At a start (F None) the caps are set outright;
-        between solves they move by RELAXATION of the way, and the result is 1 (not settled)
+        between solves they move by a damped step (SHRINK), and the result is 1 (not settled)
         while the wall friction force moves by more than ``tol`` of its total,
         sum |d mu| N > tol sum mu N, N from the residual F without friction (a per-node test
         never settles: next to the free surface, inside the yielded corner, a few caps keep
         jumping by ~0.2 while carrying ~5% of the largest nodal force), else 0."""
         new = self.mu_wall.copy()
         lim = self.limited
-        new[lim] = np.minimum(self.mu_wall[lim], grain_limited_mu(sigma[lim], self.normal[lim],
-                                                                  self.tangent[lim], xi))
+        cap = grain_limited_mu(sigma[lim], self.normal[lim], self.tangent[lim], xi, self.grain_yield[lim])
+        new[lim] = np.minimum(self.mu_wall[lim], cap)
         if F is None:
             self.mu = new
+            self._omega, self._step = np.ones(len(new)), np.zeros(len(new))
             return 0
-        new = self.mu + RELAXATION * (new - self.mu)
+        step = new - self.mu
+        self._omega = np.where(step * self._step < 0, SHRINK * self._omega, self._omega)
+        self._step = self._omega * step
+        new = self.mu + self._step
         N = np.maximum(self.normal_force(F), 0.0)
         moved = self.comm.allreduce(float(np.sum(np.abs(new - self.mu) * N)), op=MPI.SUM)
         total = self.comm.allreduce(float(np.sum(new * N)), op=MPI.SUM)
         self.mu = new
+        if __import__("os").environ.get("DBG") and self.comm.rank == 0:
+            print("   caps moved", moved / max(total, 1e-300), flush=True)
         return int(moved > tol * total)
 
     def stuck_dofs(self) -> np.ndarray:
@@ -200,6 +216,10 @@ class FrictionNodes:
                "nodes_with_wall_tension": pulling}
         if self.any_limited:
             mu = self.mu[self.limited]
+            x = np.concatenate(self.comm.allgather(self.x[self.limited]))
+            every = np.concatenate(self.comm.allgather(mu))
+            order = np.lexsort(x.T[::-1])
+            out["grain_limited_mu_at_nodes"] = {"x": x[order].tolist(), "mu": every[order].tolist()}
             out["grain_limited_mu"] = {
                 "min": self.comm.allreduce(float(mu.min(initial=np.inf)), op=MPI.MIN),
                 "max": self.comm.allreduce(float(mu.max(initial=-np.inf)), op=MPI.MAX),

@@ -49,9 +49,10 @@ class StaticOptions:
     predictor: str = "homogeneous"
     predictor_scaling: bool = True
     max_active_set: int = 30
-    # walls limited by the grains: their friction caps count as settled once no node's friction
-    # force moves by more than this fraction of the largest one
-    wall_mu_rtol: float = 1e-3
+    # walls limited by the grains: their caps count as settled once the wall friction force
+    # moves by less than this fraction of its total between solves. Default rough silo: lambda
+    # = 0.28446 / 0.28386 m for 1e-3 / 1e-4; 1e-5 does not settle within max_active_set
+    wall_mu_rtol: float = 1e-4
     homotopy: bool = True  # on a failed Newton solve, the floor homotopy (diagnosis, robustness)
     yield_treatment: str = "none"  # "plastic": yielded regions perfectly plastic, loose grains accepted
     # the plastic continuation has a cohesion-like energy as Delta -> 0: it is trusted for small
@@ -259,6 +260,8 @@ class LoadPath:
             scale = max(self.force_scale(), 1e-300)
             umax = self.comm.allreduce(float(np.max(np.abs(self.disp.x.array), initial=0.0)), op=MPI.MAX)
             changes = self.friction.update(F, self.disp.x.array, self.opts.rtol * scale, 1e-9 * umax)
+            if __import__("os").environ.get("DBG") and self.comm.rank == 0:
+                print("   states changed", changes, flush=True)
             changes += self._limit_walls(F)
             if changes == 0:
                 return conv, its, lin, rel, reason

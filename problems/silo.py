@@ -14,11 +14,12 @@ with an overload q on the top) is fitted to the cross-section average of sigma_z
 K follows from lambda = D/(2 mu_w K) (slab) or D/(4 mu_w K) (cylinder) and is compared with
 the ratio of wall normal stress to mean vertical stress.
 
-``--method dynamic`` fills the silo by the GSH dynamics instead (rough or frictionless walls): the
+``--method dynamic`` fills the silo by the GSH dynamics instead (rough = no-slip walls, or
+frictionless ones): the
 grains start isotropically at the overload pressure with T_g = --T0, gravity is ramped up over
 --fill-time, T_g is produced by the shear the walls impose and relaxes the elastic strain there
 (hypoplastic: rate independent), and the run holds gravity until --hold-time, when T_g has
-decayed: the state left is static and inside the yield surface where the elastic one-step
+decayed: the state left is static and inside the yield surface where the no-slip one-step
 solution is not (the relaxation GSH prescribes for yielded regions). It needs an overload (the
 grains at the free surface must stay in contact, Delta > 0).
 
@@ -59,6 +60,8 @@ def cli():
     p.add_argument("--density", type=float, default=1500.0, help="kg/m^3")
     p.add_argument("--walls", default="coulomb", choices=("frictionless", "coulomb", "rough", "no-slip"))
     p.add_argument("--mu-w", type=float, default=0.4, help="wall friction coefficient")
+    p.add_argument("--grain-yield", type=float, default=0.8,
+                   help="rough walls: yield ratio Y of the grains next to the wall when it lets go, (0, 1]")
     p.add_argument("--overload", type=float, default=0.0, help="pressure on the top surface, Pa")
     p.add_argument("--yield-treatment", default="plastic", choices=("plastic", "none"))
     p.add_argument("--method", default="static", choices=("static", "dynamic"),
@@ -118,7 +121,8 @@ def solve_static(domain, mat, args, petsc, d, D, H, out):
         if args.walls == "coulomb":
             walls.append(CoulombWall("wall", args.mu_w, up, normal))
         elif args.walls == "rough":
-            walls.append(CoulombWall("wall", math.inf, up, normal, limited_by_grains=True))
+            walls.append(CoulombWall("wall", math.inf, up, normal, limited_by_grains=True,
+                                     grain_yield=args.grain_yield))
     gravity = [0.0] * d
     gravity[up] = -G
     tractions = [pressure("top", args.overload)] if args.overload else []
@@ -170,6 +174,8 @@ def main(args, petsc, out):
     d, D = args.dim, args.diameter
     H = args.height or (10 * D if d == 2 else 5 * D)
     h = args.h or (D / 10 if d == 2 else D / 5)
+    if not 0.0 < args.grain_yield <= 1.0:
+        raise InputError(f"--grain-yield is a yield ratio in (0, 1]; got {args.grain_yield}")
     domain = read_msh(args.msh, comm, d, ("base", "wall", "top")) if args.msh else silo(comm, D, H, h, d)
     up = d - 1
     solve = fill_dynamically if args.method == "dynamic" else solve_static
@@ -211,7 +217,11 @@ def main(args, petsc, out):
         deep = depth[fit] > lam
         mu = args.mu_w if args.walls == "coulomb" else None
         if args.walls == "rough" and "wall_contact" in extra:  # the friction the grains mobilise
-            mu = extra["wall_contact"]["grain_limited_mu"]["mean"]
+            nodes = extra["wall_contact"]["grain_limited_mu_at_nodes"]
+            z = H - np.array(nodes["x"])[:, up]
+            inside = (z > depth[fit][0]) & (z < depth[fit][-1])
+            mu = float(np.mean(np.array(nodes["mu"])[inside]))
+            results["mobilised_mu_fit_range"] = mu
         results.update(lambda_fit=lam, janssen_fit_rel_rms=rel_rms,
                        K_janssen=D / (per_width * mu * lam) if mu else None,
                        K_wall_mean=float(np.mean(K_wall[deep] if np.any(deep) else K_wall)),

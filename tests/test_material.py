@@ -292,10 +292,10 @@ def test_material_is_validated():
 
 
 def test_grain_limited_wall_friction_is_the_yield_surface(mat):
-    """friction.grain_limited_mu: on the law's own yield ray (Y = 1 from the strain) the cap
-    equals the shear traction ratio already there, for a vertical wall (normal x, friction
-    along z) and a rotated one; inside the yield surface it lies above it; normal stresses
-    beyond the cone alone leave no friction."""
+    """friction.grain_limited_mu: for a state with yield ratio Y (from the strain, the law's own
+    ray) the cap at that Y equals the shear traction ratio already there, for a vertical wall
+    (normal x, friction along z) and a rotated one; the cap at Y = 1 lies above it for Y < 1;
+    normal stresses beyond the cone alone leave no friction."""
     D = 1e-3
     rng = np.random.default_rng(3)
     for normal in (np.array([1.0, 0.0, 0.0]), np.array([math.cos(0.7), math.sin(0.7), 0.0])):
@@ -310,11 +310,10 @@ def test_grain_limited_wall_friction_is_the_yield_surface(mat):
                 assert pointwise.yield_ratio(u, 1500.0, mat) == pytest.approx(Y, rel=1e-10)
                 s = pointwise.stress(u, 1500.0, mat)
                 ratio = abs(t @ s @ normal) / (normal @ s @ normal)
-                mu = friction.grain_limited_mu(s[None], normal[None, :2] if normal[2] == 0 else normal[None],
-                                               np.array([2]), mat.xi)[0]
-                if Y == 1.0:
-                    assert mu == pytest.approx(ratio, rel=1e-8)
-                else:
-                    assert mu > ratio * 1.05
+                n = normal[None, :2] if normal[2] == 0 else normal[None]
+                at_Y = friction.grain_limited_mu(s[None], n, np.array([2]), mat.xi, Y)[0]
+                assert at_Y == pytest.approx(ratio, rel=1e-8)
+                if Y < 1.0:
+                    assert friction.grain_limited_mu(s[None], n, np.array([2]), mat.xi)[0] > ratio * 1.05
     beyond = np.diag([1.0, 1.0, 4.0])  # |dev| = sqrt(6) > sqrt(2/xi) P = 2.19: no law stress gets here
     assert friction.grain_limited_mu(beyond[None], np.array([[1.0, 0.0]]), np.array([2]), mat.xi)[0] == 0.0

@@ -171,7 +171,7 @@ def test_incline_stability_angle_matches_closed_form(tmp_path):
 def test_silo_rough_walls_hold_the_grains_up_to_their_yield(tmp_path):
     """Rough walls limited by the grains: the strictly no-slip wall puts the wall layer beyond
     yield (status yield); the grain-limited one converges, every wall node slips at the cap
-    (the grains next to the wall at the yield surface, mobilised mu ~ 0.87 < tan(phi) = 1.22),
+    (the grains next to the wall at Y = 0.8, mobilised mu ~ 0.8 < tan(phi) = 1.22),
     the column saturates like Janssen's with lambda = D/(2 mu K) for the mobilised mu and the
     measured wall stress ratio, base + wall = weight; 1 and 2 ranks agree."""
     common = ("--height", "1.0", "--h", "0.04")
@@ -183,7 +183,7 @@ def test_silo_rough_walls_hold_the_grains_up_to_their_yield(tmp_path):
     res = s1["results"]
     contact = res["wall_contact"]
     assert contact["slipping"] == contact["wall_nodes"]
-    assert 0.7 < contact["grain_limited_mu"]["mean"] < 1.0
+    assert 0.75 < contact["grain_limited_mu"]["mean"] < 0.85
     assert res["base_force"] + res["wall_force"] == pytest.approx(res["weight"], rel=1e-8)
     assert res["K_janssen"] == pytest.approx(res["K_wall_mean"], rel=0.05)
     assert res["saturation"] > 0.9

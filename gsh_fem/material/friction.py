@@ -57,13 +57,15 @@ def friction_angle_lade_duncan(pi: ArrayLike) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
-def grain_limited_mu(sigma: np.ndarray, normal: np.ndarray, tangent: np.ndarray, xi: float) -> np.ndarray:
+def grain_limited_mu(sigma: np.ndarray, normal: np.ndarray, tangent: np.ndarray, xi: float,
+                     Y: float = 1.0) -> np.ndarray:
     """Largest wall friction tau/sigma_n the grains next to a wall carry [2b-3]: with the
     shear traction tau = t.sigma.n (t the unit vector of axis ``tangent``, n the wall normal)
-    replaced by tau*, the stress sigma (compression positive, (m, 3, 3)) reaches the static
-    yield cone |dev sigma| = sqrt(2/xi) P of the Drucker-Prager energy. tau* only changes the
-    deviator's (t, n) pair, so tau*^2 = ((2/xi) P^2 - |dev sigma|^2 + 2 tau^2)/2; 0 where the
-    normal stresses alone are beyond the cone or the grains carry no pressure."""
+    replaced by tau*, the stress sigma (compression positive, (m, 3, 3)) reaches the cone of
+    yield ratio Y of the Drucker-Prager energy, |dev sigma| = c P with c = sqrt(2/xi) 2Y/(1 + Y^2)
+    (the stress ratio along the strain ray u_s/Delta = Y sqrt(2 xi); Y = 1: the static yield
+    cone). tau* only changes the deviator's (t, n) pair, so tau*^2 = (c^2 P^2 - |dev sigma|^2 +
+    2 tau^2)/2; 0 where the normal stresses alone are beyond the cone or carry no pressure."""
     m = len(sigma)
     n = np.zeros((m, 3))
     n[:, : normal.shape[1]] = normal
@@ -71,6 +73,7 @@ def grain_limited_mu(sigma: np.ndarray, normal: np.ndarray, tangent: np.ndarray,
     dev = sigma - P[:, None, None] * np.eye(3)
     tau = np.einsum("ij,ij->i", sigma[np.arange(m), tangent], n)
     sn = np.einsum("ij,ijk,ik->i", n, sigma, n)
-    t2 = ((2.0 / xi) * P**2 - np.einsum("ijk,ijk->i", dev, dev) + 2 * tau**2) / 2
+    c2 = (2.0 / xi) * (2.0 * Y / (1.0 + Y**2)) ** 2
+    t2 = (c2 * P**2 - np.einsum("ijk,ijk->i", dev, dev) + 2 * tau**2) / 2
     ok = (P > 0) & (sn > 0) & (t2 > 0)
     return np.where(ok, np.sqrt(np.where(ok, t2, 0.0)) / np.where(ok, sn, 1.0), 0.0)
