@@ -103,10 +103,10 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     """Elastic solve(s), in one go or staged; (stress, base force, status, yield block, extra
     results, summary common part, mass of grains)."""
     comm = MPI.COMM_WORLD
-    if args.base_sag:
-        # the apex region, at almost no pressure, is bent by the sinking base: line-search Newton
-        # stalls there on fine meshes (h = R/60), a trust region converges at every mesh tried
-        petsc = {"snes_type": "newtontr", **petsc}
+    # trust-region Newton: line search stalls on piles steeper than the stability angle (28 and
+    # 30 deg) and on sinking bases at h = R/60; the trust region converges there and gives the
+    # same numbers elsewhere (25 deg, staged 15 and 20 deg: to 1e-11)
+    petsc = {"snes_type": "newtontr", **petsc}
     opts = scene.options_from_args(args, petsc)
     opts.yield_treatment = args.yield_treatment
     up = d - 1
