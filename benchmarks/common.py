@@ -92,3 +92,14 @@ def markdown(rows: list[dict], keys: list[str], fmt: dict[str, str] | None = Non
         out.append("| " + " | ".join(format(r[k], fmt.get(k, "")) if not isinstance(r[k], str)
                                      else r[k] for k in keys) + " |")
     return "\n".join(out)
+
+
+def finish_png(fig, ax, path: Path, xlabel: str, ylabel: str, title: str, legend_size: int = 8) -> None:
+    """Label, legend, grid and save a one-axes benchmark figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=legend_size)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)

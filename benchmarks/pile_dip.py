@@ -14,7 +14,7 @@ import argparse
 
 import numpy as np
 
-from benchmarks.common import RESULTS, markdown, write_csv
+from benchmarks.common import RESULTS, finish_png, markdown, write_csv
 from benchmarks.scene_convergence import run
 
 SAGS = (0.0, 2.5e-6, 5e-6, 7.5e-6, 1e-5, 1.5e-5)
@@ -53,14 +53,8 @@ def main() -> None:
     for w0 in sorted(profiles):
         r, pb = np.asarray(profiles[w0]["r"]), np.asarray(profiles[w0]["p_base"])
         ax.plot(r, pb / pb.max(), label=f"w0 = {w0 * 1e6:.1f} um ({w0 / compression:.2f} of the compression)")
-    ax.set_xlabel("r / R")
-    ax.set_ylabel("base pressure / its maximum")
-    ax.set_title(f"GSH pile {args.dim}D, {args.slope} deg: base sinking by w0 over r < {RADII[0]} R",
-                 fontsize=9)
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(RESULTS / "pile_dip.png", dpi=110)
+    finish_png(fig, ax, RESULTS / "pile_dip.png", "r / R", "base pressure / its maximum",
+               f"GSH pile {args.dim}D, {args.slope} deg: base sinking by w0 over r < {RADII[0]} R", 7)
 
 
 if __name__ == "__main__":
