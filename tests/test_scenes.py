@@ -189,6 +189,11 @@ def test_silo_rough_walls_hold_the_grains_up_to_their_yield(tmp_path):
     assert res["saturation"] > 0.9
     for key in ("lambda_fit", "base_force", "wall_force", "K_wall_mean"):
         assert s2["results"][key] == pytest.approx(res[key], rel=1e-6), key
+    # an overload on top decays with the same lambda (Janssen: sigma = rho g lambda + (q -
+    # rho g lambda) exp(-z/lambda))
+    r, ov = scene("silo", tmp_path / "q", "--walls", "rough", "--overload", "2000", *common)
+    assert r.returncode == 0, r.stderr
+    assert ov["results"]["lambda_fit"] == pytest.approx(res["lambda_fit"], rel=0.02)
 
 
 def test_silo_coulomb_one_vs_two_ranks(tmp_path):
