@@ -184,6 +184,7 @@ def main(args, petsc, out):
     mat = scene.material_from_args(args)
     d, R, theta = args.dim, args.radius, math.radians(args.slope)
     h = args.h or (R / 30 if d == 2 else R / 8)
+    base_support(args.base, args.base_sag, args.sag_radius * R, d)  # its checks, before the mesh
     if not 0.0 <= args.core < 1.0:
         raise InputError(f"--core is a fraction of the base radius, in [0, 1); got {args.core}")
     if not 0.0 < args.sag_radius <= 1.0:

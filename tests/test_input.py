@@ -141,3 +141,22 @@ def test_scene_passes_petsc_options(tmp_path):
     assert "SNES Function norm" in r.stdout
     summary = json.loads((tmp_path / "column" / "summary.json").read_text())
     assert summary["problem"]["solver"]["ksp"] == "cg" and summary["problem"]["solver"]["pc"] == "gamg"
+
+
+@pytest.mark.parametrize("scene_name,args,word", [
+    ("pile", ["--base-sag=-1e-5"], "--base-sag must be >= 0"),
+    ("pile", ["--base-sag", "1e-5", "--base", "frictionless"], "--base-sag needs --base rough"),
+    ("pile", ["--sag-radius", "1.5"], "--sag-radius is a fraction of the base radius, in (0, 1]"),
+    ("pile", ["--construction", "surface", "--core", "1.0"], "--core is a fraction of the base radius"),
+    ("silo", ["--walls", "rough", "--grain-yield", "0"], "--grain-yield is a yield ratio in (0, 1]"),
+])
+def test_new_scene_options_are_checked(tmp_path, scene_name, args, word):
+    """The pile's sinking base and core, the silo's grain-limited walls: bad values stop the
+    scene with one message naming the option and its range, before any solve."""
+    cmd = [sys.executable, str(ROOT / "problems" / f"{scene_name}.py"), "--results", str(tmp_path), "--quiet",
+           *args]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode != 0
+    assert word in r.stderr
+    summary = json.loads((tmp_path / scene_name / "summary.json").read_text())
+    assert summary["status"] == "error" and "snes" not in summary
