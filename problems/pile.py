@@ -1,10 +1,12 @@
 """Sand pile on a rigid base: base pressure profile and the stress dip under the apex.
 
 Half a 2D wedge (plane strain) or a quarter cone (3D) of slope theta, with symmetry planes.
-Base ``rough`` (no slip) or ``frictionless``. Construction (``--construction``): ``one-go``
-(gravity on the finished pile), ``horizontal`` (horizontal layers rained on, each added
-stress-free on the deformed pile, then loaded) or ``surface`` (surface-parallel shells, as
-when pouring from a point source: the pile grows by avalanches on its slopes). Results: the
+Base ``rough`` (no slip) or ``frictionless``; ``--base-sag`` lets the rough base sink under the
+apex (a yielding support: the condition under which this solver finds a dip). Construction
+(``--construction``): ``one-go`` (gravity on the finished pile), ``horizontal`` (horizontal
+layers rained on, each added stress-free on the deformed pile, then loaded) or ``surface`` (a
+core pile, then surface-parallel shells, as when pouring from a point source: the pile grows by
+avalanches on its slopes); the mesh follows the layers. Results: the
 base pressure against radius, ``dip_ratio`` = pressure under the apex / maximum, the radius of
 the maximum, and the yield ratio Y in the pile (slopes steeper than the GSH stability angle are
 beyond the static yield surface near the surface; the plastic treatment holds them there).
@@ -15,6 +17,7 @@ the free slope carries a small pressure (``--surface-pressure``) so that its gra
 contact. Slopes beyond the static stability angle then stand.
 
     mpirun -n 2 python problems/pile.py [--slope 25] [--base rough] [--construction surface]
+    mpirun -n 2 python problems/pile.py --base-sag 1e-5 --sag-radius 0.3
     mpirun -n 2 python problems/pile.py --method dynamic --slope 30
 """
 
