@@ -11,10 +11,10 @@ for a monotonic load path (no history is stored).
 
 A wall ``limited_by_grains`` (the rough wall of a static scene) caps each node's coefficient by
 what the grains next to it can carry: ``grain_limited_mu``, the ratio tau/sigma_n at which their
-stress, with its wall shear traction raised, reaches the static yield surface. Such a wall holds
-the grains until they yield next to it; then they slip along it, the thin shear band of real
-rough walls taken as slip at the wall. The caps are updated from the stress between solves,
-with the slip states, until neither changes.
+stress, with its wall shear traction raised, reaches the yield ratio ``grain_yield``. Such a wall
+holds the grains until they (nearly) yield next to it; then they slip along it, the thin shear
+band of real rough walls taken as slip at the wall. The caps are updated from the stress between
+solves, with the slip states, until neither changes.
 """
 
 from __future__ import annotations
@@ -183,8 +183,6 @@ class FrictionNodes:
         moved = self.comm.allreduce(float(np.sum(np.abs(new - self.mu) * N)), op=MPI.SUM)
         total = self.comm.allreduce(float(np.sum(new * N)), op=MPI.SUM)
         self.mu = new
-        if __import__("os").environ.get("DBG") and self.comm.rank == 0:
-            print("   caps moved", moved / max(total, 1e-300), flush=True)
         return int(moved > tol * total)
 
     def stuck_dofs(self) -> np.ndarray:

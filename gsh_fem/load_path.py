@@ -260,8 +260,6 @@ class LoadPath:
             scale = max(self.force_scale(), 1e-300)
             umax = self.comm.allreduce(float(np.max(np.abs(self.disp.x.array), initial=0.0)), op=MPI.MAX)
             changes = self.friction.update(F, self.disp.x.array, self.opts.rtol * scale, 1e-9 * umax)
-            if __import__("os").environ.get("DBG") and self.comm.rank == 0:
-                print("   states changed", changes, flush=True)
             changes += self._limit_walls(F)
             if changes == 0:
                 return conv, its, lin, rel, reason
