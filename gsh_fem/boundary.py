@@ -30,6 +30,16 @@ def roller(boundary: str | int, component: int) -> Support:
 
 
 @dataclass(frozen=True)
+class Spring:
+    """Elastic (Winkler) support: on ``boundary`` the body feels the traction -k u_c along axis
+    ``component`` (k = ``stiffness``, Pa/m): a compliant base or wall. Not scaled by the load."""
+
+    boundary: str | int
+    component: int
+    stiffness: float
+
+
+@dataclass(frozen=True)
 class Traction:
     """Cauchy traction (tension positive, Pa) on a boundary at full load; ``pressure`` adds a
     compressive normal pressure p (traction -p n)."""

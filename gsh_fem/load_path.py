@@ -148,6 +148,9 @@ class LoadPath:
         e_du, e_v = forms.strain_tensor(du), forms.strain_tensor(v)
         a = (self.K_ref * ufl.tr(e_du) * ufl.tr(e_v)
              + 2 * self.G_ref * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * ufl.dx
+        for sp in self.springs:
+            ds = self._spring_ds(self.domain.tag(sp.boundary))
+            a += sp.stiffness * du[sp.component] * v[sp.component] * ds
         L = ufl.derivative(self.work_ufl, self.disp, v)
         prefix = solvers.unique_prefix("gsh_predictor")
         lopts = solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim)
@@ -218,7 +221,7 @@ class LoadPath:
             o = replace(self.opts, degree=1, quadrature_degree=None, verbose=False,
                         degree_sequencing=False, max_steps=8)
             self._coarse = type(self)(self.domain, self.mat, density, gravity, supports,
-                                      tractions, o, body_force, constraints, walls)
+                                      tractions, o, body_force, constraints, walls, springs=self.springs)
         t0 = time.perf_counter()
         res = self._coarse.solve(lam)
         self._timers["p1_start"] += time.perf_counter() - t0

@@ -34,7 +34,7 @@ from petsc4py import PETSc
 
 from gsh_fem import forms, solvers
 from gsh_fem.assembly import TransformedSystem, dirichlet_dofs
-from gsh_fem.boundary import Support, Traction, fixed, pressure, roller
+from gsh_fem.boundary import Spring, Support, Traction, fixed, pressure, roller
 from gsh_fem.constraints import Periodic, Slip, build_mpc
 from gsh_fem.contact import CoulombWall, FrictionNodes
 from gsh_fem.domain import Domain
@@ -46,7 +46,7 @@ from gsh_fem.pointfields import QuadratureProbe
 from gsh_fem.probe import Probe
 
 __all__ = ["STATUSES", "CoulombWall", "Periodic", "Slip", "StaticOptions", "StaticProblem",
-           "StaticResult", "Support", "Traction", "fixed", "pressure", "roller"]
+           "Spring", "StaticResult", "Support", "Traction", "fixed", "pressure", "roller"]
 
 Density = float | Callable[[np.ndarray], np.ndarray] | fem.Function
 
@@ -60,11 +60,12 @@ class StaticProblem(LoadPath):
                  options: StaticOptions | None = None,
                  body_force: Callable[[Any], Any] | None = None,
                  constraints: Sequence[Periodic | Slip] = (), walls: Sequence[CoulombWall] = (),
-                 staged: bool = False):
+                 staged: bool = False, springs: Sequence[Spring] = ()):
         self.domain, self.mat = domain, material
         self.opts = options or StaticOptions()
         self.opts.validate()
         self._args = (density, gravity, supports, tractions, body_force, constraints, walls)  # P1 start
+        self.springs = list(springs)
         self._coarse: StaticProblem | None = None
         msh = domain.mesh
         self.comm = msh.comm
@@ -81,6 +82,14 @@ class StaticProblem(LoadPath):
                     raise InputError(f"support on '{s.boundary}': a function value needs all components")
             elif s.value is not None and len(s.value) != (len(s.components) if s.components else gdim):
                 raise InputError(f"support on '{s.boundary}': value needs one entry per component")
+        for sp in springs:
+            domain.tag(sp.boundary)
+            if not 0 <= sp.component < gdim:
+                raise InputError(f"spring on '{sp.boundary}': component must be in [0, {gdim}), "
+                                 f"got {sp.component}")
+            if not (0 < sp.stiffness < math.inf):
+                raise InputError(f"spring on '{sp.boundary}': stiffness = {sp.stiffness!r} must be "
+                                 "a positive finite number (Pa/m)")
         for t in tractions:
             domain.tag(t.boundary)
             if t.vector is not None and len(t.vector) != gdim:
@@ -144,6 +153,9 @@ class StaticProblem(LoadPath):
         self.energy_ufl = w * dxq
         self.work_ufl = work
         Pi = self.energy_ufl - work
+        self._spring_ds = ds
+        for sp in self.springs:  # elastic supports: 1/2 k u_c^2 on their boundary
+            Pi = Pi + 0.5 * sp.stiffness * self.disp[sp.component] ** 2 * ds(domain.tag(sp.boundary))
         v, du = ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
         F = ufl.derivative(Pi, self.disp, v)
         J = ufl.derivative(F, self.disp, du)
@@ -393,6 +405,10 @@ class StaticProblem(LoadPath):
         for k in held:
             out[k % bs] += arr[k]
         b.destroy()
+        for sp in self.springs:  # an elastic support pushes with -k u_c
+            if self.domain.tag(sp.boundary) == tag:
+                f = fem.form(-sp.stiffness * self.disp[sp.component] * self._spring_ds(tag))
+                out[sp.component] += fem.assemble_scalar(f)
         self.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)
         return out
 

@@ -37,7 +37,7 @@ from gsh_fem.dynamic import Velocity
 from gsh_fem.errors import InputError
 from gsh_fem.filling import Filling, fill
 from gsh_fem.probe import Probe
-from gsh_fem.static import StaticProblem, Support, fixed, roller
+from gsh_fem.static import Spring, StaticProblem, Support, fixed, roller
 from meshes.pile import layer_scales, pile
 
 G = 9.81
@@ -58,6 +58,9 @@ def cli():
     p.add_argument("--base-sag", type=float, default=0.0,
                    help="static, rough base: the base sinks by this much (m) under the apex, growing with "
                         "the load (a yielding support; see base_support)")
+    p.add_argument("--base-stiffness", type=float, default=0.0,
+                   help="static, rough base: an elastic (Winkler) base of this stiffness, Pa/m, instead of a "
+                        "rigid one (0: rigid)")
     p.add_argument("--sag-radius", type=float, default=0.3,
                    help="radius of the sinking part of the base, as a fraction of R (0-1]")
     p.add_argument("--yield-treatment", default="plastic", choices=("plastic", "none"))
@@ -113,7 +116,12 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     opts = scene.options_from_args(args, petsc)
     opts.yield_treatment = args.yield_treatment
     up = d - 1
-    supports = [base_support(args.base, args.base_sag, args.sag_radius * R, d)]
+    springs = []
+    if args.base_stiffness:  # rough along the base, elastic across it
+        supports = [roller("base", c) for c in range(d - 1)]
+        springs = [Spring("base", up, args.base_stiffness)]
+    else:
+        supports = [base_support(args.base, args.base_sag, args.sag_radius * R, d)]
     supports.append(roller("axis", 0))
     if d == 3:
         supports.append(roller("axis_y", 1))
@@ -121,7 +129,7 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     gravity[up] = -G
     staged = args.construction != "one-go"
     problem = StaticProblem(domain, mat, args.density, gravity=gravity, supports=supports,
-                            options=opts, staged=staged)
+                            options=opts, staged=staged, springs=springs)
     if comm.rank == 0 and not args.quiet:
         print(f"pile {d}D R={R} slope {args.slope} deg: {domain.num_cells()} cells, "
               f"{problem.num_dofs()} dofs, base {args.base}, {args.construction}", flush=True)
@@ -150,7 +158,8 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     out.field_png("P.png", fields["P"], "P (Pa)")
     out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
     common = scene.summary(problem, result, domain, mat, {})
-    extra = {"stage_status": stages, "base_sag": args.base_sag, "sag_radius_over_R": args.sag_radius}
+    extra = {"stage_status": stages, "base_sag": args.base_sag, "sag_radius_over_R": args.sag_radius,
+             "base_stiffness": args.base_stiffness}
     # the pile's own compression on the axis: apex settlement relative to the base below it
     H = R * math.tan(theta)
     axis = np.zeros((2, 3))
@@ -163,9 +172,9 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
 
 def build_dynamically(domain, mat, args, petsc, d, R, theta, out):
     """The pile built by the GSH dynamics (gsh_fem/filling.py); the outputs of solve_static."""
-    if args.construction != "one-go" or args.base_sag:
+    if args.construction != "one-go" or args.base_sag or args.base_stiffness:
         raise InputError("--method dynamic builds the pile by the dynamics on a rigid base: leave "
-                         "--construction at one-go and --base-sag at 0")
+                         "--construction at one-go and --base-sag, --base-stiffness at 0")
     up = d - 1
     supports = [Velocity("base") if args.base == "rough" else Velocity("base", (up,)), Velocity("axis", (0,))]
     if d == 3:
@@ -188,6 +197,9 @@ def main(args, petsc, out):
     d, R, theta = args.dim, args.radius, math.radians(args.slope)
     h = args.h or (R / 30 if d == 2 else R / 8)
     base_support(args.base, args.base_sag, args.sag_radius * R, d)  # its checks, before the mesh
+    if args.base_stiffness and (args.base_stiffness < 0 or args.base_sag or args.base != "rough"):
+        raise InputError(f"--base-stiffness = {args.base_stiffness} must be > 0 Pa/m, with --base rough and "
+                         "no --base-sag")
     if not 0.0 <= args.core < 1.0:
         raise InputError(f"--core is a fraction of the base radius, in [0, 1); got {args.core}")
     if not 0.0 < args.sag_radius <= 1.0:

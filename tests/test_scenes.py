@@ -113,6 +113,19 @@ def test_pile_layered_construction_runs_all_stages_without_a_dip(tmp_path, const
     assert res["dip_ratio"] > 0.999
 
 
+def test_pile_on_an_elastic_base(tmp_path):
+    """A Winkler base (traction -k u_z): the spring force carries the weight exactly, a stiff
+    one gives back the rigid base's compression, and a uniform one gives no dip."""
+    r, rigid = scene("pile", tmp_path / "rigid", "--h", "0.05")
+    for k, rel in (("1e10", 0.01), ("1e9", 0.05)):
+        r, s = scene("pile", tmp_path / k, "--h", "0.05", "--base-stiffness", k)
+        assert r.returncode == 0, r.stderr
+        res = s["results"]
+        assert res["base_force"] == pytest.approx(res["weight"], rel=1e-8)
+        assert res["axis_compression"] == pytest.approx(rigid["results"]["axis_compression"], rel=rel)
+        assert res["dip_ratio"] > 0.999
+
+
 def test_pile_on_a_sinking_base_has_a_dip(tmp_path):
     """A base sinking under the apex by 35% of the pile's own compression there (10 um over
     r < 0.3 R) moves the maximum off the axis to the rim of the sinking part, on 1 and 2 ranks
