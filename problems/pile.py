@@ -87,8 +87,8 @@ def layer_of(x: np.ndarray, dim: int, R: float, theta: float, n: int, kind: str,
 
 def base_support(kind: str, sag: float, radius: float, d: int) -> Support:
     """The base: rigid, or (rough) sinking under the apex as w(r) = -sag (1 - r^2/a^2)^2 for
-    r < a = ``radius`` (smooth at r = a), in proportion to the load: Savage's (1997) yielding
-    support, the base condition under which elastic piles are known to show a dip."""
+    r < a = ``radius`` (smooth at r = a), in proportion to the load: a yielding support, the
+    explanation Savage proposed for the dip of elastic piles."""
     if sag == 0.0:
         return fixed("base") if kind == "rough" else roller("base", d - 1)
     if sag < 0.0:
