@@ -107,6 +107,7 @@ class FrictionNodes:
         self.t_dof = self.nodes * bs + self.tangent  # local unrolled indices
         self.state = np.ones(len(self.nodes), dtype=np.int8)  # +1/-1 slipping, 0 stuck
         self.comm = V.mesh.comm
+        self.any_limited = bool(self.comm.allreduce(int(self.limited.any()), op=MPI.MAX))  # on any rank
 
     def __len__(self) -> int:
         return self.comm.allreduce(len(self.nodes))
@@ -153,10 +154,6 @@ class FrictionNodes:
         for row, cols, vals in updates:
             A.setValues([row], cols, vals, addv=PETSc.InsertMode.ADD_VALUES)
         A.assemble()
-
-    @property
-    def any_limited(self) -> bool:
-        return bool(self.comm.allreduce(int(self.limited.any()), op=MPI.MAX))
 
     def limit_by_grains(self, sigma: np.ndarray, xi: float, tol: float = 1e-3,
                         F: np.ndarray | None = None) -> int:

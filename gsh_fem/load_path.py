@@ -148,9 +148,8 @@ class LoadPath:
         e_du, e_v = forms.strain_tensor(du), forms.strain_tensor(v)
         a = (self.K_ref * ufl.tr(e_du) * ufl.tr(e_v)
              + 2 * self.G_ref * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * ufl.dx
-        for sp in self.springs:
-            ds = self._spring_ds(self.domain.tag(sp.boundary))
-            a += sp.stiffness * du[sp.component] * v[sp.component] * ds
+        if self.spring_energy_ufl is not None:
+            a += ufl.derivative(ufl.derivative(self.spring_energy_ufl, self.disp, v), self.disp, du)
         L = ufl.derivative(self.work_ufl, self.disp, v)
         prefix = solvers.unique_prefix("gsh_predictor")
         lopts = solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim)

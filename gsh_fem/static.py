@@ -154,8 +154,12 @@ class StaticProblem(LoadPath):
         self.work_ufl = work
         Pi = self.energy_ufl - work
         self._spring_ds = ds
-        for sp in self.springs:  # elastic supports: 1/2 k u_c^2 on their boundary
-            Pi = Pi + 0.5 * sp.stiffness * self.disp[sp.component] ** 2 * ds(domain.tag(sp.boundary))
+        # elastic supports: 1/2 k u_c^2 on their boundary (also the predictor's, via its Hessian)
+        terms = [0.5 * sp.stiffness * self.disp[sp.component] ** 2 * ds(domain.tag(sp.boundary))
+                 for sp in self.springs]
+        self.spring_energy_ufl = sum(terms[1:], terms[0]) if terms else None
+        if self.spring_energy_ufl is not None:
+            Pi = Pi + self.spring_energy_ufl
         v, du = ufl.TestFunction(self.V), ufl.TrialFunction(self.V)
         F = ufl.derivative(Pi, self.disp, v)
         J = ufl.derivative(F, self.disp, du)
@@ -341,9 +345,11 @@ class StaticProblem(LoadPath):
             pts[np.arange(len(pts)), fr.tangent] -= d / 3
             every = self.comm.allgather(pts)
             start = sum(len(p) for p in every[: self.comm.rank])
-            self._wall_sigma = (f, expr, Probe(msh, np.concatenate(every)), slice(start, start + len(pts)))
-        f, expr, probe, mine = self._wall_sigma
-        f.interpolate(expr)
+            probe = Probe(msh, np.concatenate(every))
+            cells = np.unique(probe.cells[probe.mine]).astype(np.int32)  # only these are read
+            self._wall_sigma = (f, expr, probe, cells, slice(start, start + len(pts)))
+        f, expr, probe, cells, mine = self._wall_sigma
+        f.interpolate(expr, cells0=cells)
         return probe(f)[mine].reshape(-1, 3, 3)
 
     def activate(self, cells: np.ndarray) -> None:

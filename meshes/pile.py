@@ -64,7 +64,7 @@ def pile(comm: MPI.Comm, radius: float, slope_deg: float, h: float, dim: int = 2
                 else:  # the part of the pile below z = s H
                     box = (occ.addRectangle(0, 0, 0, radius, s * height) if dim == 2
                            else occ.addBox(0, 0, 0, radius, radius, s * height))
-                    tools += occ.intersect([(dim, box)], [(dim, similar(1.0))])[0]
+                    tools += occ.intersect([(dim, box)], [(dim, body)], removeTool=False)[0]
             occ.fragment([(dim, body)], tools)
         occ.synchronize()
         up, tol = dim - 1, 1e-5 * radius + 1e-6

@@ -3,25 +3,24 @@
 Walls (``--walls``): ``frictionless`` (no normal displacement, free tangential: the stress is
 uniaxial and K = sigma_xx/sigma_zz = 0.4 away from the top), ``coulomb`` (wall friction mu_w,
 node-wise Coulomb law with an active set: slipping nodes feel mu_w N opposing the slip, stuck
-nodes hold; no penalty), ``rough`` (the wall holds the grains until those next to it reach the
-static yield surface, then they slip along it: a Coulomb wall whose coefficient at each node is
-what the grains there carry, ``material.friction.grain_limited_mu``) or ``no-slip`` (the wall never lets
-go: the layer next to it goes beyond the yield surface, and is treated as perfectly plastic at
-it, see the README). 2D is a slab of width
-D between two walls; 3D a cylinder of diameter D (the wall's normal condition is then an exact
-slip constraint). Janssen's law sigma_zz = rho g lambda (1 - exp(-z/lambda)) (+ q exp(-z/lambda)
-with an overload q on the top) is fitted to the cross-section average of sigma_zz; the apparent
-K follows from lambda = D/(2 mu_w K) (slab) or D/(4 mu_w K) (cylinder) and is compared with
-the ratio of wall normal stress to mean vertical stress.
+nodes hold; no penalty), ``rough`` (the wall holds the grains until those next to it come close
+to the static yield surface, yield ratio ``--grain-yield``, then they slip along it: a Coulomb
+wall whose coefficient at each node is what the grains there carry,
+``material.friction.grain_limited_mu``) or ``no-slip`` (the wall never lets go: the layer next
+to it goes beyond the yield surface and is treated as perfectly plastic at it, see the README).
+2D is a slab of width D between two walls; 3D a cylinder of diameter D (the wall's normal
+condition is then an exact slip constraint). Janssen's law sigma_zz = rho g lambda (1 -
+exp(-z/lambda)) (+ q exp(-z/lambda) with an overload q on the top) is fitted to the cross-section
+average of sigma_zz; the apparent K follows from lambda = D/(2 mu_w K) (slab) or D/(4
+mu_w K) (cylinder) and is compared with the ratio of wall normal stress to mean vertical stress.
 
 ``--method dynamic`` fills the silo by the GSH dynamics instead (rough = no-slip walls, or
-frictionless ones): the
-grains start isotropically at the overload pressure with T_g = --T0, gravity is ramped up over
---fill-time, T_g is produced by the shear the walls impose and relaxes the elastic strain there
-(hypoplastic: rate independent), and the run holds gravity until --hold-time, when T_g has
-decayed: the state left is static and inside the yield surface where the no-slip one-step
-solution is not (the relaxation GSH prescribes for yielded regions). It needs an overload (the
-grains at the free surface must stay in contact, Delta > 0).
+frictionless ones): the grains start isotropically at the overload pressure with T_g = --T0,
+gravity is ramped up over --fill-time, T_g is produced by the shear the walls impose and relaxes
+the elastic strain there (hypoplastic: rate independent), and the run holds gravity until
+--hold-time, when T_g has decayed: the state left is static and inside the yield surface where
+the no-slip one-step solution is not (the relaxation GSH prescribes for yielded regions). It
+needs an overload (the grains at the free surface must stay in contact, Delta > 0).
 
     mpirun -n 2 python problems/silo.py [--walls coulomb] [--mu-w 0.4] [--dim 3] [--overload 2000]
     mpirun -n 2 python problems/silo.py --method dynamic --walls rough --overload 3000
