@@ -36,7 +36,7 @@ import gsh_fem.dolfinx_env  # noqa: F401
 import basix.ufl
 import numpy as np
 import ufl
-from dolfinx import fem
+from dolfinx import fem, la
 from dolfinx.fem.petsc import NonlinearProblem, assign
 from mpi4py import MPI
 from petsc4py import PETSc
@@ -122,6 +122,8 @@ class DynamicOptions:
     max_newton: int = 15
     newton_tol: float = 1e-9        # scaled residual (relative strain/stress per unit volume)
     contact_strain: float = 0.0     # delta of forms.contact_compression (0 = exact law)
+    void_viscosity: float = 1e-6    # staged runs: filler viscosity of unbuilt cells, in p_scale x 1 s
+    void_capacity: float = 1e-6     # staged runs: heat capacity share of unbuilt cells (T_g frozen)
     linear_solver: str = "direct"
     quadrature_degree: int | None = None
     petsc_options: dict = field(default_factory=dict)
@@ -138,7 +140,8 @@ class DynamicOptions:
             raise InputError(f"temperature '{self.temperature}' is unknown; "
                              f"choose one of {TEMPERATURE_MODES}")
         for name, lo, hi in (("rtol", 1e-12, 0.5), ("growth", 1.0, 2.4), ("newton_tol", 1e-15, 1e-3),
-                             ("T_floor", 0.0, 1e3), ("v_floor", 0.0, 1e3), ("contact_strain", 0.0, 1e-2)):
+                             ("T_floor", 0.0, 1e3), ("v_floor", 0.0, 1e3), ("contact_strain", 0.0, 1e-2),
+                             ("void_viscosity", 1e-14, 1e-2), ("void_capacity", 1e-12, 1e-2)):
             val = getattr(self, name)
             if not (lo <= val <= hi):
                 raise InputError(f"option {name} = {val} must lie in [{lo}, {hi}]")
@@ -166,7 +169,8 @@ class DynamicProblem:
     def __init__(self, domain: Domain, material: Material, initial: UniformState,
                  supports: Sequence[Velocity] = (), loads: Sequence[Load] = (),
                  constraints: Sequence[Periodic] = (), gravity: Sequence[Value] | None = None,
-                 v_T: Value = 0.0, options: DynamicOptions | None = None):
+                 v_T: Value = 0.0, options: DynamicOptions | None = None, staged: bool = False,
+                 confinement: Value = 0.0):
         self.domain, self.mat = domain, material
         self.opts = opts = options or DynamicOptions()
         opts.validate()
@@ -236,6 +240,14 @@ class DynamicProblem:
         self._gravity_values = g  # each a number or a function of time (a ramp)
         self.gravity = fem.Constant(msh, np.array([_at(gi, 0.0) for gi in g], dtype=PETSc.ScalarType))
         self.supports, self.loads = list(supports), list(loads)
+        self._confinement_value = confinement
+        self.confinement = self._c(_at(confinement, 0.0))
+        self.staged = staged
+        if staged:
+            if callable(confinement) or not confinement > 0:
+                raise InputError(f"a staged problem needs a constant confinement p_c > 0 Pa (the stress its "
+                                 f"cells join at), got {confinement}")
+            self._stage_setup()
         self.bcs, self._bc_values = self._make_bcs()
         self._load_values: list[tuple[fem.Constant, Value]] = []
         self._build_forms()
@@ -263,6 +275,85 @@ class DynamicProblem:
                 values.append((const, val))
         return bcs, values
 
+    def _stage_setup(self) -> None:
+        """Staged construction, cell fields (DG0): ``active`` (1 built, 0 not yet) and
+        ``weight`` (the share of gravity a cell carries: ramped up from its birth)."""
+        V0 = fem.functionspace(self.domain.mesh, ("DG", 0))
+        self.active, self.weight = (fem.Function(V0, name=n) for n in ("active", "weight"))
+        self.active.x.array[:] = 1.0
+        self.weight.x.array[:] = 1.0
+        n = len(self.active.x.array)
+        self._birth, self._ramp = np.zeros(n), np.zeros(n)
+        self._void_eta = self._c(self.opts.void_viscosity * self.scales.p)
+
+    def _update_weight(self, t: float) -> None:
+        ramp = np.clip((t - self._birth) / np.maximum(self._ramp, 1e-300), 0.0, 1.0)
+        self.weight.x.array[:] = self.active.x.array * np.where(self._ramp > 0, ramp, 1.0)
+
+    def activate(self, cells: np.ndarray, ramp: float = 0.0) -> None:
+        """Staged runs: these local cells (owned and ghost, the same on every rank that has
+        them) join the body now, weightless at first (their weight ramps up over ``ramp``
+        seconds: their pouring). Until now their state was frozen at the initial one (T_g of
+        pouring included); they join unloaded: at the isotropic stress p_c of the confinement,
+        their elastic strain set for the T_g they have (on the dofs they share with the body,
+        the body's). The step history restarts (the state jumps)."""
+        if not self.staged:
+            raise InputError("activate: the problem was not made with staged=True")
+        cells = np.asarray(cells, dtype=np.int32)
+        new = cells[self.active.x.array[cells] == 0]
+        if self.steps:
+            self._join_unloaded(new)
+        self.active.x.array[new] = 1.0
+        self._birth[new], self._ramp[new] = self.t, ramp
+        self._update_weight(self.t)
+        self._past = []
+        self._remember()
+        self._dt_next = None
+
+    def _dofs_of(self, V: fem.FunctionSpace, cells: np.ndarray) -> np.ndarray:
+        """Boolean mask of V's local dofs that lie on any of these cells on any rank."""
+        mark = fem.Function(V)
+        mark.x.array[V.dofmap.list[cells].reshape(-1)] = 1.0
+        mark.x.scatter_reverse(la.InsertMode.add)
+        mark.x.scatter_forward()
+        return mark.x.array > 0
+
+    def _join_unloaded(self, cells: np.ndarray) -> None:
+        """Isotropic elastic strain of the joining cells whose stress, averaged over each cell
+        as the momentum residual sees it (P1 velocity: the cell mean), is p_c at rest:
+        <(1 - alpha) B> Delta^1.5 + <P_T> = p_c [2c-2], T_g and rho as they are; the rows of
+        the new cells then start in balance."""
+        _, _, _, rho, T = self._split(self.z)
+        Tp = df.positive(T)
+        stiff = (1 - law.softening(rho, Tp, self.mat)[0]) * law.B_of_rho(rho, self.mat)
+        v0 = ufl.TestFunction(self.active.function_space)
+        means = []
+        for e in (self._one, stiff, law.seismic_pressure(rho, Tp, self.mat)):
+            vec = fem.assemble_vector(fem.form(e * v0 * self._dx))
+            vec.scatter_reverse(la.InsertMode.add)
+            vec.scatter_forward()
+            means.append(vec.array[cells])
+        vol, k, PT = means
+        p_c = float(self.confinement.value)
+        if np.any(PT / vol >= p_c):
+            raise InputError(f"cells joining at T_g with P_T >= p_c = {p_c} Pa: raise the confinement")
+        Delta = ((p_c - PT / vol) / (k / vol)) ** (2.0 / 3.0)
+        V1, vmap = self.W.sub(1).collapse()
+        vmap = np.asarray(vmap).reshape(-1)
+        comps = df.COMPONENTS[self.gdim]
+        blocks = V1.dofmap.list[cells][:, 0] * len(comps)
+        for k_, (i, j) in enumerate(comps):
+            self.z.x.array[vmap[blocks + k_]] = -Delta / 3 if i == j else 0.0
+
+    def deactivate_all_but(self, cells: np.ndarray, ramp: float = 0.0) -> None:
+        """Start of a staged run (before the first step): only these local cells are built."""
+        if self.steps:
+            raise InputError("deactivate_all_but: the run has started")
+        if not self.staged:
+            raise InputError("deactivate_all_but: the problem was not made with staged=True")
+        self.active.x.array[:] = 0.0
+        self.activate(cells, ramp)
+
     def _split(self, z: fem.Function):
         parts = ufl.split(z)
         v, c, rho = parts[0], parts[1], parts[2]
@@ -285,7 +376,16 @@ class DynamicProblem:
         sigma = df.total_stress(u, rho, T, vrate, mat, delta)
         self.sigma, self.vrate, self.u_ufl, self.rho_ufl, self.T_ufl = sigma, vrate, u, rho, T
 
-        mom = -ufl.inner(df.in_plane(sigma, gdim), ufl.grad(w)) * dx - rho * ufl.dot(self.gravity, w) * dx
+        # a confining pressure p_c on the body's whole boundary, written by the divergence
+        # theorem as the volume term p_c div w: it then follows a staged body's changing free
+        # surface (where supports hold the normal velocity it does no work)
+        body = sigma - self.confinement * ufl.Identity(3)
+        weight = 1.0
+        if self.staged:  # cells not yet built: frozen state, a faint viscous filler, no weight
+            a, weight = self.active, self.weight
+            body = a * body - (1 - a) * self._void_eta * vrate
+        mom = -ufl.inner(df.in_plane(body, gdim), ufl.grad(w)) * dx - \
+            weight * rho * ufl.dot(self.gravity, w) * dx
         if self.opts.inertia:
             mom += rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
         n = ufl.FacetNormal(msh)
@@ -300,23 +400,29 @@ class DynamicProblem:
             mom -= ufl.dot(tvec, w) * ds(self.domain.tag(ld.boundary))
         self._momentum_scale = sc.length / sc.p
         F = self._momentum_scale * mom
-        rhs = df.strain_rate_rhs(u, rho, T, vrate, mat)
+        a = self.active if self.staged else 1.0
+        rhs = a * df.strain_rate_rhs(u, rho, T, vrate, mat)
         comps = df.COMPONENTS[gdim]
         F += sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k]
                  for k, (i, j) in enumerate(comps)) / sc.Delta * dx
-        F += (Dt(rho, rho_n, rho_m) + rho * ufl.tr(vrate)) * r / sc.rho * dx
+        F += (Dt(rho, rho_n, rho_m) + a * rho * ufl.tr(vrate)) * r / sc.rho * dx
         if self.n_fields == 4:
             th = tests[3]
             s = lambda rr, TT: df.entropy(rr, TT, mat)  # noqa: E731
-            F += (Dt(s(rho, T), s(rho_n, T_n), s(rho_m, T_m))
-                  - df.entropy_rhs(rho, T, vrate, self._v_T, mat)) * th / sc.s * dx
+            s_rhs = a * df.entropy_rhs(rho, T, vrate, self._v_T, mat)
+            # cells not yet built keep their T_g (a frozen share of void_capacity of their heat
+            # capacity, so that a vertex on the body's surface follows the body's cells)
+            cap = a + (1 - a) * self.opts.void_capacity if self.staged else 1.0
+            F += (cap * Dt(s(rho, T), s(rho_n, T_n), s(rho_m, T_m)) - s_rhs) * th / sc.s * dx
             if self.opts.temperature == "diffusive":
                 kappa = law.conductivity(rho, df.positive(T), mat)
-                F += kappa * ufl.dot(ufl.grad(T), ufl.grad(th)) / sc.s * dx
+                F += a * kappa * ufl.dot(ufl.grad(T), ufl.grad(th)) / sc.s * dx
         self.F_ufl = F
         self.J_ufl = ufl.derivative(F, self.z)
         self._dx = dx
         self._one = fem.Constant(msh, PETSc.ScalarType(1.0))
+        self._body_ufl = self.active if self.staged else self._one  # what integrates to the volume
+        self._mass_ufl = self._body_ufl * rho
         self._forms: dict[Any, tuple[Any, fem.Form]] = {}
 
     def _set_initial(self, s: UniformState) -> None:
@@ -462,6 +568,9 @@ class DynamicProblem:
         self._v_T.value = _at(self.v_T, t)
         self._T_pres.value = _at(self.opts.T_prescribed, t)
         self.gravity.value[:] = [_at(gi, t) for gi in self._gravity_values]
+        self.confinement.value = _at(self._confinement_value, t)
+        if self.staged:
+            self._update_weight(t)
 
     def _set_geometry(self, x_vel: np.ndarray, dt: float) -> None:
         """x_{n+1} from the BDF formula (a0 x + a1 x_n + a2 x_nm1)/dt = v."""
@@ -582,14 +691,15 @@ class DynamicProblem:
         return self.comm.allreduce(fem.assemble_scalar(self._forms[key][1]), op=MPI.SUM)
 
     def volume(self) -> float:
-        return self.integral(self._one)
+        """Volume of the body (a staged body: of the cells built so far)."""
+        return self.integral(self._body_ufl)
 
     def mean(self, expr: Any) -> float:
         """Volume average over the current configuration."""
         return self.integral(expr) / self.volume()
 
     def mass(self) -> float:
-        return self.integral(self.rho_ufl)
+        return self.integral(self._mass_ufl)
 
     def boundary_measure(self, boundary: str | int) -> float:
         """Length/area of a boundary in the current configuration."""
@@ -620,7 +730,23 @@ class DynamicProblem:
             out[c] += arr[dofs].sum()
         b.destroy()
         self.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)
-        return out / self._momentum_scale
+        return out / self._momentum_scale + self._confinement_on(boundary)
+
+    def _confinement_on(self, boundary: str | int) -> np.ndarray:
+        """The confinement's volume term also acts on supported boundaries (where it does no
+        work): the supports' true force is the residual's plus -p_c times the built part of the
+        boundary's outward normal."""
+        if self.confinement.value == 0.0:
+            return np.zeros(self.gdim)
+        tag = self.domain.tag(boundary)
+        key = ("confinement", tag)
+        if key not in self._forms:
+            ds = ufl.Measure("ds", domain=self.domain.mesh, subdomain_data=self.domain.facet_tags)
+            n = ufl.FacetNormal(self.domain.mesh)
+            self._forms[key] = (None, [fem.form(-self.confinement * self._body_ufl * n[i] * ds(tag))
+                                       for i in range(self.gdim)])
+        forms_ = self._forms[key][1]
+        return np.array([self.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM) for f in forms_])
 
     def _held_dofs(self, tag: int) -> list[tuple[int, np.ndarray]]:
         """(component, owned velocity dofs) the supports on boundary ``tag`` hold (a dof held

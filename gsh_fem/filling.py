@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
@@ -42,6 +43,8 @@ class Filling:
     T0: float = 1e-3         # 1/s; near T_alpha the first step fails (see README)
     p_surface: float = 3000.0  # Pa
     rtol: float = 1e-4
+    void_viscosity: float = 1e-6  # staged: DynamicOptions.void_viscosity (cells not yet poured)
+    void_capacity: float = 1e-6   # staged: DynamicOptions.void_capacity
     linear_solver: str = "direct"
     petsc_options: dict = field(default_factory=dict)
     verbose: bool = True
@@ -50,6 +53,9 @@ class Filling:
         for name in ("fill_time", "hold_time", "T0", "p_surface"):
             if not getattr(self, name) > 0:
                 raise InputError(f"filling: {name} = {getattr(self, name)} must be > 0")
+        for name, lo, hi in (("void_viscosity", 1e-14, 1e-2), ("void_capacity", 1e-12, 1e-2)):
+            if not lo <= getattr(self, name) <= hi:
+                raise InputError(f"filling: {name} = {getattr(self, name)} must lie in [{lo}, {hi}]")
         if self.hold_time <= self.fill_time:
             raise InputError(f"filling: hold_time ({self.hold_time} s) must exceed fill_time "
                              f"({self.fill_time} s)")
@@ -96,24 +102,61 @@ class Filled:
 
 
 def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity], surface: str,
-         up: int, how: Filling) -> Filled:
-    """Build the body on ``domain`` under gravity along -x_up (see the module docstring)."""
+         up: int, how: Filling, stages: Sequence[np.ndarray] | None = None) -> Filled:
+    """Build the body on ``domain`` under gravity along -x_up (see the module docstring).
+
+    ``stages`` (local cell indices, owned and ghost, of each stage; first built first): the
+    body is poured stage after stage instead, each over ``fill_time`` (continuous feeding):
+    a stage's grains join the body unloaded (isotropic at p_surface) with the T_g of pouring
+    T0, their weight ramped up (DynamicProblem.activate); after the last stage the body is held
+    until static. The pressure p_surface acts on the free surface
+    of the cells built so far (DynamicProblem's ``confinement``), not on the tag ``surface``.
+    Waiting for rest between stages fails: pouring hot grains onto a body cooled below
+    T_alpha softens its surface faster than the quasi-static equations can follow."""
     how.validate()
-    gravity: list = [0.0] * domain.gdim
-    gravity[up] = lambda t: -G * min(t / how.fill_time, 1.0)
     # P1 velocity / DG0 strain (exact for uniform states); the mesh moves with the grains
     opts = DynamicOptions(degree=1, rtol=how.rtol, linear_solver=how.linear_solver,
-                          petsc_options=how.petsc_options, verbose=how.verbose)
-    pb = DynamicProblem(domain, mat, isotropic_state(mat, rho, how.p_surface, how.T0), supports,
-                        [Load(surface, how.p_surface)], gravity=gravity, options=opts)
+                          petsc_options=how.petsc_options, verbose=how.verbose,
+                          void_viscosity=how.void_viscosity, void_capacity=how.void_capacity)
+    gravity: list = [0.0] * domain.gdim
+    state = isotropic_state(mat, rho, how.p_surface, how.T0)
+    if stages is None:
+        gravity[up] = lambda t: -G * min(t / how.fill_time, 1.0)
+        pb = DynamicProblem(domain, mat, state, supports, [Load(surface, how.p_surface)], gravity=gravity,
+                            options=opts)
+    else:
+        gravity[up] = -G  # each stage's weight is ramped by its cells' own clock
+        pb = DynamicProblem(domain, mat, state, supports, gravity=gravity, options=opts, staged=True,
+                            confinement=how.p_surface)
+        pb.deactivate_all_but(stages[0], ramp=how.fill_time)
     T_end = how.T_end if how.T_end is not None else 0.1 * mat.transport.T_alpha
     Ys: list[float] = []
+    last = [how.fill_time]  # the end of the last stage's pouring
+
+    def record(p: DynamicProblem) -> bool:
+        Ys.append(yield_ratio(p))
+        return False
 
     def step(p: DynamicProblem) -> bool:
-        Ys.append(yield_ratio(p))
-        return p.t > how.fill_time and _max(p, p.field_array(3)) < T_end  # static: stop
+        record(p)
+        return p.t > last[0] and _max(p, p.field_array(3)) < T_end  # static: stop
 
-    res = run(pb, how.hold_time, 1e-4 * how.fill_time, on_step=step)
+    if stages is None:
+        res = run(pb, how.hold_time, 1e-4 * how.fill_time, on_step=step)
+    else:  # poured stage after stage, each over fill_time; then held until static
+        last[0] = len(stages) * how.fill_time
+        res = None
+        for k, cells in enumerate(stages):
+            if k:
+                if how.verbose and pb.comm.rank == 0:
+                    print(f"  stage {k + 1}/{len(stages)} poured from t = {pb.t:.4g} s", flush=True)
+                pb.activate(cells, ramp=how.fill_time)
+            final = k == len(stages) - 1
+            now = run(pb, last[0] + how.hold_time if final else (k + 1) * how.fill_time,
+                      1e-4 * how.fill_time, on_step=step if final else record)
+            res = now if res is None else _chain(res, now)
+            if now.status not in ("ok", "stopped"):
+                break
     fields = DynamicFields(pb).update()
     stress = fem.Function(fem.functionspace(domain.mesh, ("DG", 0, (3, 3))), name="stress")
     stress.interpolate(fem.Expression(pb.sigma, stress.function_space.element.interpolation_points))
@@ -123,6 +166,13 @@ def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity]
         res.status, res.message = "ok", f"static at t = {pb.t:.4g} s: T_g < {T_end:.3g} /s everywhere"
     return Filled(pb, res, fields, stress, float(max(Ys)) if Ys else float("nan"), yield_ratio(pb),
                   yielded, T_max, T_max < T_end)
+
+
+def _chain(first: RunResult, then: RunResult) -> RunResult:
+    """One RunResult for two consecutive runs (counts and times summed)."""
+    return RunResult(then.status, then.t, then.steps, first.rejected + then.rejected,
+                     first.newton + then.newton, first.linear + then.linear, then.message,
+                     first.seconds + then.seconds, then.dt_last, first.history + then.history)
 
 
 def _max(pb: DynamicProblem, a) -> float:

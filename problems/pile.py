@@ -14,11 +14,15 @@ beyond the static yield surface near the surface; the plastic treatment holds th
 ``--method dynamic`` builds the pile by the GSH dynamics instead (gsh_fem/filling.py): gravity
 ramped up, T_g from the grains' motion relaxing the elastic strain, held until T_g has decayed;
 the free slope carries a small pressure (``--surface-pressure``) so that its grains stay in
-contact. Slopes beyond the static stability angle then stand.
+contact. Slopes beyond the static stability angle then stand. With ``--construction
+horizontal|surface`` the layers are poured one after the other (each over ``--fill-time``,
+arriving with T_g = T0 and joining unloaded), the pressure acting on the surface built so far.
 
     mpirun -n 2 python problems/pile.py [--slope 25] [--base rough] [--construction surface]
     mpirun -n 2 python problems/pile.py --base-sag 1e-5 --sag-radius 0.3
     mpirun -n 2 python problems/pile.py --method dynamic --slope 30
+    mpirun -n 2 python problems/pile.py --method dynamic --slope 30 --construction surface \
+        --surface-pressure 1000
 """
 
 from __future__ import annotations
@@ -67,9 +71,14 @@ def cli():
     p.add_argument("--method", default="static", choices=("static", "dynamic"),
                    help="static: elastic solve(s); dynamic: built by the GSH dynamics (see above)")
     p.add_argument("--surface-pressure", type=float, default=500.0, help="dynamic: on the slope, Pa")
-    p.add_argument("--fill-time", type=float, default=1.0, help="dynamic: gravity ramp, s")
+    p.add_argument("--fill-time", type=float, default=1.0,
+                   help="dynamic: gravity ramp, s (staged: the pouring time of each layer)")
     p.add_argument("--hold-time", type=float, default=1e4,
                    help="dynamic: latest end, s (the run ends once T_g < 0.1 T_alpha everywhere)")
+    p.add_argument("--void-viscosity", type=float, default=1e-6,
+                   help="dynamic, staged: viscosity of the cells not yet poured (x p_scale x 1 s)")
+    p.add_argument("--void-capacity", type=float, default=1e-6,
+                   help="dynamic, staged: heat capacity share of the cells not yet poured")
     p.add_argument("--T0", type=float, default=1e-3, help="dynamic: initial T_g of the poured grains, 1/s")
     return p
 
@@ -83,6 +92,14 @@ def layer_of(x: np.ndarray, dim: int, R: float, theta: float, n: int, kind: str,
     r = x[0] if dim == 2 else np.hypot(x[0], x[1])
     s = z / H if kind == "horizontal" else (z + r * math.tan(theta)) / H
     return np.searchsorted(layer_scales(kind, n, core), s).astype(int)
+
+
+def cell_midpoints(domain) -> np.ndarray:
+    """Midpoints (gdim x n) of the local cells, owned then ghost."""
+    msh, d = domain.mesh, domain.gdim
+    imap = msh.topology.index_map(msh.topology.dim)
+    n = imap.size_local + imap.num_ghosts
+    return msh.geometry.x[:, :d][msh.geometry.dofmaps[0][:n]].mean(axis=1).T
 
 
 def base_support(kind: str, sag: float, radius: float, d: int) -> Support:
@@ -137,11 +154,7 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     if not staged:
         result = problem.solve()
     else:
-        msh = domain.mesh
-        tdim = msh.topology.dim
-        n_cells = msh.topology.index_map(tdim).size_local + msh.topology.index_map(tdim).num_ghosts
-        mid = msh.geometry.x[:, :d][msh.geometry.dofmaps[0][:n_cells]].mean(axis=1).T  # midpoints
-        layer = layer_of(mid, d, R, theta, args.layers, args.construction, args.core)
+        layer = layer_of(cell_midpoints(domain), d, R, theta, args.layers, args.construction, args.core)
         problem.deactivate_all_but(np.nonzero(layer == 0)[0])
         result = problem.solve()
         stages.append(result.status)
@@ -170,22 +183,31 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
             common, args.density * domain.volume())
 
 
+def filling_from_args(args, petsc) -> Filling:
+    return Filling(fill_time=args.fill_time, hold_time=args.hold_time, T0=args.T0,
+                   p_surface=args.surface_pressure, linear_solver=args.linear_solver, petsc_options=petsc,
+                   verbose=not args.quiet, void_viscosity=args.void_viscosity,
+                   void_capacity=args.void_capacity)
+
+
 def build_dynamically(domain, mat, args, petsc, d, R, theta, out):
     """The pile built by the GSH dynamics (gsh_fem/filling.py); the outputs of solve_static."""
-    if args.construction != "one-go" or args.base_sag or args.base_stiffness:
-        raise InputError("--method dynamic builds the pile by the dynamics on a rigid base: leave "
-                         "--construction at one-go and --base-sag, --base-stiffness at 0")
+    if args.base_sag or args.base_stiffness:
+        raise InputError("--method dynamic builds the pile on a rigid base: leave --base-sag and "
+                         "--base-stiffness at 0")
     up = d - 1
     supports = [Velocity("base") if args.base == "rough" else Velocity("base", (up,)), Velocity("axis", (0,))]
     if d == 3:
         supports.append(Velocity("axis_y", (1,)))
-    how = Filling(fill_time=args.fill_time, hold_time=args.hold_time, T0=args.T0,
-                  p_surface=args.surface_pressure, linear_solver=args.linear_solver, petsc_options=petsc,
-                  verbose=not args.quiet)
+    how = filling_from_args(args, petsc)
     if MPI.COMM_WORLD.rank == 0 and not args.quiet:
         print(f"pile {d}D R={R} slope {args.slope} deg, GSH building: {domain.num_cells()} cells, "
               f"base {args.base}", flush=True)
-    f = fill(domain, mat, args.density, supports, "surface", up, how)
+    stages = None
+    if args.construction != "one-go":  # poured layer after layer (continuous feeding)
+        layer = layer_of(cell_midpoints(domain), d, R, theta, args.layers, args.construction, args.core)
+        stages = [np.nonzero(layer == k)[0] for k in range(args.layers)]
+    f = fill(domain, mat, args.density, supports, "surface", up, how, stages)
     f.write(out, "pile")
     status, block, common = f.report(mat, domain)
     return f.stress, float(f.problem.reaction("base")[up]), status, block, {}, common, f.problem.mass()
@@ -204,10 +226,12 @@ def main(args, petsc, out):
         raise InputError(f"--core is a fraction of the base radius, in [0, 1); got {args.core}")
     if not 0.0 < args.sag_radius <= 1.0:
         raise InputError(f"--sag-radius is a fraction of the base radius, in (0, 1]; got {args.sag_radius}")
+    if args.method == "dynamic":
+        filling_from_args(args, petsc).validate()
     if args.msh:
         domain = read_msh(args.msh, comm, d, ("base", "axis", "surface"))
     else:
-        staged = args.construction != "one-go" and args.method == "static"
+        staged = args.construction != "one-go"
         domain = pile(comm, R, args.slope, h, d,
                       layers=(args.construction, args.layers, args.core) if staged else None)
     up = d - 1

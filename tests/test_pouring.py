@@ -1,0 +1,65 @@
+"""Bodies poured stage by stage by the GSH dynamics (DynamicProblem staged, filling.fill)."""
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from gsh_fem.domain import box
+from gsh_fem.dynamic import DynamicProblem, Velocity, isotropic_state
+from gsh_fem.errors import InputError
+from gsh_fem.filling import Filling, fill
+from gsh_fem.material import load_material
+from meshes.pile import pile
+from tests.test_scenes import scene
+
+MAT = load_material()
+
+
+def test_one_stage_equals_the_one_go_filling():
+    """A staged run with every cell in the first stage is the one-go filling: the confinement
+    written as the volume term p_c div w equals the pressure on the slope, and the reaction is
+    corrected for its share on the base."""
+    how = Filling(p_surface=1000.0, verbose=False)
+    runs = []
+    for staged in (False, True):
+        dom = pile(MPI.COMM_WORLD, 1.0, 30.0, 0.1, 2)
+        imap = dom.mesh.topology.index_map(2)
+        stages = [np.arange(imap.size_local + imap.num_ghosts)] if staged else None
+        f = fill(dom, MAT, 1500.0, [Velocity("base"), Velocity("axis", (0,))], "surface", 1, how, stages)
+        runs.append((f.problem.t, f.problem.reaction("base")[1], f.max_Y_end, f.problem.mass()))
+    assert runs[1] == pytest.approx(runs[0], rel=1e-7)
+    assert runs[0][1] == pytest.approx(9.81 * runs[0][3] + 1000.0 * 1.0, rel=1e-8)
+
+
+def test_pile_poured_in_surface_layers_has_no_dip_on_one_and_two_ranks(tmp_path):
+    """30 deg, 8 surface-parallel layers poured one after the other onto a rigid rough base: the
+    run ends static, the base carries the weight of what was poured plus the load on the
+    slope, and the pressure is largest under the apex (above the one-go pile's there);
+    1 and 2 ranks agree."""
+    args = ("--h", "0.08", "--slope", "30", "--method", "dynamic", "--surface-pressure", "1000")
+    out = {}
+    for ranks in (1, 2):
+        r, s = scene("pile", tmp_path / f"n{ranks}", *args, "--construction", "surface", ranks=ranks)
+        assert r.returncode == 0 and s["status"] == "ok", (r.stderr[-2000:], s.get("message"))
+        out[ranks] = s["results"]
+    res = out[1]
+    assert res["base_force"] == pytest.approx(res["weight"] + res["surface_load"], rel=1e-8)
+    assert res["weight"] == pytest.approx(res["weight_exact_shape"], rel=1e-3)
+    assert res["yield"]["static"] and res["yield"]["max_Y_end"] < 1.0
+    assert res["dip_ratio"] == 1.0 and res["r_max_over_R"] < 0.02
+    _, one_go = scene("pile", tmp_path / "one-go", *args)
+    assert res["p_apex_over_rho_g_H"] > one_go["results"]["p_apex_over_rho_g_H"] + 0.05
+    assert out[2]["base_force"] == pytest.approx(res["base_force"], rel=1e-9)
+    np.testing.assert_allclose(out[2]["profile"]["p_base"], res["profile"]["p_base"], rtol=1e-6)
+
+
+def test_staged_input_is_checked():
+    dom = box(MPI.COMM_WORLD, [0.1, 0.1], [2, 2])
+    state = isotropic_state(MAT, 1500.0, 1000.0, 1e-3)
+    with pytest.raises(InputError, match="confinement"):
+        DynamicProblem(dom, MAT, state, [Velocity("y0")], staged=True)
+    pb = DynamicProblem(dom, MAT, state, [Velocity("y0")])
+    with pytest.raises(InputError, match="staged=True"):
+        pb.activate(np.array([0]))
+    with pytest.raises(InputError, match="void_capacity"):
+        Filling(void_capacity=1.0).validate()
