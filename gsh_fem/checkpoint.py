@@ -29,6 +29,8 @@ def _cells(problem: DynamicProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 def save(problem: DynamicProblem, path: str | Path) -> Path:
     """Write the accepted state (and the step history BDF2 needs) to ``path``."""
+    if problem.staged:
+        raise InputError("checkpoints of staged problems are not implemented (cell stages are not saved)")
     comm = problem.comm
     orig, dofs, geo = _cells(problem)
     local = {"orig": orig}

@@ -164,7 +164,9 @@ class DynamicProblem:
     """GSH time stepping on a Domain; knows nothing of a particular scene.
 
     ``advance(dt)`` takes one step (kept only if ``accept()`` follows); ``stepping.run`` drives
-    adaptive steps, checkpoints and progress output."""
+    adaptive steps, checkpoints and progress output. ``confinement``: a pressure p_c on the
+    body's whole free boundary; ``staged``: the body is built cell group by cell group
+    (``deactivate_all_but``, ``activate``), p_c acting on the boundary of what is built."""
 
     def __init__(self, domain: Domain, material: Material, initial: UniformState,
                  supports: Sequence[Velocity] = (), loads: Sequence[Load] = (),
@@ -310,14 +312,6 @@ class DynamicProblem:
         self._remember()
         self._dt_next = None
 
-    def _dofs_of(self, V: fem.FunctionSpace, cells: np.ndarray) -> np.ndarray:
-        """Boolean mask of V's local dofs that lie on any of these cells on any rank."""
-        mark = fem.Function(V)
-        mark.x.array[V.dofmap.list[cells].reshape(-1)] = 1.0
-        mark.x.scatter_reverse(la.InsertMode.add)
-        mark.x.scatter_forward()
-        return mark.x.array > 0
-
     def _join_unloaded(self, cells: np.ndarray) -> None:
         """Isotropic elastic strain of the joining cells whose stress, averaged over each cell
         as the momentum residual sees it (P1 velocity: the cell mean), is p_c at rest:
@@ -341,9 +335,9 @@ class DynamicProblem:
         V1, vmap = self.W.sub(1).collapse()
         vmap = np.asarray(vmap).reshape(-1)
         comps = df.COMPONENTS[self.gdim]
-        blocks = V1.dofmap.list[cells][:, 0] * len(comps)
+        blocks = V1.dofmap.list[cells] * len(comps)  # (cells, dofs per cell)
         for k_, (i, j) in enumerate(comps):
-            self.z.x.array[vmap[blocks + k_]] = -Delta / 3 if i == j else 0.0
+            self.z.x.array[vmap[blocks + k_]] = (-Delta / 3)[:, None] if i == j else 0.0
 
     def deactivate_all_but(self, cells: np.ndarray, ramp: float = 0.0) -> None:
         """Start of a staged run (before the first step): only these local cells are built."""
@@ -695,8 +689,8 @@ class DynamicProblem:
         return self.integral(self._body_ufl)
 
     def mean(self, expr: Any) -> float:
-        """Volume average over the current configuration."""
-        return self.integral(expr) / self.volume()
+        """Volume average over the current configuration (all cells, built or not)."""
+        return self.integral(expr) / self.integral(self._one)
 
     def mass(self) -> float:
         return self.integral(self._mass_ufl)
