@@ -53,12 +53,16 @@ class Filling:
         for name in ("fill_time", "hold_time", "T0", "p_surface"):
             if not getattr(self, name) > 0:
                 raise InputError(f"filling: {name} = {getattr(self, name)} must be > 0")
-        for name, lo, hi in (("void_viscosity", 1e-14, 1e-2), ("void_capacity", 1e-12, 1e-2)):
-            if not lo <= getattr(self, name) <= hi:
-                raise InputError(f"filling: {name} = {getattr(self, name)} must lie in [{lo}, {hi}]")
         if self.hold_time <= self.fill_time:
             raise InputError(f"filling: hold_time ({self.hold_time} s) must exceed fill_time "
                              f"({self.fill_time} s)")
+        self.dynamic_options().validate()
+
+    def dynamic_options(self) -> DynamicOptions:
+        """P1 velocity / DG0 strain (exact for uniform states); the mesh moves with the grains."""
+        return DynamicOptions(degree=1, rtol=self.rtol, linear_solver=self.linear_solver,
+                              petsc_options=self.petsc_options, verbose=self.verbose,
+                              void_viscosity=self.void_viscosity, void_capacity=self.void_capacity)
 
 
 @dataclass
@@ -109,15 +113,12 @@ def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity]
     body is poured stage after stage instead, each over ``fill_time`` (continuous feeding):
     a stage's grains join the body unloaded (isotropic at p_surface) with the T_g of pouring
     T0, their weight ramped up (DynamicProblem.activate); after the last stage the body is held
-    until static. The pressure p_surface acts on the free surface
-    of the cells built so far (DynamicProblem's ``confinement``), not on the tag ``surface``.
-    Waiting for rest between stages fails: pouring hot grains onto a body cooled below
-    T_alpha softens its surface faster than the quasi-static equations can follow."""
+    until static. The pressure p_surface acts on the free surface of the cells built so far
+    (DynamicProblem's ``confinement``), not on the tag ``surface``. Waiting for rest between
+    stages fails: pouring hot grains onto a body cooled below T_alpha softens its surface
+    faster than the quasi-static equations can follow."""
     how.validate()
-    # P1 velocity / DG0 strain (exact for uniform states); the mesh moves with the grains
-    opts = DynamicOptions(degree=1, rtol=how.rtol, linear_solver=how.linear_solver,
-                          petsc_options=how.petsc_options, verbose=how.verbose,
-                          void_viscosity=how.void_viscosity, void_capacity=how.void_capacity)
+    opts = how.dynamic_options()
     gravity: list = [0.0] * domain.gdim
     state = isotropic_state(mat, rho, how.p_surface, how.T0)
     if stages is None:
