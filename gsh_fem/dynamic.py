@@ -36,12 +36,12 @@ import gsh_fem.dolfinx_env  # noqa: F401
 import basix.ufl
 import numpy as np
 import ufl
-from dolfinx import fem, la
+from dolfinx import fem
 from dolfinx.fem.petsc import NonlinearProblem, assign
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from gsh_fem import bdf, solvers
+from gsh_fem import bdf, solvers, staging
 from gsh_fem import dynamic_forms as df
 from gsh_fem.assembly import TransformedSystem, dirichlet_dofs
 from gsh_fem.constraints import MPC, Periodic, periodic_rows_for
@@ -244,12 +244,12 @@ class DynamicProblem:
         self.supports, self.loads = list(supports), list(loads)
         self._confinement_value = confinement
         self.confinement = self._c(_at(confinement, 0.0))
-        self.staged = staged
+        self.stages = None  # staged construction (gsh_fem/staging.py)
         if staged:
             if callable(confinement) or not confinement > 0:
                 raise InputError(f"a staged problem needs a constant confinement p_c > 0 Pa (the stress its "
                                  f"cells join at), got {confinement}")
-            self._stage_setup()
+            self.stages = staging.Stages(msh, opts.void_viscosity * self.scales.p)
         self.bcs, self._bc_values = self._make_bcs()
         self._load_values: list[tuple[fem.Constant, Value]] = []
         self._build_forms()
@@ -277,75 +277,29 @@ class DynamicProblem:
                 values.append((const, val))
         return bcs, values
 
-    def _stage_setup(self) -> None:
-        """Staged construction, cell fields (DG0): ``active`` (1 built, 0 not yet) and
-        ``weight`` (the share of gravity a cell carries: ramped up from its birth)."""
-        V0 = fem.functionspace(self.domain.mesh, ("DG", 0))
-        self.active, self.weight = (fem.Function(V0, name=n) for n in ("active", "weight"))
-        self.active.x.array[:] = 1.0
-        self.weight.x.array[:] = 1.0
-        n = len(self.active.x.array)
-        self._birth, self._ramp = np.zeros(n), np.zeros(n)
-        self._void_eta = self._c(self.opts.void_viscosity * self.scales.p)
-
-    def _update_weight(self, t: float) -> None:
-        ramp = np.clip((t - self._birth) / np.maximum(self._ramp, 1e-300), 0.0, 1.0)
-        self.weight.x.array[:] = self.active.x.array * np.where(self._ramp > 0, ramp, 1.0)
-
     def activate(self, cells: np.ndarray, ramp: float = 0.0) -> None:
         """Staged runs: these local cells (owned and ghost, the same on every rank that has
         them) join the body now, weightless at first (their weight ramps up over ``ramp``
         seconds: their pouring). Until now their state was frozen at the initial one (T_g of
-        pouring included); they join unloaded: at the isotropic stress p_c of the confinement,
-        their elastic strain set for the T_g they have (on the dofs they share with the body,
-        the body's). The step history restarts (the state jumps)."""
-        if not self.staged:
+        pouring included); they join unloaded (``staging.join_unloaded``; on the dofs they
+        share with the body, T_g is the body's). The step history restarts (the state jumps)."""
+        if self.stages is None:
             raise InputError("activate: the problem was not made with staged=True")
-        cells = np.asarray(cells, dtype=np.int32)
-        new = cells[self.active.x.array[cells] == 0]
+        new = self.stages.unbuilt(cells)
         if self.steps:
-            self._join_unloaded(new)
-        self.active.x.array[new] = 1.0
-        self._birth[new], self._ramp[new] = self.t, ramp
-        self._update_weight(self.t)
+            staging.join_unloaded(self, new)
+        self.stages.build(new, self.t, ramp)
         self._past = []
         self._remember()
         self._dt_next = None
 
-    def _join_unloaded(self, cells: np.ndarray) -> None:
-        """Isotropic elastic strain of the joining cells whose stress, averaged over each cell
-        as the momentum residual sees it (P1 velocity: the cell mean), is p_c at rest:
-        <(1 - alpha) B> Delta^1.5 + <P_T> = p_c [2c-2], T_g and rho as they are; the rows of
-        the new cells then start in balance."""
-        _, _, _, rho, T = self._split(self.z)
-        Tp = df.positive(T)
-        stiff = (1 - law.softening(rho, Tp, self.mat)[0]) * law.B_of_rho(rho, self.mat)
-        v0 = ufl.TestFunction(self.active.function_space)
-        means = []
-        for e in (self._one, stiff, law.seismic_pressure(rho, Tp, self.mat)):
-            vec = fem.assemble_vector(fem.form(e * v0 * self._dx))
-            vec.scatter_reverse(la.InsertMode.add)
-            vec.scatter_forward()
-            means.append(vec.array[cells])
-        vol, k, PT = means
-        p_c = float(self.confinement.value)
-        if np.any(PT / vol >= p_c):
-            raise InputError(f"cells joining at T_g with P_T >= p_c = {p_c} Pa: raise the confinement")
-        Delta = ((p_c - PT / vol) / (k / vol)) ** (2.0 / 3.0)
-        V1, vmap = self.W.sub(1).collapse()
-        vmap = np.asarray(vmap).reshape(-1)
-        comps = df.COMPONENTS[self.gdim]
-        blocks = V1.dofmap.list[cells] * len(comps)  # (cells, dofs per cell)
-        for k_, (i, j) in enumerate(comps):
-            self.z.x.array[vmap[blocks + k_]] = (-Delta / 3)[:, None] if i == j else 0.0
-
     def deactivate_all_but(self, cells: np.ndarray, ramp: float = 0.0) -> None:
         """Start of a staged run (before the first step): only these local cells are built."""
+        if self.stages is None:
+            raise InputError("deactivate_all_but: the problem was not made with staged=True")
         if self.steps:
             raise InputError("deactivate_all_but: the run has started")
-        if not self.staged:
-            raise InputError("deactivate_all_but: the problem was not made with staged=True")
-        self.active.x.array[:] = 0.0
+        self.stages.clear()
         self.activate(cells, ramp)
 
     def _split(self, z: fem.Function):
@@ -376,8 +330,8 @@ class DynamicProblem:
         body = sigma - self.confinement * ufl.Identity(3)
         weight = 1.0
         if self.staged:  # cells not yet built: frozen state, a faint viscous filler, no weight
-            a, weight = self.active, self.weight
-            body = a * body - (1 - a) * self._void_eta * vrate
+            a, weight = self.stages.active, self.stages.weight
+            body = a * body - (1 - a) * self.stages.void_eta * vrate
         mom = -ufl.inner(df.in_plane(body, gdim), ufl.grad(w)) * dx - \
             weight * rho * ufl.dot(self.gravity, w) * dx
         if self.opts.inertia:
@@ -394,7 +348,7 @@ class DynamicProblem:
             mom -= ufl.dot(tvec, w) * ds(self.domain.tag(ld.boundary))
         self._momentum_scale = sc.length / sc.p
         F = self._momentum_scale * mom
-        a = self.active if self.staged else 1.0
+        a = self.stages.active if self.staged else 1.0
         rhs = a * df.strain_rate_rhs(u, rho, T, vrate, mat)
         comps = df.COMPONENTS[gdim]
         F += sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k]
@@ -415,7 +369,7 @@ class DynamicProblem:
         self.J_ufl = ufl.derivative(F, self.z)
         self._dx = dx
         self._one = fem.Constant(msh, PETSc.ScalarType(1.0))
-        self._body_ufl = self.active if self.staged else self._one  # what integrates to the volume
+        self._body_ufl = self.stages.active if self.staged else self._one  # integrates to the volume
         self._mass_ufl = self._body_ufl * rho
         self._forms: dict[Any, tuple[Any, fem.Form]] = {}
 
@@ -526,6 +480,10 @@ class DynamicProblem:
             raise RuntimeError("geometry nodes and P1 dofs do not coincide")
         self._g2v = g2v
 
+    @property
+    def staged(self) -> bool:
+        return self.stages is not None
+
     # --- state access --------------------------------------------------------------------
     def field_array(self, i: int, z: fem.Function | None = None) -> np.ndarray:
         """Owned dof values of sub-field i (0 v, 1 u components, 2 rho, 3 T_g)."""
@@ -564,7 +522,7 @@ class DynamicProblem:
         self.gravity.value[:] = [_at(gi, t) for gi in self._gravity_values]
         self.confinement.value = _at(self._confinement_value, t)
         if self.staged:
-            self._update_weight(t)
+            self.stages.update(t)
 
     def _set_geometry(self, x_vel: np.ndarray, dt: float) -> None:
         """x_{n+1} from the BDF formula (a0 x + a1 x_n + a2 x_nm1)/dt = v."""
