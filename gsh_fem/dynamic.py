@@ -552,12 +552,17 @@ class DynamicProblem:
             self.snes.solve(None, x)
             reason = self.snes.getConvergedReason()
         except RuntimeError as exc:  # NaN/inf in assembly, PETSc error
-            reason, msg = -100, str(exc)
+            reason, msg = -100, str(exc).splitlines()[0]
         self.timers["assembly+solve"] += time.perf_counter() - t0
         its, lits = self.snes.getIterationNumber(), self.snes.getLinearSolveIterations()
         if reason <= 0:
             self._restore()
-            why = "Newton diverged" if reason != -100 else f"assembly failed ({msg})"
+            # a failed factorisation (singular or non-finite Jacobian) leaves the direct
+            # solver in an error state that fails every later solve: start it afresh
+            self.snes.getKSP().reset()
+            why = "Newton diverged" if reason != -100 else f"PETSc error in the solve ({msg})"
+            if reason == PETSc.SNES.ConvergedReason.DIVERGED_LINEAR_SOLVE:
+                why = "the linear solve failed (singular Jacobian: grains apart or a lost state?)"
             return StepReport(False, its, lits, None, f"{why} (SNES reason {reason})")
         if self.mpc is not None:
             self.system.set_state(x)

@@ -290,6 +290,8 @@ class LoadPath:
         its, lin = snes.getIterationNumber(), snes.getLinearSolveIterations()
         fnorm = snes.getFunctionNorm()
         converged = reason > 0 and math.isfinite(fnorm) and fnorm <= 10 * atol
+        if reason <= 0:  # a failed factorisation would fail every later solve: start afresh
+            snes.getKSP().reset()
         self.disp.x.scatter_forward()
         return converged, its, lin, fnorm / max(fnorm_ext, 1e-300), reason
 

@@ -257,3 +257,21 @@ def test_a_stalled_run_stops_and_says_why():
     res = run(pb, 10.0, 1e-3)
     assert res.status == "diverged" and "stalled" in res.message and "made to fail" in res.message
     assert res.steps < 2 * STALL_STEPS + 100
+
+
+def test_a_failed_linear_solve_does_not_poison_later_steps():
+    """A step whose Jacobian is singular (every cell in tension: no stiffness) fails with that
+    reason; the direct solver is then reset, so the next step from a sound state converges
+    (without the reset MUMPS stays in its error state and every later step fails)."""
+    pb, _ = drained_box(1500.0, 1e-3, cells=1)
+    assert pb.advance(1e-3).converged
+    pb.accept()
+    t, good, x = pb._past[0]
+    bad = good.copy()
+    bad[pb._maps[1]] *= -1.0  # elastic strain reversed: grains apart, zero stiffness
+    bad[pb._maps[3]] = 0.0
+    pb._past[0] = (t, bad, x)
+    rep = pb.advance(1e-3)
+    assert not rep.converged and "linear solve failed" in rep.reason
+    pb._past[0] = (t, good, x)
+    assert pb.advance(1e-3).converged
