@@ -222,6 +222,8 @@ def main(args, petsc, out):
     if args.base_stiffness and (args.base_stiffness < 0 or args.base_sag or args.base != "rough"):
         raise InputError(f"--base-stiffness = {args.base_stiffness} must be > 0 Pa/m, with --base rough and "
                          "no --base-sag")
+    if args.construction != "one-go" and not 2 <= args.layers <= 100:
+        raise InputError(f"--layers = {args.layers}: a staged construction needs 2 to 100 layers")
     if not 0.0 <= args.core < 1.0:
         raise InputError(f"--core is a fraction of the base radius, in [0, 1); got {args.core}")
     if not 0.0 < args.sag_radius <= 1.0:
