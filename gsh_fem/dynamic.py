@@ -328,14 +328,14 @@ class DynamicProblem:
         # theorem as the volume term p_c div w: it then follows a staged body's changing free
         # surface (where supports hold the normal velocity it does no work)
         body = sigma - self.confinement * ufl.Identity(3)
-        weight = 1.0
-        if self.staged:  # cells not yet built: frozen state, a faint viscous filler, no weight
-            a, weight = self.stages.active, self.stages.weight
-            body = a * body - (1 - a) * self.stages.void_eta * vrate
+        weight, built = 1.0, 1.0
+        if self.staged:  # cells not yet built: frozen state, a faint viscous filler, no mass
+            built, weight = self.stages.active, self.stages.weight
+            body = built * body - (1 - built) * self.stages.void_eta * vrate
         mom = -ufl.inner(df.in_plane(body, gdim), ufl.grad(w)) * dx - \
             weight * rho * ufl.dot(self.gravity, w) * dx
         if self.opts.inertia:
-            mom += rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
+            mom += built * rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
         n = ufl.FacetNormal(msh)
         for ld in self.loads:
             p = self._c(_at(ld.pressure, 0.0))
