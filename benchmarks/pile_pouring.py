@@ -4,10 +4,10 @@ Runs ``problems/pile.py --method dynamic`` (2D wedge, rigid rough base) in one g
 in horizontal or surface-parallel layers (``--construction``), at 30 deg with 1000 Pa on the
 slope and 25 deg with 500 Pa; then, for the surface-poured 30 deg pile, the mesh size, the
 number of layers (at 1 s per layer, and at a fixed total pouring time of 8 s), the pouring time
-per layer and the two numerical parameters of the cells not yet poured (``--void-viscosity``,
-``--void-capacity``). Records dip_ratio, the radius of the maximum, the pressure under the apex
-and the run. Writes results/benchmarks/pile_pouring.csv and pile_pouring.png (base pressure
-profiles).
+per layer, the core's size and the two numerical parameters of the cells not yet poured
+(``--void-viscosity``, ``--void-capacity``). Records dip_ratio, the radius of the maximum, the
+pressure under the apex and the run. Writes results/benchmarks/pile_pouring.csv and
+pile_pouring.png (base pressure profiles).
 
     python -m benchmarks.pile_pouring
 """
@@ -28,6 +28,7 @@ CASES = [  # (label, slope, surface pressure, extra arguments)
                                                   "--fill-time", str(t)])
       for n, t in ((4, 1.0), (16, 1.0), (32, 1.0), (16, 0.5), (32, 0.25), (8, 0.5), (8, 2.0), (8, 8.0),
                    (16, 4.0))],
+    *[(f"surface core {c} R", 30, 1000, ["--construction", "surface", "--core", str(c)]) for c in (0.2, 0.6)],
     *[(f"surface {k} {v}", 30, 1000, ["--construction", "surface", f"--{k}", str(v)])
       for k in ("void-viscosity", "void-capacity") for v in (1e-4, 1e-8)],
 ]
