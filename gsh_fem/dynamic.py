@@ -678,7 +678,8 @@ class DynamicProblem:
 
     def reaction(self, boundary: str | int) -> np.ndarray:
         """Force (N; N/m in plane strain) the boundary's supports exert on the body: the
-        residual at the velocity dofs they hold (consistent with the discrete balance)."""
+        residual at the velocity dofs they hold (consistent with the discrete balance), plus
+        the confinement's share on them."""
         b = fem.petsc.assemble_vector(self.problem.F)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         arr = b.getArray(readonly=True)
