@@ -2,7 +2,8 @@
 
 Runs each scene script (as a user does) at decreasing mesh sizes and records its key number:
 silo lambda (Janssen fit), the dynamically filled rough silo's base load fraction, pile
-dip_ratio (on a sinking base, and built in surface shells on a rigid one), sheet response half
+dip_ratio (on a sinking base, and built in surface shells on a rigid one), the pressure under
+the apex of a pile poured in surface layers by the dynamics, sheet response half
 width / h, incline stability angle. Writes results/benchmarks/scene_convergence.csv and .png
 and prints a markdown table.
 
@@ -36,6 +37,10 @@ CASES = {  # case: (scene, mesh argument values, extra arguments, key, label)
     "pile-surface": ("pile", ["--h", ["0.1", "0.05", "0.033", "0.02"]],
                      ["--slope", "15", "--construction", "surface"], "dip_ratio",
                      "dip ratio (15 deg, 8 surface shells, rigid base)"),
+    "pile-poured": ("pile", ["--h", ["0.0667", "0.0333", "0.0167"]],
+                    ["--slope", "30", "--method", "dynamic", "--construction", "surface",
+                     "--surface-pressure", "1000"], "p_apex_over_rho_g_H",
+                    "p(0) / rho g H (30 deg, poured in 8 surface layers by the dynamics)"),
     "sheet": ("sheet", ["--cells", ["4", "8", "12", "24"]], ["--thicknesses", "0.1"], None, "HWHM / h"),
     "incline": ("incline", ["--cells", ["3", "6", "12", "24"]], [], "stability_angle_deg",
                 "stability angle (deg)"),
