@@ -45,6 +45,10 @@ class CoulombWall:
     tangent: int
     normal: Callable[[np.ndarray], np.ndarray]
     limited_by_grains: bool = False
+    # start from the no-slip state (all nodes stuck; the linear predictor holds them too), for a
+    # base under a body that would spread on a frictionless start (a pile); else from the slip
+    # directions of the frictionless predictor (walls along which the body settles: a silo)
+    start_stuck: bool = False
     # the yield ratio Y of the grains next to the wall when it lets go. At Y = 1 (and 0.9) the
     # wall layer sits on the loss of convexity and the silo's lambda changes with the mesh
     # without converging; 0.8 converges (README, silo)
@@ -75,7 +79,7 @@ class FrictionNodes:
         fdim = domain.mesh.topology.dim - 1
         x = V.tabulate_dof_coordinates()
         fixed = set(fixed_local.tolist())
-        nodes, normals, mus, tang, limited, grain_yield = [], [], [], [], [], []
+        nodes, normals, mus, tang, limited, grain_yield, stuck = [], [], [], [], [], [], []
         for w in walls:
             if not 0 <= w.tangent < bs:
                 raise InputError(f"wall '{w.boundary}': tangent axis must be in [0, {bs})")
@@ -94,6 +98,7 @@ class FrictionNodes:
             tang.append(np.full(len(nd), w.tangent))
             limited.append(np.full(len(nd), w.limited_by_grains))
             grain_yield.append(np.full(len(nd), w.grain_yield))
+            stuck.append(np.full(len(nd), w.start_stuck))
         cat = (lambda a, shape: np.concatenate(a) if a else np.zeros(shape))  # noqa: E731
         self.nodes = cat(nodes, (0,)).astype(np.int32)
         self.normal = cat(normals, (0, bs))
@@ -102,6 +107,7 @@ class FrictionNodes:
         self.tangent = cat(tang, (0,)).astype(np.int32)
         self.limited = cat(limited, (0,)).astype(bool)
         self.grain_yield = cat(grain_yield, (0,))
+        self.start_stuck = cat(stuck, (0,)).astype(bool)
         self.x = x[self.nodes] if len(self.nodes) else np.zeros((0, 3))
         self.bs = bs
         self.t_dof = self.nodes * bs + self.tangent  # local unrolled indices
@@ -113,9 +119,11 @@ class FrictionNodes:
         return self.comm.allreduce(len(self.nodes))
 
     def start(self, u: np.ndarray) -> None:
-        """Initial states from a trial displacement: slip, the wall opposing the motion."""
+        """Initial states from a trial displacement: slip, the wall opposing the motion
+        (stuck at the nodes of walls that start stuck)."""
         ut = u[self.t_dof]
         self.state = np.where(ut > 0, -1, 1).astype(np.int8)
+        self.state[self.start_stuck] = 0
 
     def normal_force(self, F: np.ndarray) -> np.ndarray:
         """N = -n.F at each node (F: full residual = force the wall must supply)."""

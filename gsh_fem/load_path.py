@@ -153,8 +153,8 @@ class LoadPath:
         L = ufl.derivative(self.work_ufl, self.disp, v)
         prefix = solvers.unique_prefix("gsh_predictor")
         lopts = solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim)
-        lp = LinearProblem(a, L, bcs=self.bcs, u=self.disp, petsc_options_prefix=prefix,
-                           petsc_options=lopts)
+        lp = LinearProblem(a, L, bcs=self.bcs + self._stuck_wall_bcs(), u=self.disp,
+                           petsc_options_prefix=prefix, petsc_options=lopts)
         solvers.clear_options(prefix, lopts)
         lp.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         if self.opts.linear_solver == "iterative":
@@ -169,6 +169,17 @@ class LoadPath:
             W, L_ = self.elastic_energy(), self.external_work()
             if W > 0 and L_ > 0:
                 self.disp.x.array[:] *= (L_ / (2.5 * W)) ** (2.0 / 3.0)
+
+    def _stuck_wall_bcs(self) -> list:
+        """The predictor holds the friction axis of walls that start stuck (no-slip)."""
+        walls = [w for w in self._args[6] if w.start_stuck]
+        fdim = self.domain.mesh.topology.dim - 1
+        out = []
+        for w in walls:
+            Vc = self.V.sub(w.tangent)
+            dofs = fem.locate_dofs_topological(Vc, fdim, self.domain.facets(w.boundary))
+            out.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, Vc))
+        return out
 
     def _constrained_linear_solve(self, lp: LinearProblem) -> None:
         """The predictor with the multi-point constraints: P^T K P z = P^T (f - K x0), x = x0 + P z

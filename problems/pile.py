@@ -1,8 +1,9 @@
 """Sand pile on a rigid base: base pressure profile and the stress dip under the apex.
 
 Half a 2D wedge (plane strain) or a quarter cone (3D) of slope theta, with symmetry planes.
-Base ``rough`` (no slip) or ``frictionless``; ``--base-sag`` lets the rough base sink under the
-apex (a yielding support: the condition under which this solver finds a dip). Construction
+Base ``rough`` (no slip) or ``frictionless``; ``--base-mu`` (2D) gives the base Coulomb friction
+instead of no slip; ``--base-sag`` lets the rough base sink under the apex (a yielding support:
+the condition under which this solver finds a dip). Construction
 (``--construction``): ``one-go`` (gravity on the finished pile), ``horizontal`` (horizontal
 layers rained on, each added stress-free on the deformed pile, then loaded) or ``surface`` (a
 core pile, then surface-parallel shells, as when pouring from a point source: the pile grows by
@@ -36,6 +37,7 @@ import numpy as np
 from mpi4py import MPI
 
 from gsh_fem import scene
+from gsh_fem.contact import CoulombWall
 from gsh_fem.domain import read_msh
 from gsh_fem.dynamic import Velocity
 from gsh_fem.errors import InputError
@@ -65,6 +67,8 @@ def cli():
     p.add_argument("--base-stiffness", type=float, default=0.0,
                    help="static, rough base: an elastic (Winkler) base of this stiffness, Pa/m, instead of a "
                         "rigid one (0: rigid)")
+    p.add_argument("--base-mu", type=float, default=0.0,
+                   help="static, 2D: a Coulomb base with this friction coefficient (0: rough, no slip)")
     p.add_argument("--sag-radius", type=float, default=0.3,
                    help="radius of the sinking part of the base, as a fraction of R (0-1]")
     p.add_argument("--yield-treatment", default="plastic", choices=("plastic", "none"))
@@ -134,9 +138,15 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     opts.yield_treatment = args.yield_treatment
     up = d - 1
     springs = []
+    walls = []
     if args.base_stiffness:  # rough along the base, elastic across it
         supports = [roller("base", c) for c in range(d - 1)]
         springs = [Spring("base", up, args.base_stiffness)]
+    elif args.base_mu:  # Coulomb friction along the base, started from no slip
+        supports = [roller("base", up)]
+        walls = [CoulombWall("base", args.base_mu, 0, lambda x: np.vstack([np.zeros(x.shape[1]),
+                                                                           -np.ones(x.shape[1])]),
+                             start_stuck=True)]
     else:
         supports = [base_support(args.base, args.base_sag, args.sag_radius * R, d)]
     supports.append(roller("axis", 0))
@@ -146,7 +156,7 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     gravity[up] = -G
     staged = args.construction != "one-go"
     problem = StaticProblem(domain, mat, args.density, gravity=gravity, supports=supports,
-                            options=opts, staged=staged, springs=springs)
+                            options=opts, staged=staged, springs=springs, walls=walls)
     if comm.rank == 0 and not args.quiet:
         print(f"pile {d}D R={R} slope {args.slope} deg: {domain.num_cells()} cells, "
               f"{problem.num_dofs()} dofs, base {args.base}, {args.construction}", flush=True)
@@ -172,7 +182,9 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
     common = scene.summary(problem, result, domain, mat, {})
     extra = {"stage_status": stages, "base_sag": args.base_sag, "sag_radius_over_R": args.sag_radius,
-             "base_stiffness": args.base_stiffness}
+             "base_stiffness": args.base_stiffness, "base_mu": args.base_mu}
+    if walls:
+        extra["base_contact"] = problem.friction.report(problem.system.full_residual(False))
     # the pile's own compression on the axis: apex settlement relative to the base below it
     H = R * math.tan(theta)
     axis = np.zeros((2, 3))
@@ -222,6 +234,11 @@ def main(args, petsc, out):
     if args.base_stiffness and (args.base_stiffness < 0 or args.base_sag or args.base != "rough"):
         raise InputError(f"--base-stiffness = {args.base_stiffness} must be > 0 Pa/m, with --base rough and "
                          "no --base-sag")
+    if args.base_mu and not (0 < args.base_mu < 10 and d == 2 and args.method == "static"
+                             and args.base == "rough" and not args.base_sag and not args.base_stiffness):
+        raise InputError(f"--base-mu = {args.base_mu}: a Coulomb base takes 0 < mu < 10, in 2D (one "
+                         "friction direction), static, instead of the rough base (no --base-sag or "
+                         "--base-stiffness)")
     if args.construction != "one-go" and not 2 <= args.layers <= 100:
         raise InputError(f"--layers = {args.layers}: a staged construction needs 2 to 100 layers")
     if not 0.0 <= args.core < 1.0:

@@ -150,6 +150,7 @@ def test_scene_passes_petsc_options(tmp_path):
     ("pile", ["--construction", "surface", "--core", "1.0"], "--core is a fraction of the base radius"),
     ("pile", ["--base-stiffness=-1e9"], "--base-stiffness = -1000000000.0 must be > 0 Pa/m"),
     ("pile", ["--construction", "surface", "--layers", "1"], "needs 2 to 100 layers"),
+    ("pile", ["--base-mu", "0.5", "--dim", "3"], "--base-mu = 0.5: a Coulomb base takes 0 < mu < 10, in 2D"),
     ("pile", ["--method", "dynamic", "--void-capacity", "1"], "void_capacity = 1.0 must lie in"),
     ("silo", ["--walls", "rough", "--grain-yield", "0"], "--grain-yield is a yield ratio in (0, 1]"),
 ])

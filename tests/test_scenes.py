@@ -126,6 +126,23 @@ def test_pile_on_an_elastic_base(tmp_path):
         assert res["dip_ratio"] > 0.999
 
 
+def test_pile_on_a_coulomb_base(tmp_path):
+    """A base with friction mu (started from no slip): at mu = 0.3 only the toe slips and the
+    pile is the rough-based one (no dip, the weight on the base); at mu = 0.1 it slides (most
+    of the base slips, the pile beyond the yield surface)."""
+    _, rough = scene("pile", tmp_path / "rough", "--h", "0.05")
+    r, s = scene("pile", tmp_path / "mu", "--h", "0.05", "--base-mu", "0.3")
+    assert r.returncode == 0, r.stderr
+    res, contact = s["results"], s["results"]["base_contact"]
+    assert 0 < contact["slipping"] < contact["wall_nodes"] // 4
+    assert res["base_force"] == pytest.approx(res["weight"], rel=1e-10)
+    assert res["dip_ratio"] == 1.0
+    assert res["p_apex_over_rho_g_H"] == pytest.approx(rough["results"]["p_apex_over_rho_g_H"], rel=1e-4)
+    _, smooth = scene("pile", tmp_path / "smooth", "--h", "0.05", "--base-mu", "0.1")
+    assert smooth["status"] == "yield"
+    assert smooth["results"]["base_contact"]["slipping"] > 0.9 * contact["wall_nodes"]
+
+
 def test_pile_on_a_sinking_base_has_a_dip(tmp_path):
     """A base sinking under the apex by 35% of the pile's own compression there (10 um over
     r < 0.3 R) moves the maximum off the axis to the rim of the sinking part, on 1 and 2 ranks
