@@ -195,7 +195,7 @@ class LoadPath:
         x0 = b.duplicate()
         x0.zeroEntries()
         arr = x0.getArray()
-        for bc in self.bcs:
+        for bc in lp.bcs:
             bc.set(arr)
         r = b.duplicate()
         A.mult(x0, r)
@@ -204,11 +204,11 @@ class LoadPath:
         for s_ in self.mpc.slaves:
             Ar.setValue(int(s_), int(s_), 1.0, addv=PETSc.InsertMode.ADD_VALUES)
         Ar.assemble()
-        rows = (A.getOwnershipRange()[0] + dirichlet_dofs(self.bcs)).astype(PETSc.IntType)
+        rows = (A.getOwnershipRange()[0] + dirichlet_dofs(lp.bcs)).astype(PETSc.IntType)
         Ar.zeroRowsColumns(rows, diag=1.0)
         br = b.duplicate()
         self.mpc.reduce_vector(b, br)
-        br.getArray()[dirichlet_dofs(self.bcs)] = 0.0
+        br.getArray()[dirichlet_dofs(lp.bcs)] = 0.0
         ksp = PETSc.KSP().create(self.comm)
         ksp.setOperators(Ar)
         ksp.setType("preonly")

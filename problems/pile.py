@@ -98,6 +98,10 @@ def layer_of(x: np.ndarray, dim: int, R: float, theta: float, n: int, kind: str,
     return np.searchsorted(layer_scales(kind, n, core), s).astype(int)
 
 
+def base_label(args) -> str:
+    return f"Coulomb mu = {args.base_mu}" if args.base_mu else args.base
+
+
 def cell_midpoints(domain) -> np.ndarray:
     """Midpoints (gdim x n) of the local cells, owned then ghost."""
     msh, d = domain.mesh, domain.gdim
@@ -159,7 +163,7 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
                             options=opts, staged=staged, springs=springs, walls=walls)
     if comm.rank == 0 and not args.quiet:
         print(f"pile {d}D R={R} slope {args.slope} deg: {domain.num_cells()} cells, "
-              f"{problem.num_dofs()} dofs, base {args.base}, {args.construction}", flush=True)
+              f"{problem.num_dofs()} dofs, base {base_label(args)}, {args.construction}", flush=True)
     stages = []
     if not staged:
         result = problem.solve()
@@ -292,7 +296,7 @@ def main(args, petsc, out):
         ax.plot(r / R, p_base / (args.density * G * H), "o-", ms=2)
         ax.set_xlabel("r / R")
         ax.set_ylabel("base pressure / (rho g H)")
-        ax.set_title(f"GSH pile {d}D, slope {args.slope} deg, base {args.base}, {args.method}, "
+        ax.set_title(f"GSH pile {d}D, slope {args.slope} deg, base {base_label(args)}, {args.method}, "
                      f"{args.construction}: dip ratio {results['dip_ratio']:.3f}", fontsize=9)
         ax.grid(alpha=0.3)
         fig.tight_layout()
