@@ -328,9 +328,9 @@ class DynamicProblem:
         # theorem as the volume term p_c div w: it then follows a staged body's changing free
         # surface (where supports hold the normal velocity it does no work)
         body = sigma - self.confinement * ufl.Identity(3)
-        weight, built = 1.0, 1.0
-        if self.staged:  # cells not yet built: frozen state, a faint viscous filler, no mass
-            built, weight = self.stages.active, self.stages.weight
+        # staged: cells not yet built have a frozen state, a faint viscous filler and no mass
+        built, weight = (self.stages.active, self.stages.weight) if self.staged else (1.0, 1.0)
+        if self.staged:
             body = built * body - (1 - built) * self.stages.void_eta * vrate
         mom = -ufl.inner(df.in_plane(body, gdim), ufl.grad(w)) * dx - \
             weight * rho * ufl.dot(self.gravity, w) * dx
@@ -348,28 +348,27 @@ class DynamicProblem:
             mom -= ufl.dot(tvec, w) * ds(self.domain.tag(ld.boundary))
         self._momentum_scale = sc.length / sc.p
         F = self._momentum_scale * mom
-        a = self.stages.active if self.staged else 1.0
-        rhs = a * df.strain_rate_rhs(u, rho, T, vrate, mat)
+        rhs = built * df.strain_rate_rhs(u, rho, T, vrate, mat)
         comps = df.COMPONENTS[gdim]
         F += sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k]
                  for k, (i, j) in enumerate(comps)) / sc.Delta * dx
-        F += (Dt(rho, rho_n, rho_m) + a * rho * ufl.tr(vrate)) * r / sc.rho * dx
+        F += (Dt(rho, rho_n, rho_m) + built * rho * ufl.tr(vrate)) * r / sc.rho * dx
         if self.n_fields == 4:
             th = tests[3]
             s = lambda rr, TT: df.entropy(rr, TT, mat)  # noqa: E731
-            s_rhs = a * df.entropy_rhs(rho, T, vrate, self._v_T, mat)
+            s_rhs = built * df.entropy_rhs(rho, T, vrate, self._v_T, mat)
             # cells not yet built keep their T_g (a frozen share of void_capacity of their heat
             # capacity, so that a vertex on the body's surface follows the body's cells)
-            cap = a + (1 - a) * self.opts.void_capacity if self.staged else 1.0
+            cap = built + (1 - built) * self.opts.void_capacity if self.staged else 1.0
             F += (cap * Dt(s(rho, T), s(rho_n, T_n), s(rho_m, T_m)) - s_rhs) * th / sc.s * dx
             if self.opts.temperature == "diffusive":
                 kappa = law.conductivity(rho, df.positive(T), mat)
-                F += a * kappa * ufl.dot(ufl.grad(T), ufl.grad(th)) / sc.s * dx
+                F += built * kappa * ufl.dot(ufl.grad(T), ufl.grad(th)) / sc.s * dx
         self.F_ufl = F
         self.J_ufl = ufl.derivative(F, self.z)
         self._dx = dx
         self._one = fem.Constant(msh, PETSc.ScalarType(1.0))
-        self._body_ufl = self.stages.active if self.staged else self._one  # integrates to the volume
+        self._body_ufl = built if self.staged else self._one  # integrates to the body's volume
         self._mass_ufl = self._body_ufl * rho
         self._forms: dict[Any, tuple[Any, fem.Form]] = {}
 

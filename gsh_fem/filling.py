@@ -132,7 +132,7 @@ def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity]
         pb.deactivate_all_but(stages[0], ramp=how.fill_time)
     T_end = how.T_end if how.T_end is not None else 0.1 * mat.transport.T_alpha
     Ys: list[float] = []
-    last = [how.fill_time]  # the end of the last stage's pouring
+    poured = how.fill_time * (1 if stages is None else len(stages))  # the end of the pouring
 
     def record(p: DynamicProblem) -> bool:
         Ys.append(yield_ratio(p))
@@ -140,12 +140,11 @@ def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity]
 
     def step(p: DynamicProblem) -> bool:
         record(p)
-        return p.t > last[0] and _max(p, p.field_array(3)) < T_end  # static: stop
+        return p.t > poured and _max(p, p.field_array(3)) < T_end  # static: stop
 
     if stages is None:
         res = run(pb, how.hold_time, 1e-4 * how.fill_time, on_step=step)
     else:  # poured stage after stage, each over fill_time; then held until static
-        last[0] = len(stages) * how.fill_time
         res = None
         for k, cells in enumerate(stages):
             if k:
@@ -153,7 +152,7 @@ def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity]
                     print(f"  stage {k + 1}/{len(stages)} poured from t = {pb.t:.4g} s", flush=True)
                 pb.activate(cells, ramp=how.fill_time)
             final = k == len(stages) - 1
-            now = run(pb, last[0] + how.hold_time if final else (k + 1) * how.fill_time,
+            now = run(pb, poured + how.hold_time if final else (k + 1) * how.fill_time,
                       1e-4 * how.fill_time, on_step=step if final else record)
             res = now if res is None else _chain(res, now)
             if now.status not in ("ok", "stopped"):

@@ -172,10 +172,10 @@ class LoadPath:
 
     def _stuck_wall_bcs(self) -> list:
         """The predictor holds the friction axis of walls that start stuck (no-slip)."""
-        walls = [w for w in self._args[6] if w.start_stuck]
+        *_, walls = self._args
         fdim = self.domain.mesh.topology.dim - 1
         out = []
-        for w in walls:
+        for w in (w for w in walls if w.start_stuck):
             Vc = self.V.sub(w.tangent)
             dofs = fem.locate_dofs_topological(Vc, fdim, self.domain.facets(w.boundary))
             out.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, Vc))

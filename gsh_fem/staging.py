@@ -38,6 +38,7 @@ class Stages:
         n = len(self.active.x.array)
         self.birth, self.ramp = np.zeros(n), np.zeros(n)
         self.void_eta = fem.Constant(mesh, PETSc.ScalarType(void_eta))
+        self._join = None  # join_unloaded's compiled forms and strain dof map, made once
 
     def unbuilt(self, cells: np.ndarray) -> np.ndarray:
         """Those of the (local) cells not built yet."""
@@ -66,13 +67,19 @@ def join_unloaded(pb: DynamicProblem, cells: np.ndarray) -> None:
     at rest: <(1 - alpha) B> Delta^1.5 + <P_T> = p_c [2c-2], with the cells' T_g and rho as they
     are. Without it a joining cell is a sudden load, under which the quasi-static GSH heats
     without bound as dt -> 0 (Newton fails at every step size)."""
-    _, _, _, rho, T = pb._split(pb.z)
-    Tp = df.positive(T)
-    stiff = (1 - law.softening(rho, Tp, pb.mat)[0]) * law.B_of_rho(rho, pb.mat)
-    v0 = ufl.TestFunction(pb.stages.active.function_space)
+    st = pb.stages
+    if st._join is None:
+        _, _, _, rho, T = pb._split(pb.z)
+        Tp = df.positive(T)
+        stiff = (1 - law.softening(rho, Tp, pb.mat)[0]) * law.B_of_rho(rho, pb.mat)
+        v0 = ufl.TestFunction(st.active.function_space)
+        forms = [fem.form(e * v0 * pb._dx) for e in (pb._one, stiff, law.seismic_pressure(rho, Tp, pb.mat))]
+        V1, vmap = pb.W.sub(1).collapse()
+        st._join = (forms, V1.dofmap.list.copy(), np.asarray(vmap).reshape(-1))
+    forms, strain_cells, vmap = st._join
     integrals = []
-    for e in (pb._one, stiff, law.seismic_pressure(rho, Tp, pb.mat)):
-        vec = fem.assemble_vector(fem.form(e * v0 * pb._dx))
+    for form in forms:
+        vec = fem.assemble_vector(form)
         vec.scatter_reverse(la.InsertMode.add)  # ghost cells: integrated by their owner
         vec.scatter_forward()
         integrals.append(vec.array[cells])
@@ -81,9 +88,7 @@ def join_unloaded(pb: DynamicProblem, cells: np.ndarray) -> None:
     if np.any(PT / vol >= p_c):
         raise InputError(f"cells joining with P_T >= the confinement p_c = {p_c} Pa: raise p_c")
     Delta = ((p_c - PT / vol) / (k / vol)) ** (2.0 / 3.0)
-    V1, vmap = pb.W.sub(1).collapse()
-    vmap = np.asarray(vmap).reshape(-1)
     comps = df.COMPONENTS[pb.gdim]
-    blocks = V1.dofmap.list[cells] * len(comps)  # (cells, dofs per cell)
+    blocks = strain_cells[cells] * len(comps)  # (cells, dofs per cell)
     for m, (i, j) in enumerate(comps):
         pb.z.x.array[vmap[blocks + m]] = (-Delta / 3)[:, None] if i == j else 0.0

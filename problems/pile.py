@@ -102,12 +102,14 @@ def base_label(args) -> str:
     return f"Coulomb mu = {args.base_mu}" if args.base_mu else args.base
 
 
-def cell_midpoints(domain) -> np.ndarray:
-    """Midpoints (gdim x n) of the local cells, owned then ghost."""
+def stage_cells(domain, args, R: float, theta: float) -> list[np.ndarray]:
+    """Local cells (owned then ghost) of each construction layer, by their midpoints."""
     msh, d = domain.mesh, domain.gdim
     imap = msh.topology.index_map(msh.topology.dim)
     n = imap.size_local + imap.num_ghosts
-    return msh.geometry.x[:, :d][msh.geometry.dofmaps[0][:n]].mean(axis=1).T
+    mid = msh.geometry.x[:, :d][msh.geometry.dofmaps[0][:n]].mean(axis=1).T
+    layer = layer_of(mid, d, R, theta, args.layers, args.construction, args.core)
+    return [np.nonzero(layer == k)[0] for k in range(args.layers)]
 
 
 def base_support(kind: str, sag: float, radius: float, d: int) -> Support:
@@ -168,14 +170,14 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     if not staged:
         result = problem.solve()
     else:
-        layer = layer_of(cell_midpoints(domain), d, R, theta, args.layers, args.construction, args.core)
-        problem.deactivate_all_but(np.nonzero(layer == 0)[0])
+        layers = stage_cells(domain, args, R, theta)
+        problem.deactivate_all_but(layers[0])
         result = problem.solve()
         stages.append(result.status)
         for k in range(1, args.layers):
             if result.status != "ok":
                 break
-            problem.activate(np.nonzero(layer == k)[0])
+            problem.activate(layers[k])
             if comm.rank == 0 and not args.quiet:
                 print(f"  layer {k + 1}/{args.layers} added", flush=True)
             result = problem.resolve()
@@ -219,10 +221,8 @@ def build_dynamically(domain, mat, args, petsc, d, R, theta, out):
     if MPI.COMM_WORLD.rank == 0 and not args.quiet:
         print(f"pile {d}D R={R} slope {args.slope} deg, GSH building: {domain.num_cells()} cells, "
               f"base {args.base}", flush=True)
-    stages = None
-    if args.construction != "one-go":  # poured layer after layer (continuous feeding)
-        layer = layer_of(cell_midpoints(domain), d, R, theta, args.layers, args.construction, args.core)
-        stages = [np.nonzero(layer == k)[0] for k in range(args.layers)]
+    # one go, or poured layer after layer (continuous feeding)
+    stages = stage_cells(domain, args, R, theta) if args.construction != "one-go" else None
     f = fill(domain, mat, args.density, supports, "surface", up, how, stages)
     f.write(out, "pile")
     status, block, common = f.report(mat, domain)
