@@ -25,13 +25,19 @@ RESULTS = Path(__file__).resolve().parents[1] / "results" / "benchmarks"
 G = 9.81
 
 
-def column_problem(comm, mat, nx: int, ny: int, width=0.25, height=1.0, rho=1500.0,
-                   **options) -> StaticProblem:
+def column_problem(
+    comm, mat, nx: int, ny: int, width=0.25, height=1.0, rho=1500.0, **options
+) -> StaticProblem:
     """Gravity column between frictionless walls on a rigid base (uniaxial closed form)."""
     dom = box(comm, [width, height], [nx, ny])
     options.setdefault("verbose", False)
-    return StaticProblem(dom, mat, rho, supports=[roller("y0", 1), roller("x0", 0), roller("x1", 0)],
-                         options=StaticOptions(**options))
+    return StaticProblem(
+        dom,
+        mat,
+        rho,
+        supports=[roller("y0", 1), roller("x0", 0), roller("x1", 0)],
+        options=StaticOptions(**options),
+    )
 
 
 def column_error(problem: StaticProblem, mat, rho=1500.0, height=1.0) -> float:
@@ -89,8 +95,11 @@ def markdown(rows: list[dict], keys: list[str], fmt: dict[str, str] | None = Non
     fmt = fmt or {}
     out = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     for r in rows:
-        out.append("| " + " | ".join(format(r[k], fmt.get(k, "")) if not isinstance(r[k], str)
-                                     else r[k] for k in keys) + " |")
+        out.append(
+            "| "
+            + " | ".join(format(r[k], fmt.get(k, "")) if not isinstance(r[k], str) else r[k] for k in keys)
+            + " |"
+        )
     return "\n".join(out)
 
 

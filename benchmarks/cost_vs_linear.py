@@ -40,10 +40,10 @@ CASES = {
     "rtol=1e-12": {"rtol": 1e-12},
     "no P1 start": {"degree_sequencing": False},
     "no P1 start, rtol=1e-6": {"degree_sequencing": False, "rtol": 1e-6},
-    "lagged-PC cg": {"petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-10,
-                                        "snes_lag_preconditioner": -2}},
-    "lagged-PC cg-1e-4": {"petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-4,
-                                                  "snes_lag_preconditioner": -2}},
+    "lagged-PC cg": {"petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-10, "snes_lag_preconditioner": -2}},
+    "lagged-PC cg-1e-4": {
+        "petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-4, "snes_lag_preconditioner": -2}
+    },
 }
 
 
@@ -69,19 +69,45 @@ def main() -> None:
         res = pb.solve()
         comm.Barrier()
         t_gsh = time.perf_counter() - t0
-        rows.append({"case": name, "ranks": comm.size, "dofs": pb.num_dofs(), "solver": args.solver,
-                     "status": res.status, "newton": res.newton_iterations,
-                     "p1_newton": res.snes_summary()["p1_start_newton_iterations"],
-                     "linear": res.linear_iterations, "gsh_seconds": t_gsh, "le_seconds": t_le,
-                     "ratio": t_gsh / t_le, "assembly_seconds": res.timings["assembly"],
-                     "L2_error": column_error(pb, mat)})
+        rows.append(
+            {
+                "case": name,
+                "ranks": comm.size,
+                "dofs": pb.num_dofs(),
+                "solver": args.solver,
+                "status": res.status,
+                "newton": res.newton_iterations,
+                "p1_newton": res.snes_summary()["p1_start_newton_iterations"],
+                "linear": res.linear_iterations,
+                "gsh_seconds": t_gsh,
+                "le_seconds": t_le,
+                "ratio": t_gsh / t_le,
+                "assembly_seconds": res.timings["assembly"],
+                "L2_error": column_error(pb, mat),
+            }
+        )
         if comm.rank == 0:
             print(rows[-1], flush=True)
     if comm.rank == 0:
         write_csv(RESULTS / f"cost_vs_linear_{args.solver}_{comm.size}.csv", rows)
-        print(markdown(rows, ["case", "ranks", "dofs", "p1_newton", "newton", "linear", "gsh_seconds",
-                              "le_seconds", "ratio", "L2_error"],
-                       {"gsh_seconds": ".2f", "le_seconds": ".2f", "ratio": ".1f", "L2_error": ".2e"}))
+        print(
+            markdown(
+                rows,
+                [
+                    "case",
+                    "ranks",
+                    "dofs",
+                    "p1_newton",
+                    "newton",
+                    "linear",
+                    "gsh_seconds",
+                    "le_seconds",
+                    "ratio",
+                    "L2_error",
+                ],
+                {"gsh_seconds": ".2f", "le_seconds": ".2f", "ratio": ".1f", "L2_error": ".2e"},
+            )
+        )
 
 
 if __name__ == "__main__":

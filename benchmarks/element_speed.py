@@ -28,10 +28,19 @@ def main() -> None:
                 t0 = time.perf_counter()
                 c = drained_triaxial(mat, rho, 1e5, 1e-3, 0.3, rtol=rtol)
                 best = min(best, time.perf_counter() - t0)
-            rows.append({"rho0": rho, "rtol": rtol, "steps": int(c["steps"]), "ms": 1e3 * best,
-                         "q_over_p_end": float(c["q"][-1] / c["p"][-1])})
-            print(f"rho0 {rho:.0f} rtol {rtol:g}: {int(c['steps'])} steps, {1e3 * best:.1f} ms, "
-                  f"q/p end {rows[-1]['q_over_p_end']:.5f}")
+            rows.append(
+                {
+                    "rho0": rho,
+                    "rtol": rtol,
+                    "steps": int(c["steps"]),
+                    "ms": 1e3 * best,
+                    "q_over_p_end": float(c["q"][-1] / c["p"][-1]),
+                }
+            )
+            print(
+                f"rho0 {rho:.0f} rtol {rtol:g}: {int(c['steps'])} steps, {1e3 * best:.1f} ms, "
+                f"q/p end {rows[-1]['q_over_p_end']:.5f}"
+            )
     RESULTS.mkdir(parents=True, exist_ok=True)
     with open(RESULTS / "element_speed.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))

@@ -34,13 +34,24 @@ def main() -> None:
         for T0 in T0S:
             t0 = time.perf_counter()
             try:
-                c = soil_tests.oedometric(mat, RHO, P0, lambda t, f=fill: P0 + (P1 - P0) * min(t / f, 1.0),
-                                          fill + HOLD, T0)
-                row = {"fill_time_s": fill, "T0": T0, "status": "ok", "K_end": float(c["K"][-1]),
-                       "T_g_end": float(c["T_g"][-1])}
+                c = soil_tests.oedometric(
+                    mat, RHO, P0, lambda t, f=fill: P0 + (P1 - P0) * min(t / f, 1.0), fill + HOLD, T0
+                )
+                row = {
+                    "fill_time_s": fill,
+                    "T0": T0,
+                    "status": "ok",
+                    "K_end": float(c["K"][-1]),
+                    "T_g_end": float(c["T_g"][-1]),
+                }
             except ControlLostError as e:
-                row = {"fill_time_s": fill, "T0": T0, "status": "control lost", "K_end": float("nan"),
-                       "T_g_end": float("nan")}
+                row = {
+                    "fill_time_s": fill,
+                    "T0": T0,
+                    "status": "control lost",
+                    "K_end": float("nan"),
+                    "T_g_end": float("nan"),
+                }
                 print(f"fill {fill} s, T0 {T0}: {str(e)[:120]}")
             row["seconds"] = time.perf_counter() - t0
             rows.append(row)
@@ -54,8 +65,14 @@ def main() -> None:
         sel = [r for r in rows if r["T0"] == T0]
         ax.plot([r["fill_time_s"] for r in sel], [r["K_end"] for r in sel], "o-", label=f"T0 = {T0:g} /s")
     ax.set_xscale("log")
-    finish_png(fig, ax, RESULTS / "filling_k.png", "fill time (s)",
-               "K = sigma_xx / sigma_zz after the filling", "GSH oedometric filling 3 -> 30 kPa, then held")
+    finish_png(
+        fig,
+        ax,
+        RESULTS / "filling_k.png",
+        "fill time (s)",
+        "K = sigma_xx / sigma_zz after the filling",
+        "GSH oedometric filling 3 -> 30 kPa, then held",
+    )
 
 
 if __name__ == "__main__":

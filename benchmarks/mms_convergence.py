@@ -39,36 +39,72 @@ def main() -> None:
     rows = []
     for (gdim, k, solver), ns in SERIES.items():
         ns = ns[:4] if args.quick else ns
-        opts = dict(degree=k, linear_solver=solver, stiffness_floor=0.0, verbose=False,
-                    quadrature_degree=args.qdeg)
+        opts = dict(
+            degree=k, linear_solver=solver, stiffness_floor=0.0, verbose=False, quadrature_degree=args.qdeg
+        )
         mms.solve(comm, gdim, ns[0], mat, 1500.0, StaticOptions(**opts))  # JIT warm-up
         series = [mms.solve(comm, gdim, n, mat, 1500.0, StaticOptions(**opts)) for n in ns]
         l2o, h1o = mms.observed_orders(series, "L2"), mms.observed_orders(series, "H1")
         for i, r in enumerate(series):
-            r.update(ranks=comm.size, L2_order=l2o[i - 1] if i else float("nan"),
-                     H1_order=h1o[i - 1] if i else float("nan"))
+            r.update(
+                ranks=comm.size,
+                L2_order=l2o[i - 1] if i else float("nan"),
+                H1_order=h1o[i - 1] if i else float("nan"),
+            )
             rows.append(r)
             if comm.rank == 0:
-                print({k2: r[k2] for k2 in ("gdim", "degree", "linear_solver", "n", "dofs", "L2", "H1",
-                                            "L2_order", "H1_order", "newton", "solve_seconds")}, flush=True)
+                print(
+                    {
+                        k2: r[k2]
+                        for k2 in (
+                            "gdim",
+                            "degree",
+                            "linear_solver",
+                            "n",
+                            "dofs",
+                            "L2",
+                            "H1",
+                            "L2_order",
+                            "H1_order",
+                            "newton",
+                            "solve_seconds",
+                        )
+                    },
+                    flush=True,
+                )
     if comm.rank != 0:
         return
     tag = f"{comm.size}" + ("_quick" if args.quick else "") + (f"_q{args.qdeg}" if args.qdeg else "")
     write_csv(RESULTS / f"mms_{tag}.csv", rows)
-    print(markdown(rows, ["gdim", "degree", "linear_solver", "n", "dofs", "L2", "L2_order", "H1",
-                          "H1_order", "newton", "linear", "solve_seconds"],
-                   {"L2": ".2e", "H1": ".2e", "L2_order": ".2f", "H1_order": ".2f",
-                    "solve_seconds": ".2f"}))
+    print(
+        markdown(
+            rows,
+            [
+                "gdim",
+                "degree",
+                "linear_solver",
+                "n",
+                "dofs",
+                "L2",
+                "L2_order",
+                "H1",
+                "H1_order",
+                "newton",
+                "linear",
+                "solve_seconds",
+            ],
+            {"L2": ".2e", "H1": ".2e", "L2_order": ".2f", "H1_order": ".2f", "solve_seconds": ".2f"},
+        )
+    )
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, gdim in zip(axes, (2, 3), strict=True):
-        for (g, k, solver) in SERIES:
+        for g, k, solver in SERIES:
             if g != gdim:
                 continue
             sel = [r for r in rows if r["gdim"] == g and r["degree"] == k and r["linear_solver"] == solver]
-            ax.loglog([r["solve_seconds"] for r in sel], [r["L2"] for r in sel], "o-",
-                      label=f"P{k} {solver}")
+            ax.loglog([r["solve_seconds"] for r in sel], [r["L2"] for r in sel], "o-", label=f"P{k} {solver}")
         ax.set_xlabel("wall time of the solve (s)")
         ax.set_ylabel("relative L2 error")
         ax.set_title(f"{gdim}D manufactured solution, {comm.size} rank(s)")

@@ -34,27 +34,52 @@ def main() -> None:
         for w0 in SAGS[1:]:
             s, sec = run("pile", [*common, "--base-sag", str(w0), "--sag-radius", str(a)], 1)
             res = s.get("results", {})
-            rows.append({"sag_radius_over_R": a, "base_sag_m": w0, "sag_over_compression": w0 / compression,
-                         "status": s["status"], "dip_ratio": res.get("dip_ratio", float("nan")),
-                         "r_max_over_R": res.get("r_max_over_R", float("nan")),
-                         "yielded_volume": res.get("yield", {}).get("yielded_volume_fraction", float("nan")),
-                         "seconds": sec})
+            rows.append(
+                {
+                    "sag_radius_over_R": a,
+                    "base_sag_m": w0,
+                    "sag_over_compression": w0 / compression,
+                    "status": s["status"],
+                    "dip_ratio": res.get("dip_ratio", float("nan")),
+                    "r_max_over_R": res.get("r_max_over_R", float("nan")),
+                    "yielded_volume": res.get("yield", {}).get("yielded_volume_fraction", float("nan")),
+                    "seconds": sec,
+                }
+            )
             print(rows[-1], flush=True)
             if s["status"] == "ok" and a == RADII[0]:
                 profiles[w0] = res["profile"]
     profiles[0.0] = rigid["results"]["profile"]
     write_csv(RESULTS / "pile_dip.csv", rows)
     print(f"axis compression on a rigid base: {compression:.4g} m")
-    print(markdown(rows, list(rows[0]), {"sag_over_compression": ".3f", "dip_ratio": ".4f",
-                                         "r_max_over_R": ".3f", "yielded_volume": ".4f", "seconds": ".1f"}))
+    print(
+        markdown(
+            rows,
+            list(rows[0]),
+            {
+                "sag_over_compression": ".3f",
+                "dip_ratio": ".4f",
+                "r_max_over_R": ".3f",
+                "yielded_volume": ".4f",
+                "seconds": ".1f",
+            },
+        )
+    )
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for w0 in sorted(profiles):
         r, pb = np.asarray(profiles[w0]["r"]), np.asarray(profiles[w0]["p_base"])
         ax.plot(r, pb / pb.max(), label=f"w0 = {w0 * 1e6:.1f} um ({w0 / compression:.2f} of the compression)")
-    finish_png(fig, ax, RESULTS / "pile_dip.png", "r / R", "base pressure / its maximum",
-               f"GSH pile {args.dim}D, {args.slope} deg: base sinking by w0 over r < {RADII[0]} R", 7)
+    finish_png(
+        fig,
+        ax,
+        RESULTS / "pile_dip.png",
+        "r / R",
+        "base pressure / its maximum",
+        f"GSH pile {args.dim}D, {args.slope} deg: base sinking by w0 over r < {RADII[0]} R",
+        7,
+    )
 
 
 if __name__ == "__main__":

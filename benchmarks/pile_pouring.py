@@ -24,35 +24,69 @@ CASES = [  # (label, slope, surface pressure, extra arguments)
     *[(c, 25, 500, ["--construction", c]) for c in ("one-go", "horizontal", "surface")],
     ("surface", 30, 500, ["--construction", "surface"]),
     *[(f"surface h=R/{n}", 30, 1000, ["--construction", "surface", "--h", str(1 / n)]) for n in (15, 60)],
-    *[(f"surface {n} layers x {t} s", 30, 1000, ["--construction", "surface", "--layers", str(n),
-                                                  "--fill-time", str(t)])
-      for n, t in ((4, 1.0), (16, 1.0), (32, 1.0), (16, 0.5), (32, 0.25), (8, 0.5), (8, 2.0), (8, 8.0),
-                   (16, 4.0))],
+    *[
+        (
+            f"surface {n} layers x {t} s",
+            30,
+            1000,
+            ["--construction", "surface", "--layers", str(n), "--fill-time", str(t)],
+        )
+        for n, t in (
+            (4, 1.0),
+            (16, 1.0),
+            (32, 1.0),
+            (16, 0.5),
+            (32, 0.25),
+            (8, 0.5),
+            (8, 2.0),
+            (8, 8.0),
+            (16, 4.0),
+        )
+    ],
     *[(f"surface core {c} R", 30, 1000, ["--construction", "surface", "--core", str(c)]) for c in (0.2, 0.6)],
-    *[(f"surface {k} {v}", 30, 1000, ["--construction", "surface", f"--{k}", str(v)])
-      for k in ("void-viscosity", "void-capacity") for v in (1e-4, 1e-8)],
+    *[
+        (f"surface {k} {v}", 30, 1000, ["--construction", "surface", f"--{k}", str(v)])
+        for k in ("void-viscosity", "void-capacity")
+        for v in (1e-4, 1e-8)
+    ],
 ]
 
 
 def main() -> None:
     rows, profiles = [], {}
     for label, slope, p, extra in CASES:
-        s, sec = run("pile", ["--method", "dynamic", "--slope", str(slope), "--surface-pressure", str(p),
-                              *extra], 1)
+        s, sec = run(
+            "pile", ["--method", "dynamic", "--slope", str(slope), "--surface-pressure", str(p), *extra], 1
+        )
         res = s.get("results", {})
         y = res.get("yield", {})
-        rows.append({"case": label, "slope": slope, "p_surface": p, "status": s["status"],
-                     "dip_ratio": res.get("dip_ratio", float("nan")),
-                     "r_max_over_R": res.get("r_max_over_R", float("nan")),
-                     "p_apex_over_rho_g_H": res.get("p_apex_over_rho_g_H", float("nan")),
-                     "max_Y_end": y.get("max_Y_end", float("nan")), "t_end": y.get("t_end", float("nan")),
-                     "steps": y.get("steps", 0), "seconds": sec})
+        rows.append(
+            {
+                "case": label,
+                "slope": slope,
+                "p_surface": p,
+                "status": s["status"],
+                "dip_ratio": res.get("dip_ratio", float("nan")),
+                "r_max_over_R": res.get("r_max_over_R", float("nan")),
+                "p_apex_over_rho_g_H": res.get("p_apex_over_rho_g_H", float("nan")),
+                "max_Y_end": y.get("max_Y_end", float("nan")),
+                "t_end": y.get("t_end", float("nan")),
+                "steps": y.get("steps", 0),
+                "seconds": sec,
+            }
+        )
         print(rows[-1], flush=True)
         if s["status"] == "ok" and label in ("one-go", "horizontal", "surface"):
             profiles[(label, slope)] = res["profile"]
     write_csv(RESULTS / "pile_pouring.csv", rows)
-    fmt = {"dip_ratio": ".4f", "r_max_over_R": ".3f", "p_apex_over_rho_g_H": ".4f", "max_Y_end": ".3f",
-           "t_end": ".1f", "seconds": ".1f"}
+    fmt = {
+        "dip_ratio": ".4f",
+        "r_max_over_R": ".3f",
+        "p_apex_over_rho_g_H": ".4f",
+        "max_Y_end": ".3f",
+        "t_end": ".1f",
+        "seconds": ".1f",
+    }
     print(markdown(rows, list(rows[0]), fmt))
     import matplotlib.pyplot as plt
 
@@ -61,8 +95,15 @@ def main() -> None:
         r, pb = np.asarray(prof["r"]), np.asarray(prof["p_base"])
         H = np.tan(np.radians(slope))
         ax.plot(r, pb / (1500 * 9.81 * H), "-" if slope == 30 else "--", label=f"{slope} deg, {label}")
-    finish_png(fig, ax, RESULTS / "pile_pouring.png", "r / R", "base pressure / (rho g H)",
-               "GSH piles poured on a rigid rough base (dynamics)", 8)
+    finish_png(
+        fig,
+        ax,
+        RESULTS / "pile_pouring.png",
+        "r / R",
+        "base pressure / (rho g H)",
+        "GSH piles poured on a rigid rough base (dynamics)",
+        8,
+    )
 
 
 if __name__ == "__main__":

@@ -26,24 +26,49 @@ ROOT = Path(__file__).resolve().parents[1]
 
 CASES = {  # case: (scene, mesh argument values, extra arguments, key, label)
     "silo": ("silo", ["--h", ["0.04", "0.02", "0.01", "0.005"]], [], "lambda_fit", "Janssen lambda (m)"),
-    "silo-rough": ("silo", ["--h", ["0.04", "0.02", "0.01", "0.005"]], ["--walls", "rough"], "lambda_fit",
-                   "Janssen lambda (m), rough walls (grain-limited)"),
-    "silo-dynamic": ("silo", ["--h", ["0.04", "0.02", "0.01"]],
-                     ["--method", "dynamic", "--walls", "rough", "--overload", "3000"],
-                     "base_fraction_of_weight", "base / weight (rough walls, GSH filling)"),
-    "pile": ("pile", ["--h", ["0.05", "0.033", "0.0167", "0.0111"]],
-             ["--slope", "25", "--base-sag", "1e-5", "--sag-radius", "0.3"], "dip_ratio",
-             "dip ratio (25 deg, base sinking 10 um over r < 0.3 R)"),
-    "pile-surface": ("pile", ["--h", ["0.1", "0.05", "0.033", "0.02"]],
-                     ["--slope", "15", "--construction", "surface"], "dip_ratio",
-                     "dip ratio (15 deg, 8 surface shells, rigid base)"),
-    "pile-poured": ("pile", ["--h", ["0.0667", "0.0333", "0.0167"]],
-                    ["--slope", "30", "--method", "dynamic", "--construction", "surface",
-                     "--surface-pressure", "1000"], "p_apex_over_rho_g_H",
-                    "p(0) / rho g H (30 deg, poured in 8 surface layers by the dynamics)"),
+    "silo-rough": (
+        "silo",
+        ["--h", ["0.04", "0.02", "0.01", "0.005"]],
+        ["--walls", "rough"],
+        "lambda_fit",
+        "Janssen lambda (m), rough walls (grain-limited)",
+    ),
+    "silo-dynamic": (
+        "silo",
+        ["--h", ["0.04", "0.02", "0.01"]],
+        ["--method", "dynamic", "--walls", "rough", "--overload", "3000"],
+        "base_fraction_of_weight",
+        "base / weight (rough walls, GSH filling)",
+    ),
+    "pile": (
+        "pile",
+        ["--h", ["0.05", "0.033", "0.0167", "0.0111"]],
+        ["--slope", "25", "--base-sag", "1e-5", "--sag-radius", "0.3"],
+        "dip_ratio",
+        "dip ratio (25 deg, base sinking 10 um over r < 0.3 R)",
+    ),
+    "pile-surface": (
+        "pile",
+        ["--h", ["0.1", "0.05", "0.033", "0.02"]],
+        ["--slope", "15", "--construction", "surface"],
+        "dip_ratio",
+        "dip ratio (15 deg, 8 surface shells, rigid base)",
+    ),
+    "pile-poured": (
+        "pile",
+        ["--h", ["0.0667", "0.0333", "0.0167"]],
+        ["--slope", "30", "--method", "dynamic", "--construction", "surface", "--surface-pressure", "1000"],
+        "p_apex_over_rho_g_H",
+        "p(0) / rho g H (30 deg, poured in 8 surface layers by the dynamics)",
+    ),
     "sheet": ("sheet", ["--cells", ["4", "8", "12", "24"]], ["--thicknesses", "0.1"], None, "HWHM / h"),
-    "incline": ("incline", ["--cells", ["3", "6", "12", "24"]], [], "stability_angle_deg",
-                "stability angle (deg)"),
+    "incline": (
+        "incline",
+        ["--cells", ["3", "6", "12", "24"]],
+        [],
+        "stability_angle_deg",
+        "stability angle (deg)",
+    ),
 }
 
 
@@ -71,9 +96,17 @@ def main() -> None:
             s, sec = run(scene, [flag, v, *extra], args.ranks)
             res = s.get("results", {})
             value = res["sheets"][0]["hwhm_over_h"] if scene == "sheet" else res.get(key, float("nan"))
-            rows.append({"scene": case, "quantity": label, "mesh_value": f"{flag} {v}",
-                         "dofs": s.get("mesh", {}).get("dofs", 0), "status": s["status"],
-                         "value": value, "seconds": sec})
+            rows.append(
+                {
+                    "scene": case,
+                    "quantity": label,
+                    "mesh_value": f"{flag} {v}",
+                    "dofs": s.get("mesh", {}).get("dofs", 0),
+                    "status": s["status"],
+                    "value": value,
+                    "seconds": sec,
+                }
+            )
             print(rows[-1], flush=True)
     keys = ["scene", "quantity", "mesh_value", "dofs", "status", "value", "seconds"]
     tag = f"{args.ranks}" + ("_quick" if args.quick else "") + (f"_{args.only}" if args.only else "")

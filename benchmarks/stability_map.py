@@ -35,9 +35,14 @@ def triaxial_state(mat, rho0: float):
 def main() -> None:
     mats = {"default": load_material()}
     mats["gamma1 density-independent"] = mats["default"].with_(
-        transport=Transport(**{**mats["default"].transport.__dict__, "n_gamma1": 0.0}))
-    cases = [("quasi-static", False, 1.0), ("quasi-static", False, 1e4),
-             ("inertial", True, 1e3), ("inertial", True, 1e4)]
+        transport=Transport(**{**mats["default"].transport.__dict__, "n_gamma1": 0.0})
+    )
+    cases = [
+        ("quasi-static", False, 1.0),
+        ("quasi-static", False, 1e4),
+        ("inertial", True, 1e3),
+        ("inertial", True, 1e4),
+    ]
     rows = []
     t0 = time.perf_counter()
     for name, mat in mats.items():
@@ -45,10 +50,12 @@ def main() -> None:
             s, v = triaxial_state(mat, rho0)
             for kind, inertia, q in cases:
                 g, th = waves.max_growth(mat, s.u, s.rho, s.T_g, v, q, inertia=inertia)
-                rows.append({"material": name, "rho0": rho0, "regime": kind, "q": q,
-                             "growth": g, "angle_deg": th})
-                print(f"{name:28s} rho0 {rho0:.0f} {kind:12s} |q| = {q:g}: "
-                      f"Re s = {g:+.3g} /s at {th:.0f} deg")
+                rows.append(
+                    {"material": name, "rho0": rho0, "regime": kind, "q": q, "growth": g, "angle_deg": th}
+                )
+                print(
+                    f"{name:28s} rho0 {rho0:.0f} {kind:12s} |q| = {q:g}: Re s = {g:+.3g} /s at {th:.0f} deg"
+                )
     print(f"{len(rows)} cases in {time.perf_counter() - t0:.1f} s")
     RESULTS.mkdir(parents=True, exist_ok=True)
     with open(RESULTS / "stability_map.csv", "w", newline="") as f:
@@ -62,8 +69,13 @@ def main() -> None:
         for (kind, _, q), c in zip(cases, ("C0", "C1", "C2", "C3"), strict=True):
             sel = [r for r in rows if r["material"] == name and r["regime"] == kind and r["q"] == q]
             g = np.array([r["growth"] for r in sel])
-            ax.semilogy([r["rho0"] for r in sel], np.where(g > 0, g, np.nan), ls, color=c,
-                        label=f"{kind}, |q| = {q:g}/m" + ("" if name == "default" else f" ({name})"))
+            ax.semilogy(
+                [r["rho0"] for r in sel],
+                np.where(g > 0, g, np.nan),
+                ls,
+                color=c,
+                label=f"{kind}, |q| = {q:g}/m" + ("" if name == "default" else f" ({name})"),
+            )
     ax.axhline(RATE, color="k", lw=0.8, ls=":", label="strain rate")
     ax.set_xlabel("initial density (kg/m^3)")
     ax.set_ylabel("largest growth rate Re s (1/s), > 0 only")

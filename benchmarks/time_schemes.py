@@ -34,10 +34,14 @@ RHO, P0, RATE, STRAIN = 1570.0, 1e5, 1e-3, 0.06
 def sample(comm, scheme: str, rtol: float = 1e-4, cells: int = 1) -> DynamicProblem:
     T0 = triaxial_T_g(MAT, RHO, P0, RATE, plane_strain=True)
     dom = box(comm, [1.0, 1.0], [cells, cells])
-    return DynamicProblem(dom, MAT, isotropic_state(MAT, RHO, P0, T0),
-                          [Velocity("x0", (0,)), Velocity("y0", (1,)), Velocity("y1", (1,), (-RATE,))],
-                          [Load("x1", P0)],
-                          options=DynamicOptions(scheme=scheme, rtol=rtol, lagrangian=False, verbose=False))
+    return DynamicProblem(
+        dom,
+        MAT,
+        isotropic_state(MAT, RHO, P0, T0),
+        [Velocity("x0", (0,)), Velocity("y0", (1,)), Velocity("y1", (1,), (-RATE,))],
+        [Load("x1", P0)],
+        options=DynamicOptions(scheme=scheme, rtol=rtol, lagrangian=False, verbose=False),
+    )
 
 
 def final_q(comm, scheme: str, dt: float | None = None, rtol: float = 1e-4) -> tuple[float, float, int, int]:
@@ -62,12 +66,30 @@ def main() -> int:
     for scheme in ("be", "bdf2"):
         for n in (16, 32, 64, 128, 256, 512):
             q, sec, steps, newton = final_q(comm, scheme, dt=t_end / n)
-            rows.append({"scheme": scheme, "steps_kind": "fixed", "steps": steps, "newton": newton,
-                         "seconds": sec, "error_over_p0": abs(q - q_ref) / P0, "rtol": ""})
+            rows.append(
+                {
+                    "scheme": scheme,
+                    "steps_kind": "fixed",
+                    "steps": steps,
+                    "newton": newton,
+                    "seconds": sec,
+                    "error_over_p0": abs(q - q_ref) / P0,
+                    "rtol": "",
+                }
+            )
         for rtol in (1e-3, 1e-4, 1e-5, 1e-6):
             q, sec, steps, newton = final_q(comm, scheme, rtol=rtol)
-            rows.append({"scheme": scheme, "steps_kind": "adaptive", "steps": steps, "newton": newton,
-                         "seconds": sec, "error_over_p0": abs(q - q_ref) / P0, "rtol": rtol})
+            rows.append(
+                {
+                    "scheme": scheme,
+                    "steps_kind": "adaptive",
+                    "steps": steps,
+                    "newton": newton,
+                    "seconds": sec,
+                    "error_over_p0": abs(q - q_ref) / P0,
+                    "rtol": rtol,
+                }
+            )
     if comm.rank == 0:
         RESULTS.mkdir(parents=True, exist_ok=True)
         with open(RESULTS / "time_schemes.csv", "w", newline="") as fh:
@@ -75,8 +97,10 @@ def main() -> int:
             w.writeheader()
             w.writerows(rows)
         for r in rows:
-            print(f"{r['scheme']:5s} {r['steps_kind']:8s} rtol {str(r['rtol']):6s} {r['steps']:5d} steps "
-                  f"{r['newton']:5d} Newton {r['seconds']:6.2f} s  error {r['error_over_p0']:.2e} p0")
+            print(
+                f"{r['scheme']:5s} {r['steps_kind']:8s} rtol {str(r['rtol']):6s} {r['steps']:5d} steps "
+                f"{r['newton']:5d} Newton {r['seconds']:6.2f} s  error {r['error_over_p0']:.2e} p0"
+            )
         for scheme in ("be", "bdf2"):
             f = [r for r in rows if r["scheme"] == scheme and r["steps_kind"] == "fixed"]
             order = math.log2(f[-2]["error_over_p0"] / f[-1]["error_over_p0"])
@@ -90,8 +114,9 @@ def main() -> int:
         for scheme in ("be", "bdf2"):
             for kind, mk in (("fixed", "o-"), ("adaptive", "s--")):
                 f = [r for r in rows if r["scheme"] == scheme and r["steps_kind"] == kind]
-                ax.loglog([r["seconds"] for r in f], [r["error_over_p0"] for r in f], mk,
-                          label=f"{scheme} {kind}")
+                ax.loglog(
+                    [r["seconds"] for r in f], [r["error_over_p0"] for r in f], mk, label=f"{scheme} {kind}"
+                )
         ax.set_xlabel("run time (s)")
         ax.set_ylabel("|q - q_ref| / p0 at 6% axial strain")
         ax.grid(alpha=0.3, which="both")

@@ -153,7 +153,14 @@ def conflict_report(mat) -> str:
     triaxial element tests), all parameters free."""
     from gsh_fem.calibration.__main__ import DEFAULT_BOUNDS
 
-    element = ("triaxial_runs", "dense_softening", "loose_contracts", "loose_half_strain")
+    element = (
+        "triaxial_runs",
+        "dense_softening",
+        "loose_contracts",
+        "loose_half_strain",
+        "loose_stable",
+        "dense_stable",
+    )
     cheap = [t for t in tg.GLASS_BEADS if t.fit and t.name not in element]
     free: list[Free] = list(DEFAULT_BOUNDS.values())
     out = conflicts(mat, cheap, free)

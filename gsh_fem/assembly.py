@@ -31,8 +31,17 @@ def dirichlet_dofs(bcs) -> np.ndarray:
 class TransformedSystem:
     """Residual/Jacobian with constraints P and friction; holds the reduced Jacobian."""
 
-    def __init__(self, F_form, J_form, u: fem.Function, bcs, A: PETSc.Mat, b: PETSc.Vec,
-                 mpc: MPC | None, friction: FrictionNodes | None):
+    def __init__(
+        self,
+        F_form,
+        J_form,
+        u: fem.Function,
+        bcs,
+        A: PETSc.Mat,
+        b: PETSc.Vec,
+        mpc: MPC | None,
+        friction: FrictionNodes | None,
+    ):
         self.F_form, self.J_form, self.u, self.bcs = F_form, J_form, u, bcs
         self.A, self.mpc, self.friction = A, mpc, friction
         self.b_full = b.duplicate()

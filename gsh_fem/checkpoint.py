@@ -45,8 +45,7 @@ def save(problem: DynamicProblem, path: str | Path) -> Path:
         order = np.argsort(data["orig"])
         data = {key: val[order] for key, val in data.items()}
         data["times"] = np.array([t for t, _, _ in problem._past])
-        data["scalars"] = np.array([problem.t, problem.steps,
-                                    getattr(problem, "_dt_next", None) or np.nan])
+        data["scalars"] = np.array([problem.t, problem.steps, getattr(problem, "_dt_next", None) or np.nan])
         data["signature"] = np.array(_signature(problem))
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".ckpt-", suffix=".npz")
@@ -59,8 +58,10 @@ def save(problem: DynamicProblem, path: str | Path) -> Path:
 
 def _signature(problem: DynamicProblem) -> str:
     o = problem.opts
-    return (f"cells={problem.domain.num_cells()} dofs={problem.num_dofs()} degree={o.degree} "
-            f"temperature={o.temperature} lagrangian={o.lagrangian} scheme={o.scheme}")
+    return (
+        f"cells={problem.domain.num_cells()} dofs={problem.num_dofs()} degree={o.degree} "
+        f"temperature={o.temperature} lagrangian={o.lagrangian} scheme={o.scheme}"
+    )
 
 
 def load(problem: DynamicProblem, path: str | Path) -> None:
@@ -70,8 +71,10 @@ def load(problem: DynamicProblem, path: str | Path) -> None:
         raise InputError(f"checkpoint '{path}' does not exist")
     data = np.load(path)
     if str(data["signature"]) != _signature(problem):
-        raise InputError(f"checkpoint '{path}' was written for '{data['signature']}', "
-                         f"not for this problem ('{_signature(problem)}')")
+        raise InputError(
+            f"checkpoint '{path}' was written for '{data['signature']}', "
+            f"not for this problem ('{_signature(problem)}')"
+        )
     msh = problem.domain.mesh
     tdim = msh.topology.dim
     n_all = msh.topology.index_map(tdim).size_local + msh.topology.index_map(tdim).num_ghosts

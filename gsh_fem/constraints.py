@@ -58,10 +58,15 @@ class MPC:
             cols.extend(c for c, _ in entries)
             vals.extend(v for _, v in entries)
             indptr.append(len(cols))
-        P = PETSc.Mat().createAIJ(((n_local, n_global), (n_local, n_global)), comm=comm,
-                                  csr=(np.array(indptr, dtype=PETSc.IntType),
-                                       np.array(cols, dtype=PETSc.IntType),
-                                       np.array(vals, dtype=PETSc.ScalarType)))
+        P = PETSc.Mat().createAIJ(
+            ((n_local, n_global), (n_local, n_global)),
+            comm=comm,
+            csr=(
+                np.array(indptr, dtype=PETSc.IntType),
+                np.array(cols, dtype=PETSc.IntType),
+                np.array(vals, dtype=PETSc.ScalarType),
+            ),
+        )
         P.assemble()
         self.P = P
         self.slaves = np.array(sorted(rows), dtype=np.int32)
@@ -96,8 +101,9 @@ def _global_dofs(V: fem.FunctionSpace) -> np.ndarray:
     return blocks[:, None] * bs + np.arange(bs)[None, :]
 
 
-def build_mpc(V: fem.FunctionSpace, domain, constraints: Sequence[Periodic | Slip],
-              dirichlet_local: np.ndarray) -> MPC | None:
+def build_mpc(
+    V: fem.FunctionSpace, domain, constraints: Sequence[Periodic | Slip], dirichlet_local: np.ndarray
+) -> MPC | None:
     """Collect every constraint's slave rows (owned), resolve chains, drop Dirichlet slaves."""
     if not constraints:
         return None
@@ -175,12 +181,18 @@ def _slip_rows(c: Slip, V, domain, x, gdofs, n_owned, rows, fixed_all) -> None:
         s = int(np.argmax(np.abs(ni)))
         if int(g[s]) in fixed_all:
             continue
-        rows[int(g[s])] = [(int(g[k]), -ni[k] / ni[s]) for k in range(len(g))
-                           if k != s and abs(ni[k]) > 1e-14]
+        rows[int(g[s])] = [
+            (int(g[k]), -ni[k] / ni[s]) for k in range(len(g)) if k != s and abs(ni[k]) > 1e-14
+        ]
 
 
-def periodic_rows_for(W: fem.FunctionSpace, sub: int, constraints: Sequence[Periodic],
-                      dirichlet_local: np.ndarray, rows: dict[int, list[tuple[int, float]]]) -> None:
+def periodic_rows_for(
+    W: fem.FunctionSpace,
+    sub: int,
+    constraints: Sequence[Periodic],
+    dirichlet_local: np.ndarray,
+    rows: dict[int, list[tuple[int, float]]],
+) -> None:
     """Periodic slave rows for the continuous sub-field ``sub`` of a mixed space W (bs = 1),
     added to ``rows``; slaves under Dirichlet conditions are dropped."""
     comm = W.mesh.comm
@@ -192,8 +204,11 @@ def periodic_rows_for(W: fem.FunctionSpace, sub: int, constraints: Sequence[Peri
     gdofs = W.dofmap.index_map.local_to_global(dofs.reshape(-1).astype(np.int32)).reshape(-1, bs)
     owned = dofs[:, 0] < n_owned_W
     order = np.argsort(~owned, kind="stable")
-    fixed = set(W.dofmap.index_map.local_to_global(
-        dirichlet_local[dirichlet_local < n_owned_W].astype(np.int32)).tolist())
+    fixed = set(
+        W.dofmap.index_map.local_to_global(
+            dirichlet_local[dirichlet_local < n_owned_W].astype(np.int32)
+        ).tolist()
+    )
     fixed_all = set().union(*comm.allgather(fixed))
     new: dict[int, list[tuple[int, float]]] = {}
     for c in constraints:

@@ -99,7 +99,7 @@ class FrictionNodes:
             limited.append(np.full(len(nd), w.limited_by_grains))
             grain_yield.append(np.full(len(nd), w.grain_yield))
             stuck.append(np.full(len(nd), w.start_stuck))
-        cat = (lambda a, shape: np.concatenate(a) if a else np.zeros(shape))  # noqa: E731
+        cat = lambda a, shape: np.concatenate(a) if a else np.zeros(shape)  # noqa: E731
         self.nodes = cat(nodes, (0,)).astype(np.int32)
         self.normal = cat(normals, (0, bs))
         self.mu_wall = cat(mus, (0,))  # the walls' own coefficients
@@ -163,8 +163,9 @@ class FrictionNodes:
             A.setValues([row], cols, vals, addv=PETSc.InsertMode.ADD_VALUES)
         A.assemble()
 
-    def limit_by_grains(self, sigma: np.ndarray, xi: float, tol: float = 1e-3,
-                        F: np.ndarray | None = None) -> int:
+    def limit_by_grains(
+        self, sigma: np.ndarray, xi: float, tol: float = 1e-3, F: np.ndarray | None = None
+    ) -> int:
         """Cap mu at the limited nodes by ``grain_limited_mu`` of the stress ``sigma`` there
         ((m, 3, 3), one per owned wall node). At a start (F None) the caps are set outright;
         between solves they move by a damped step (SHRINK), and the result is 1 (not settled)
@@ -215,8 +216,12 @@ class FrictionNodes:
         n = self.comm.allreduce(len(self.nodes))
         slipping = self.comm.allreduce(int(np.sum(self.state != 0)))
         pulling = self.comm.allreduce(int(np.sum(N < 0)))
-        out = {"wall_nodes": n, "slipping": slipping, "stuck": n - slipping,
-               "nodes_with_wall_tension": pulling}
+        out = {
+            "wall_nodes": n,
+            "slipping": slipping,
+            "stuck": n - slipping,
+            "nodes_with_wall_tension": pulling,
+        }
         if self.any_limited:
             mu = self.mu[self.limited]
             x = np.concatenate(self.comm.allgather(self.x[self.limited]))
@@ -227,5 +232,6 @@ class FrictionNodes:
                 "min": self.comm.allreduce(float(mu.min(initial=np.inf)), op=MPI.MIN),
                 "max": self.comm.allreduce(float(mu.max(initial=-np.inf)), op=MPI.MAX),
                 "mean": self.comm.allreduce(float(mu.sum()), op=MPI.SUM)
-                / max(self.comm.allreduce(len(mu), op=MPI.SUM), 1)}
+                / max(self.comm.allreduce(len(mu), op=MPI.SUM), 1),
+            }
         return out

@@ -86,8 +86,14 @@ class Domain:
     def describe(self) -> dict:
         """Mesh facts for summary.json."""
         hmin, hmax = self.cell_size()
-        return {"name": self.name, "cells": self.num_cells(), "gdim": self.gdim,
-                "h_min": hmin, "h_max": hmax, **self.info}
+        return {
+            "name": self.name,
+            "cells": self.num_cells(),
+            "gdim": self.gdim,
+            "h_min": hmin,
+            "h_max": hmax,
+            **self.info,
+        }
 
 
 def from_gmsh_model(model, comm: MPI.Comm, gdim: int, name: str, rank: int = 0) -> Domain:
@@ -97,8 +103,7 @@ def from_gmsh_model(model, comm: MPI.Comm, gdim: int, name: str, rank: int = 0) 
     tdim = data.mesh.topology.dim
     names = {k: g.tag for k, g in data.physical_groups.items() if g.dim == tdim - 1}
     data.mesh.topology.create_connectivity(tdim - 1, tdim)
-    return Domain(data.mesh, data.facet_tags, names, name=name,
-                  build_seconds=time.perf_counter() - t0)
+    return Domain(data.mesh, data.facet_tags, names, name=name, build_seconds=time.perf_counter() - t0)
 
 
 def read_msh(path: str | Path, comm: MPI.Comm, gdim: int, required: Sequence[str] = ()) -> Domain:
@@ -117,12 +122,12 @@ def read_msh(path: str | Path, comm: MPI.Comm, gdim: int, required: Sequence[str
             f"(it has: {', '.join(sorted(names)) or 'none'})"
         )
     data.mesh.topology.create_connectivity(tdim - 1, tdim)
-    return Domain(data.mesh, data.facet_tags, names, name=p.stem,
-                  build_seconds=time.perf_counter() - t0)
+    return Domain(data.mesh, data.facet_tags, names, name=p.stem, build_seconds=time.perf_counter() - t0)
 
 
-def tag_boundaries(msh: dmesh.Mesh, locators: dict[str, Callable[[np.ndarray], np.ndarray]],
-                   name: str = "box") -> Domain:
+def tag_boundaries(
+    msh: dmesh.Mesh, locators: dict[str, Callable[[np.ndarray], np.ndarray]], name: str = "box"
+) -> Domain:
     """Tag boundary facets of a dolfinx mesh with named locator functions x -> bool (in order;
     a facet keeps the first name that claims it)."""
     tdim = msh.topology.dim
@@ -143,8 +148,13 @@ def tag_boundaries(msh: dmesh.Mesh, locators: dict[str, Callable[[np.ndarray], n
     return Domain(msh, ft, names, name=name)
 
 
-def box(comm: MPI.Comm, lengths: Sequence[float], cells: Sequence[int],
-        cell_type: str | None = None, name: str = "box") -> Domain:
+def box(
+    comm: MPI.Comm,
+    lengths: Sequence[float],
+    cells: Sequence[int],
+    cell_type: str | None = None,
+    name: str = "box",
+) -> Domain:
     """Rectangle/box [0, L]^d with boundaries x0, x1, y0, y1 (, z0, z1): tests and checks."""
     if any(n < 1 for n in cells) or any(L <= 0 for L in lengths):
         raise InputError(f"box needs positive lengths and cell counts, got {lengths}, {cells}")

@@ -106,24 +106,24 @@ def isotropic_state(mat: Material, rho: float, p: float, T_g: float = 0.0) -> Un
 class DynamicOptions:
     """Numerical parameters of the time stepper (effects measured in benchmarks/time_schemes.py)."""
 
-    degree: int = 1                 # velocity P_k; elastic strain u in DG_{k-1}
-    density: str = "cellwise"       # rho in DG_{k-1} ("cellwise": mass per cell) or P1 ("continuous")
+    degree: int = 1  # velocity P_k; elastic strain u in DG_{k-1}
+    density: str = "cellwise"  # rho in DG_{k-1} ("cellwise": mass per cell) or P1 ("continuous")
     scheme: str = "bdf2"
     inertia: bool = False
     temperature: str = "diffusive"  # see the module docstring: "local" is unstable for dense samples
-    T_prescribed: Value = 0.0       # T_g (1/s) when temperature = "prescribed"
+    T_prescribed: Value = 0.0  # T_g (1/s) when temperature = "prescribed"
     lagrangian: bool = True
-    rtol: float = 1e-5              # local error per step, relative to the state scales
-    T_floor: float = 1e-6           # 1/s: T_g below this counts as zero in the error norm
-    v_floor: float = 1e-6           # m/s: so do velocities below this (inertial runs)
-    dt_min: float = 1e-12           # s
+    rtol: float = 1e-5  # local error per step, relative to the state scales
+    T_floor: float = 1e-6  # 1/s: T_g below this counts as zero in the error norm
+    v_floor: float = 1e-6  # m/s: so do velocities below this (inertial runs)
+    dt_min: float = 1e-12  # s
     dt_max: float = math.inf
-    growth: float = 2.0             # largest step-size ratio (BDF2 zero-stable below 2.414)
+    growth: float = 2.0  # largest step-size ratio (BDF2 zero-stable below 2.414)
     max_newton: int = 15
-    newton_tol: float = 1e-9        # scaled residual (relative strain/stress per unit volume)
-    contact_strain: float = 0.0     # delta of forms.contact_compression (0 = exact law)
-    void_viscosity: float = 1e-6    # staged runs: filler viscosity of unbuilt cells, in p_scale x 1 s
-    void_capacity: float = 1e-6     # staged runs: heat capacity share of unbuilt cells (T_g frozen)
+    newton_tol: float = 1e-9  # scaled residual (relative strain/stress per unit volume)
+    contact_strain: float = 0.0  # delta of forms.contact_compression (0 = exact law)
+    void_viscosity: float = 1e-6  # staged runs: filler viscosity of unbuilt cells, in p_scale x 1 s
+    void_capacity: float = 1e-6  # staged runs: heat capacity share of unbuilt cells (T_g frozen)
     linear_solver: str = "direct"
     quadrature_degree: int | None = None
     petsc_options: dict = field(default_factory=dict)
@@ -137,11 +137,19 @@ class DynamicOptions:
         if self.scheme not in SCHEMES:
             raise InputError(f"scheme '{self.scheme}' is unknown; choose one of {SCHEMES}")
         if self.temperature not in TEMPERATURE_MODES:
-            raise InputError(f"temperature '{self.temperature}' is unknown; "
-                             f"choose one of {TEMPERATURE_MODES}")
-        for name, lo, hi in (("rtol", 1e-12, 0.5), ("growth", 1.0, 2.4), ("newton_tol", 1e-15, 1e-3),
-                             ("T_floor", 0.0, 1e3), ("v_floor", 0.0, 1e3), ("contact_strain", 0.0, 1e-2),
-                             ("void_viscosity", 1e-14, 1e-2), ("void_capacity", 1e-12, 1e-2)):
+            raise InputError(
+                f"temperature '{self.temperature}' is unknown; choose one of {TEMPERATURE_MODES}"
+            )
+        for name, lo, hi in (
+            ("rtol", 1e-12, 0.5),
+            ("growth", 1.0, 2.4),
+            ("newton_tol", 1e-15, 1e-3),
+            ("T_floor", 0.0, 1e3),
+            ("v_floor", 0.0, 1e3),
+            ("contact_strain", 0.0, 1e-2),
+            ("void_viscosity", 1e-14, 1e-2),
+            ("void_capacity", 1e-12, 1e-2),
+        ):
             val = getattr(self, name)
             if not (lo <= val <= hi):
                 raise InputError(f"option {name} = {val} must lie in [{lo}, {hi}]")
@@ -168,11 +176,20 @@ class DynamicProblem:
     body's whole free boundary; ``staged``: the body is built cell group by cell group
     (``deactivate_all_but``, ``activate``), p_c acting on the boundary of what is built."""
 
-    def __init__(self, domain: Domain, material: Material, initial: UniformState,
-                 supports: Sequence[Velocity] = (), loads: Sequence[Load] = (),
-                 constraints: Sequence[Periodic] = (), gravity: Sequence[Value] | None = None,
-                 v_T: Value = 0.0, options: DynamicOptions | None = None, staged: bool = False,
-                 confinement: Value = 0.0):
+    def __init__(
+        self,
+        domain: Domain,
+        material: Material,
+        initial: UniformState,
+        supports: Sequence[Velocity] = (),
+        loads: Sequence[Load] = (),
+        constraints: Sequence[Periodic] = (),
+        gravity: Sequence[Value] | None = None,
+        v_T: Value = 0.0,
+        options: DynamicOptions | None = None,
+        staged: bool = False,
+        confinement: Value = 0.0,
+    ):
         self.domain, self.mat = domain, material
         self.opts = opts = options or DynamicOptions()
         opts.validate()
@@ -205,10 +222,13 @@ class DynamicProblem:
         cell, k = msh.basix_cell(), opts.degree
         m = k - 1
         nc = len(df.COMPONENTS[gdim])
-        elements = [basix.ufl.element("Lagrange", cell, k, shape=(gdim,)),
-                    basix.ufl.element("DG", cell, m, shape=(nc,)),
-                    basix.ufl.element("Lagrange", cell, 1) if opts.density == "continuous"
-                    else basix.ufl.element("DG", cell, m)]
+        elements = [
+            basix.ufl.element("Lagrange", cell, k, shape=(gdim,)),
+            basix.ufl.element("DG", cell, m, shape=(nc,)),
+            basix.ufl.element("Lagrange", cell, 1)
+            if opts.density == "continuous"
+            else basix.ufl.element("DG", cell, m),
+        ]
         if opts.temperature == "local":
             elements.append(basix.ufl.element("DG", cell, m))
         elif opts.temperature == "diffusive":
@@ -227,8 +247,13 @@ class DynamicProblem:
         lo, hi = domain.bounding_box()
         L = float(np.max(hi - lo))
         T_s = max(initial.T_g, 1e-3)
-        self.scales = df.Scales(p=p0, Delta=Delta0, rho=initial.rho,
-                                s=float(law.b_of_rho(initial.rho, material)) * initial.rho * T_s, length=L)
+        self.scales = df.Scales(
+            p=p0,
+            Delta=Delta0,
+            rho=initial.rho,
+            s=float(law.b_of_rho(initial.rho, material)) * initial.rho * T_s,
+            length=L,
+        )
         self.volume0 = domain.volume()
 
         # --- time, coefficients, loads ------------------------------------------------------
@@ -247,8 +272,10 @@ class DynamicProblem:
         self.stages = None  # staged construction (gsh_fem/staging.py)
         if staged:
             if callable(confinement) or not confinement > 0:
-                raise InputError(f"a staged problem needs a constant confinement p_c > 0 Pa (the stress its "
-                                 f"cells join at), got {confinement}")
+                raise InputError(
+                    f"a staged problem needs a constant confinement p_c > 0 Pa (the stress its "
+                    f"cells join at), got {confinement}"
+                )
             self.stages = staging.Stages(msh, opts.void_viscosity * self.scales.p)
         self.bcs, self._bc_values = self._make_bcs()
         self._load_values: list[tuple[fem.Constant, Value]] = []
@@ -332,8 +359,10 @@ class DynamicProblem:
         built, weight = (self.stages.active, self.stages.weight) if self.staged else (1.0, 1.0)
         if self.staged:
             body = built * body - (1 - built) * self.stages.void_eta * vrate
-        mom = -ufl.inner(df.in_plane(body, gdim), ufl.grad(w)) * dx - \
-            weight * rho * ufl.dot(self.gravity, w) * dx
+        mom = (
+            -ufl.inner(df.in_plane(body, gdim), ufl.grad(w)) * dx
+            - weight * rho * ufl.dot(self.gravity, w) * dx
+        )
         if self.opts.inertia:
             mom += built * rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
         n = ufl.FacetNormal(msh)
@@ -350,8 +379,11 @@ class DynamicProblem:
         F = self._momentum_scale * mom
         rhs = built * df.strain_rate_rhs(u, rho, T, vrate, mat)
         comps = df.COMPONENTS[gdim]
-        F += sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k]
-                 for k, (i, j) in enumerate(comps)) / sc.Delta * dx
+        F += (
+            sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k] for k, (i, j) in enumerate(comps))
+            / sc.Delta
+            * dx
+        )
         F += (Dt(rho, rho_n, rho_m) + built * rho * ufl.tr(vrate)) * r / sc.rho * dx
         if self.n_fields == 4:
             th = tests[3]
@@ -377,7 +409,7 @@ class DynamicProblem:
         arr = self.z.x.array
         arr[self._maps[0]] = 0.0
         for k, (i, j) in enumerate(comps):
-            arr[self._maps[1][k::len(comps)]] = s.u[i, j]
+            arr[self._maps[1][k :: len(comps)]] = s.u[i, j]
         arr[self._maps[2]] = s.rho
         if self.n_fields == 4:
             arr[self._maps[3]] = s.T_g
@@ -410,17 +442,31 @@ class DynamicProblem:
 
     def _build_solver(self, constraints: Sequence[Periodic]) -> None:
         o = self.opts
-        opts = {"snes_type": "newtonls", "snes_linesearch_type": "basic", "snes_max_it": o.max_newton,
-                "snes_rtol": 1e-14, "snes_stol": 0.0,
-                "snes_atol": o.newton_tol * self.volume0 / math.sqrt(self.W.dofmap.index_map.size_global),
-                **solvers.linear_solver_options(o.linear_solver, self.gdim, symmetric=False)}
+        opts = {
+            "snes_type": "newtonls",
+            "snes_linesearch_type": "basic",
+            "snes_max_it": o.max_newton,
+            "snes_rtol": 1e-14,
+            "snes_stol": 0.0,
+            "snes_atol": o.newton_tol * self.volume0 / math.sqrt(self.W.dofmap.index_map.size_global),
+            **solvers.linear_solver_options(o.linear_solver, self.gdim, symmetric=False),
+        }
         if o.linear_solver == "iterative":
-            opts.update({"ksp_type": "gmres", "pc_type": "ilu"} if self.comm.size == 1 else
-                        {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu"})
+            opts.update(
+                {"ksp_type": "gmres", "pc_type": "ilu"}
+                if self.comm.size == 1
+                else {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu"}
+            )
         opts.update(o.petsc_options)
         self._prefix = solvers.unique_prefix("gsh_dynamic")
-        self.problem = NonlinearProblem(self.F_ufl, self.z, bcs=self.bcs, J=self.J_ufl,
-                                        petsc_options_prefix=self._prefix, petsc_options=opts)
+        self.problem = NonlinearProblem(
+            self.F_ufl,
+            self.z,
+            bcs=self.bcs,
+            J=self.J_ufl,
+            petsc_options_prefix=self._prefix,
+            petsc_options=opts,
+        )
         solvers.clear_options(self._prefix, opts)
         self.snes = self.problem.solver
         self._set_convergence_test()
@@ -428,8 +474,16 @@ class DynamicProblem:
         if constraints:
             subs = (0, 3) if o.temperature == "diffusive" else (0,)
             self.mpc = _mixed_mpc(self.W, self.domain, constraints, dirichlet_dofs(self.bcs), subs)
-            self.system = TransformedSystem(self.problem.F, self.problem.J, self.z, self.bcs,
-                                            self.problem.A, self.problem.b, self.mpc, None)
+            self.system = TransformedSystem(
+                self.problem.F,
+                self.problem.J,
+                self.z,
+                self.bcs,
+                self.problem.A,
+                self.problem.b,
+                self.mpc,
+                None,
+            )
             self.snes.setFunction(self.system.residual, self.problem.b)
             self.snes.setJacobian(self.system.jacobian, self.system.matrix(), None)
 
@@ -604,8 +658,12 @@ class DynamicProblem:
             m = m[m < self.n_owned]
             d = self._global_max(np.abs(z[m] - other[m]))
             size = self._global_max(np.abs(z[m]))
-            scale = {0: max(size, self.opts.v_floor, 1e-30), 1: max(size, 1e-12), 2: self.scales.rho,
-                     3: max(size, self.opts.T_floor)}[i]
+            scale = {
+                0: max(size, self.opts.v_floor, 1e-30),
+                1: max(size, 1e-12),
+                2: self.scales.rho,
+                3: max(size, self.opts.T_floor),
+            }[i]
             norms.append(d / scale)
         return max(norms)
 
@@ -700,8 +758,10 @@ class DynamicProblem:
         if key not in self._forms:
             ds = ufl.Measure("ds", domain=self.domain.mesh, subdomain_data=self.domain.facet_tags)
             n = ufl.FacetNormal(self.domain.mesh)
-            self._forms[key] = (None, [fem.form(-self.confinement * self._body_ufl * n[i] * ds(tag))
-                                       for i in range(self.gdim)])
+            self._forms[key] = (
+                None,
+                [fem.form(-self.confinement * self._body_ufl * n[i] * ds(tag)) for i in range(self.gdim)],
+            )
         forms_ = self._forms[key][1]
         return np.array([self.comm.allreduce(fem.assemble_scalar(f), op=MPI.SUM) for f in forms_])
 
@@ -715,8 +775,9 @@ class DynamicProblem:
             for s in self.supports:
                 comps = s.components if s.components is not None else tuple(range(self.gdim))
                 for c in comps:
-                    d = fem.locate_dofs_topological(self.W.sub(0).sub(c), fdim,
-                                                    self.domain.facets(s.boundary))
+                    d = fem.locate_dofs_topological(
+                        self.W.sub(0).sub(c), fdim, self.domain.facets(s.boundary)
+                    )
                     d = set(d[d < self.n_owned].tolist()) - claimed
                     claimed |= d
                     if self.domain.tag(s.boundary) == tag:
@@ -728,8 +789,13 @@ class DynamicProblem:
         return self.W.dofmap.index_map.size_global
 
 
-def _mixed_mpc(W: fem.FunctionSpace, domain: Domain, constraints: Sequence[Periodic],
-               dirichlet_local: np.ndarray, subs: Sequence[int]) -> MPC:
+def _mixed_mpc(
+    W: fem.FunctionSpace,
+    domain: Domain,
+    constraints: Sequence[Periodic],
+    dirichlet_local: np.ndarray,
+    subs: Sequence[int],
+) -> MPC:
     """Periodic constraints on the continuous sub-fields of a mixed space (velocity and a
     diffusive T_g); DG fields need none."""
     rows: dict[int, list[tuple[int, float]]] = {}

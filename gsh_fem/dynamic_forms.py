@@ -24,8 +24,7 @@ from gsh_fem.material.parameters import Material
 
 # independent components of the 3x3 elastic strain: plane strain keeps u_33 (it relaxes even
 # where v_33 = 0) but has u_13 = u_23 = 0
-COMPONENTS = {2: ((0, 0), (1, 1), (2, 2), (0, 1)),
-              3: ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))}
+COMPONENTS = {2: ((0, 0), (1, 1), (2, 2), (0, 1)), 3: ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))}
 
 
 def strain_from_components(c: Any, gdim: int) -> Any:
@@ -76,8 +75,7 @@ def total_stress(u: Any, rho: Any, T: Any, vrate: Any, mat: Material, delta: Any
     eta, zeta = law.viscosities(rho, Tp, mat)
     PT = law.seismic_pressure(rho, Tp, mat)
     I3 = ufl.Identity(3)
-    return ((1 - a) * pi + (PT - zeta * ufl.tr(vrate)) * I3 - a1 * P_D * ufl.dev(u)
-            - eta * ufl.dev(vrate))
+    return (1 - a) * pi + (PT - zeta * ufl.tr(vrate)) * I3 - a1 * P_D * ufl.dev(u) - eta * ufl.dev(vrate)
 
 
 def strain_rate_rhs(u: Any, rho: Any, T: Any, vrate: Any, mat: Material) -> Any:
@@ -106,8 +104,12 @@ def entropy_rhs(rho: Any, T: Any, vrate: Any, v_T: Any, mat: Material) -> Any:
     zeta1 = t.zeta1 * ((mat.rho_cp - rho) / (mat.rho_cp - t.rho_ref)) ** t.n_zeta1
     vs2 = ufl.inner(ufl.dev(vrate), ufl.dev(vrate))
     vll = ufl.tr(vrate)
-    return (eta1 * (vs2 + v_T**2) + zeta1 * vll**2 - law.temperature_relaxation(rho, Tp, mat) * Tp
-            - entropy(rho, T, mat) * vll)
+    return (
+        eta1 * (vs2 + v_T**2)
+        + zeta1 * vll**2
+        - law.temperature_relaxation(rho, Tp, mat) * Tp
+        - entropy(rho, T, mat) * vll
+    )
 
 
 def in_plane(sigma: Any, gdim: int) -> Any:

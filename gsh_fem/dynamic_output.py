@@ -49,9 +49,14 @@ class DynamicFields:
         Delta = -ufl.tr(u)
         us = ufl.sqrt(ufl.inner(ufl.dev(u), ufl.dev(u)))
         zero = 0 * pb.rho_ufl
-        exprs = {"P": ufl.tr(sig) / 3, "sigma_s": ufl.sqrt(ufl.inner(ufl.dev(sig), ufl.dev(sig))),
-                 "Delta": Delta, "Y": us / (ufl.max_value(Delta, 1e-300) * math.sqrt(2 * pb.mat.xi)),
-                 "rho": pb.rho_ufl, "T_g": pb.T_ufl + zero}
+        exprs = {
+            "P": ufl.tr(sig) / 3,
+            "sigma_s": ufl.sqrt(ufl.inner(ufl.dev(sig), ufl.dev(sig))),
+            "Delta": Delta,
+            "Y": us / (ufl.max_value(Delta, 1e-300) * math.sqrt(2 * pb.mat.xi)),
+            "rho": pb.rho_ufl,
+            "T_g": pb.T_ufl + zero,
+        }
         self._expr = {k: fem.Expression(e, Q.element.interpolation_points) for k, e in exprs.items()}
         self.functions = {"velocity": fem.Function(V1, name="velocity")}
         if pb.opts.lagrangian:

@@ -119,8 +119,12 @@ class ElementTest:
         zeta1 = t.zeta1 * ((m.rho_cp - rho) / (m.rho_cp - t.rho_ref)) ** t.n_zeta1
         vs2 = float(np.vdot(vstar, vstar))
         b = law.b_of_rho(rho, m)
-        ds = (eta1 * (vs2 + self.v_T**2) + zeta1 * vll**2 - law.temperature_relaxation(rho, T, m) * T
-              - b * rho * T * vll)
+        ds = (
+            eta1 * (vs2 + self.v_T**2)
+            + zeta1 * vll**2
+            - law.temperature_relaxation(rho, T, m) * T
+            - b * rho * T * vll
+        )
         return du, drho, ds
 
     # --- one implicit step ---------------------------------------------------------------------
@@ -175,12 +179,15 @@ class ElementTest:
         dy, df, dc = self._J
         return np.vstack(((a0 * dy - dt * df) * self._residual_scale[:, None], dc))
 
-    def _solve(self, z: np.ndarray, past: list[np.ndarray], a: tuple[float, float, float],
-               t1: float, dt: float) -> np.ndarray:
+    def _solve(
+        self, z: np.ndarray, past: list[np.ndarray], a: tuple[float, float, float], t1: float, dt: float
+    ) -> np.ndarray:
         """Newton from the predictor z; reuses the last derivatives (refreshed when it stalls)."""
-        old = sum(c * self._balanced(p) for c, p in zip(a[1:1 + len(past)], past, strict=True))
-        self._residual_scale = np.r_[np.full(6, 1 / self._strain_scale), 1 / past[0][6],
-                                     1 / self._entropy_scale]
+        old = sum(c * self._balanced(p) for c, p in zip(a[1 : 1 + len(past)], past, strict=True))
+        self._residual_scale = np.r_[
+            np.full(6, 1 / self._strain_scale), 1 / past[0][6], 1 / self._entropy_scale
+        ]
+
         def evaluate(zt: np.ndarray) -> tuple[tuple, np.ndarray, float] | None:
             """(parts, residual, norm) at zt, None where the state leaves the law's domain."""
             try:
@@ -226,8 +233,7 @@ class ElementTest:
         z[6] = min(max(z[6], self.mat.rho_lp * 0.5), self.mat.rho_cp * (1 - 1e-12))
         return z
 
-    def step(self, s0: ElementState, w0: np.ndarray, t0: float,
-             dt: float) -> tuple[ElementState, np.ndarray]:
+    def step(self, s0: ElementState, w0: np.ndarray, t0: float, dt: float) -> tuple[ElementState, np.ndarray]:
         """One backward-Euler step from (s0, free rates w0) at t0 (step-by-step comparisons
         with the FEM); scales from s0 unless a run has set them."""
         if not hasattr(self, "_z_scale"):
@@ -257,14 +263,21 @@ class ElementTest:
         self._strain_scale = D0
         self._stress_scale = float(law.B_of_rho(s.rho, self.mat)) * D0**1.5
         self._entropy_scale = max(law.b_of_rho(s.rho, self.mat) * s.rho * max(s.T_g, 1e-3), 1e-300)
-        rate_scale = max([abs(self._value(k, 0.0)) for k in range(6) if self.controls[k][0] == "rate"]
-                         + [1e-6])
+        rate_scale = max(
+            [abs(self._value(k, 0.0)) for k in range(6) if self.controls[k][0] == "rate"] + [1e-6]
+        )
         self._z_scale = np.r_[np.full(6, D0), s.rho, max(s.T_g, 1e-3), np.full(len(self.free), rate_scale)]
         self._J = None
 
     # --- integration ---------------------------------------------------------------------------
-    def run(self, s: ElementState, t_end: float, dt0: float, record: Callable | None = None,
-            max_steps: int = 200000) -> ElementState:
+    def run(
+        self,
+        s: ElementState,
+        t_end: float,
+        dt0: float,
+        record: Callable | None = None,
+        max_steps: int = 200000,
+    ) -> ElementState:
         """Integrate to t_end by variable-step BDF2 (L-stable start by backward Euler, the
         first step checked by halving) with the predictor-corrector error estimate of the FEM
         stepper (stepping.py): local error <= rtol of the state scale. ``record(t, state,
@@ -309,10 +322,13 @@ class ElementTest:
             f"element test: no strain rate keeps the controlled {held} beyond t = {t:.4g} s (steps down to "
             f"{self.dt_min:g} t_end fail): the mixed control is lost (Nova's loss of controllability; "
             f"a real sample would localise or collapse here). Last state: rho = {st.rho:.2f}, "
-            f"p = {np.trace(sig) / 3:.4g} Pa, T_g = {st.T_g:.3g} /s, free rates {np.round(w, 8)}", t)
+            f"p = {np.trace(sig) / 3:.4g} Pa, T_g = {st.T_g:.3g} /s, free rates {np.round(w, 8)}",
+            t,
+        )
 
-    def _attempt(self, past: list[tuple[float, np.ndarray]], t: float,
-                 dt: float) -> tuple[np.ndarray, float, int]:
+    def _attempt(
+        self, past: list[tuple[float, np.ndarray]], t: float, dt: float
+    ) -> tuple[np.ndarray, float, int]:
         """(new z, error estimate, order) of one step of size dt from the accepted history."""
         t1 = t + dt
         if len(past) == 1:  # no history: whole step against two halves (backward Euler)
@@ -329,4 +345,3 @@ class ElementTest:
         z = self._solve(pred.copy(), [past[0][1], past[1][1]], a, t1, dt)
         C = bdf.error_constant(2, len(pts), dt, past[0][0] - past[1][0])
         return z, C * self._scaled(z - pred, z), 2
-

@@ -37,14 +37,14 @@ G = 9.81
 class Filling:
     """How the body is built: gravity ramp, hold, T_g of pouring, pressure on the free surface."""
 
-    fill_time: float = 1.0   # s
-    hold_time: float = 1e4   # s: at the latest
+    fill_time: float = 1.0  # s
+    hold_time: float = 1e4  # s: at the latest
     T_end: float | None = None  # 1/s: T_g below which the body counts as static (0.1 T_alpha)
-    T0: float = 1e-3         # 1/s; near T_alpha the first step fails (see README)
+    T0: float = 1e-3  # 1/s; near T_alpha the first step fails (see README)
     p_surface: float = 3000.0  # Pa
     rtol: float = 1e-4
     void_viscosity: float = 1e-6  # staged: DynamicOptions.void_viscosity (cells not yet poured)
-    void_capacity: float = 1e-6   # staged: DynamicOptions.void_capacity
+    void_capacity: float = 1e-6  # staged: DynamicOptions.void_capacity
     linear_solver: str = "direct"
     petsc_options: dict = field(default_factory=dict)
     verbose: bool = True
@@ -54,15 +54,22 @@ class Filling:
             if not getattr(self, name) > 0:
                 raise InputError(f"filling: {name} = {getattr(self, name)} must be > 0")
         if self.hold_time <= self.fill_time:
-            raise InputError(f"filling: hold_time ({self.hold_time} s) must exceed fill_time "
-                             f"({self.fill_time} s)")
+            raise InputError(
+                f"filling: hold_time ({self.hold_time} s) must exceed fill_time ({self.fill_time} s)"
+            )
         self.dynamic_options().validate()
 
     def dynamic_options(self) -> DynamicOptions:
         """P1 velocity / DG0 strain (exact for uniform states); the mesh moves with the grains."""
-        return DynamicOptions(degree=1, rtol=self.rtol, linear_solver=self.linear_solver,
-                              petsc_options=self.petsc_options, verbose=self.verbose,
-                              void_viscosity=self.void_viscosity, void_capacity=self.void_capacity)
+        return DynamicOptions(
+            degree=1,
+            rtol=self.rtol,
+            linear_solver=self.linear_solver,
+            petsc_options=self.petsc_options,
+            verbose=self.verbose,
+            void_viscosity=self.void_viscosity,
+            void_capacity=self.void_capacity,
+        )
 
 
 @dataclass
@@ -92,21 +99,42 @@ class Filled:
         """(status "ok"/"diverged", the yield and run block, the summary's common part); a
         failure names the usual cause and the remedy."""
         res, pb = self.result, self.problem
-        block = {"max_Y": self.max_Y, "max_Y_end": self.max_Y_end,
-                 "yielded_volume_fraction_end": self.yielded_fraction_end, "T_g_max_end": self.T_g_max_end,
-                 "static": self.static, "t_end": pb.t, "steps": res.steps, "rejected_steps": res.rejected,
-                 "newton_iterations": res.newton, "seconds": res.seconds}
+        block = {
+            "max_Y": self.max_Y,
+            "max_Y_end": self.max_Y_end,
+            "yielded_volume_fraction_end": self.yielded_fraction_end,
+            "T_g_max_end": self.T_g_max_end,
+            "static": self.static,
+            "t_end": pb.t,
+            "steps": res.steps,
+            "rejected_steps": res.rejected,
+            "newton_iterations": res.newton,
+            "seconds": res.seconds,
+        }
         message = res.message
         if res.status != "ok":
-            message += (f" - max Y {self.max_Y_end:.3g}; grains at the free surface pass the yield surface "
-                        "when the surface pressure is too small (next to a rough wall or base): raise it")
-        common = {"message": message, "parameters": mat.as_dict(),
-                  "mesh": {**domain.describe(), "dofs": pb.num_dofs()}}
+            message += (
+                f" - max Y {self.max_Y_end:.3g}; grains at the free surface pass the yield surface "
+                "when the surface pressure is too small (next to a rough wall or base): raise it"
+            )
+        common = {
+            "message": message,
+            "parameters": mat.as_dict(),
+            "mesh": {**domain.describe(), "dofs": pb.num_dofs()},
+        }
         return ("ok" if res.status == "ok" else "diverged"), block, common
 
 
-def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity], surface: str,
-         up: int, how: Filling, stages: Sequence[np.ndarray] | None = None) -> Filled:
+def fill(
+    domain: Domain,
+    mat: Material,
+    rho: float,
+    supports: Sequence[Velocity],
+    surface: str,
+    up: int,
+    how: Filling,
+    stages: Sequence[np.ndarray] | None = None,
+) -> Filled:
     """Build the body on ``domain`` under gravity along -x_up (see the module docstring).
 
     ``stages`` (local cell indices, owned and ghost, of each stage; first built first): the
@@ -123,12 +151,21 @@ def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity]
     state = isotropic_state(mat, rho, how.p_surface, how.T0)
     if stages is None:
         gravity[up] = lambda t: -G * min(t / how.fill_time, 1.0)
-        pb = DynamicProblem(domain, mat, state, supports, [Load(surface, how.p_surface)], gravity=gravity,
-                            options=opts)
+        pb = DynamicProblem(
+            domain, mat, state, supports, [Load(surface, how.p_surface)], gravity=gravity, options=opts
+        )
     else:
         gravity[up] = -G  # each stage's weight is ramped by its cells' own clock
-        pb = DynamicProblem(domain, mat, state, supports, gravity=gravity, options=opts, staged=True,
-                            confinement=how.p_surface)
+        pb = DynamicProblem(
+            domain,
+            mat,
+            state,
+            supports,
+            gravity=gravity,
+            options=opts,
+            staged=True,
+            confinement=how.p_surface,
+        )
         pb.deactivate_all_but(stages[0], ramp=how.fill_time)
     T_end = how.T_end if how.T_end is not None else 0.1 * mat.transport.T_alpha
     Ys: list[float] = []
@@ -152,8 +189,12 @@ def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity]
                     print(f"  stage {k + 1}/{len(stages)} poured from t = {pb.t:.4g} s", flush=True)
                 pb.activate(cells, ramp=how.fill_time)
             final = k == len(stages) - 1
-            now = run(pb, poured + how.hold_time if final else (k + 1) * how.fill_time,
-                      1e-4 * how.fill_time, on_step=step if final else record)
+            now = run(
+                pb,
+                poured + how.hold_time if final else (k + 1) * how.fill_time,
+                1e-4 * how.fill_time,
+                on_step=step if final else record,
+            )
             res = now if res is None else _chain(res, now)
             if now.status not in ("ok", "stopped"):
                 break
@@ -164,15 +205,33 @@ def fill(domain: Domain, mat: Material, rho: float, supports: Sequence[Velocity]
     T_max = _max(pb, pb.field_array(3))
     if res.status == "stopped":  # T_g has decayed: that is the end of the filling, not a failure
         res.status, res.message = "ok", f"static at t = {pb.t:.4g} s: T_g < {T_end:.3g} /s everywhere"
-    return Filled(pb, res, fields, stress, float(max(Ys)) if Ys else float("nan"), yield_ratio(pb),
-                  yielded, T_max, T_max < T_end)
+    return Filled(
+        pb,
+        res,
+        fields,
+        stress,
+        float(max(Ys)) if Ys else float("nan"),
+        yield_ratio(pb),
+        yielded,
+        T_max,
+        T_max < T_end,
+    )
 
 
 def _chain(first: RunResult, then: RunResult) -> RunResult:
     """One RunResult for two consecutive runs (counts and times summed)."""
-    return RunResult(then.status, then.t, then.steps, first.rejected + then.rejected,
-                     first.newton + then.newton, first.linear + then.linear, then.message,
-                     first.seconds + then.seconds, then.dt_last, first.history + then.history)
+    return RunResult(
+        then.status,
+        then.t,
+        then.steps,
+        first.rejected + then.rejected,
+        first.newton + then.newton,
+        first.linear + then.linear,
+        then.message,
+        first.seconds + then.seconds,
+        then.dt_last,
+        first.history + then.history,
+    )
 
 
 def _max(pb: DynamicProblem, a) -> float:

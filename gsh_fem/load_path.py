@@ -70,10 +70,14 @@ class StaticOptions:
 
         need(self.degree in (1, 2, 3), "degree", "1, 2 or 3")
         qmin = max(1, 2 * (self.degree - 1))  # below: rank-deficient element stiffness (spurious modes)
-        need(self.quadrature_degree is None or qmin <= self.quadrature_degree <= 12,
-             "quadrature_degree", f"None or an integer in [{qmin}, 12] for degree {self.degree}")
-        need(self.linear_solver in solvers.LINEAR_SOLVERS, "linear_solver",
-             f"one of {solvers.LINEAR_SOLVERS}")
+        need(
+            self.quadrature_degree is None or qmin <= self.quadrature_degree <= 12,
+            "quadrature_degree",
+            f"None or an integer in [{qmin}, 12] for degree {self.degree}",
+        )
+        need(
+            self.linear_solver in solvers.LINEAR_SOLVERS, "linear_solver", f"one of {solvers.LINEAR_SOLVERS}"
+        )
         need(0 <= self.stiffness_floor < 1, "stiffness_floor", "in [0, 1)")
         need(0 <= self.tension_tolerance < 1, "tension_tolerance", "in [0, 1)")
         need(0 <= self.contact_strain < 1, "contact_strain", "in [0, 1)")
@@ -81,10 +85,8 @@ class StaticOptions:
         need(self.max_newton >= 1, "max_newton", ">= 1")
         need(0 < self.min_step <= self.first_step <= 1, "first_step", "in [min_step, 1]")
         need(self.growth >= 1, "growth", ">= 1")
-        need(self.predictor in ("homogeneous", "previous"), "predictor",
-             "'homogeneous' or 'previous'")
-        need(self.linesearch in ("bt", "basic", "cp", "l2"), "linesearch",
-             "one of bt, basic, cp, l2")
+        need(self.predictor in ("homogeneous", "previous"), "predictor", "'homogeneous' or 'previous'")
+        need(self.linesearch in ("bt", "basic", "cp", "l2"), "linesearch", "one of bt, basic, cp, l2")
         need(self.yield_treatment in ("none", "plastic"), "yield_treatment", "'none' or 'plastic'")
         need(0 <= self.plastic_volume_limit <= 1, "plastic_volume_limit", "in [0, 1]")
         need(1e-6 <= self.wall_mu_rtol <= 0.1, "wall_mu_rtol", "in [1e-6, 0.1]")
@@ -116,10 +118,14 @@ class StaticResult:
     def snes_summary(self) -> dict[str, Any]:
         fine = [s for s in self.steps if s["kind"] != "p1 start"]
         p1 = [s for s in self.steps if s["kind"] == "p1 start"]
-        return {"load_steps": len(fine), "accepted_steps": sum(s["converged"] for s in fine),
-                "newton_iterations": self.newton_iterations,
-                "linear_iterations": self.linear_iterations,
-                "p1_start_newton_iterations": sum(s["newton"] for s in p1), "steps": self.steps}
+        return {
+            "load_steps": len(fine),
+            "accepted_steps": sum(s["converged"] for s in fine),
+            "newton_iterations": self.newton_iterations,
+            "linear_iterations": self.linear_iterations,
+            "p1_start_newton_iterations": sum(s["newton"] for s in p1),
+            "steps": self.steps,
+        }
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -146,15 +152,22 @@ class LoadPath:
         t0 = time.perf_counter()
         du, v = ufl.TrialFunction(self.V), ufl.TestFunction(self.V)
         e_du, e_v = forms.strain_tensor(du), forms.strain_tensor(v)
-        a = (self.K_ref * ufl.tr(e_du) * ufl.tr(e_v)
-             + 2 * self.G_ref * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * ufl.dx
+        a = (
+            self.K_ref * ufl.tr(e_du) * ufl.tr(e_v) + 2 * self.G_ref * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))
+        ) * ufl.dx
         if self.spring_energy_ufl is not None:
             a += ufl.derivative(ufl.derivative(self.spring_energy_ufl, self.disp, v), self.disp, du)
         L = ufl.derivative(self.work_ufl, self.disp, v)
         prefix = solvers.unique_prefix("gsh_predictor")
         lopts = solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim)
-        lp = LinearProblem(a, L, bcs=self.bcs + self._stuck_wall_bcs(), u=self.disp,
-                           petsc_options_prefix=prefix, petsc_options=lopts)
+        lp = LinearProblem(
+            a,
+            L,
+            bcs=self.bcs + self._stuck_wall_bcs(),
+            u=self.disp,
+            petsc_options_prefix=prefix,
+            petsc_options=lopts,
+        )
         solvers.clear_options(prefix, lopts)
         lp.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         if self.opts.linear_solver == "iterative":
@@ -228,17 +241,43 @@ class LoadPath:
         of the unknowns in 2D, fewer in 3D) and interpolate it as the first iterate."""
         if self._coarse is None:
             density, gravity, supports, tractions, body_force, constraints, walls = self._args
-            o = replace(self.opts, degree=1, quadrature_degree=None, verbose=False,
-                        degree_sequencing=False, max_steps=8)
-            self._coarse = type(self)(self.domain, self.mat, density, gravity, supports,
-                                      tractions, o, body_force, constraints, walls, springs=self.springs)
+            o = replace(
+                self.opts,
+                degree=1,
+                quadrature_degree=None,
+                verbose=False,
+                degree_sequencing=False,
+                max_steps=8,
+            )
+            self._coarse = type(self)(
+                self.domain,
+                self.mat,
+                density,
+                gravity,
+                supports,
+                tractions,
+                o,
+                body_force,
+                constraints,
+                walls,
+                springs=self.springs,
+            )
         t0 = time.perf_counter()
         res = self._coarse.solve(lam)
         self._timers["p1_start"] += time.perf_counter() - t0
-        self._steps.append({"kind": "p1 start", "load": lam, "stiffness_floor": float(self.floor.value),
-                            "newton": res.newton_iterations, "linear": res.linear_iterations,
-                            "converged": res.status == "ok", "residual": float("nan"), "reason": 0,
-                            "seconds": time.perf_counter() - t0})
+        self._steps.append(
+            {
+                "kind": "p1 start",
+                "load": lam,
+                "stiffness_floor": float(self.floor.value),
+                "newton": res.newton_iterations,
+                "linear": res.linear_iterations,
+                "converged": res.status == "ok",
+                "residual": float("nan"),
+                "reason": 0,
+                "seconds": time.perf_counter() - t0,
+            }
+        )
         self._say(f"  p1 start: {res.status}, Newton its {res.newton_iterations}")
         if res.status != "ok":
             return False
@@ -311,22 +350,30 @@ class LoadPath:
     def diagnose(self) -> dict[str, Any]:
         """Yield ratio, tension and their locations at the quadrature points of the energy."""
         report, self._cell_Y, self._cell_Delta = yield_and_tension(
-            self.probe.sample(), self.mat, self.comm, self.opts.tension_tolerance * self.Delta_ref)
+            self.probe.sample(), self.mat, self.comm, self.opts.tension_tolerance * self.Delta_ref
+        )
         return report
 
-    def _classify(self, report: dict[str, Any], lam: float, converged: bool,
-                  eps: float) -> tuple[str, str]:
+    def _classify(self, report: dict[str, Any], lam: float, converged: bool, eps: float) -> tuple[str, str]:
         """Status of the state in hand: converged GSH equilibrium, or the last stable state of
         the floor homotopy (``eps`` > target) when the GSH problem itself did not converge."""
+
         def where(p):
             return "(" + ", ".join(f"{c:.4g}" for c in p[: self.domain.gdim]) + ")"
 
         if not converged and not math.isfinite(eps):
-            return "diverged", (f"Newton diverged at load factor {lam:.4g}, even for the problem "
-                                "stiffened by a linear-elastic floor (eps = 1..100)")
-        ctx = "" if converged else (
-            f"; no GSH equilibrium: the homotopy from the stiffened problem stalled at floor "
-            f"eps = {eps:.2e} (target {self.opts.stiffness_floor:.1e}), state shown is that one")
+            return "diverged", (
+                f"Newton diverged at load factor {lam:.4g}, even for the problem "
+                "stiffened by a linear-elastic floor (eps = 1..100)"
+            )
+        ctx = (
+            ""
+            if converged
+            else (
+                f"; no GSH equilibrium: the homotopy from the stiffened problem stalled at floor "
+                f"eps = {eps:.2e} (target {self.opts.stiffness_floor:.1e}), state shown is that one"
+            )
+        )
         plastic = self.opts.yield_treatment == "plastic"
         if plastic and converged and report["yielded_volume_fraction"] > self.opts.plastic_volume_limit:
             return "yield", (
@@ -334,27 +381,34 @@ class LoadPath:
                 f"beyond the static yield surface (max Y = {report['max_Y']:.4g} at "
                 f"{where(report['max_Y_at'])}), more than plastic_volume_limit = "
                 f"{self.opts.plastic_volume_limit:g}: no stable elastic state, and too much of the "
-                f"body in the continued energy to trust it, at load factor {lam:.4g}")
+                f"body in the continued energy to trust it, at load factor {lam:.4g}"
+            )
         if report["max_Y"] > 1 + self.opts.yield_tolerance and not (plastic and converged):
             return "yield", (
                 f"static yield surface breached: max Y = {report['max_Y']:.4g} at "
                 f"{where(report['max_Y_at'])}, yielded volume fraction "
-                f"{report['yielded_volume_fraction']:.3g}, at load factor {lam:.4g}{ctx}")
+                f"{report['yielded_volume_fraction']:.3g}, at load factor {lam:.4g}{ctx}"
+            )
         if report["tension_volume_fraction"] > 0 and not (plastic and converged):
             return "tension", (
                 f"grains in tension (Delta < -{report['tension_strain']:.2g}) over volume fraction "
                 f"{report['tension_volume_fraction']:.3g}, min Delta = {report['min_Delta']:.3g} at "
-                f"{where(report['min_Delta_at'])}, at load factor {lam:.4g}{ctx}")
+                f"{where(report['min_Delta_at'])}, at load factor {lam:.4g}{ctx}"
+            )
         if converged:
             extra = ""
             if plastic and report["yielded_volume_fraction"] > 0:
-                extra = (f"; perfectly plastic (at the static yield surface) over volume fraction "
-                         f"{report['yielded_volume_fraction']:.3g}, max Y = {report['max_Y']:.3g} at "
-                         f"{where(report['max_Y_at'])}")
+                extra = (
+                    f"; perfectly plastic (at the static yield surface) over volume fraction "
+                    f"{report['yielded_volume_fraction']:.3g}, max Y = {report['max_Y']:.3g} at "
+                    f"{where(report['max_Y_at'])}"
+                )
             if plastic and report["tension_volume_fraction"] > 0:
-                extra += (f"; grains out of contact (Delta < 0, no stiffness but the contact-strain "
-                          f"remnant) over volume fraction {report['tension_volume_fraction']:.3g} at "
-                          f"{where(report['min_Delta_at'])}")
+                extra += (
+                    f"; grains out of contact (Delta < 0, no stiffness but the contact-strain "
+                    f"remnant) over volume fraction {report['tension_volume_fraction']:.3g} at "
+                    f"{where(report['min_Delta_at'])}"
+                )
             return "ok", f"converged at load factor {lam:.4g}{extra};"
         return "diverged", f"Newton diverged at load factor {lam:.4g} with no yield or tension found{ctx}"
 
@@ -373,13 +427,25 @@ class LoadPath:
         t0 = time.perf_counter()
         conv, its, lin, rel, reason = self._newton(max_it)
         eps = float(self.floor.value)
-        self._steps.append({"kind": kind, "load": lam, "stiffness_floor": eps, "newton": its,
-                            "linear": lin, "converged": bool(conv), "residual": rel,
-                            "reason": int(reason), "seconds": time.perf_counter() - t0})
+        self._steps.append(
+            {
+                "kind": kind,
+                "load": lam,
+                "stiffness_floor": eps,
+                "newton": its,
+                "linear": lin,
+                "converged": bool(conv),
+                "residual": rel,
+                "reason": int(reason),
+                "seconds": time.perf_counter() - t0,
+            }
+        )
         label = f"load factor {lam:.4g}" if kind == "load" else f"floor eps {eps:.1e}"
         n = sum(st["kind"] != "p1 start" for st in self._steps)
-        self._say(f"  {kind} step {n:3d}: {label}  Newton its {its:2d}  "
-                  f"|F|/|f| = {rel:.2e}  {'ok' if conv else f'FAILED (reason {reason})'}")
+        self._say(
+            f"  {kind} step {n:3d}: {label}  Newton its {its:2d}  "
+            f"|F|/|f| = {rel:.2e}  {'ok' if conv else f'FAILED (reason {reason})'}"
+        )
         return conv
 
     def _floor_homotopy(self, lam: float) -> tuple[bool, float]:
@@ -439,8 +505,10 @@ class LoadPath:
             return self._result("ok", "no load: zero displacement", 0.0, self.diagnose(), t_start)
         while lam < target * (1 - 1e-12):
             if len(self._steps) >= self.opts.max_steps:
-                status, message = "diverged", (
-                    f"load factor {lam:.4g} of {target} reached in {len(self._steps)} steps (max_steps)")
+                status, message = (
+                    "diverged",
+                    (f"load factor {lam:.4g} of {target} reached in {len(self._steps)} steps (max_steps)"),
+                )
                 break
             lam_new = min(target, lam + step)
             self._predict(lam, lam_new, d_old)
@@ -487,9 +555,12 @@ class LoadPath:
         steps = self._steps
         newton = sum(st["newton"] for st in steps if st["kind"] != "p1 start")
         linear = sum(st["linear"] for st in steps if st["kind"] != "p1 start")
-        timings = {"assembly": self._timers["assembly"],
-                   "linear_elastic_predictor": self._timers["linear_elastic"],
-                   "p1_start": self._timers["p1_start"],
-                   "solve": total - self._timers["assembly"], "total_solve": total}
+        timings = {
+            "assembly": self._timers["assembly"],
+            "linear_elastic_predictor": self._timers["linear_elastic"],
+            "p1_start": self._timers["p1_start"],
+            "solve": total - self._timers["assembly"],
+            "total_solve": total,
+        }
         self._say(f"  status: {status}: {message}")
         return StaticResult(status, message, lam, steps, newton, linear, report, timings)

@@ -40,8 +40,9 @@ def body_force(x: Any, gdim: int, B: float, mat: Material) -> Any:
     return ufl.as_vector([sum(ufl.Dx(pi[i, j], j) for j in range(gdim)) for i in range(gdim)])
 
 
-def solve(comm: MPI.Comm, gdim: int, n: int, mat: Material, rho: float,
-          options: StaticOptions) -> dict[str, Any]:
+def solve(
+    comm: MPI.Comm, gdim: int, n: int, mat: Material, rho: float, options: StaticOptions
+) -> dict[str, Any]:
     """Solve the manufactured problem on an n^gdim mesh; errors relative to |d_e|."""
     from gsh_fem.material import law
 
@@ -51,8 +52,15 @@ def solve(comm: MPI.Comm, gdim: int, n: int, mat: Material, rho: float,
     names = [f"{a}{e}" for a in "xyz"[:gdim] for e in "01"]
     value = lambda x: np.array(exact_displacement(x, gdim, np))  # noqa: E731
     supports = [Support(b, None, value) for b in names]
-    problem = StaticProblem(dom, mat, rho, gravity=[0.0] * gdim, supports=supports,
-                            body_force=lambda x: body_force(x, gdim, B, mat), options=options)
+    problem = StaticProblem(
+        dom,
+        mat,
+        rho,
+        gravity=[0.0] * gdim,
+        supports=supports,
+        body_force=lambda x: body_force(x, gdim, B, mat),
+        options=options,
+    )
     t_setup = time.perf_counter() - t0
     result = problem.solve()
     x = ufl.SpatialCoordinate(dom.mesh)
@@ -64,13 +72,25 @@ def solve(comm: MPI.Comm, gdim: int, n: int, mat: Material, rho: float,
         return comm.allreduce(fem.assemble_scalar(fem.form(expr * dxe)), op=MPI.SUM)
 
     l2 = np.sqrt(integral(ufl.inner(e, e)) / integral(ufl.inner(d_e, d_e)))
-    h1 = np.sqrt(integral(ufl.inner(ufl.grad(e), ufl.grad(e))) /
-                 integral(ufl.inner(ufl.grad(d_e), ufl.grad(d_e))))
-    return {"gdim": gdim, "degree": options.degree, "n": n, "h": 1.0 / n, "dofs": problem.num_dofs(),
-            "status": result.status, "L2": float(l2), "H1": float(h1),
-            "newton": result.newton_iterations, "linear": result.linear_iterations,
-            "solve_seconds": result.timings["total_solve"], "setup_seconds": t_setup,
-            "linear_solver": options.linear_solver, "quadrature_degree": options.qdeg}
+    h1 = np.sqrt(
+        integral(ufl.inner(ufl.grad(e), ufl.grad(e))) / integral(ufl.inner(ufl.grad(d_e), ufl.grad(d_e)))
+    )
+    return {
+        "gdim": gdim,
+        "degree": options.degree,
+        "n": n,
+        "h": 1.0 / n,
+        "dofs": problem.num_dofs(),
+        "status": result.status,
+        "L2": float(l2),
+        "H1": float(h1),
+        "newton": result.newton_iterations,
+        "linear": result.linear_iterations,
+        "solve_seconds": result.timings["total_solve"],
+        "setup_seconds": t_setup,
+        "linear_solver": options.linear_solver,
+        "quadrature_degree": options.qdeg,
+    }
 
 
 def observed_orders(rows: list[dict[str, Any]], key: str) -> list[float]:

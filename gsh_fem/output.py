@@ -82,8 +82,9 @@ class SceneOutput:
         self._publish([name])
         return self.dir / name
 
-    def field_png(self, name: str, f: fem.Function, title: str, warp: fem.Function | None = None,
-                  scale: float = 0.0) -> Path:
+    def field_png(
+        self, name: str, f: fem.Function, title: str, warp: fem.Function | None = None, scale: float = 0.0
+    ) -> Path:
         """Picture of a cell field (DG0) on the whole (gathered) mesh, optionally deformed."""
         grid_data = gather_cell_grid(f, warp)
 
@@ -97,10 +98,22 @@ class SceneOutput:
             if disp is not None and scale:
                 grid.points = x + scale * disp
             p = pv.Plotter(off_screen=True, window_size=(900, 900))
-            p.add_mesh(grid, scalars=title, cmap="viridis", show_edges=False,
-                       scalar_bar_args={"title": title, "vertical": True, "fmt": "%.3g",
-                                        "position_x": 0.8, "position_y": 0.1, "height": 0.8,
-                                        "width": 0.08, "label_font_size": 14})
+            p.add_mesh(
+                grid,
+                scalars=title,
+                cmap="viridis",
+                show_edges=False,
+                scalar_bar_args={
+                    "title": title,
+                    "vertical": True,
+                    "fmt": "%.3g",
+                    "position_x": 0.8,
+                    "position_y": 0.1,
+                    "height": 0.8,
+                    "width": 0.08,
+                    "label_font_size": 14,
+                },
+            )
             if np.ptp(x[:, 2]) == 0:
                 p.view_xy()
             else:
@@ -184,8 +197,13 @@ def gather_cell_grid(f: fem.Function, disp: fem.Function | None = None):
         v_all.append(vv)
         d_all.append(dd if dd is not None else np.zeros_like(xx))
         offset += len(xx)
-    return (np.concatenate(topo_all), np.concatenate(types_all), np.concatenate(x_all),
-            np.concatenate(v_all), np.concatenate(d_all) if disp is not None else None)
+    return (
+        np.concatenate(topo_all),
+        np.concatenate(types_all),
+        np.concatenate(x_all),
+        np.concatenate(v_all),
+        np.concatenate(d_all) if disp is not None else None,
+    )
 
 
 class FieldSeries:

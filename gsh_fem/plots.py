@@ -28,9 +28,14 @@ def triaxial_png(path: str | Path, curves: Mapping[str, Mapping[str, np.ndarray]
         ax[1, 0].plot(e, c["T_g"], **st)
         ax[1, 1].plot(np.log(c["p"]), c["void_ratio"], **st)
         ax[1, 2].plot(np.asarray(c["p"]) / 1e3, np.asarray(c["q"]) / 1e3, **st)
-    labels = [("axial strain", "q (kPa)"), ("axial strain", "p (kPa)"),
-              ("axial strain", "volumetric strain (+ dilation)"), ("axial strain", "T_g (1/s)"),
-              ("ln p", "void ratio e"), ("p (kPa)", "q (kPa)")]
+    labels = [
+        ("axial strain", "q (kPa)"),
+        ("axial strain", "p (kPa)"),
+        ("axial strain", "volumetric strain (+ dilation)"),
+        ("axial strain", "T_g (1/s)"),
+        ("ln p", "void ratio e"),
+        ("p (kPa)", "q (kPa)"),
+    ]
     _finish(fig, ax, labels, title, path)
 
 
@@ -49,8 +54,12 @@ def _finish(fig, ax, labels, title: str, path) -> None:
     plt.close(fig)
 
 
-def panels_png(path: str | Path, curves: Mapping[str, Mapping[str, np.ndarray]],
-               panels: list[tuple[str, str, str, str]], title: str) -> None:
+def panels_png(
+    path: str | Path,
+    curves: Mapping[str, Mapping[str, np.ndarray]],
+    panels: list[tuple[str, str, str, str]],
+    title: str,
+) -> None:
     """One panel per (x key, y key, x label, y label); a key "log:k" plots log10 of k.
     ``curves``: label -> arrays."""
     import matplotlib

@@ -71,8 +71,9 @@ def _where_max(comm: MPI.Comm, values: np.ndarray, x: np.ndarray) -> tuple[float
     return best, comm.bcast(where, root=owner)
 
 
-def yield_and_tension(sample: QuadratureSample, mat: Material, comm: MPI.Comm,
-                      tension_strain: float) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
+def yield_and_tension(
+    sample: QuadratureSample, mat: Material, comm: MPI.Comm, tension_strain: float
+) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
     """Report on the static yield surface and tension; also per-cell max Y and min Delta.
 
     A point is in tension when Delta < -tension_strain (a named tolerance, so that round-off
@@ -90,10 +91,12 @@ def yield_and_tension(sample: QuadratureSample, mat: Material, comm: MPI.Comm,
     max_Y, where_Y = _where_max(comm, Yc, sample.x)
     min_D, where_D = _where_max(comm, -Delta, sample.x)
     report = {
-        "max_Y": max_Y, "max_Y_at": where_Y,
+        "max_Y": max_Y,
+        "max_Y_at": where_Y,
         "yielded_volume_fraction": yielded_vol / vol,
         "tension_volume_fraction": tension_vol / vol,
-        "min_Delta": -min_D, "min_Delta_at": where_D,
+        "min_Delta": -min_D,
+        "min_Delta_at": where_D,
         "tension_strain": tension_strain,
     }
     cell_Y = Yc.max(axis=1) if Yc.size else np.zeros(0)

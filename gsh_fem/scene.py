@@ -28,17 +28,31 @@ from gsh_fem.static import StaticOptions
 
 def parser(description: str) -> argparse.ArgumentParser:
     """Common options of static scenes; scenes add their own."""
-    p = argparse.ArgumentParser(description=description,
-                                epilog="PETSc options (e.g. -snes_monitor -ksp_type cg) pass through.")
+    p = argparse.ArgumentParser(
+        description=description, epilog="PETSc options (e.g. -snes_monitor -ksp_type cg) pass through."
+    )
     p.add_argument("--material", default=None, help="material TOML file (default: glass beads)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a material parameter, e.g. --set B0=3e9 (repeatable)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a material parameter, e.g. --set B0=3e9 (repeatable)",
+    )
     p.add_argument("--degree", type=int, default=2, help="Lagrange degree of the displacement (1-3)")
-    p.add_argument("--quadrature-degree", type=int, default=None,
-                   help="quadrature degree of the GSH energy (default 2(k-1), at least 1)")
+    p.add_argument(
+        "--quadrature-degree",
+        type=int,
+        default=None,
+        help="quadrature degree of the GSH energy (default 2(k-1), at least 1)",
+    )
     p.add_argument("--linear-solver", default="direct", choices=solvers.LINEAR_SOLVERS)
-    p.add_argument("--stiffness-floor", type=float, default=StaticOptions.stiffness_floor,
-                   help="regularisation eps (relative linear stiffness), default %(default)g")
+    p.add_argument(
+        "--stiffness-floor",
+        type=float,
+        default=StaticOptions.stiffness_floor,
+        help="regularisation eps (relative linear stiffness), default %(default)g",
+    )
     p.add_argument("--results", default=None, help="results root folder (default ./results)")
     p.add_argument("--msh", default=None, help="use this gmsh .msh file instead of building one")
     p.add_argument("--quiet", action="store_true", help="no progress output")
@@ -50,19 +64,34 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
     from gsh_fem.dynamic import SCHEMES, TEMPERATURE_MODES, DynamicOptions
 
     d = DynamicOptions()
-    p = argparse.ArgumentParser(description=description,
-                                epilog="PETSc options (e.g. -snes_monitor -ksp_type gmres) pass through.")
+    p = argparse.ArgumentParser(
+        description=description, epilog="PETSc options (e.g. -snes_monitor -ksp_type gmres) pass through."
+    )
     p.add_argument("--material", default=None, help="material TOML file (default: glass beads)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a material parameter, e.g. --set B0=3e9 (repeatable)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a material parameter, e.g. --set B0=3e9 (repeatable)",
+    )
     p.add_argument("--degree", type=int, default=d.degree, help="velocity degree k (strain DG k-1)")
     p.add_argument("--scheme", default=d.scheme, choices=SCHEMES, help="time scheme")
     p.add_argument("--rtol", type=float, default=d.rtol, help="local error per step, default %(default)g")
-    p.add_argument("--temperature", default=d.temperature, choices=TEMPERATURE_MODES,
-                   help="T_g field: diffusive (continuous, with kappa), local (DG) or prescribed")
+    p.add_argument(
+        "--temperature",
+        default=d.temperature,
+        choices=TEMPERATURE_MODES,
+        help="T_g field: diffusive (continuous, with kappa), local (DG) or prescribed",
+    )
     p.add_argument("--linear-solver", default="direct", choices=solvers.LINEAR_SOLVERS)
-    p.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
-                   help="write a checkpoint every N steps (0: never)")
+    p.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=0,
+        metavar="N",
+        help="write a checkpoint every N steps (0: never)",
+    )
     p.add_argument("--restart", action="store_true", help="continue from the checkpoint in the results")
     p.add_argument("--write-every", type=int, default=10, metavar="N", help="fields to XDMF every N steps")
     p.add_argument("--results", default=None, help="results root folder (default ./results)")
@@ -74,9 +103,16 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
 def dynamic_options_from_args(args: argparse.Namespace, petsc: dict, **extra: Any):
     from gsh_fem.dynamic import DynamicOptions
 
-    opts = DynamicOptions(degree=args.degree, scheme=args.scheme, rtol=args.rtol,
-                          temperature=args.temperature, linear_solver=args.linear_solver,
-                          petsc_options=petsc, verbose=not args.quiet, **extra)
+    opts = DynamicOptions(
+        degree=args.degree,
+        scheme=args.scheme,
+        rtol=args.rtol,
+        temperature=args.temperature,
+        linear_solver=args.linear_solver,
+        petsc_options=petsc,
+        verbose=not args.quiet,
+        **extra,
+    )
     opts.validate()
     return opts
 
@@ -105,9 +141,14 @@ def material_from_args(args: argparse.Namespace) -> Material:
 
 
 def options_from_args(args: argparse.Namespace, petsc: dict) -> StaticOptions:
-    opts = StaticOptions(degree=args.degree, quadrature_degree=args.quadrature_degree,
-                         linear_solver=args.linear_solver, stiffness_floor=args.stiffness_floor,
-                         petsc_options=petsc, verbose=not args.quiet)
+    opts = StaticOptions(
+        degree=args.degree,
+        quadrature_degree=args.quadrature_degree,
+        linear_solver=args.linear_solver,
+        stiffness_floor=args.stiffness_floor,
+        petsc_options=petsc,
+        verbose=not args.quiet,
+    )
     opts.validate()
     return opts
 
@@ -117,10 +158,15 @@ FIELDS = ("displacement", "stress", "P", "pi_s", "Delta", "Y")
 
 def summary(problem, result, domain, mat: Material, results: dict) -> dict[str, Any]:
     """The common part of a static scene's summary.json."""
-    return {"message": result.message, "parameters": mat.as_dict(),
-            "mesh": {**domain.describe(), "dofs": problem.num_dofs()}, "problem": problem.describe(),
-            "snes": result.snes_summary(), "timings": {"mesh": domain.build_seconds, **result.timings},
-            "results": results}
+    return {
+        "message": result.message,
+        "parameters": mat.as_dict(),
+        "mesh": {**domain.describe(), "dofs": problem.num_dofs()},
+        "problem": problem.describe(),
+        "snes": result.snes_summary(),
+        "timings": {"mesh": domain.build_seconds, **result.timings},
+        "results": results,
+    }
 
 
 def write_fields(out: SceneOutput, name: str, fields: dict) -> None:
@@ -128,15 +174,22 @@ def write_fields(out: SceneOutput, name: str, fields: dict) -> None:
     out.write_fields(name, [fields[k] for k in FIELDS])
 
 
-def run(name: str, main: Callable[[argparse.Namespace, dict, SceneOutput], tuple[str, dict]],
-        p: argparse.ArgumentParser, argv: list[str] | None = None) -> int:
+def run(
+    name: str,
+    main: Callable[[argparse.Namespace, dict, SceneOutput], tuple[str, dict]],
+    p: argparse.ArgumentParser,
+    argv: list[str] | None = None,
+) -> int:
     """Parse, run ``main(args, petsc_options, out)``, write summary.json, return the exit code."""
     comm = MPI.COMM_WORLD
     args, petsc = parse(p, argv)
     t0 = time.perf_counter()
     out = SceneOutput(name, comm, args.results)
-    summary: dict[str, Any] = {"scene": name, "ranks": comm.size,
-                               "argv": sys.argv[1:] if argv is None else argv}
+    summary: dict[str, Any] = {
+        "scene": name,
+        "ranks": comm.size,
+        "argv": sys.argv[1:] if argv is None else argv,
+    }
     try:
         status, body = main(args, petsc, out)
         summary.update(body)

@@ -32,9 +32,16 @@ def _check(mat: Material, rho0: float, **positive: float) -> None:
             raise InputError(f"{name} = {value} must be > 0")
 
 
-def _record(mat: Material, controls: list[Control], state: ElementState, t_end: float, rtol: float,
-            v_T: float = 0.0, dt0: float | None = None,
-            allow_loss: bool = False) -> tuple[Curves, ElementTest]:
+def _record(
+    mat: Material,
+    controls: list[Control],
+    state: ElementState,
+    t_end: float,
+    rtol: float,
+    v_T: float = 0.0,
+    dt0: float | None = None,
+    allow_loss: bool = False,
+) -> tuple[Curves, ElementTest]:
     """Run an element test and collect its curves. ``allow_loss``: where the control is lost
     (ControlLostError) return the curves up to there, with ``lost_at`` (the time; inf when
     the run ends normally), instead of raising."""
@@ -54,10 +61,19 @@ def _record(mat: Material, controls: list[Control], state: ElementState, t_end: 
             raise
         lost_at = lost.t
     t, u, rho, T, v, sig = (np.array(c) for c in zip(*rows, strict=True))
-    return {"t": t, "u": u, "rho": rho, "T_g": T, "rate": v, "sigma": sig,
-            "p": np.trace(sig, axis1=1, axis2=2) / 3, "volumetric_strain": np.log(rho / rho[0]),
-            "void_ratio": mat.rho_g / rho - 1, "steps": np.array(getattr(test, "steps", 0)),
-            "lost_at": np.array(lost_at)}, test
+    return {
+        "t": t,
+        "u": u,
+        "rho": rho,
+        "T_g": T,
+        "rate": v,
+        "sigma": sig,
+        "p": np.trace(sig, axis1=1, axis2=2) / 3,
+        "volumetric_strain": np.log(rho / rho[0]),
+        "void_ratio": mat.rho_g / rho - 1,
+        "steps": np.array(getattr(test, "steps", 0)),
+        "lost_at": np.array(lost_at),
+    }, test
 
 
 def _isotropic(mat: Material, rho0: float, p0: float, T0: float) -> ElementState:
@@ -65,8 +81,9 @@ def _isotropic(mat: Material, rho0: float, p0: float, T0: float) -> ElementState
     return ElementState(-law.isotropic_compression(rho0, p0, T0, mat) / 3 * np.eye(3), rho0, T0)
 
 
-def consistent_T_g(mat: Material, controls: list[Control], state: ElementState,
-                   iterations: int = 30) -> float:
+def consistent_T_g(
+    mat: Material, controls: list[Control], state: ElementState, iterations: int = 30
+) -> float:
     """T_g of a sample that is already deforming as the controls make it deform: the stationary
     T_g [2c-6] of the strain rate whose free components keep the controlled stresses (or
     strains) steady at ``state``. Fixed point T_g -> free rates -> T_g, the free rates from the
@@ -123,8 +140,9 @@ def _shearing_start(mat: Material, rho0: float, p0: float, controls: list[Contro
     return _isotropic(mat, rho0, p0, T_new)
 
 
-def triaxial_T_g(mat: Material, rho0: float, p0: float, rate: float, extension: bool = False,
-                 plane_strain: bool = False) -> float:
+def triaxial_T_g(
+    mat: Material, rho0: float, p0: float, rate: float, extension: bool = False, plane_strain: bool = False
+) -> float:
     """The start T_g of ``drained_triaxial`` (the FEM triaxial scene starts the same way)."""
     return _shearing_start(mat, rho0, p0, _triaxial_controls(p0, rate, extension, plane_strain)).T_g
 
@@ -134,23 +152,33 @@ def _triaxial_controls(p0: float, rate: float, extension: bool, plane_strain: bo
     return [("stress", p0), second, ("rate", rate if extension else -rate)] + [("rate", 0.0)] * 3
 
 
-def drained_triaxial(mat: Material, rho0: float, p0: float, rate: float, eps_end: float,
-                     extension: bool = False, rtol: float = 1e-4, plane_strain: bool = False,
-                     allow_loss: bool = False) -> Curves:
+def drained_triaxial(
+    mat: Material,
+    rho0: float,
+    p0: float,
+    rate: float,
+    eps_end: float,
+    extension: bool = False,
+    rtol: float = 1e-4,
+    plane_strain: bool = False,
+    allow_loss: bool = False,
+) -> Curves:
     """Drained triaxial compression (or extension) at lateral stress p0, axial strain rate
     ``rate`` (> 0) along x3. ``plane_strain``: no strain rate along x2 and no stress control
     there (problems/triaxial.py --dim 2). Adds ``axial_strain`` (compression > 0) and ``q``."""
     _check(mat, rho0, p0=p0, rate=rate, eps_end=eps_end)
     controls = _triaxial_controls(p0, rate, extension, plane_strain)
-    c, _ = _record(mat, controls, _shearing_start(mat, rho0, p0, controls), eps_end / rate, rtol,
-                   allow_loss=allow_loss)
+    c, _ = _record(
+        mat, controls, _shearing_start(mat, rho0, p0, controls), eps_end / rate, rtol, allow_loss=allow_loss
+    )
     c["axial_strain"] = rate * c["t"]
     c["q"] = c["sigma"][:, 2, 2] - c["sigma"][:, 0, 0]
     return c
 
 
-def undrained_triaxial(mat: Material, rho0: float, p0: float, rate: float, eps_end: float,
-                       rtol: float = 1e-5) -> Curves:
+def undrained_triaxial(
+    mat: Material, rho0: float, p0: float, rate: float, eps_end: float, rtol: float = 1e-5
+) -> Curves:
     """Isochoric (undrained, dry-sample analogue) triaxial compression: v = rate diag(1/2, 1/2,
     -1); the pressure moves toward the critical pressure of rho0 [3b-3a]."""
     _check(mat, rho0, p0=p0, rate=rate, eps_end=eps_end)
@@ -161,8 +189,16 @@ def undrained_triaxial(mat: Material, rho0: float, p0: float, rate: float, eps_e
     return c
 
 
-def isotropic_compression(mat: Material, rho0: float, p0: float, p1: float, duration: float,
-                          unload: bool = True, T0: float | None = None, rtol: float = 1e-5) -> Curves:
+def isotropic_compression(
+    mat: Material,
+    rho0: float,
+    p0: float,
+    p1: float,
+    duration: float,
+    unload: bool = True,
+    T0: float | None = None,
+    rtol: float = 1e-5,
+) -> Curves:
     """Isotropic stress ramped from p0 to p1 (log-linear in time over ``duration``) and, with
     ``unload``, back to p0 over the same time; no shear. T_g is produced by compaction
     (zeta1 v_ll^2), so the e-ln p curve leaves the elastic line. T0: initial T_g; None = the
@@ -187,8 +223,15 @@ def isotropic_compression(mat: Material, rho0: float, p0: float, p1: float, dura
     return c
 
 
-def oedometric(mat: Material, rho0: float, p0: float, sigma: Callable[[float], float], t_end: float,
-               T0: float, rtol: float = 1e-6) -> Curves:
+def oedometric(
+    mat: Material,
+    rho0: float,
+    p0: float,
+    sigma: Callable[[float], float],
+    t_end: float,
+    T0: float,
+    rtol: float = 1e-6,
+) -> Curves:
     """Confined (oedometric) compression: no lateral strain, the vertical stress sigma_33
     following ``sigma(t)`` from an isotropic start at p0 with T_g = T0 (what each depth of a
     silo between frictionless walls goes through). Adds ``K`` = sigma_11/sigma_33."""
@@ -200,8 +243,15 @@ def oedometric(mat: Material, rho0: float, p0: float, sigma: Callable[[float], f
     return c
 
 
-def simple_shear(mat: Material, rho0: float, p0: float, shear_rate: float, gamma_end: float,
-                 constant_volume: bool = False, rtol: float = 1e-5) -> Curves:
+def simple_shear(
+    mat: Material,
+    rho0: float,
+    p0: float,
+    shear_rate: float,
+    gamma_end: float,
+    constant_volume: bool = False,
+    rtol: float = 1e-5,
+) -> Curves:
     """Simple shear v_12 = shear_rate/2 (engineering rate gamma_dot = shear_rate) at constant
     normal stress sigma_22 = p0 (the layer may dilate) or at constant volume; the other rates
     are zero (no Jaumann terms, as in the paper). Adds ``shear_strain`` and ``tau`` = sigma_12."""
@@ -216,8 +266,16 @@ def simple_shear(mat: Material, rho0: float, p0: float, shear_rate: float, gamma
     return c
 
 
-def creep(mat: Material, rho0: float, p0: float, fraction: float, T0: float, t_end: float,
-          hold: str = "stress", rtol: float = 1e-6) -> Curves:
+def creep(
+    mat: Material,
+    rho0: float,
+    p0: float,
+    fraction: float,
+    T0: float,
+    t_end: float,
+    hold: str = "stress",
+    rtol: float = 1e-6,
+) -> Curves:
     """Creep below the critical state [3b-9..3b-11]: a sample with elastic shear strain u_12 =
     ``fraction`` u_c/sqrt(2) (u_s = fraction u_c, u_c = (1 - alpha)/lambda) and T_g = T0, moving
     at the rate that keeps u* steady (v_12 = lambda T0 u_12/(1 - alpha)), is held: ``hold`` =
@@ -237,8 +295,14 @@ def creep(mat: Material, rho0: float, p0: float, fraction: float, T0: float, t_e
     v[0, 1] = v[1, 0] = lam * T0 * u12 / (1 - a)
     sig = ElementTest(mat, [("rate", 0.0)] * 6).stress(state, v)
     if hold == "stress":
-        controls: list[Control] = [("stress", sig[0, 0]), ("stress", sig[1, 1]), ("stress", sig[2, 2]),
-                                   ("rate", 0.0), ("rate", 0.0), ("stress", sig[0, 1])]
+        controls: list[Control] = [
+            ("stress", sig[0, 0]),
+            ("stress", sig[1, 1]),
+            ("stress", sig[2, 2]),
+            ("rate", 0.0),
+            ("rate", 0.0),
+            ("stress", sig[0, 1]),
+        ]
     else:
         controls = [("rate", 0.0)] * 5 + [("strain", u12)]
     c, _ = _record(mat, controls, state, t_end, rtol, dt0=1e-6 * t_end)
@@ -257,6 +321,7 @@ def tapping(mat: Material, rho0: float, p0: float, v_T: float, t_end: float, rto
     _check(mat, rho0, p0=p0, t_end=t_end, v_T=v_T)
     T = float(law.stationary_T_g(rho0, v_T, 0.0, mat))
     state = _isotropic(mat, rho0, p0, T)
-    c, _ = _record(mat, [("stress", p0)] * 3 + [("rate", 0.0)] * 3, state, t_end, rtol, v_T=v_T,
-                   dt0=1e-4 * t_end)
+    c, _ = _record(
+        mat, [("stress", p0)] * 3 + [("rate", 0.0)] * 3, state, t_end, rtol, v_T=v_T, dt0=1e-4 * t_end
+    )
     return c

@@ -16,20 +16,31 @@ from gsh_fem.errors import InputError
 LINEAR_SOLVERS = ("direct", "iterative")
 
 
-def linear_solver_options(kind: str, gdim: int = 2, symmetric: bool = True,
-                          rtol: float = 1e-10) -> dict[str, object]:
+def linear_solver_options(
+    kind: str, gdim: int = 2, symmetric: bool = True, rtol: float = 1e-10
+) -> dict[str, object]:
     """KSP/PC options: 'direct' = MUMPS, Cholesky in 2D (the Hessian of an energy is symmetric)
     and LU in 3D, the faster of the two in benchmarks/ (3D P2, 47k dofs: LU 11 s, Cholesky 19 s;
     2D P2, 88k dofs: Cholesky 15% faster); 'iterative' = CG + GAMG with the rigid-body
     near-nullspace. A non-symmetric Jacobian (Coulomb walls) gets LU and GMRES."""
     if kind == "direct":
-        return {"ksp_type": "preonly", "pc_type": "cholesky" if gdim == 2 and symmetric else "lu",
-                "pc_factor_mat_solver_type": "mumps"}
+        return {
+            "ksp_type": "preonly",
+            "pc_type": "cholesky" if gdim == 2 and symmetric else "lu",
+            "pc_factor_mat_solver_type": "mumps",
+        }
     if kind == "iterative":
-        return {"ksp_type": "cg" if symmetric else "gmres", "ksp_rtol": rtol, "ksp_max_it": 2000,
-                "pc_type": "gamg", "pc_gamg_type": "agg", "pc_gamg_threshold": 0.01,
-                "mg_levels_ksp_type": "chebyshev", "mg_levels_pc_type": "jacobi",
-                "mg_levels_ksp_max_it": 3}
+        return {
+            "ksp_type": "cg" if symmetric else "gmres",
+            "ksp_rtol": rtol,
+            "ksp_max_it": 2000,
+            "pc_type": "gamg",
+            "pc_gamg_type": "agg",
+            "pc_gamg_threshold": 0.01,
+            "mg_levels_ksp_type": "chebyshev",
+            "mg_levels_pc_type": "jacobi",
+            "mg_levels_ksp_max_it": 3,
+        }
     raise InputError(f"linear solver '{kind}' is unknown; choose one of {LINEAR_SOLVERS}")
 
 
@@ -108,8 +119,12 @@ def solver_summary(snes: PETSc.SNES) -> dict[str, object]:
     """What solved it (for summary.json)."""
     ksp = snes.getKSP()
     pc = ksp.getPC()
-    d = {"snes": snes.getType(), "linesearch": snes.getLineSearch().getType(),
-         "ksp": ksp.getType(), "pc": pc.getType()}
+    d = {
+        "snes": snes.getType(),
+        "linesearch": snes.getLineSearch().getType(),
+        "ksp": ksp.getType(),
+        "pc": pc.getType(),
+    }
     if pc.getType() in ("lu", "cholesky"):
         d["factor"] = pc.getFactorSolverType()
     return d

@@ -45,8 +45,21 @@ from gsh_fem.material.parameters import Material
 from gsh_fem.pointfields import QuadratureProbe
 from gsh_fem.probe import Probe
 
-__all__ = ["STATUSES", "CoulombWall", "Periodic", "Slip", "StaticOptions", "StaticProblem",
-           "Spring", "StaticResult", "Support", "Traction", "fixed", "pressure", "roller"]
+__all__ = [
+    "STATUSES",
+    "CoulombWall",
+    "Periodic",
+    "Slip",
+    "StaticOptions",
+    "StaticProblem",
+    "Spring",
+    "StaticResult",
+    "Support",
+    "Traction",
+    "fixed",
+    "pressure",
+    "roller",
+]
 
 Density = float | Callable[[np.ndarray], np.ndarray] | fem.Function
 
@@ -54,13 +67,21 @@ Density = float | Callable[[np.ndarray], np.ndarray] | fem.Function
 class StaticProblem(LoadPath):
     """Static GSH equilibrium on a Domain. Knows nothing of a particular scene."""
 
-    def __init__(self, domain: Domain, material: Material, density: Density,
-                 gravity: Sequence[float] | None = None,
-                 supports: Sequence[Support] = (), tractions: Sequence[Traction] = (),
-                 options: StaticOptions | None = None,
-                 body_force: Callable[[Any], Any] | None = None,
-                 constraints: Sequence[Periodic | Slip] = (), walls: Sequence[CoulombWall] = (),
-                 staged: bool = False, springs: Sequence[Spring] = ()):
+    def __init__(
+        self,
+        domain: Domain,
+        material: Material,
+        density: Density,
+        gravity: Sequence[float] | None = None,
+        supports: Sequence[Support] = (),
+        tractions: Sequence[Traction] = (),
+        options: StaticOptions | None = None,
+        body_force: Callable[[Any], Any] | None = None,
+        constraints: Sequence[Periodic | Slip] = (),
+        walls: Sequence[CoulombWall] = (),
+        staged: bool = False,
+        springs: Sequence[Spring] = (),
+    ):
         self.domain, self.mat = domain, material
         self.opts = options or StaticOptions()
         self.opts.validate()
@@ -85,11 +106,14 @@ class StaticProblem(LoadPath):
         for sp in springs:
             domain.tag(sp.boundary)
             if not 0 <= sp.component < gdim:
-                raise InputError(f"spring on '{sp.boundary}': component must be in [0, {gdim}), "
-                                 f"got {sp.component}")
+                raise InputError(
+                    f"spring on '{sp.boundary}': component must be in [0, {gdim}), got {sp.component}"
+                )
             if not (0 < sp.stiffness < math.inf):
-                raise InputError(f"spring on '{sp.boundary}': stiffness = {sp.stiffness!r} must be "
-                                 "a positive finite number (Pa/m)")
+                raise InputError(
+                    f"spring on '{sp.boundary}': stiffness = {sp.stiffness!r} must be "
+                    "a positive finite number (Pa/m)"
+                )
         for t in tractions:
             domain.tag(t.boundary)
             if t.vector is not None and len(t.vector) != gdim:
@@ -97,9 +121,12 @@ class StaticProblem(LoadPath):
         if not supports:
             raise InputError("a static problem needs at least one support (rigid-body motion)")
         if any(w.limited_by_grains for w in walls) and not (
-                material.C_over_B == material.D1 == material.D2 == material.D3 == 0):
-            raise InputError("walls limited by the grains need the Drucker-Prager energy (C_over_B = D1 = D2 "
-                             "= D3 = 0): their friction cap uses its yield cone")
+            material.C_over_B == material.D1 == material.D2 == material.D3 == 0
+        ):
+            raise InputError(
+                "walls limited by the grains need the Drucker-Prager energy (C_over_B = D1 = D2 "
+                "= D3 = 0): their friction cap uses its yield cone"
+            )
 
         self.V = fem.functionspace(msh, ("Lagrange", self.opts.degree, (gdim,)))
         self.disp = fem.Function(self.V, name="displacement")
@@ -111,8 +138,11 @@ class StaticProblem(LoadPath):
         self.gravity = fem.Constant(msh, np.array(g, dtype=PETSc.ScalarType))
         rho_mean = self._mean(self.rho)
         self.B_ref = float(law.B_of_rho(rho_mean, material))
-        B = forms.B_field(self.rho, material) if isinstance(self.rho, fem.Function) else \
-            fem.Constant(msh, PETSc.ScalarType(law.B_of_rho(self.rho, material)))
+        B = (
+            forms.B_field(self.rho, material)
+            if isinstance(self.rho, fem.Function)
+            else fem.Constant(msh, PETSc.ScalarType(law.B_of_rho(self.rho, material)))
+        )
         self.B = B
 
         self.supports, self.tractions = list(supports), list(tractions)
@@ -138,8 +168,9 @@ class StaticProblem(LoadPath):
         dxq = ufl.dx(domain=msh, metadata={"quadrature_degree": self.opts.qdeg})
         ds = ufl.Measure("ds", domain=msh, subdomain_data=domain.facet_tags)
         self.plastic = self.opts.yield_treatment == "plastic"
-        w = active * forms.elastic_energy(self.strain, B, material, delta, self.plastic) + \
-            self.floor * forms.linear_energy(self.strain, K_ref, G_ref)
+        w = active * forms.elastic_energy(
+            self.strain, B, material, delta, self.plastic
+        ) + self.floor * forms.linear_energy(self.strain, K_ref, G_ref)
         work = self.load * active * self.rho * ufl.dot(self.gravity, self.disp) * ufl.dx
         if body_force is not None:  # a UFL expression of x, e.g. a manufactured solution's
             dxf = ufl.dx(domain=msh, metadata={"quadrature_degree": 2 * self.opts.degree + 2})
@@ -155,8 +186,10 @@ class StaticProblem(LoadPath):
         Pi = self.energy_ufl - work
         self._spring_ds = ds
         # elastic supports: 1/2 k u_c^2 on their boundary (also the predictor's, via its Hessian)
-        terms = [0.5 * sp.stiffness * self.disp[sp.component] ** 2 * ds(domain.tag(sp.boundary))
-                 for sp in self.springs]
+        terms = [
+            0.5 * sp.stiffness * self.disp[sp.component] ** 2 * ds(domain.tag(sp.boundary))
+            for sp in self.springs
+        ]
         self.spring_energy_ufl = sum(terms[1:], terms[0]) if terms else None
         if self.spring_energy_ufl is not None:
             Pi = Pi + self.spring_energy_ufl
@@ -229,8 +262,9 @@ class StaticProblem(LoadPath):
 
     def _max_prescribed(self) -> float:
         """Largest prescribed displacement magnitude (all ranks)."""
-        local = max((float(np.max(np.abs(v))) if np.size(v) else 0.0 for _, v in self._bc_values),
-                    default=0.0)
+        local = max(
+            (float(np.max(np.abs(v))) if np.size(v) else 0.0 for _, v in self._bc_values), default=0.0
+        )
         return self.comm.allreduce(local, op=MPI.MAX)
 
     def _reference_scale(self, g: Sequence[float]) -> tuple[float, float]:
@@ -252,14 +286,20 @@ class StaticProblem(LoadPath):
         symmetric = not walls  # friction rows make the Jacobian non-symmetric
         # line-search tolerances must be scale free: dot(F, dx) is an energy, tiny in SI for
         # strains ~1e-4, and PETSc's absolute default (1e-15) would stop Newton at its start
-        opts = {"snes_type": "newtonls", "snes_linesearch_type": self.opts.linesearch,
-                "snes_linesearch_atol": 0.0, "snes_linesearch_ltol": 1e-12,
-                "snes_max_it": self.opts.max_newton, "snes_max_funcs": 100000,
-                **solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim, symmetric)}
+        opts = {
+            "snes_type": "newtonls",
+            "snes_linesearch_type": self.opts.linesearch,
+            "snes_linesearch_atol": 0.0,
+            "snes_linesearch_ltol": 1e-12,
+            "snes_max_it": self.opts.max_newton,
+            "snes_max_funcs": 100000,
+            **solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim, symmetric),
+        }
         opts.update(self.opts.petsc_options)
         self._prefix = solvers.unique_prefix("gsh_static")
-        self.problem = NonlinearProblem(F, self.disp, bcs=self.bcs, petsc_options_prefix=self._prefix,
-                                        petsc_options=opts)
+        self.problem = NonlinearProblem(
+            F, self.disp, bcs=self.bcs, petsc_options_prefix=self._prefix, petsc_options=opts
+        )
         solvers.clear_options(self._prefix, opts)
         snes = self.problem.solver
         self.problem.A.setOption(PETSc.Mat.Option.SYMMETRIC, symmetric)
@@ -268,8 +308,16 @@ class StaticProblem(LoadPath):
         self.friction = FrictionNodes(self.V, self.domain, walls, fixed) if walls else None
         self.system = None
         if self.mpc is not None or self.friction is not None:
-            self.system = TransformedSystem(self.problem.F, self.problem.J, self.disp, self.bcs,
-                                            self.problem.A, self.problem.b, self.mpc, self.friction)
+            self.system = TransformedSystem(
+                self.problem.F,
+                self.problem.J,
+                self.disp,
+                self.bcs,
+                self.problem.A,
+                self.problem.b,
+                self.mpc,
+                self.friction,
+            )
             matrix, res_fn, jac_fn = self.system.matrix(), self.system.residual, self.system.jacobian
             matrix.setOption(PETSc.Mat.Option.SYMMETRIC, symmetric)
         else:
@@ -282,6 +330,7 @@ class StaticProblem(LoadPath):
 
             def jac_fn(s, x, A, P):
                 assemble_jacobian(s, x, A, P, **jctx)
+
         if self.opts.linear_solver == "iterative":
             matrix.setNearNullSpace(solvers.rigid_body_modes(self.V))
 
@@ -357,8 +406,10 @@ class StaticProblem(LoadPath):
         stress-free in the current deformed state (their strain so far is frozen as eps0)."""
         new = cells[self.active.x.array[cells] == 0]
         e = forms.strain_tensor(self.disp)
-        self.eps0.interpolate(fem.Expression(e, self.eps0.function_space.element.interpolation_points),
-                              cells0=new.astype(np.int32))
+        self.eps0.interpolate(
+            fem.Expression(e, self.eps0.function_space.element.interpolation_points),
+            cells0=new.astype(np.int32),
+        )
         self.eps0.x.scatter_forward()
         self.active.x.array[new] = 1.0
         self.active.x.scatter_forward()
@@ -395,18 +446,25 @@ class StaticProblem(LoadPath):
         claimed: set[int] = set()  # a dof held by two supports counts for the first one only
         for sup in self.supports:
             sf = self.domain.facets(sup.boundary)
-            for c in (sup.components if sup.components is not None else range(gdim)):
+            for c in sup.components if sup.components is not None else range(gdim):
                 d = fem.locate_dofs_topological(self.V.sub(c), fdim, sf)
                 d = set(d[d < n_owned].tolist()) - claimed
                 if self.domain.tag(sup.boundary) == tag:
                     held.update(d)
                 claimed.update(d)
         _, _, _, _, _, constraints, walls = self._args
-        if any(self.domain.tag(c.boundary) == tag for c in list(constraints) + list(walls)
-               if hasattr(c, "boundary")):
+        if any(
+            self.domain.tag(c.boundary) == tag
+            for c in list(constraints) + list(walls)
+            if hasattr(c, "boundary")
+        ):
             nodes = fem.locate_dofs_topological(self.V, fdim, facets)
-            held.update(k for node in nodes for k in range(node * bs, node * bs + bs)
-                        if k < n_owned and k not in claimed)
+            held.update(
+                k
+                for node in nodes
+                for k in range(node * bs, node * bs + bs)
+                if k < n_owned and k not in claimed
+            )
         out = np.zeros(gdim)
         for k in held:
             out[k % bs] += arr[k]
@@ -425,8 +483,12 @@ class StaticProblem(LoadPath):
         msh, k = self.domain.mesh, max(self.opts.degree - 1, 0)
         pi = self.stress()
         P = ufl.tr(pi) / 3
-        exprs = {"stress": pi, "P": P, "pi_s": ufl.sqrt(ufl.inner(ufl.dev(pi), ufl.dev(pi))),
-                 "Delta": -ufl.tr(self.strain)}
+        exprs = {
+            "stress": pi,
+            "P": P,
+            "pi_s": ufl.sqrt(ufl.inner(ufl.dev(pi), ufl.dev(pi))),
+            "Delta": -ufl.tr(self.strain),
+        }
         out = {"displacement": self.disp}
         for name, e in exprs.items():
             shape = e.ufl_shape
@@ -449,8 +511,13 @@ class StaticProblem(LoadPath):
 
     def describe(self) -> dict[str, Any]:
         """Problem facts for summary.json."""
-        return {"degree": self.opts.degree, "quadrature_degree": self.opts.qdeg,
-                "dofs": self.num_dofs(), "p_ref": self.p_ref, "Delta_ref": self.Delta_ref,
-                "density_range": list(self._rho_range), "options": {
-                    k: v for k, v in asdict(self.opts).items() if k != "petsc_options"},
-                "solver": solvers.solver_summary(self.problem.solver)}
+        return {
+            "degree": self.opts.degree,
+            "quadrature_degree": self.opts.qdeg,
+            "dofs": self.num_dofs(),
+            "p_ref": self.p_ref,
+            "Delta_ref": self.Delta_ref,
+            "density_range": list(self._rho_range),
+            "options": {k: v for k, v in asdict(self.opts).items() if k != "petsc_options"},
+            "solver": solvers.solver_summary(self.problem.solver),
+        }

@@ -21,7 +21,7 @@ from gsh_fem.errors import InputError
 
 @dataclass
 class RunResult:
-    status: str                 # "ok" | "diverged" | "stopped" (by the callback)
+    status: str  # "ok" | "diverged" | "stopped" (by the callback)
     t: float
     steps: int
     rejected: int
@@ -33,14 +33,21 @@ class RunResult:
     history: list[dict] = field(default_factory=list)
 
 
-STALL_STEPS = 200       # accepted steps after which t must have moved by
-STALL_FRACTION = 1e-3   # this fraction of max(t, 1e-3 t_end), or the run is reported as stalled
+STALL_STEPS = 200  # accepted steps after which t must have moved by
+STALL_FRACTION = 1e-3  # this fraction of max(t, 1e-3 t_end), or the run is reported as stalled
 
 
-def run(problem: DynamicProblem, t_end: float, dt0: float,
-        on_step: Callable[[DynamicProblem], bool | None] | None = None,
-        checkpoint: str | Path | None = None, checkpoint_every: int = 0,
-        progress_every: int = 10, max_steps: int = 1_000_000, fixed: bool = False) -> RunResult:
+def run(
+    problem: DynamicProblem,
+    t_end: float,
+    dt0: float,
+    on_step: Callable[[DynamicProblem], bool | None] | None = None,
+    checkpoint: str | Path | None = None,
+    checkpoint_every: int = 0,
+    progress_every: int = 10,
+    max_steps: int = 1_000_000,
+    fixed: bool = False,
+) -> RunResult:
     """Advance to t_end from problem.t with adaptive steps starting at dt0 (``fixed``: constant
     steps dt0, no error control, for convergence studies). ``on_step(problem)`` runs after
     every accepted step (record curves there); returning True stops the run."""
@@ -86,9 +93,14 @@ def run(problem: DynamicProblem, t_end: float, dt0: float,
                 dt /= 4
             if dt < o.dt_min:
                 status = "diverged"
-                why = rep.reason if not rep.converged else (
-                    f"local error {rep.error:.3g} > rtol = {o.rtol:g} at every step size (a jump in "
-                    "the state: is a load applied suddenly? ramp it)")
+                why = (
+                    rep.reason
+                    if not rep.converged
+                    else (
+                        f"local error {rep.error:.3g} > rtol = {o.rtol:g} at every step size (a jump in "
+                        "the state: is a load applied suddenly? ramp it)"
+                    )
+                )
                 message = f"step size fell below dt_min = {o.dt_min:g} s at t = {problem.t:.6g} s: {why}"
                 break
             continue
@@ -97,17 +109,25 @@ def run(problem: DynamicProblem, t_end: float, dt0: float,
         if problem.steps - mark[0] >= STALL_STEPS:
             if problem.t - mark[1] < STALL_FRACTION * max(abs(problem.t), 1e-3 * t_end):
                 status = "diverged"
-                message = (f"stalled at t = {problem.t:.6g} s: {STALL_STEPS} steps moved t by only "
-                           f"{problem.t - mark[1]:.3g} s (steps of {dt:.3g} s succeed, longer ones fail: "
-                           f"{last_failure})")
+                message = (
+                    f"stalled at t = {problem.t:.6g} s: {STALL_STEPS} steps moved t by only "
+                    f"{problem.t - mark[1]:.3g} s (steps of {dt:.3g} s succeed, longer ones fail: "
+                    f"{last_failure})"
+                )
                 break
             mark = (problem.steps, problem.t)
         if rank0 and o.verbose and progress_every and problem.steps % progress_every == 0:
             err = f"{rep.error:.2e}" if rep.error is not None else "-"
-            print(f"  step {problem.steps:5d}  t = {problem.t:.5g} s  dt = {dt:.3g} s  "
-                  f"Newton {rep.newton}  error {err}", flush=True)
-        fac = o.growth if rep.error is None else min(
-            o.growth, max(0.2, 0.9 * (o.rtol / max(rep.error, 1e-300)) ** (1.0 / (order + 1))))
+            print(
+                f"  step {problem.steps:5d}  t = {problem.t:.5g} s  dt = {dt:.3g} s  "
+                f"Newton {rep.newton}  error {err}",
+                flush=True,
+            )
+        fac = (
+            o.growth
+            if rep.error is None
+            else min(o.growth, max(0.2, 0.9 * (o.rtol / max(rep.error, 1e-300)) ** (1.0 / (order + 1))))
+        )
         if rep.newton > 6:
             fac = min(fac, 1.5)
         dt = dt0 if fixed else dt * fac
@@ -120,8 +140,18 @@ def run(problem: DynamicProblem, t_end: float, dt0: float,
     else:
         status, message = "diverged", f"{max_steps} steps did not reach t = {t_end} s"
     problem._dt_next = dt
-    return RunResult(status, problem.t, problem.steps, rejected, newton, linear, message,
-                     time.perf_counter() - t_start, dt, hist)
+    return RunResult(
+        status,
+        problem.t,
+        problem.steps,
+        rejected,
+        newton,
+        linear,
+        message,
+        time.perf_counter() - t_start,
+        dt,
+        hist,
+    )
 
 
 def _first_step(problem: DynamicProblem, dt: float) -> StepReport:

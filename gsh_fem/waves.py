@@ -52,8 +52,17 @@ def acoustic_speeds(u: np.ndarray, rho: float, mat: Material, direction: ArrayLi
     return np.sqrt(np.linalg.eigvalsh(Q))
 
 
-def modes(mat: Material, u: np.ndarray, rho: float, T_g: float, q: ArrayLike, rate: np.ndarray | None = None,
-          inertia: bool = True, temperature: str = "evolving", v_T: float = 0.0) -> np.ndarray:
+def modes(
+    mat: Material,
+    u: np.ndarray,
+    rho: float,
+    T_g: float,
+    q: ArrayLike,
+    rate: np.ndarray | None = None,
+    inertia: bool = True,
+    temperature: str = "evolving",
+    v_T: float = 0.0,
+) -> np.ndarray:
     """Growth rates s (1/s, complex, sorted by descending real part) of plane-wave perturbations
     with wave vector q (1/m) about the uniform state (u, rho, T_g) shearing at ``rate`` (strain
     rate tensor, default 0). ``temperature``: "evolving" (T_g balance with diffusion) or
@@ -123,20 +132,29 @@ def modes(mat: Material, u: np.ndarray, rho: float, T_g: float, q: ArrayLike, ra
         # stays on ker(M_y) and v follows from d_t (M_y y) = 0 (an index-2 reduction)
         v_of_y = -np.linalg.solve(M_y @ A_yv, M_y @ Fy)
         _, sv, Vh = np.linalg.svd(M_y)
-        N = Vh[int(np.sum(sv > 1e-12 * sv[0])):].conj().T  # orthonormal basis of ker(M_y)
+        N = Vh[int(np.sum(sv > 1e-12 * sv[0])) :].conj().T  # orthonormal basis of ker(M_y)
         A = N.conj().T @ (Fy + A_yv @ v_of_y) @ N
     s = np.linalg.eigvals(A)
     return s[np.argsort(-s.real)]
 
 
-def max_growth(mat: Material, u: np.ndarray, rho: float, T_g: float, rate: np.ndarray, q_norm: float,
-               inertia: bool = False, angles: int = 19) -> tuple[float, float]:
+def max_growth(
+    mat: Material,
+    u: np.ndarray,
+    rho: float,
+    T_g: float,
+    rate: np.ndarray,
+    q_norm: float,
+    inertia: bool = False,
+    angles: int = 19,
+) -> tuple[float, float]:
     """(largest Re s, its angle in degrees from the x3 axis) over wave vectors of length
     q_norm in the x1-x3 plane (0 to 90 degrees: the base states here are symmetric)."""
     best = (-math.inf, 0.0)
     for th in np.linspace(0.0, 90.0, angles):
         t = math.radians(th)
-        s = modes(mat, u, rho, T_g, q_norm * np.array([math.sin(t), 0.0, math.cos(t)]), rate=rate,
-                  inertia=inertia)
+        s = modes(
+            mat, u, rho, T_g, q_norm * np.array([math.sin(t), 0.0, math.cos(t)]), rate=rate, inertia=inertia
+        )
         best = max(best, (float(s[0].real), float(th)))
     return best

@@ -18,8 +18,15 @@ from meshes.common import box_of, build, check_h, physical_groups, positive, ref
 BOUNDARIES = ("base", "walls_x", "walls_y", "top")
 
 
-def column(comm: MPI.Comm, width: float, height: float, h: float, dim: int = 2,
-           corner_refinement: float = 1.0, msh_file: str | Path | None = None) -> Domain:
+def column(
+    comm: MPI.Comm,
+    width: float,
+    height: float,
+    h: float,
+    dim: int = 2,
+    corner_refinement: float = 1.0,
+    msh_file: str | Path | None = None,
+) -> Domain:
     """Column of the given width (and depth, in 3D) and height; characteristic mesh size h."""
     positive(width=width, height=height, corner_refinement=corner_refinement)
     check_h(h, width, height)

@@ -44,8 +44,14 @@ def gmsh_session(comm: MPI.Comm, name: str, verbose: bool = False):
             gmsh.finalize()
 
 
-def build(comm: MPI.Comm, name: str, gdim: int, make: Callable, msh_file: str | Path | None = None,
-          verbose: bool = False) -> Domain:
+def build(
+    comm: MPI.Comm,
+    name: str,
+    gdim: int,
+    make: Callable,
+    msh_file: str | Path | None = None,
+    verbose: bool = False,
+) -> Domain:
     """Run ``make(model)`` on rank 0 (geometry, physical groups, mesh generation), optionally
     save the .msh, and distribute the mesh to all ranks."""
     import gmsh
@@ -83,8 +89,14 @@ def physical_groups(model, dim: int, classify) -> dict[str, list[int]]:
     return groups
 
 
-def refine_near(model, entities: list[tuple[int, int]], h: float, ratio: float, distance: float,
-                extra: list[tuple[list[tuple[int, int]], float, float]] | None = None) -> None:
+def refine_near(
+    model,
+    entities: list[tuple[int, int]],
+    h: float,
+    ratio: float,
+    distance: float,
+    extra: list[tuple[list[tuple[int, int]], float, float]] | None = None,
+) -> None:
     """Mesh size h, shrinking to h*ratio at the given entities (points, curves or surfaces) and
     growing back to h over ``distance``. ``extra`` adds more (entities, ratio, distance) zones;
     the smallest size wins."""

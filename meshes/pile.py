@@ -33,9 +33,16 @@ def layer_scales(kind: str, n: int, core: float) -> list[float]:
     return [core + (1.0 - core) * k / (n - 1) for k in range(n - 1)]
 
 
-def pile(comm: MPI.Comm, radius: float, slope_deg: float, h: float, dim: int = 2,
-         refinement: float = 0.3, msh_file: str | Path | None = None,
-         layers: tuple[str, int, float] | None = None) -> Domain:
+def pile(
+    comm: MPI.Comm,
+    radius: float,
+    slope_deg: float,
+    h: float,
+    dim: int = 2,
+    refinement: float = 0.3,
+    msh_file: str | Path | None = None,
+    layers: tuple[str, int, float] | None = None,
+) -> Domain:
     positive(radius=radius, slope_deg=slope_deg, refinement=refinement)
     if not 5.0 <= slope_deg <= 60.0:
         raise InputError(f"pile slope_deg = {slope_deg!r} must be in [5, 60] degrees")
@@ -62,8 +69,11 @@ def pile(comm: MPI.Comm, radius: float, slope_deg: float, h: float, dim: int = 2
                 if kind == "surface":
                     tools.append((dim, similar(s)))
                 else:  # the part of the pile below z = s H
-                    box = (occ.addRectangle(0, 0, 0, radius, s * height) if dim == 2
-                           else occ.addBox(0, 0, 0, radius, radius, s * height))
+                    box = (
+                        occ.addRectangle(0, 0, 0, radius, s * height)
+                        if dim == 2
+                        else occ.addBox(0, 0, 0, radius, radius, s * height)
+                    )
                     tools += occ.intersect([(dim, box)], [(dim, body)], removeTool=False)[0]
             occ.fragment([(dim, body)], tools)
         occ.synchronize()
@@ -80,13 +90,20 @@ def pile(comm: MPI.Comm, radius: float, slope_deg: float, h: float, dim: int = 2
 
         physical_groups(model, dim, classify)
         apex = [(0, t) for _, t in model.getEntities(0) if abs(box_of(occ, 0, t)[0][up] - height) < tol]
-        toe = [(d, t) for d, t in model.getEntities(dim - 2)
-               if abs(box_of(occ, d, t)[0][up]) < tol and box_of(occ, d, t)[1][up] < tol
-               and max(box_of(occ, d, t)[0][:up]) > 0.5 * radius
-               or (d == 0 and dim == 3 and abs(box_of(occ, d, t)[0][up]) < tol
-                   and math.hypot(*box_of(occ, d, t)[0][:2]) > 0.99 * radius)]
-        refine_near(model, apex, h, refinement, 0.3 * radius,
-                    extra=[(toe, refinement, 0.3 * radius)])
+        toe = [
+            (d, t)
+            for d, t in model.getEntities(dim - 2)
+            if abs(box_of(occ, d, t)[0][up]) < tol
+            and box_of(occ, d, t)[1][up] < tol
+            and max(box_of(occ, d, t)[0][:up]) > 0.5 * radius
+            or (
+                d == 0
+                and dim == 3
+                and abs(box_of(occ, d, t)[0][up]) < tol
+                and math.hypot(*box_of(occ, d, t)[0][:2]) > 0.99 * radius
+            )
+        ]
+        refine_near(model, apex, h, refinement, 0.3 * radius, extra=[(toe, refinement, 0.3 * radius)])
         model.mesh.generate(dim)
 
     dom = build(comm, "pile", dim, make, msh_file)

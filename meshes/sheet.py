@@ -20,8 +20,16 @@ from meshes.common import build, check_h, physical_groups, positive, refine_near
 BOUNDARIES = ("base", "walls_x", "walls_y", "top", "patch")
 
 
-def sheet(comm: MPI.Comm, thickness: float, half_width: float, patch: float, h: float, dim: int = 2,
-          refinement: float = 0.2, msh_file: str | Path | None = None) -> Domain:
+def sheet(
+    comm: MPI.Comm,
+    thickness: float,
+    half_width: float,
+    patch: float,
+    h: float,
+    dim: int = 2,
+    refinement: float = 0.2,
+    msh_file: str | Path | None = None,
+) -> Domain:
     positive(thickness=thickness, half_width=half_width, patch=patch, refinement=refinement)
     check_h(h, thickness, half_width)
     if patch >= half_width:

@@ -19,8 +19,15 @@ from meshes.common import box_of, build, check_h, physical_groups, positive, ref
 BOUNDARIES = ("base", "wall", "top")
 
 
-def silo(comm: MPI.Comm, diameter: float, height: float, h: float, dim: int = 2,
-         corner_refinement: float = 0.4, msh_file: str | Path | None = None) -> Domain:
+def silo(
+    comm: MPI.Comm,
+    diameter: float,
+    height: float,
+    h: float,
+    dim: int = 2,
+    corner_refinement: float = 0.4,
+    msh_file: str | Path | None = None,
+) -> Domain:
     positive(diameter=diameter, height=height, corner_refinement=corner_refinement)
     check_h(h, diameter, height)
     if dim not in (2, 3):
@@ -43,14 +50,18 @@ def silo(comm: MPI.Comm, diameter: float, height: float, h: float, dim: int = 2,
 
         physical_groups(model, dim, classify)
         # the bottom rim: the two corner points (2D) or the base circle (3D)
-        rim = [(d, t) for d, t in model.getEntities(dim - 2)
-               if abs(box_of(occ, d, t)[0][up]) < tol and box_of(occ, d, t)[1][up] < tol]
+        rim = [
+            (d, t)
+            for d, t in model.getEntities(dim - 2)
+            if abs(box_of(occ, d, t)[0][up]) < tol and box_of(occ, d, t)[1][up] < tol
+        ]
         refine_near(model, rim, h, corner_refinement, 0.5 * diameter)
         model.mesh.generate(dim)
 
     dom = build(comm, "silo", dim, make, msh_file)
-    dom.info.update({"diameter": diameter, "height": height, "h": h, "dim": dim,
-                     "corner_refinement": corner_refinement})
+    dom.info.update(
+        {"diameter": diameter, "height": height, "h": h, "dim": dim, "corner_refinement": corner_refinement}
+    )
     return dom
 
 

@@ -21,9 +21,16 @@ from meshes.common import box_of, build, check_h, physical_groups, positive, ref
 BOUNDARIES = ("bottom", "top", "side", "sym_x")
 
 
-def triaxial_sample(comm: MPI.Comm, diameter: float, height: float, h: float, dim: int = 3,
-                    edge_refinement: float = 1.0, msh_file: str | Path | None = None,
-                    layered: bool = True) -> Domain:
+def triaxial_sample(
+    comm: MPI.Comm,
+    diameter: float,
+    height: float,
+    h: float,
+    dim: int = 3,
+    edge_refinement: float = 1.0,
+    msh_file: str | Path | None = None,
+    layered: bool = True,
+) -> Domain:
     positive(diameter=diameter, height=height, edge_refinement=edge_refinement)
     check_h(h, diameter, height)
     if dim not in (2, 3):
@@ -55,6 +62,7 @@ def triaxial_sample(comm: MPI.Comm, diameter: float, height: float, h: float, di
             return "side"
 
         physical_groups(model, dim, classify)
+
         def platen_edge(d, t):
             centre, ext = box_of(occ, d, t)
             if ext[up] > tol:
@@ -66,6 +74,14 @@ def triaxial_sample(comm: MPI.Comm, diameter: float, height: float, h: float, di
         model.mesh.generate(dim)
 
     dom = build(comm, "triaxial", dim, make, msh_file)
-    dom.info.update({"diameter": diameter, "height": height, "h": h, "dim": dim,
-                     "edge_refinement": edge_refinement, "layered": layered})
+    dom.info.update(
+        {
+            "diameter": diameter,
+            "height": height,
+            "h": h,
+            "dim": dim,
+            "edge_refinement": edge_refinement,
+            "layered": layered,
+        }
+    )
     return dom

@@ -69,11 +69,14 @@ def main(args, petsc, out):
     gravity = [0.0] * d
     gravity[up] = -9.81
     tractions = [pressure("top", args.surcharge)] if args.surcharge else []
-    problem = StaticProblem(domain, mat, args.density, gravity=gravity, supports=supports,
-                            tractions=tractions, options=opts)
+    problem = StaticProblem(
+        domain, mat, args.density, gravity=gravity, supports=supports, tractions=tractions, options=opts
+    )
     if comm.rank == 0 and not args.quiet:
-        print(f"column {d}D, {domain.num_cells()} cells, {problem.num_dofs()} dofs, walls {args.walls}",
-              flush=True)
+        print(
+            f"column {d}D, {domain.num_cells()} cells, {problem.num_dofs()} dofs, walls {args.walls}",
+            flush=True,
+        )
     result = problem.solve()
 
     fields = problem.fields()

@@ -28,17 +28,35 @@ from gsh_fem.material.friction import friction_angle_coulomb, friction_angle_dru
 from gsh_fem.plots import panels_png, triaxial_png
 
 TESTS = ("triaxial", "extension", "undrained", "isotropic", "simple-shear", "creep", "tapping")
-COLUMNS = ("t", "p", "q", "tau", "axial_strain", "shear_strain", "volumetric_strain", "void_ratio",
-           "rho", "T_g", "Y")
+COLUMNS = (
+    "t",
+    "p",
+    "q",
+    "tau",
+    "axial_strain",
+    "shear_strain",
+    "volumetric_strain",
+    "void_ratio",
+    "rho",
+    "T_g",
+    "Y",
+)
 PANELS = {
-    "isotropic": [("log:p", "void_ratio", "log10 p (Pa)", "void ratio e"), ("t", "p", "t (s)", "p (Pa)"),
-                  ("t", "T_g", "t (s)", "T_g (1/s)")],
-    "simple-shear": [("shear_strain", "tau", "shear strain gamma", "tau (Pa)"),
-                     ("shear_strain", "volumetric_strain", "gamma", "compaction ln(rho/rho0)"),
-                     ("shear_strain", "T_g", "gamma", "T_g (1/s)")],
-    "creep": [("log:t", "shear_strain", "log10 t (s)", "creep shear strain"),
-              ("log:t", "log:T_g", "log10 t (s)", "log10 T_g (1/s)"),
-              ("log:t", "volumetric_strain", "log10 t (s)", "compaction ln(rho/rho0)")],
+    "isotropic": [
+        ("log:p", "void_ratio", "log10 p (Pa)", "void ratio e"),
+        ("t", "p", "t (s)", "p (Pa)"),
+        ("t", "T_g", "t (s)", "T_g (1/s)"),
+    ],
+    "simple-shear": [
+        ("shear_strain", "tau", "shear strain gamma", "tau (Pa)"),
+        ("shear_strain", "volumetric_strain", "gamma", "compaction ln(rho/rho0)"),
+        ("shear_strain", "T_g", "gamma", "T_g (1/s)"),
+    ],
+    "creep": [
+        ("log:t", "shear_strain", "log10 t (s)", "creep shear strain"),
+        ("log:t", "log:T_g", "log10 t (s)", "log10 T_g (1/s)"),
+        ("log:t", "volumetric_strain", "log10 t (s)", "compaction ln(rho/rho0)"),
+    ],
     "tapping": [("t", "rho", "t (s)", "rho (kg/m^3)"), ("t", "T_g", "t (s)", "T_g (1/s)")],
 }
 
@@ -79,17 +97,22 @@ def describe(name: str, c: dict, mat) -> str:
     r = c["q"][-1] / c["p"][-1] if "q" in c else None
     text = f"end rho {c['rho'][-1]:.1f}, p {c['p'][-1]:.4g} Pa"
     if name in ("triaxial", "extension", "undrained"):
-        text += (f", q/p {r:.3f} (peak {np.max(np.abs(c['q'] / c['p'])):.3f}), friction angle "
-                 f"{np.degrees(friction_angle_coulomb(c['sigma'][-1])):.1f} deg (Coulomb; "
-                 f"{np.degrees(friction_angle_drucker_prager(abs(r) * np.sqrt(2 / 3))):.1f} deg in the "
-                 f"paper's Drucker-Prager form)")
+        text += (
+            f", q/p {r:.3f} (peak {np.max(np.abs(c['q'] / c['p'])):.3f}), friction angle "
+            f"{np.degrees(friction_angle_coulomb(c['sigma'][-1])):.1f} deg (Coulomb; "
+            f"{np.degrees(friction_angle_drucker_prager(abs(r) * np.sqrt(2 / 3))):.1f} deg in the "
+            f"paper's Drucker-Prager form)"
+        )
     if "tau" in c:
         text += f", tau {c['tau'][-1]:.4g} Pa"
     if "shear_strain" in c:
         text += f", shear strain {c['shear_strain'][-1]:.4g}"
     Y = c["Y"]
-    where = (f"crosses the static yield surface at t = {c['t'][np.argmax(Y > 1)]:.3g} s" if np.any(Y > 1)
-             else "inside the static yield surface")
+    where = (
+        f"crosses the static yield surface at t = {c['t'][np.argmax(Y > 1)]:.3g} s"
+        if np.any(Y > 1)
+        else "inside the static yield surface"
+    )
     text += f", Y_max {Y.max():.2f} ({where})"
     return text
 
@@ -121,8 +144,10 @@ def main(argv=None) -> int:
                 keys = [k for k in COLUMNS if k in c]
                 w.writerow(keys)
                 w.writerows(zip(*(c[k] for k in keys), strict=True))
-            print(f"{name} rho0 = {r:.0f}: {describe(name, c, mat)}; {int(c['steps'])} steps in "
-                  f"{time.perf_counter() - t0:.2f} s")
+            print(
+                f"{name} rho0 = {r:.0f}: {describe(name, c, mat)}; {int(c['steps'])} steps in "
+                f"{time.perf_counter() - t0:.2f} s"
+            )
         if not curves:
             continue
         title = f"GSH element test: {name}, p0 = {a.p0 / 1e3:g} kPa"

@@ -59,9 +59,14 @@ def main(args, petsc, out):
     lengths = [L] * (d - 1) + [t]
     domain = box(comm, lengths, [4] * (d - 1) + [n], name="incline")
     axes = "xyz"[: d - 1]
-    constraints = [Periodic(lambda x, i=i: np.abs(x[i] - L) < 1e-9 * L,
-                            lambda x, i=i: x - L * np.eye(3)[i][:, None], name=f"periodic {axes[i]}")
-                   for i in range(d - 1)]
+    constraints = [
+        Periodic(
+            lambda x, i=i: np.abs(x[i] - L) < 1e-9 * L,
+            lambda x, i=i: x - L * np.eye(3)[i][:, None],
+            name=f"periodic {axes[i]}",
+        )
+        for i in range(d - 1)
+    ]
     up = d - 1
 
     def gravity(theta):
@@ -69,8 +74,15 @@ def main(args, petsc, out):
         g[0], g[up] = G * math.sin(math.radians(theta)), -G * math.cos(math.radians(theta))
         return g
 
-    problem = StaticProblem(domain, mat, args.density, gravity=gravity(args.start),
-                            supports=[fixed(f"{'xyz'[up]}0")], options=opts, constraints=constraints)
+    problem = StaticProblem(
+        domain,
+        mat,
+        args.density,
+        gravity=gravity(args.start),
+        supports=[fixed(f"{'xyz'[up]}0")],
+        options=opts,
+        constraints=constraints,
+    )
     history = []
     top_cell = t / n
 
@@ -85,11 +97,21 @@ def main(args, petsc, out):
         inner = smp.x[..., up] < t - top_cell
         Y_all = comm.allreduce(float(Y.max()) if Y.size else 0.0, op=MPI.MAX)
         Y_in = comm.allreduce(float(Y[inner].max()) if inner.any() else 0.0, op=MPI.MAX)
-        history.append({"theta_deg": theta, "converged": conv, "max_Y": Y_all, "max_Y_below_top_cells": Y_in,
-                        "newton": res.newton_iterations})
+        history.append(
+            {
+                "theta_deg": theta,
+                "converged": conv,
+                "max_Y": Y_all,
+                "max_Y_below_top_cells": Y_in,
+                "newton": res.newton_iterations,
+            }
+        )
         if comm.rank == 0 and not args.quiet:
-            print(f"  theta = {theta:8.4f} deg: converged {conv}, max Y = {Y_all:.5f} "
-                  f"(below the top cells {Y_in:.5f})", flush=True)
+            print(
+                f"  theta = {theta:8.4f} deg: converged {conv}, max Y = {Y_all:.5f} "
+                f"(below the top cells {Y_in:.5f})",
+                flush=True,
+            )
         return conv, Y_all, Y_in
 
     def bisect(which: int) -> tuple[float, float | None]:
@@ -125,15 +147,21 @@ def main(args, petsc, out):
     scene.write_fields(out, "incline", fields)
     exact = closed_form_deg(mat.xi)
     paper = math.degrees(math.atan(math.sqrt(1 / mat.xi)))
-    results = {"stability_angle_deg": lo, "bracket_deg": [lo, hi], "closed_form_deg": exact,
-               "first_yield_anywhere_deg": first_anywhere,
-               "note_top_cells": "the row of cells at the free surface overestimates Y by a mesh-"
-                                 "independent few per cent (the strain ~ depth^(2/3) is singular "
-                                 "there); the stability angle is taken below that row",
-               "paper_estimate_sb12_deg": paper, "relative_difference_to_closed_form": (lo - exact) / exact,
-               "max_Y_at_stability_angle": final.diagnostics["max_Y"], "history": history,
-               "explanation": "the infinite layer is in plane strain with u_xx = 0 (and u_yy = 0 in 3D), "
-                              "so sigma_xx != sigma_yy; [sb12] assumes an isotropic pressure"}
+    results = {
+        "stability_angle_deg": lo,
+        "bracket_deg": [lo, hi],
+        "closed_form_deg": exact,
+        "first_yield_anywhere_deg": first_anywhere,
+        "note_top_cells": "the row of cells at the free surface overestimates Y by a mesh-"
+        "independent few per cent (the strain ~ depth^(2/3) is singular "
+        "there); the stability angle is taken below that row",
+        "paper_estimate_sb12_deg": paper,
+        "relative_difference_to_closed_form": (lo - exact) / exact,
+        "max_Y_at_stability_angle": final.diagnostics["max_Y"],
+        "history": history,
+        "explanation": "the infinite layer is in plane strain with u_xx = 0 (and u_yy = 0 in 3D), "
+        "so sigma_xx != sigma_yy; [sb12] assumes an isotropic pressure",
+    }
 
     def draw(path):
         import matplotlib.pyplot as plt

@@ -60,30 +60,70 @@ def cli():
     p.add_argument("--base", default="rough", choices=("rough", "frictionless"))
     p.add_argument("--construction", default="one-go", choices=("one-go", "horizontal", "surface"))
     p.add_argument("--layers", type=int, default=8, help="layers of a staged construction")
-    p.add_argument("--core", type=float, default=0.4,
-                   help="surface construction: base radius of the first (core) pile, fraction of R, [0, 1)")
-    p.add_argument("--base-sag", type=float, default=0.0,
-                   help="static, rough base: the base sinks by this much (m) under the apex, growing with "
-                        "the load (a yielding support; see base_support)")
-    p.add_argument("--base-stiffness", type=float, default=0.0,
-                   help="static, rough base: an elastic (Winkler) base of this stiffness, Pa/m, instead of a "
-                        "rigid one (0: rigid)")
-    p.add_argument("--base-mu", type=float, default=0.0,
-                   help="static, 2D: a Coulomb base with this friction coefficient (0: rough, no slip)")
-    p.add_argument("--sag-radius", type=float, default=0.3,
-                   help="radius of the sinking part of the base, as a fraction of R (0-1]")
+    p.add_argument(
+        "--core",
+        type=float,
+        default=0.4,
+        help="surface construction: base radius of the first (core) pile, fraction of R, [0, 1)",
+    )
+    p.add_argument(
+        "--base-sag",
+        type=float,
+        default=0.0,
+        help="static, rough base: the base sinks by this much (m) under the apex, growing with "
+        "the load (a yielding support; see base_support)",
+    )
+    p.add_argument(
+        "--base-stiffness",
+        type=float,
+        default=0.0,
+        help="static, rough base: an elastic (Winkler) base of this stiffness, Pa/m, instead of a "
+        "rigid one (0: rigid)",
+    )
+    p.add_argument(
+        "--base-mu",
+        type=float,
+        default=0.0,
+        help="static, 2D: a Coulomb base with this friction coefficient (0: rough, no slip)",
+    )
+    p.add_argument(
+        "--sag-radius",
+        type=float,
+        default=0.3,
+        help="radius of the sinking part of the base, as a fraction of R (0-1]",
+    )
     p.add_argument("--yield-treatment", default="plastic", choices=("plastic", "none"))
-    p.add_argument("--method", default="dynamic", choices=("static", "dynamic"),
-                   help="static: elastic solve(s); dynamic: built by the GSH dynamics (see above)")
+    p.add_argument(
+        "--method",
+        default="dynamic",
+        choices=("static", "dynamic"),
+        help="static: elastic solve(s); dynamic: built by the GSH dynamics (see above)",
+    )
     p.add_argument("--surface-pressure", type=float, default=500.0, help="dynamic: on the slope, Pa")
-    p.add_argument("--fill-time", type=float, default=1.0,
-                   help="dynamic: gravity ramp, s (staged: the pouring time of each layer)")
-    p.add_argument("--hold-time", type=float, default=1e7,
-                   help="dynamic: latest end, s (the run ends once T_g < 0.1 T_alpha everywhere)")
-    p.add_argument("--void-viscosity", type=float, default=1e-6,
-                   help="dynamic, staged: viscosity of the cells not yet poured (x p_scale x 1 s)")
-    p.add_argument("--void-capacity", type=float, default=1e-6,
-                   help="dynamic, staged: heat capacity share of the cells not yet poured")
+    p.add_argument(
+        "--fill-time",
+        type=float,
+        default=1.0,
+        help="dynamic: gravity ramp, s (staged: the pouring time of each layer)",
+    )
+    p.add_argument(
+        "--hold-time",
+        type=float,
+        default=1e7,
+        help="dynamic: latest end, s (the run ends once T_g < 0.1 T_alpha everywhere)",
+    )
+    p.add_argument(
+        "--void-viscosity",
+        type=float,
+        default=1e-6,
+        help="dynamic, staged: viscosity of the cells not yet poured (x p_scale x 1 s)",
+    )
+    p.add_argument(
+        "--void-capacity",
+        type=float,
+        default=1e-6,
+        help="dynamic, staged: heat capacity share of the cells not yet poured",
+    )
     p.add_argument("--T0", type=float, default=1e-3, help="dynamic: initial T_g of the poured grains, 1/s")
     return p
 
@@ -151,9 +191,15 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
         springs = [Spring("base", up, args.base_stiffness)]
     elif args.base_mu:  # Coulomb friction along the base, started from no slip
         supports = [roller("base", up)]
-        walls = [CoulombWall("base", args.base_mu, 0, lambda x: np.vstack([np.zeros(x.shape[1]),
-                                                                           -np.ones(x.shape[1])]),
-                             start_stuck=True)]
+        walls = [
+            CoulombWall(
+                "base",
+                args.base_mu,
+                0,
+                lambda x: np.vstack([np.zeros(x.shape[1]), -np.ones(x.shape[1])]),
+                start_stuck=True,
+            )
+        ]
     else:
         supports = [base_support(args.base, args.base_sag, args.sag_radius * R, d)]
     supports.append(roller("axis", 0))
@@ -162,11 +208,23 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     gravity = [0.0] * d
     gravity[up] = -G
     staged = args.construction != "one-go"
-    problem = StaticProblem(domain, mat, args.density, gravity=gravity, supports=supports,
-                            options=opts, staged=staged, springs=springs, walls=walls)
+    problem = StaticProblem(
+        domain,
+        mat,
+        args.density,
+        gravity=gravity,
+        supports=supports,
+        options=opts,
+        staged=staged,
+        springs=springs,
+        walls=walls,
+    )
     if comm.rank == 0 and not args.quiet:
-        print(f"pile {d}D R={R} slope {args.slope} deg: {domain.num_cells()} cells, "
-              f"{problem.num_dofs()} dofs, base {base_label(args)}, {args.construction}", flush=True)
+        print(
+            f"pile {d}D R={R} slope {args.slope} deg: {domain.num_cells()} cells, "
+            f"{problem.num_dofs()} dofs, base {base_label(args)}, {args.construction}",
+            flush=True,
+        )
     stages = []
     if not staged:
         result = problem.solve()
@@ -188,8 +246,13 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     out.field_png("P.png", fields["P"], "P (Pa)")
     out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
     common = scene.summary(problem, result, domain, mat, {})
-    extra = {"stage_status": stages, "base_sag": args.base_sag, "sag_radius_over_R": args.sag_radius,
-             "base_stiffness": args.base_stiffness, "base_mu": args.base_mu}
+    extra = {
+        "stage_status": stages,
+        "base_sag": args.base_sag,
+        "sag_radius_over_R": args.sag_radius,
+        "base_stiffness": args.base_stiffness,
+        "base_mu": args.base_mu,
+    }
     if walls:
         extra["base_contact"] = problem.friction.report(problem.system.full_residual(False))
     # the pile's own compression on the axis: apex settlement relative to the base below it
@@ -198,30 +261,48 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
     axis[1, up] = 0.999 * H
     w = Probe(domain.mesh, axis)(fields["displacement"]).reshape(2, d)[:, up]
     extra["axis_compression"] = float(w[0] - w[1])
-    return (fields["stress"], float(problem.reaction("base")[up]), result.status, result.diagnostics, extra,
-            common, args.density * domain.volume())
+    return (
+        fields["stress"],
+        float(problem.reaction("base")[up]),
+        result.status,
+        result.diagnostics,
+        extra,
+        common,
+        args.density * domain.volume(),
+    )
 
 
 def filling_from_args(args, petsc) -> Filling:
-    return Filling(fill_time=args.fill_time, hold_time=args.hold_time, T0=args.T0,
-                   p_surface=args.surface_pressure, linear_solver=args.linear_solver, petsc_options=petsc,
-                   verbose=not args.quiet, void_viscosity=args.void_viscosity,
-                   void_capacity=args.void_capacity)
+    return Filling(
+        fill_time=args.fill_time,
+        hold_time=args.hold_time,
+        T0=args.T0,
+        p_surface=args.surface_pressure,
+        linear_solver=args.linear_solver,
+        petsc_options=petsc,
+        verbose=not args.quiet,
+        void_viscosity=args.void_viscosity,
+        void_capacity=args.void_capacity,
+    )
 
 
 def build_dynamically(domain, mat, args, petsc, d, R, theta, out):
     """The pile built by the GSH dynamics (gsh_fem/filling.py); the outputs of solve_static."""
     if args.base_sag or args.base_stiffness:
-        raise InputError("--method dynamic builds the pile on a rigid base: leave --base-sag and "
-                         "--base-stiffness at 0")
+        raise InputError(
+            "--method dynamic builds the pile on a rigid base: leave --base-sag and --base-stiffness at 0"
+        )
     up = d - 1
     supports = [Velocity("base") if args.base == "rough" else Velocity("base", (up,)), Velocity("axis", (0,))]
     if d == 3:
         supports.append(Velocity("axis_y", (1,)))
     how = filling_from_args(args, petsc)
     if MPI.COMM_WORLD.rank == 0 and not args.quiet:
-        print(f"pile {d}D R={R} slope {args.slope} deg, GSH building: {domain.num_cells()} cells, "
-              f"base {args.base}", flush=True)
+        print(
+            f"pile {d}D R={R} slope {args.slope} deg, GSH building: {domain.num_cells()} cells, "
+            f"base {args.base}",
+            flush=True,
+        )
     # one go, or poured layer after layer (continuous feeding)
     stages = stage_cells(domain, args, R, theta) if args.construction != "one-go" else None
     f = fill(domain, mat, args.density, supports, "surface", up, how, stages)
@@ -237,13 +318,22 @@ def main(args, petsc, out):
     h = args.h or (R / 30 if d == 2 else R / 8)
     base_support(args.base, args.base_sag, args.sag_radius * R, d)  # its checks, before the mesh
     if args.base_stiffness and (args.base_stiffness < 0 or args.base_sag or args.base != "rough"):
-        raise InputError(f"--base-stiffness = {args.base_stiffness} must be > 0 Pa/m, with --base rough and "
-                         "no --base-sag")
-    if args.base_mu and not (0 < args.base_mu < 10 and d == 2 and args.method == "static"
-                             and args.base == "rough" and not args.base_sag and not args.base_stiffness):
-        raise InputError(f"--base-mu = {args.base_mu}: a Coulomb base takes 0 < mu < 10, in 2D (one "
-                         "friction direction), static, instead of the rough base (no --base-sag or "
-                         "--base-stiffness)")
+        raise InputError(
+            f"--base-stiffness = {args.base_stiffness} must be > 0 Pa/m, with --base rough and no --base-sag"
+        )
+    if args.base_mu and not (
+        0 < args.base_mu < 10
+        and d == 2
+        and args.method == "static"
+        and args.base == "rough"
+        and not args.base_sag
+        and not args.base_stiffness
+    ):
+        raise InputError(
+            f"--base-mu = {args.base_mu}: a Coulomb base takes 0 < mu < 10, in 2D (one "
+            "friction direction), static, instead of the rough base (no --base-sag or "
+            "--base-stiffness)"
+        )
     if args.construction != "one-go" and not 2 <= args.layers <= 100:
         raise InputError(f"--layers = {args.layers}: a staged construction needs 2 to 100 layers")
     if not 0.0 <= args.core < 1.0:
@@ -256,12 +346,12 @@ def main(args, petsc, out):
         domain = read_msh(args.msh, comm, d, ("base", "axis", "surface"))
     else:
         staged = args.construction != "one-go"
-        domain = pile(comm, R, args.slope, h, d,
-                      layers=(args.construction, args.layers, args.core) if staged else None)
+        domain = pile(
+            comm, R, args.slope, h, d, layers=(args.construction, args.layers, args.core) if staged else None
+        )
     up = d - 1
     solve = build_dynamically if args.method == "dynamic" else solve_static
-    stress, base, status, diagnostics, extra, common, mass = solve(domain, mat, args, petsc, d, R, theta,
-                                                                    out)
+    stress, base, status, diagnostics, extra, common, mass = solve(domain, mat, args, petsc, d, R, theta, out)
     staged = args.construction != "one-go"
 
     # base pressure: sigma_zz just above the base along a radius
@@ -279,16 +369,27 @@ def main(args, petsc, out):
     surface_load = args.surface_pressure * projected if args.method == "dynamic" else 0.0
     integral = float(np.trapezoid(p_base, r) if d == 2 else np.trapezoid(p_base * r * math.pi / 2, r))
     results = {
-        "method": args.method, "base": args.base, "construction": args.construction,
-        "layers": args.layers if staged else 1, "slope_deg": args.slope, "height": H, "weight": weight,
-        "weight_exact_shape": weight_exact, "surface_load": surface_load,
-        "base_force": base, "base_pressure_integral": integral,
-        "dip_ratio": float(p_base[0] / p_base[i_max]), "r_max_over_R": float(r[i_max] / R),
+        "method": args.method,
+        "base": args.base,
+        "construction": args.construction,
+        "layers": args.layers if staged else 1,
+        "slope_deg": args.slope,
+        "height": H,
+        "weight": weight,
+        "weight_exact_shape": weight_exact,
+        "surface_load": surface_load,
+        "base_force": base,
+        "base_pressure_integral": integral,
+        "dip_ratio": float(p_base[0] / p_base[i_max]),
+        "r_max_over_R": float(r[i_max] / R),
         "p_apex_over_rho_g_H": float(p_base[0] / (args.density * G * H)),
-        "stability_angle_deg_infinite_layer": math.degrees(math.atan(
-            math.sqrt(4 * mat.xi - 4 / 3) / (2 * mat.xi + 4 / 3))),
-        **extra, "yield": diagnostics,
-        "profile": {"r": r, "p_base": p_base}}
+        "stability_angle_deg_infinite_layer": math.degrees(
+            math.atan(math.sqrt(4 * mat.xi - 4 / 3) / (2 * mat.xi + 4 / 3))
+        ),
+        **extra,
+        "yield": diagnostics,
+        "profile": {"r": r, "p_base": p_base},
+    }
 
     def draw(path):
         import matplotlib.pyplot as plt
@@ -297,8 +398,11 @@ def main(args, petsc, out):
         ax.plot(r / R, p_base / (args.density * G * H), "o-", ms=2)
         ax.set_xlabel("r / R")
         ax.set_ylabel("base pressure / (rho g H)")
-        ax.set_title(f"GSH pile {d}D, slope {args.slope} deg, base {base_label(args)}, {args.method}, "
-                     f"{args.construction}: dip ratio {results['dip_ratio']:.3f}", fontsize=9)
+        ax.set_title(
+            f"GSH pile {d}D, slope {args.slope} deg, base {base_label(args)}, {args.method}, "
+            f"{args.construction}: dip ratio {results['dip_ratio']:.3f}",
+            fontsize=9,
+        )
         ax.grid(alpha=0.3)
         fig.tight_layout()
         fig.savefig(path, dpi=110)

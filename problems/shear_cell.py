@@ -52,8 +52,12 @@ def arguments():
     p.add_argument("--ny", type=int, default=8, help="cells across the layer")
     p.add_argument("--rates", default="", help="Bagnold sweep: comma-separated shear rates, 1/s")
     p.add_argument("--ramp-time", type=float, default=1e-3, help="stress mode: loading time of tau, s")
-    p.add_argument("--runaway-rate", type=float, default=1e3,
-                   help="stress mode: stop and report a runaway when the shear rate exceeds this, 1/s")
+    p.add_argument(
+        "--runaway-rate",
+        type=float,
+        default=1e3,
+        help="stress mode: stop and report a runaway when the shear rate exceeds this, 1/s",
+    )
     return p
 
 
@@ -74,8 +78,16 @@ def layer_problem(dom, mat, args, petsc, rate: float) -> DynamicProblem:
         ramp = args.ramp_time
         loads.append(Load("top", p, (lambda t: args.tau * min(1.0, t / ramp), 0.0)))
     opts = scene.dynamic_options_from_args(args, petsc, lagrangian=False)
-    return DynamicProblem(dom, mat, isotropic_state(mat, args.rho0, p, T0), supports, loads,
-                          constraints=[periodic], v_T=args.v_T, options=opts)
+    return DynamicProblem(
+        dom,
+        mat,
+        isotropic_state(mat, args.rho0, p, T0),
+        supports,
+        loads,
+        constraints=[periodic],
+        v_T=args.v_T,
+        options=opts,
+    )
 
 
 class Readings:
@@ -97,8 +109,17 @@ class Readings:
             rate = pb.boundary_integral(self.vx_top, "top") / a.length / a.height
         if self.rows:
             self.strain += rate * (pb.t - self.rows[-1]["t"])
-        self.rows.append({"t": pb.t, "shear_strain": self.strain, "tau": tau, "shear_rate": rate,
-                          "mu": tau / a.normal_stress, "T_g": pb.mean(pb.T_ufl), "rho": pb.mean(pb.rho_ufl)})
+        self.rows.append(
+            {
+                "t": pb.t,
+                "shear_strain": self.strain,
+                "tau": tau,
+                "shear_rate": rate,
+                "mu": tau / a.normal_stress,
+                "T_g": pb.mean(pb.T_ufl),
+                "rho": pb.mean(pb.rho_ufl),
+            }
+        )
         return a.mode == "stress" and abs(rate) > a.runaway_rate
 
 
@@ -155,9 +176,19 @@ def main(args, petsc, out):
         label = "" if len(rates) == 1 else f"_{k}"
         pb, rd, res = shear_once(dom, mat, args, petsc, out, rate, label)
         last = rd.rows[-1]
-        sweep.append({"shear_rate": rate, "tau": last["tau"], "mu": last["mu"], "T_g": last["T_g"],
-                      "rho": last["rho"], "steps": res.steps, "seconds": res.seconds, "status": res.status,
-                      "message": res.message})
+        sweep.append(
+            {
+                "shear_rate": rate,
+                "tau": last["tau"],
+                "mu": last["mu"],
+                "T_g": last["T_g"],
+                "rho": last["rho"],
+                "steps": res.steps,
+                "seconds": res.seconds,
+                "status": res.status,
+                "message": res.message,
+            }
+        )
         if res.status == "diverged":
             status = "diverged"
     prof = profiles(pb, args)
@@ -168,8 +199,10 @@ def main(args, petsc, out):
         results["final_shear_rate"] = rd.rows[-1]["shear_rate"]
         if runaway:
             status = "runaway"
-            results["message"] = (f"T_g runaway: the shear rate passed {args.runaway_rate:g}/s at "
-                                  f"t = {pb.t:.4g} s (stress {args.tau:g} Pa above the critical stress)")
+            results["message"] = (
+                f"T_g runaway: the shear rate passed {args.runaway_rate:g}/s at "
+                f"t = {pb.t:.4g} s (stress {args.tau:g} Pa above the critical stress)"
+            )
     if len(rates) >= 3:
         results["bagnold"] = bagnold_fit(sweep)
     keys = list(rd.rows[0])
@@ -186,13 +219,18 @@ def main(args, petsc, out):
     out.png("shear_cell.png", lambda path: draw(path, rd.rows, prof, sweep, args))
     if out.comm.rank == 0 and not args.quiet:
         for s in sweep:
-            print(f"shear rate {s['shear_rate']:g}/s: tau = {s['tau']:.5g} Pa, mu = {s['mu']:.4f}, "
-                  f"T_g = {s['T_g']:.4g}/s, rho = {s['rho']:.2f} ({s['steps']} steps, {s['seconds']:.1f} s)")
+            print(
+                f"shear rate {s['shear_rate']:g}/s: tau = {s['tau']:.5g} Pa, mu = {s['mu']:.4f}, "
+                f"T_g = {s['T_g']:.4g}/s, rho = {s['rho']:.2f} ({s['steps']} steps, {s['seconds']:.1f} s)"
+            )
         if "bagnold" in results:
             b = results["bagnold"]
             print(f"Bagnold: tau - tau_c ~ rate^{b['exponent']:.3f} at high rate (2 expected)")
-    return status, {"parameters": mat.as_dict(), "mesh": {**dom.describe(), "dofs": pb.num_dofs()},
-                    "results": results}
+    return status, {
+        "parameters": mat.as_dict(),
+        "mesh": {**dom.describe(), "dofs": pb.num_dofs()},
+        "results": results,
+    }
 
 
 def bagnold_fit(sweep) -> dict:

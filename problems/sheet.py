@@ -41,10 +41,15 @@ def cli():
     p.add_argument("--cells", type=int, default=None, help="cells across h (default 12 in 2D, 3 in 3D)")
     p.add_argument("--density", type=float, default=1500.0, help="kg/m^3")
     p.add_argument("--surcharge", type=float, default=0.0, help="uniform pressure on the top, Pa")
-    p.add_argument("--load-ratio", type=float, default=0.05,
-                   help="patch pressure / vertical pre-stress at the base")
-    p.add_argument("--yield-treatment", default="plastic", choices=("plastic", "none"),
-                   help="the patch edges are singular: plastic holds the small region beyond yield")
+    p.add_argument(
+        "--load-ratio", type=float, default=0.05, help="patch pressure / vertical pre-stress at the base"
+    )
+    p.add_argument(
+        "--yield-treatment",
+        default="plastic",
+        choices=("plastic", "none"),
+        help="the patch edges are singular: plastic holds the small region beyond yield",
+    )
     return p
 
 
@@ -67,9 +72,9 @@ def tangent_linear_response(problem: StaticProblem, patch_p: float, mat) -> fem.
     du, v = ufl.TrialFunction(V), ufl.TestFunction(V)
     e_du, e_v = forms.strain_tensor(du), forms.strain_tensor(v)
     q = problem.opts.qdeg
-    a = (K * ufl.tr(e_du) * ufl.tr(e_v) + 2 * Gm * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * \
-        ufl.dx(metadata={"quadrature_degree": q}) + problem.opts.stiffness_floor * \
-        (problem.K_ref * ufl.tr(e_du) * ufl.tr(e_v)) * ufl.dx
+    a = (K * ufl.tr(e_du) * ufl.tr(e_v) + 2 * Gm * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * ufl.dx(
+        metadata={"quadrature_degree": q}
+    ) + problem.opts.stiffness_floor * (problem.K_ref * ufl.tr(e_du) * ufl.tr(e_v)) * ufl.dx
     ds = ufl.Measure("ds", domain=V.mesh, subdomain_data=problem.domain.facet_tags)
     n = ufl.FacetNormal(V.mesh)
     L = -patch_p * ufl.dot(n, v) * ds(problem.domain.tag("patch"))
@@ -77,8 +82,11 @@ def tangent_linear_response(problem: StaticProblem, patch_p: float, mat) -> fem.
     prefix = solvers.unique_prefix("sheet_le")
     opts = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
     gdim, fdim = V.mesh.geometry.dim, V.mesh.topology.dim - 1
-    zero = [fem.dirichletbc(np.zeros(gdim), fem.locate_dofs_topological(
-        V, fdim, problem.domain.facets("base")), V)]
+    zero = [
+        fem.dirichletbc(
+            np.zeros(gdim), fem.locate_dofs_topological(V, fdim, problem.domain.facets("base")), V
+        )
+    ]
     for k, name in enumerate(("walls_x", "walls_y")[: gdim - 1]):  # frictionless side walls
         dofs = fem.locate_dofs_topological(V.sub(k), fdim, problem.domain.facets(name))
         zero.append(fem.dirichletbc(0.0, dofs, V.sub(k)))
@@ -106,8 +114,7 @@ def one_sheet(args, petsc, mat, h, comm):
     surcharge = [pressure("top", args.surcharge), pressure("patch", args.surcharge)] if args.surcharge else []
     A = StaticProblem(domain, mat, args.density, tractions=surcharge, **common)
     ra = A.solve()
-    B = StaticProblem(domain, mat, args.density,
-                      tractions=[*surcharge, pressure("patch", patch_p)], **common)
+    B = StaticProblem(domain, mat, args.density, tractions=[*surcharge, pressure("patch", patch_p)], **common)
     rb = B.solve()
     xc = min(3 * h, L)
     x = np.unique(np.r_[np.linspace(0.0, xc, 601), np.linspace(xc, L, 101)])
@@ -135,12 +142,24 @@ def one_sheet(args, petsc, mat, h, comm):
     hw, sd = widths(x, r_gsh)
     hw_le, sd_le = widths(x, r_le)
     peak_x = float(x[int(np.argmax(r_gsh))])
-    row = {"thickness": h, "status": [ra.status, rb.status], "force": F, "base_reaction_change": dR,
-           "response_integral": integral, "hwhm": hw, "std": sd, "hwhm_over_h": hw / h,
-           "std_over_h": sd / h, "hwhm_linear": hw_le, "std_linear": sd_le,
-           "peak_at_x_over_h": peak_x / h, "double_peak": bool(peak_x > 0.05 * h),
-           "dofs": A.num_dofs(), "cells": domain.num_cells(),
-           "seconds": ra.timings["total_solve"] + rb.timings["total_solve"]}
+    row = {
+        "thickness": h,
+        "status": [ra.status, rb.status],
+        "force": F,
+        "base_reaction_change": dR,
+        "response_integral": integral,
+        "hwhm": hw,
+        "std": sd,
+        "hwhm_over_h": hw / h,
+        "std_over_h": sd / h,
+        "hwhm_linear": hw_le,
+        "std_linear": sd_le,
+        "peak_at_x_over_h": peak_x / h,
+        "double_peak": bool(peak_x > 0.05 * h),
+        "dofs": A.num_dofs(),
+        "cells": domain.num_cells(),
+        "seconds": ra.timings["total_solve"] + rb.timings["total_solve"],
+    }
     return row, (x, r_gsh, r_le), (A, B, domain), ra, rb
 
 
@@ -161,8 +180,11 @@ def main(args, petsc, out):
         if ra.status != "ok" or rb.status != "ok":
             status = rb.status if rb.status != "ok" else ra.status
         if comm.rank == 0 and not args.quiet:
-            print(f"  h = {h}: HWHM/h = {row['hwhm_over_h']:.3f} (linear {row['hwhm_linear'] / h:.3f}), "
-                  f"integral/F = {row['response_integral'] / row['force']:.4f}", flush=True)
+            print(
+                f"  h = {h}: HWHM/h = {row['hwhm_over_h']:.3f} (linear {row['hwhm_linear'] / h:.3f}), "
+                f"integral/F = {row['response_integral'] / row['force']:.4f}",
+                flush=True,
+            )
     (A, B, domain), ra, rb = last
     fields = B.fields()
     scene.write_fields(out, "sheet", fields)
@@ -175,8 +197,13 @@ def main(args, petsc, out):
         for h, (x, rg, rl), row in zip(hs, curves, rows, strict=True):
             F = row["force"]
             line = ax[0].plot(np.r_[-x[::-1], x] / h, np.r_[rg[::-1], rg] * h / F, label=f"GSH h = {h}")
-            ax[0].plot(np.r_[-x[::-1], x] / h, np.r_[rl[::-1], rl] * h / F, "--", color=line[0].get_color(),
-                       label=f"isotropic tangent LE h = {h}")
+            ax[0].plot(
+                np.r_[-x[::-1], x] / h,
+                np.r_[rl[::-1], rl] * h / F,
+                "--",
+                color=line[0].get_color(),
+                label=f"isotropic tangent LE h = {h}",
+            )
         ax[0].set_xlim(-3, 3)
         ax[0].set_xlabel("x / h")
         ax[0].set_ylabel("extra base stress x h / F")
@@ -192,8 +219,12 @@ def main(args, petsc, out):
 
     out.png("response.png", draw)
     slope = float(np.polyfit(np.log(hs), np.log([r["hwhm"] for r in rows]), 1)[0]) if len(hs) > 1 else None
-    results = {"sheets": rows, "width_exponent": slope, "surcharge": args.surcharge,
-               "profiles": [{"x": c[0], "gsh": c[1], "linear": c[2]} for c in curves]}
+    results = {
+        "sheets": rows,
+        "width_exponent": slope,
+        "surcharge": args.surcharge,
+        "profiles": [{"x": c[0], "gsh": c[1], "linear": c[2]} for c in curves],
+    }
     summary = scene.summary(B, rb, domain, mat, results)
     return status, summary
 

@@ -59,21 +59,34 @@ def cli():
     p.add_argument("--density", type=float, default=1500.0, help="kg/m^3")
     p.add_argument("--walls", default="coulomb", choices=("frictionless", "coulomb", "rough", "no-slip"))
     p.add_argument("--mu-w", type=float, default=0.4, help="wall friction coefficient")
-    p.add_argument("--grain-yield", type=float, default=0.8,
-                   help="rough walls: yield ratio Y of the grains next to the wall when it lets go, (0, 1]")
+    p.add_argument(
+        "--grain-yield",
+        type=float,
+        default=0.8,
+        help="rough walls: yield ratio Y of the grains next to the wall when it lets go, (0, 1]",
+    )
     p.add_argument("--overload", type=float, default=0.0, help="pressure on the top surface, Pa")
     p.add_argument("--yield-treatment", default="plastic", choices=("plastic", "none"))
-    p.add_argument("--method", default="static", choices=("static", "dynamic"),
-                   help="static: one elastic solve; dynamic: filling by the GSH dynamics (see above)")
+    p.add_argument(
+        "--method",
+        default="static",
+        choices=("static", "dynamic"),
+        help="static: one elastic solve; dynamic: filling by the GSH dynamics (see above)",
+    )
     p.add_argument("--fill-time", type=float, default=1.0, help="dynamic: gravity ramp, s")
-    p.add_argument("--hold-time", type=float, default=1e7,
-                   help="dynamic: latest end, s (the run ends once T_g < 0.1 T_alpha everywhere)")
+    p.add_argument(
+        "--hold-time",
+        type=float,
+        default=1e7,
+        help="dynamic: latest end, s (the run ends once T_g < 0.1 T_alpha everywhere)",
+    )
     p.add_argument("--T0", type=float, default=1e-3, help="dynamic: initial T_g of the poured grains, 1/s")
     return p
 
 
 def janssen_fit(depth: np.ndarray, sigma: np.ndarray, rho: float, q: float) -> tuple[float, float]:
     """Least-squares lambda of sigma = rho g lam (1 - e^(-z/lam)) + q e^(-z/lam); (lam, rms/max)."""
+
     def model(lam):
         e = np.exp(-depth / lam)
         return rho * G * lam * (1 - e) + q * e
@@ -120,16 +133,31 @@ def solve_static(domain, mat, args, petsc, d, D, H, out):
         if args.walls == "coulomb":
             walls.append(CoulombWall("wall", args.mu_w, up, normal))
         elif args.walls == "rough":
-            walls.append(CoulombWall("wall", math.inf, up, normal, limited_by_grains=True,
-                                     grain_yield=args.grain_yield))
+            walls.append(
+                CoulombWall(
+                    "wall", math.inf, up, normal, limited_by_grains=True, grain_yield=args.grain_yield
+                )
+            )
     gravity = [0.0] * d
     gravity[up] = -G
     tractions = [pressure("top", args.overload)] if args.overload else []
-    problem = StaticProblem(domain, mat, args.density, gravity=gravity, supports=supports,
-                            tractions=tractions, options=opts, constraints=constraints, walls=walls)
+    problem = StaticProblem(
+        domain,
+        mat,
+        args.density,
+        gravity=gravity,
+        supports=supports,
+        tractions=tractions,
+        options=opts,
+        constraints=constraints,
+        walls=walls,
+    )
     if MPI.COMM_WORLD.rank == 0 and not args.quiet:
-        print(f"silo {d}D D={D} H={H}: {domain.num_cells()} cells, {problem.num_dofs()} dofs, "
-              f"walls {args.walls}", flush=True)
+        print(
+            f"silo {d}D D={D} H={H}: {domain.num_cells()} cells, {problem.num_dofs()} dofs, "
+            f"walls {args.walls}",
+            flush=True,
+        )
     result = problem.solve()
     fields = problem.fields()
     scene.write_fields(out, "silo", fields)
@@ -146,18 +174,30 @@ def solve_static(domain, mat, args, petsc, d, D, H, out):
 def fill_dynamically(domain, mat, args, petsc, d, D, H, out):
     """GSH filling (gsh_fem/filling.py): the same outputs as solve_static."""
     if args.walls == "coulomb" or (args.walls == "frictionless" and d == 3):
-        raise InputError("--method dynamic takes --walls rough (= no-slip: the dynamics relax the grains "
-                         "next to the wall), no-slip, or frictionless in 2D")
+        raise InputError(
+            "--method dynamic takes --walls rough (= no-slip: the dynamics relax the grains "
+            "next to the wall), no-slip, or frictionless in 2D"
+        )
     if not args.overload > 0:
-        raise InputError("--method dynamic needs --overload > 0 Pa: the grains at the free surface must "
-                         "stay in contact (Delta > 0); 3000 Pa works for the default 2D silo")
+        raise InputError(
+            "--method dynamic needs --overload > 0 Pa: the grains at the free surface must "
+            "stay in contact (Delta > 0); 3000 Pa works for the default 2D silo"
+        )
     up = d - 1
     wall = Velocity("wall") if args.walls in ("rough", "no-slip") else Velocity("wall", (0,))
-    how = Filling(fill_time=args.fill_time, hold_time=args.hold_time, T0=args.T0, p_surface=args.overload,
-                  linear_solver=args.linear_solver, petsc_options=petsc, verbose=not args.quiet)
+    how = Filling(
+        fill_time=args.fill_time,
+        hold_time=args.hold_time,
+        T0=args.T0,
+        p_surface=args.overload,
+        linear_solver=args.linear_solver,
+        petsc_options=petsc,
+        verbose=not args.quiet,
+    )
     if MPI.COMM_WORLD.rank == 0 and not args.quiet:
-        print(f"silo {d}D D={D} H={H}, GSH filling: {domain.num_cells()} cells, walls {args.walls}",
-              flush=True)
+        print(
+            f"silo {d}D D={D} H={H}, GSH filling: {domain.num_cells()} cells, walls {args.walls}", flush=True
+        )
     f = fill(domain, mat, args.density, [Velocity("base"), wall], "top", up, how)
     f.write(out, "silo")
     status, block, common = f.report(mat, domain)
@@ -179,7 +219,8 @@ def main(args, petsc, out):
     up = d - 1
     solve = fill_dynamically if args.method == "dynamic" else solve_static
     stress, (base_force, wall_force), status, diagnostics, common, extra = solve(
-        domain, mat, args, petsc, d, D, H, out)
+        domain, mat, args, petsc, d, D, H, out
+    )
 
     # profiles against depth z = H - height
     depth = np.linspace(0.0, H, 61)[1:-1]
@@ -190,8 +231,8 @@ def main(args, petsc, out):
     def at(offsets):
         pts = np.zeros((len(depth) * len(offsets), 3))
         for k, o in enumerate(offsets):
-            pts[k::len(offsets), : d - 1] = o
-            pts[k::len(offsets), up] = H - depth
+            pts[k :: len(offsets), : d - 1] = o
+            pts[k :: len(offsets), up] = H - depth
         return Probe(domain.mesh, pts)(stress).reshape(len(depth), len(offsets), 3, 3)
 
     s_sec = at(xs)
@@ -203,10 +244,17 @@ def main(args, petsc, out):
     volume = domain.volume()  # of the mesh (a polygonal cylinder is slightly smaller)
     weight = G * extra.pop("mass", rho * volume)  # the dynamic filling compacts: its own mass
     section = extra.pop("section", volume / H)  # area of the top surface
-    results = {"method": args.method, "walls": args.walls,
-               "mu_w": args.mu_w if args.walls == "coulomb" else None,
-               "overload": q, "weight": weight + q * section,
-               "base_force": base_force, "wall_force": wall_force, "yield": diagnostics, **extra}
+    results = {
+        "method": args.method,
+        "walls": args.walls,
+        "mu_w": args.mu_w if args.walls == "coulomb" else None,
+        "overload": q,
+        "weight": weight + q * section,
+        "base_force": base_force,
+        "wall_force": wall_force,
+        "yield": diagnostics,
+        **extra,
+    }
     results["base_fraction_of_weight"] = results["base_force"] / results["weight"]
     fit = (depth > 0.05 * H) & (depth < 0.9 * H)
     if args.walls != "frictionless":
@@ -221,17 +269,27 @@ def main(args, petsc, out):
             inside = (z > depth[fit][0]) & (z < depth[fit][-1])
             mu = float(np.mean(np.array(nodes["mu"])[inside]))
             results["mobilised_mu_fit_range"] = mu
-        results.update(lambda_fit=lam, janssen_fit_rel_rms=rel_rms,
-                       K_janssen=D / (per_width * mu * lam) if mu else None,
-                       K_wall_mean=float(np.mean(K_wall[deep] if np.any(deep) else K_wall)),
-                       saturation=float(sigma_avg[-1] / (rho * G * lam)))
+        results.update(
+            lambda_fit=lam,
+            janssen_fit_rel_rms=rel_rms,
+            K_janssen=D / (per_width * mu * lam) if mu else None,
+            K_wall_mean=float(np.mean(K_wall[deep] if np.any(deep) else K_wall)),
+            saturation=float(sigma_avg[-1] / (rho * G * lam)),
+        )
     else:
         hydro = q + rho * G * depth[fit]
-        results.update(K_axis_mean=float(np.mean(s_axis[fit, 0, 0] / sigma_axis[fit])),
-                       K_wall_mean=float(np.mean(sigma_wall_n[fit] / sigma_wall_zz[fit])),
-                       sigma_avg_rel_error_max=float(np.max(np.abs(sigma_avg[fit] - hydro) / hydro)))
-    results["profile"] = {"depth": depth, "sigma_zz_mean": sigma_avg, "sigma_zz_axis": sigma_axis,
-                          "sigma_zz_wall": sigma_wall_zz, "sigma_n_wall": sigma_wall_n}
+        results.update(
+            K_axis_mean=float(np.mean(s_axis[fit, 0, 0] / sigma_axis[fit])),
+            K_wall_mean=float(np.mean(sigma_wall_n[fit] / sigma_wall_zz[fit])),
+            sigma_avg_rel_error_max=float(np.max(np.abs(sigma_avg[fit] - hydro) / hydro)),
+        )
+    results["profile"] = {
+        "depth": depth,
+        "sigma_zz_mean": sigma_avg,
+        "sigma_zz_axis": sigma_axis,
+        "sigma_zz_wall": sigma_wall_zz,
+        "sigma_n_wall": sigma_wall_n,
+    }
 
     def draw(path):
         import matplotlib.pyplot as plt
@@ -245,8 +303,13 @@ def main(args, petsc, out):
         if "lambda_fit" in results:
             lam = results["lambda_fit"]
             e = np.exp(-depth / lam)
-            ax[0].plot((rho * G * lam * (1 - e) + q * e) / 1e3, depth, "m", alpha=0.6,
-                       label=f"Janssen fit, lambda = {lam:.3f} m")
+            ax[0].plot(
+                (rho * G * lam * (1 - e) + q * e) / 1e3,
+                depth,
+                "m",
+                alpha=0.6,
+                label=f"Janssen fit, lambda = {lam:.3f} m",
+            )
         ax[0].invert_yaxis()
         ax[0].set_xlabel("stress (kPa)")
         ax[0].set_ylabel("depth z (m)")

@@ -46,10 +46,18 @@ def arguments():
     p.add_argument("--diameter", type=float, default=0.05, help="sample diameter / width, m")
     p.add_argument("--height", type=float, default=0.1, help="sample height, m")
     p.add_argument("--h", type=float, default=0.0125, help="mesh size, m")
-    p.add_argument("--mesh", default="layered", choices=("layered", "free"),
-                   help="3D: layered (vertical membrane facets: exact for a uniform sample) or free")
-    p.add_argument("--platens", default="smooth", choices=("smooth", "rough"),
-                   help="smooth: lubricated (free radial slip); rough: no slip")
+    p.add_argument(
+        "--mesh",
+        default="layered",
+        choices=("layered", "free"),
+        help="3D: layered (vertical membrane facets: exact for a uniform sample) or free",
+    )
+    p.add_argument(
+        "--platens",
+        default="smooth",
+        choices=("smooth", "rough"),
+        help="smooth: lubricated (free radial slip); rough: no slip",
+    )
     p.add_argument("--p0", type=float, default=1e5, help="confining pressure, Pa")
     p.add_argument("--rate", type=float, default=1e-3, help="axial strain rate, 1/s")
     p.add_argument("--strain", type=float, default=0.3, help="final axial strain")
@@ -72,8 +80,14 @@ def sample_problem(dom, mat, rho0, args, petsc) -> DynamicProblem:
     symmetry = [Velocity("sym_x", (0,))] + ([Velocity("sym_y", (1,))] if gdim == 3 else [])
     T0 = triaxial_T_g(mat, rho0, args.p0, args.rate, plane_strain=gdim == 2)
     opts = scene.dynamic_options_from_args(args, petsc, lagrangian=True)
-    return DynamicProblem(dom, mat, isotropic_state(mat, rho0, args.p0, T0), platens + symmetry,
-                          [Load("side", args.p0)], options=opts)
+    return DynamicProblem(
+        dom,
+        mat,
+        isotropic_state(mat, rho0, args.p0, T0),
+        platens + symmetry,
+        [Load("side", args.p0)],
+        options=opts,
+    )
 
 
 class LabReadings:
@@ -93,11 +107,20 @@ class LabReadings:
         p0 = self.args.p0
         third = p0 if pb.gdim == 3 else pb.mean(self.s_oop)
         V = pb.volume()
-        self.rows.append({"t": pb.t, "axial_strain": math.log(self.H0 / H), "q": s_ax - p0,
-                          "p": (s_ax + p0 + third) / 3, "volumetric_strain": math.log(self.V0 / V),
-                          "void_ratio": pb.mat.rho_g * V / self.M - 1, "T_g": pb.mean(pb.T_ufl),
-                          "rho": self.M / V, "Y_max": yield_ratio(pb),
-                          "T_spread": pb.spread(3) if pb.n_fields == 4 else 0.0})
+        self.rows.append(
+            {
+                "t": pb.t,
+                "axial_strain": math.log(self.H0 / H),
+                "q": s_ax - p0,
+                "p": (s_ax + p0 + third) / 3,
+                "volumetric_strain": math.log(self.V0 / V),
+                "void_ratio": pb.mat.rho_g * V / self.M - 1,
+                "T_g": pb.mean(pb.T_ufl),
+                "rho": self.M / V,
+                "Y_max": yield_ratio(pb),
+                "T_spread": pb.spread(3) if pb.n_fields == 4 else 0.0,
+            }
+        )
 
     def curves(self) -> dict[str, np.ndarray]:
         return {k: np.array([r[k] for r in self.rows]) for k in KEYS}
@@ -130,8 +153,14 @@ def test_one(dom, mat, rho0, args, petsc, out) -> tuple[str, dict, dict]:
 
     if comm.rank == 0 and not args.quiet:
         print(f"sample rho0 = {label} kg/m^3 ({pb.num_dofs()} dofs, {args.platens} platens)", flush=True)
-    res = run(pb, args.strain / args.rate, 1e-4 * args.strain / args.rate, on_step=on_step,
-              checkpoint=ck if args.checkpoint_every else None, checkpoint_every=args.checkpoint_every)
+    res = run(
+        pb,
+        args.strain / args.rate,
+        1e-4 * args.strain / args.rate,
+        on_step=on_step,
+        checkpoint=ck if args.checkpoint_every else None,
+        checkpoint_every=args.checkpoint_every,
+    )
     fields.update()
     series.write(pb.t)
     series.close()
@@ -145,12 +174,21 @@ def uniform_stability(mat, ref: dict, q: float, rate: float) -> dict:
     equations do not keep the sample uniform and the FEM curve holds only while nothing seeds
     the growing mode."""
     idx = np.unique(np.linspace(0, len(ref["axial_strain"]) - 1, 12).astype(int))
-    g = [(waves.max_growth(mat, ref["u"][i], ref["rho"][i], ref["T_g"][i], ref["rate"][i], q, angles=10)[0],
-          float(ref["axial_strain"][i])) for i in idx]
+    g = [
+        (
+            waves.max_growth(mat, ref["u"][i], ref["rho"][i], ref["T_g"][i], ref["rate"][i], q, angles=10)[0],
+            float(ref["axial_strain"][i]),
+        )
+        for i in idx
+    ]
     unstable = [e for gi, e in g if gi > 100 * rate]  # an e-fold per 1% of strain or faster
     gmax, at = max(g)
-    return {"q_per_m": q, "max_growth_rate_per_s": gmax, "at_axial_strain": at,
-            "unstable_until_axial_strain": max(unstable) if unstable else None}
+    return {
+        "q_per_m": q,
+        "max_growth_rate_per_s": gmax,
+        "at_axial_strain": at,
+        "unstable_until_axial_strain": max(unstable) if unstable else None,
+    }
 
 
 def summarise(mat, rho0, c, info, args, ref) -> dict:
@@ -164,27 +202,39 @@ def summarise(mat, rho0, c, info, args, ref) -> dict:
     stab = uniform_stability(mat, ref, math.pi / args.h, args.rate)
     message = res.message
     if res.status != "ok" and stab["unstable_until_axial_strain"] is not None:
-        message += (f" - the uniform state is unstable here (growth {stab['max_growth_rate_per_s']:.3g} /s, "
-                    f"waves.modes): a non-uniform mode took over (localisation, which needs a length scale "
-                    f"this model does not have)")
+        message += (
+            f" - the uniform state is unstable here (growth {stab['max_growth_rate_per_s']:.3g} /s, "
+            f"waves.modes): a non-uniform mode took over (localisation, which needs a length scale "
+            f"this model does not have)"
+        )
     return {
-        "rho0": rho0, "rho_end": float(c["rho"][-1]), "q_over_p_end": float(ratio[-1]),
-        "q_over_p_peak": float(ratio[ipk]), "peak_axial_strain": float(c["axial_strain"][ipk]),
+        "rho0": rho0,
+        "rho_end": float(c["rho"][-1]),
+        "q_over_p_end": float(ratio[-1]),
+        "q_over_p_peak": float(ratio[ipk]),
+        "peak_axial_strain": float(c["axial_strain"][ipk]),
         "critical_friction_angle_deg": float(np.degrees(friction_angle_coulomb(np.diag([s3, s3, s1])))),
         "max_compaction": float(c["volumetric_strain"].max()),
         "volumetric_strain_end": float(c["volumetric_strain"][-1]),
         "dilates_after_compaction": bool(c["volumetric_strain"][-1] < c["volumetric_strain"].max() - 1e-4),
         "Y_max": float(c["Y_max"].max()),
-        "static_yield_crossed_at_axial_strain":
-            float(c["axial_strain"][crossing[0]]) if len(crossing) else None,
+        "static_yield_crossed_at_axial_strain": float(c["axial_strain"][crossing[0]])
+        if len(crossing)
+        else None,
         "element_test_q_deviation_over_p0": float(np.max(np.abs(c["q"] - e_ref)) / args.p0),
         "T_spread_max": float(c["T_spread"].max()),
         "uniform_state_stability": stab,
         "element_test_Y_max": float(Y_ref.max()),
-        "element_test_static_yield_crossed_at_axial_strain":
-            float(ref["axial_strain"][np.argmax(Y_ref > 1)]) if np.any(Y_ref > 1) else None,
-        "steps": res.steps, "rejected_steps": res.rejected, "newton_iterations": res.newton,
-        "linear_iterations": res.linear, "seconds": res.seconds, "message": message}
+        "element_test_static_yield_crossed_at_axial_strain": float(ref["axial_strain"][np.argmax(Y_ref > 1)])
+        if np.any(Y_ref > 1)
+        else None,
+        "steps": res.steps,
+        "rejected_steps": res.rejected,
+        "newton_iterations": res.newton,
+        "linear_iterations": res.linear,
+        "seconds": res.seconds,
+        "message": message,
+    }
 
 
 def main(args, petsc, out):
@@ -204,8 +254,9 @@ def main(args, petsc, out):
 
         dom = read_msh(args.msh, MPI.COMM_WORLD, args.dim, required=("bottom", "top", "side", "sym_x"))
     else:
-        dom = triaxial_sample(MPI.COMM_WORLD, args.diameter, args.height, args.h, args.dim,
-                              layered=args.mesh == "layered")
+        dom = triaxial_sample(
+            MPI.COMM_WORLD, args.diameter, args.height, args.h, args.dim, layered=args.mesh == "layered"
+        )
     curves, results, status = {}, {}, "ok"
     messages = []
     x0 = dom.mesh.geometry.x.copy()  # every sample starts on the undeformed mesh
@@ -228,25 +279,39 @@ def main(args, petsc, out):
         out._publish([f"curves_{r:.0f}.csv"])
         pb = info["problem"]
         mesh_info = {**dom.describe(), "dofs": pb.num_dofs()}
-    title = (f"GSH drained triaxial compression (FEM, {'3D' if args.dim == 3 else 'plane strain'}, "
-             f"{args.platens} platens), p0 = {args.p0 / 1e3:g} kPa, rate {args.rate:g}/s")
+    title = (
+        f"GSH drained triaxial compression (FEM, {'3D' if args.dim == 3 else 'plane strain'}, "
+        f"{args.platens} platens), p0 = {args.p0 / 1e3:g} kPa, rate {args.rate:g}/s"
+    )
     out.png("triaxial.png", lambda path: triaxial_png(path, curves, title))
     if out.comm.rank == 0 and not args.quiet:
         for k, v in results.items():
-            print(f"rho0 = {k}: end rho {v['rho_end']:.1f}, q/p end {v['q_over_p_end']:.3f}, peak "
-                  f"{v['q_over_p_peak']:.3f} at {v['peak_axial_strain']:.3f}; Y_max {v['Y_max']:.2f}; "
-                  f"vs element test {v['element_test_q_deviation_over_p0']:.2e} p0; {v['steps']} steps, "
-                  f"{v['seconds']:.1f} s", flush=True)
+            print(
+                f"rho0 = {k}: end rho {v['rho_end']:.1f}, q/p end {v['q_over_p_end']:.3f}, peak "
+                f"{v['q_over_p_peak']:.3f} at {v['peak_axial_strain']:.3f}; Y_max {v['Y_max']:.2f}; "
+                f"vs element test {v['element_test_q_deviation_over_p0']:.2e} p0; {v['steps']} steps, "
+                f"{v['seconds']:.1f} s",
+                flush=True,
+            )
             st = v["uniform_state_stability"]
             if st["unstable_until_axial_strain"] is not None:
-                print(f"  the uniform state is unstable up to {st['unstable_until_axial_strain']:.3f} strain "
-                      f"(growth {st['max_growth_rate_per_s']:.3g} /s at |q| = {st['q_per_m']:.3g} /m, "
-                      f"waves.modes): the curve holds while the sample stays uniform (T_g spread "
-                      f"reached {v['T_spread_max']:.1e})", flush=True)
-    return status, {"message": "; ".join(messages), "parameters": mat.as_dict(), "mesh": mesh_info,
-                    "options": {k: getattr(args, k) for k in ("dim", "platens", "p0", "rate", "strain",
-                                                              "degree", "scheme", "rtol", "temperature")},
-                    "results": results}
+                print(
+                    f"  the uniform state is unstable up to {st['unstable_until_axial_strain']:.3f} strain "
+                    f"(growth {st['max_growth_rate_per_s']:.3g} /s at |q| = {st['q_per_m']:.3g} /m, "
+                    f"waves.modes): the curve holds while the sample stays uniform (T_g spread "
+                    f"reached {v['T_spread_max']:.1e})",
+                    flush=True,
+                )
+    return status, {
+        "message": "; ".join(messages),
+        "parameters": mat.as_dict(),
+        "mesh": mesh_info,
+        "options": {
+            k: getattr(args, k)
+            for k in ("dim", "platens", "p0", "rate", "strain", "degree", "scheme", "rtol", "temperature")
+        },
+        "results": results,
+    }
 
 
 if __name__ == "__main__":

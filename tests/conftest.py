@@ -12,6 +12,22 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
 
 
+# Markers (pyproject.toml): fast (mesh-free or tiny, the whole set in well under a minute),
+# slow (everything else), mpi (spawns mpirun -n 2). `./dev.sh test -m fast` runs the fast set.
+_FAST_MODULES = {"test_material", "test_calibration", "test_element", "test_waves", "test_input"}
+_MPI_MODULES = {"test_mpi", "test_dynamic_scenes"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        module = item.module.__name__.rsplit(".", 1)[-1]
+        name = item.name
+        heavy = any(w in name for w in ("fem", "scene", "petsc", "one_vs_two", "two_ranks", "poured"))
+        item.add_marker(pytest.mark.fast if module in _FAST_MODULES and not heavy else pytest.mark.slow)
+        if module in _MPI_MODULES or "two_ranks" in name or "one_vs_two" in name:
+            item.add_marker(pytest.mark.mpi)
+
+
 @pytest.fixture(scope="session")
 def mat():
     from gsh_fem.material import load_material

@@ -11,8 +11,6 @@ from gsh_fem.calibration.fit import critical_design, get_parameter
 from gsh_fem.material import closed_forms as cf
 from gsh_fem.material import load_material, pointwise
 
-pytestmark = pytest.mark.fast
-
 MATERIALS = ("glass_beads", "glass_beads_seed")
 
 

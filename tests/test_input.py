@@ -93,8 +93,13 @@ def test_density_outside_static_range(mat, rho):
 def test_density_field_partly_outside(mat):
     dom = box(COMM, [1.0, 1.0], [2, 2])
     with pytest.raises(InputError, match=r"density 1400.*1650.*\(1360, 1600\)"):
-        StaticProblem(dom, mat, lambda x: 1400 + 250 * x[1], supports=[roller("y0", 1)],
-                      options=StaticOptions(verbose=False))
+        StaticProblem(
+            dom,
+            mat,
+            lambda x: 1400 + 250 * x[1],
+            supports=[roller("y0", 1)],
+            options=StaticOptions(verbose=False),
+        )
 
 
 def test_problem_set_up_errors(mat):
@@ -105,9 +110,13 @@ def test_problem_set_up_errors(mat):
         StaticProblem(dom, mat, 1500.0)
     with pytest.raises(InputError, match="gravity must be 2"):
         StaticProblem(dom, mat, 1500.0, gravity=[0, 0, -9.81], supports=[roller("y0", 1)])
-    for bad, word in [({"degree": 5}, "degree"), ({"stiffness_floor": -1.0}, "stiffness_floor"),
-                      ({"linear_solver": "magic"}, "linear_solver"), ({"rtol": 0.5}, "rtol"),
-                      ({"contact_strain": 2.0}, "contact_strain")]:
+    for bad, word in [
+        ({"degree": 5}, "degree"),
+        ({"stiffness_floor": -1.0}, "stiffness_floor"),
+        ({"linear_solver": "magic"}, "linear_solver"),
+        ({"rtol": 0.5}, "rtol"),
+        ({"contact_strain": 2.0}, "contact_strain"),
+    ]:
         with pytest.raises(InputError, match=word):
             StaticOptions(**bad).validate()
 
@@ -117,11 +126,16 @@ def run_scene(args, tmp_path):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
 
 
-@pytest.mark.parametrize("args,word", [(["--h", "-0.1"], "'h' = -0.1"),
-                                       (["--density", "1200"], "outside the static range"),
-                                       (["--set", "B0=-3"], "'B0' = -3.0 must be > 0"),
-                                       (["--material", "nope.toml"], "does not exist"),
-                                       (["--msh", "nope.msh"], "does not exist")])
+@pytest.mark.parametrize(
+    "args,word",
+    [
+        (["--h", "-0.1"], "'h' = -0.1"),
+        (["--density", "1200"], "outside the static range"),
+        (["--set", "B0=-3"], "'B0' = -3.0 must be > 0"),
+        (["--material", "nope.toml"], "does not exist"),
+        (["--msh", "nope.msh"], "does not exist"),
+    ],
+)
 def test_scene_reports_bad_input(tmp_path, args, word):
     """A scene with bad input exits non-zero, says why on stderr and in summary.json, and never
     starts solving (no 'snes' record)."""
@@ -143,22 +157,35 @@ def test_scene_passes_petsc_options(tmp_path):
     assert summary["problem"]["solver"]["ksp"] == "cg" and summary["problem"]["solver"]["pc"] == "gamg"
 
 
-@pytest.mark.parametrize("scene_name,args,word", [
-    ("pile", ["--base-sag=-1e-5"], "--base-sag must be >= 0"),
-    ("pile", ["--base-sag", "1e-5", "--base", "frictionless"], "--base-sag needs --base rough"),
-    ("pile", ["--sag-radius", "1.5"], "--sag-radius is a fraction of the base radius, in (0, 1]"),
-    ("pile", ["--construction", "surface", "--core", "1.0"], "--core is a fraction of the base radius"),
-    ("pile", ["--base-stiffness=-1e9"], "--base-stiffness = -1000000000.0 must be > 0 Pa/m"),
-    ("pile", ["--construction", "surface", "--layers", "1"], "needs 2 to 100 layers"),
-    ("pile", ["--base-mu", "0.5", "--dim", "3"], "--base-mu = 0.5: a Coulomb base takes 0 < mu < 10, in 2D"),
-    ("pile", ["--method", "dynamic", "--void-capacity", "1"], "void_capacity = 1.0 must lie in"),
-    ("silo", ["--walls", "rough", "--grain-yield", "0"], "--grain-yield is a yield ratio in (0, 1]"),
-])
+@pytest.mark.parametrize(
+    "scene_name,args,word",
+    [
+        ("pile", ["--base-sag=-1e-5"], "--base-sag must be >= 0"),
+        ("pile", ["--base-sag", "1e-5", "--base", "frictionless"], "--base-sag needs --base rough"),
+        ("pile", ["--sag-radius", "1.5"], "--sag-radius is a fraction of the base radius, in (0, 1]"),
+        ("pile", ["--construction", "surface", "--core", "1.0"], "--core is a fraction of the base radius"),
+        ("pile", ["--base-stiffness=-1e9"], "--base-stiffness = -1000000000.0 must be > 0 Pa/m"),
+        ("pile", ["--construction", "surface", "--layers", "1"], "needs 2 to 100 layers"),
+        (
+            "pile",
+            ["--base-mu", "0.5", "--dim", "3"],
+            "--base-mu = 0.5: a Coulomb base takes 0 < mu < 10, in 2D",
+        ),
+        ("pile", ["--method", "dynamic", "--void-capacity", "1"], "void_capacity = 1.0 must lie in"),
+        ("silo", ["--walls", "rough", "--grain-yield", "0"], "--grain-yield is a yield ratio in (0, 1]"),
+    ],
+)
 def test_new_scene_options_are_checked(tmp_path, scene_name, args, word):
     """The pile's sinking base and core, the silo's grain-limited walls: bad values stop the
     scene with one message naming the option and its range, before any solve."""
-    cmd = [sys.executable, str(ROOT / "problems" / f"{scene_name}.py"), "--results", str(tmp_path), "--quiet",
-           *args]
+    cmd = [
+        sys.executable,
+        str(ROOT / "problems" / f"{scene_name}.py"),
+        "--results",
+        str(tmp_path),
+        "--quiet",
+        *args,
+    ]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert r.returncode != 0
     assert word in r.stderr

@@ -18,15 +18,30 @@ def mpirun() -> str:
 
 
 def run(ranks, out, extra):
-    cmd = [mpirun(), "-n", str(ranks), sys.executable, str(ROOT / "problems" / "column.py"),
-           "--results", str(out), "--quiet", *extra]
+    cmd = [
+        mpirun(),
+        "-n",
+        str(ranks),
+        sys.executable,
+        str(ROOT / "problems" / "column.py"),
+        "--results",
+        str(out),
+        "--quiet",
+        *extra,
+    ]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     return json.loads((out / "column" / "summary.json").read_text())
 
 
-@pytest.mark.parametrize("extra", [["--h", "0.05"], ["--dim", "3", "--h", "0.1", "--surcharge", "2000"],
-                                   ["--h", "0.05", "--linear-solver", "iterative"]])
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["--h", "0.05"],
+        ["--dim", "3", "--h", "0.1", "--surcharge", "2000"],
+        ["--h", "0.05", "--linear-solver", "iterative"],
+    ],
+)
 def test_column_one_vs_two_ranks(tmp_path, extra):
     s1 = run(1, tmp_path / "n1", extra)
     s2 = run(2, tmp_path / "n2", extra)

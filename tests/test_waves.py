@@ -35,8 +35,10 @@ def test_acoustic_speeds_isotropic_closed_form():
     s = math.sqrt(A * math.sqrt(D) / RHO)
     np.testing.assert_allclose(c, [s, s, math.sqrt((1.5 * B + 4 / 3 * A) * math.sqrt(D) / RHO)], rtol=1e-10)
     aniso = np.diag([-0.5 * D, -0.25 * D, -0.25 * D])  # stress-induced anisotropy of the P wave
-    assert waves.acoustic_speeds(aniso, RHO, MAT, [1, 0, 0])[2] > 1.02 * waves.acoustic_speeds(
-        aniso, RHO, MAT, [0, 1, 0])[2]
+    assert (
+        waves.acoustic_speeds(aniso, RHO, MAT, [1, 0, 0])[2]
+        > 1.02 * waves.acoustic_speeds(aniso, RHO, MAT, [0, 1, 0])[2]
+    )
 
 
 def test_modes_at_zero_temperature_are_undamped_elastic_waves():
@@ -67,10 +69,12 @@ def standing_wave(mat, u, T, comp=1, per_period=100, periods=1.5, V=1e-4, nx=32)
     H = 1 / 16
     dom = box(MPI.COMM_WORLD, [1.0, H], [nx, 2])
     per = Periodic(lambda x: np.isclose(x[1], H), lambda x: np.vstack([x[0], x[1] - H, x[2]]))
-    opts = DynamicOptions(inertia=True, temperature="prescribed", T_prescribed=T, lagrangian=False,
-                          verbose=False)
-    pb = DynamicProblem(dom, mat, UniformState(u, RHO, T), [Velocity("x0"), Velocity("x1")],
-                        constraints=[per], options=opts)
+    opts = DynamicOptions(
+        inertia=True, temperature="prescribed", T_prescribed=T, lagrangian=False, verbose=False
+    )
+    pb = DynamicProblem(
+        dom, mat, UniformState(u, RHO, T), [Velocity("x0"), Velocity("x1")], constraints=[per], options=opts
+    )
 
     def v0(x):
         out = np.zeros((2, x.shape[1]))
@@ -82,16 +86,26 @@ def standing_wave(mat, u, T, comp=1, per_period=100, periods=1.5, V=1e-4, nx=32)
     amplitude = pb.z.sub(0)[comp] * ufl.sin(math.pi * x[0]) * 2 / H / V
     omega = waves.acoustic_speeds(u, RHO, mat, Q)[2 if comp == 0 else 0] * math.pi
     rec = [(0.0, pb.integral(amplitude))]
-    r = run(pb, periods * 2 * math.pi / omega, 2 * math.pi / omega / per_period, fixed=True,
-            on_step=lambda p: rec.append((p.t, p.integral(amplitude))))
+    r = run(
+        pb,
+        periods * 2 * math.pi / omega,
+        2 * math.pi / omega / per_period,
+        fixed=True,
+        on_step=lambda p: rec.append((p.t, p.integral(amplitude))),
+    )
     assert r.status == "ok"
     t, a = np.array(rec).T
     return t, a
 
 
 def zero_crossings(t, a):
-    return np.array([t[i] - a[i] * (t[i + 1] - t[i]) / (a[i + 1] - a[i])
-                     for i in range(len(a) - 1) if a[i] * a[i + 1] < 0])
+    return np.array(
+        [
+            t[i] - a[i] * (t[i + 1] - t[i]) / (a[i + 1] - a[i])
+            for i in range(len(a) - 1)
+            if a[i] * a[i + 1] < 0
+        ]
+    )
 
 
 def test_fem_standing_shear_wave_at_zero_temperature():

@@ -57,8 +57,9 @@ def friction_angle_lade_duncan(pi: ArrayLike) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
-def grain_limited_mu(sigma: np.ndarray, normal: np.ndarray, tangent: np.ndarray, xi: float,
-                     Y: float = 1.0) -> np.ndarray:
+def grain_limited_mu(
+    sigma: np.ndarray, normal: np.ndarray, tangent: np.ndarray, xi: float, Y: float = 1.0
+) -> np.ndarray:
     """Largest wall friction tau/sigma_n the grains next to a wall carry [2b-3]: with the
     shear traction tau = t.sigma.n (t the unit vector of axis ``tangent``, n the wall normal)
     replaced by tau*, the stress sigma (compression positive, (m, 3, 3)) reaches the cone of

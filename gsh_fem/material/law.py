@@ -59,8 +59,9 @@ def plastic_energy(Delta: Expr, us: Expr, B: Expr, mat: Any) -> Expr:
     if mat.C_over_B != 0 or mat.D1 != 0 or mat.D2 != 0 or mat.D3 != 0:
         from gsh_fem.errors import InputError
 
-        raise InputError("the plastic yield treatment needs the Drucker-Prager energy (C_over_B = D1 = "
-                         "D2 = D3 = 0)")
+        raise InputError(
+            "the plastic yield treatment needs the Drucker-Prager energy (C_over_B = D1 = D2 = D3 = 0)"
+        )
     a, b = plastic_coefficients(mat.xi)
     return B * (a * Delta + b * us) ** 2.5
 
@@ -108,8 +109,10 @@ def softening(rho: Expr, T_g: Expr, mat: Material) -> tuple[Expr, Expr]:
     """(alpha, alpha1) = (alpha_bar, alpha1_bar) T_g/(T_alpha + T_g) [2c-3]."""
     t = _transport(mat)
     s = T_g / (t.T_alpha + T_g)
-    return (_scaled(t.alpha_bar, t.n_alpha_bar, rho, mat) * s,
-            _scaled(t.alpha1_bar, t.n_alpha1_bar, rho, mat) * s)
+    return (
+        _scaled(t.alpha_bar, t.n_alpha_bar, rho, mat) * s,
+        _scaled(t.alpha1_bar, t.n_alpha1_bar, rho, mat) * s,
+    )
 
 
 def viscosities(rho: Expr, T_g: Expr, mat: Material) -> tuple[Expr, Expr]:

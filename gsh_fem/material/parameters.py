@@ -170,7 +170,8 @@ def _validate_transport(t: Transport, m: Material) -> None:
     if a_lp >= 1:
         raise InputError(
             f"transport: alpha_bar = {t.alpha_bar} at rho_ref with n_alpha_bar = {t.n_alpha_bar} "
-            f"reaches {a_lp:.3g} >= 1 at rho_lp; alpha must stay in [0, 1) over (rho_lp, rho_cp)")
+            f"reaches {a_lp:.3g} >= 1 at rho_lp; alpha must stay in [0, 1) over (rho_lp, rho_cp)"
+        )
     if not m.rho_lp <= t.rho_ref < m.rho_cp:
         raise InputError(
             f"transport parameter 'rho_ref' = {t.rho_ref!r} must be in [rho_lp, rho_cp) = "

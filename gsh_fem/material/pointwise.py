@@ -74,11 +74,14 @@ def stress_one(u: np.ndarray, rho: float, mat: Material) -> np.ndarray:
         raise ValueError(f"density {rho} outside the energy's domain (rho_bar, rho_cp)")
     if -(u[0, 0] + u[1, 1] + u[2, 2]) <= 0:
         return np.zeros((3, 3))
-    g = _compiled_scalar()(*(float(u[i, j]) for i, j in _VOIGT), float(law.B_of_rho(rho, mat)),
-                           *(getattr(mat, k) for k in _PARAMS))
-    return -np.array([[g[0], 0.5 * g[5], 0.5 * g[4]],
-                      [0.5 * g[5], g[1], 0.5 * g[3]],
-                      [0.5 * g[4], 0.5 * g[3], g[2]]])
+    g = _compiled_scalar()(
+        *(float(u[i, j]) for i, j in _VOIGT),
+        float(law.B_of_rho(rho, mat)),
+        *(getattr(mat, k) for k in _PARAMS),
+    )
+    return -np.array(
+        [[g[0], 0.5 * g[5], 0.5 * g[4]], [0.5 * g[5], g[1], 0.5 * g[3]], [0.5 * g[4], 0.5 * g[3], g[2]]]
+    )
 
 
 def total_stress(u: np.ndarray, rho: float, T_g: float, v: np.ndarray, mat: Material) -> np.ndarray:
@@ -94,8 +97,12 @@ def total_stress(u: np.ndarray, rho: float, T_g: float, v: np.ndarray, mat: Mate
     vll = v[0, 0] + v[1, 1] + v[2, 2]
     ustar = u - (u[0, 0] + u[1, 1] + u[2, 2]) / 3 * np.eye(3)
     vstar = v - vll / 3 * np.eye(3)
-    return (1 - a) * pi + (law.seismic_pressure(rho, T, mat) - zeta * vll) * np.eye(3) - a1 * P_D * ustar \
+    return (
+        (1 - a) * pi
+        + (law.seismic_pressure(rho, T, mat) - zeta * vll) * np.eye(3)
+        - a1 * P_D * ustar
         - eta * vstar
+    )
 
 
 def _args(u: np.ndarray, B: Any, mat: Material) -> tuple:
@@ -168,8 +175,9 @@ def _is_drucker_prager(mat: Material) -> bool:
     return mat.C_over_B == 0 and mat.D1 == 0 and mat.D2 == 0 and mat.D3 == 0
 
 
-def yield_ratio(u: np.ndarray, rho: Any, mat: Material, *, method: str = "auto",
-                samples: int = 48, bisections: int = 40) -> np.ndarray:
+def yield_ratio(
+    u: np.ndarray, rho: Any, mat: Material, *, method: str = "auto", samples: int = 48, bisections: int = 40
+) -> np.ndarray:
     """Convexity ratio Y: 1 on the static yield surface, > 1 beyond it [2b-3].
 
     Y = (u_s/Delta)/s_c where s_c is the smallest u_s/Delta, along the ray of fixed Delta and
