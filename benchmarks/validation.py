@@ -8,9 +8,12 @@ closed-form targets conflict (the calibration tool's pair test), and the Janssen
 filled by the GSH dynamics between rough walls (FEM, problems/silo.py). Writes
 results/benchmarks/validation.csv, validation_conflicts.txt and validation.png (mu(I) at given
 pressure and density against Jop et al., loose and dense triaxial curves, e - ln p, wave speeds
-against pressure, the xi scan, K of the filled silo).
+against pressure, the xi scan, K of the filled silo and of one depth at rest against
+Lambda/Lambda1).
 
-    python -m benchmarks.validation [--no-fem]      (about 4 minutes; --no-fem: 1 minute)
+    python -m benchmarks.validation [--no-fem] [--robustness-fem]
+        (about 6 minutes; --no-fem: 2 minutes; --robustness-fem adds the rough silo for the
+        robustness scan's materials)
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ from gsh_fem.soil_tests import drained_triaxial
 
 ROOT = Path(__file__).resolve().parents[1]
 MATERIALS = {"new": "glass_beads", "seed": "glass_beads_seed"}
-SILO = ("--method", "dynamic", "--walls", "rough", "--overload", "3000")
+SILO = ("--method", "dynamic", "--overload", "3000", "--h", "0.04")  # D/5: a coarse mesh
+WALLS = ("frictionless", "rough")
 K_MEASURED = (0.4, 0.8)  # Vanel & Clement 1999; Ovarlez, Fond & Clement 2003 (the issue's range)
 
 
@@ -200,20 +204,41 @@ def robustness_scan(mat, ratios=(0.454, 0.6, 0.8, 1.0), b0s=(None, 1e-8), fem: b
                 path = RESULTS / "validation_silo" / f"{tag}.toml"
                 path.parent.mkdir(parents=True, exist_ok=True)
                 path.write_text(material_toml(m))
-                row["silo"] = silo_K(str(path), tag=tag)["status"]
+                row["silo"] = silo_K(str(path), tag=tag)["status"]  # rough walls
             rows.append(row)
     return rows
 
 
-def silo_K(material: str, tag: str | None = None) -> dict:
-    """The dynamic rough-wall silo (problems/silo.py, 1 rank): K at the wall, status, time."""
-    out = RESULTS / "validation_silo" / (tag or material)
+def janssen_scan(mat, ratios=(2.0, 3.3, 3.707, 5.0, 6.5, 8.98, 15.0)) -> list[dict]:
+    """K of a confined column filled by the dynamics and left at rest (targets.rest_K, the
+    element test of one silo depth) against Lambda/Lambda1 (u_c/Delta_c and the critical
+    pressure held): K falls into the measured 0.4-0.8 only where the critical state leaves the
+    static cone (tau/sigma_n up, phi_S - phi_R < 0)."""
+    rows = []
+    for k in ratios:
+        m = with_parameters(mat, {"k_relax": k})
+        rows.append(
+            {
+                "Lambda_over_Lambda1": k,
+                "rest_K": tg.rest_K(m),
+                "mu_critical": tg.mu_critical(m),
+                "gap_one_go_deg": cf.incline_stability_deg(m) - tg.repose_angle_deg(m),
+            }
+        )
+    return rows
+
+
+def silo_K(material: str, walls: str = "rough", tag: str | None = None) -> dict:
+    """The silo filled by the GSH dynamics (problems/silo.py, 1 rank): K at the wall, status, time."""
+    out = RESULTS / "validation_silo" / (tag or f"{material}_{walls}")
     t0 = time.perf_counter()
     r = subprocess.run(
         [
             sys.executable,
             str(ROOT / "problems" / "silo.py"),
             *SILO,
+            "--walls",
+            walls,
             "--material",
             material,
             "--results",
@@ -227,6 +252,7 @@ def silo_K(material: str, tag: str | None = None) -> dict:
     res = s["results"]
     return {
         "material": material,
+        "walls": walls,
         "status": s["status"],
         "message": s.get("message", ""),
         "K_wall_mean": res.get("K_wall_mean"),
@@ -236,7 +262,7 @@ def silo_K(material: str, tag: str | None = None) -> dict:
     }
 
 
-def figure(mats: dict, scan: list[dict], silos: list[dict]) -> None:
+def figure(mats: dict, scan: list[dict], silos: list[dict], janssen: list[dict]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -334,21 +360,30 @@ def figure(mats: dict, scan: list[dict], silos: list[dict]) -> None:
     a.axvline(new.xi, color="k", lw=0.6, ls=":")
     a.set(xlabel="xi = B/A", ylabel="angle (deg)", title="static stability against jamming")
     a.legend(fontsize=7)
-    # (h) silo K
+    # (h) silo K: FEM fillings (bars) and the element test of one depth against Lambda/Lambda1
     a = ax[1, 3]
     a.axhspan(*K_MEASURED, color="0.85", label="measured K (Vanel & Clement 1999; Ovarlez et al. 2003)")
-    for i, s in enumerate(silos):
-        k = s["K_wall_mean"] if s["status"] == "ok" else np.nan
-        a.bar(i, k if k is not None else np.nan, color="C0" if i == 0 else "C7")
-        a.text(i, 0.05, s["status"], ha="center", fontsize=8)
+    k = [r["Lambda_over_Lambda1"] for r in janssen]
+    a.plot(k, [r["rest_K"] for r in janssen], "k.-", label="one depth left at rest (element test)")
+    a.axvline(tg.relaxation_ratio(new), color="k", lw=0.6, ls=":")
+    a.axvline(lambda_ratio_bound(), color="C3", lw=0.8, ls="--", label="phi_R < phi_S needs more")
+    for s in silos:
+        if s["status"] == "ok" and s["K_wall_mean"] is not None:
+            a.plot(
+                tg.relaxation_ratio(new if s["material"] == MATERIALS["new"] else seed),
+                s["K_wall_mean"],
+                "o" if s["walls"] == "frictionless" else "s",
+                color="C0" if s["material"] == MATERIALS["new"] else "C7",
+                label=f"FEM silo, {s['material']}, {s['walls']} walls",
+            )
     a.set(
-        xticks=range(len(silos)),
-        xticklabels=[s["material"] for s in silos],
-        ylim=(0, 1.2),
-        ylabel="K = sigma_n(wall) / mean sigma_zz",
-        title="silo filled by the GSH dynamics, rough walls",
+        xlim=(1.5, 16),
+        ylim=(0.3, 1.3),
+        xlabel="Lambda/Lambda1",
+        ylabel="K = sigma_h / sigma_v",
+        title="silo filled by the GSH dynamics, at rest",
     )
-    a.legend(fontsize=7)
+    a.legend(fontsize=6)
     for a in ax.flat:
         a.grid(alpha=0.3)
     fig.tight_layout()
@@ -376,22 +411,30 @@ def main(argv: list[str]) -> None:
     scan = xi_scan(mats["new"])
     write_csv(RESULTS / "validation_xi_scan.csv", scan)
     print(markdown(scan, list(scan[0]), {k: ".3f" for k in scan[0]}))
-    rs = robustness_scan(load_material(), fem="--no-fem" not in argv)
+    janssen = janssen_scan(mats["new"])
+    write_csv(RESULTS / "validation_janssen_scan.csv", janssen)
+    print(markdown(janssen, list(janssen[0]), {k: ".4g" for k in janssen[0]}))
+    rs = robustness_scan(load_material(), fem="--robustness-fem" in argv)
     write_csv(RESULTS / "validation_robustness.csv", rs)
     print(markdown(rs, list(rs[0]), {k: ".3g" for k in rs[0] if k != "silo"}))
     report = conflict_report(mats["new"])
     (RESULTS / "validation_conflicts.txt").write_text(report + "\n")
     print(report)
-    silos = [] if "--no-fem" in argv else [silo_K(v) for v in MATERIALS.values()]
+    silos = [] if "--no-fem" in argv else [silo_K(v, w) for v in MATERIALS.values() for w in WALLS]
     if silos:
         write_csv(RESULTS / "validation_silo.csv", silos)
         print(
-            markdown(silos, list(silos[0]), {"K_wall_mean": ".3f", "base_fraction": ".3f", "seconds": ".1f"})
+            markdown(
+                [{k: v for k, v in r.items() if k != "message"} for r in silos],
+                [k for k in silos[0] if k != "message"],
+                {"K_wall_mean": ".3f", "base_fraction": ".3f", "seconds": ".1f"},
+            )
         )
     figure(
         mats,
         scan,
-        silos or [{"material": v, "status": "not run", "K_wall_mean": None} for v in MATERIALS.values()],
+        silos,
+        janssen,
     )
     print(f"wrote {RESULTS}/validation.csv, validation.png ({time.perf_counter() - t0:.0f} s)")
 

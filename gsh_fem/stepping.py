@@ -34,7 +34,7 @@ class RunResult:
 
 
 STALL_STEPS = 200  # accepted steps after which t must have moved by
-STALL_FRACTION = 1e-3  # this fraction of max(t, 1e-3 t_end), or the run is reported as stalled
+STALL_FRACTION = 1e-3  # this fraction of max(t, dt0), or the run is reported as stalled
 
 
 def run(
@@ -107,7 +107,7 @@ def run(
         problem.accept()
         hist.append({"t": problem.t, "dt": dt, "newton": rep.newton, "error": rep.error})
         if problem.steps - mark[0] >= STALL_STEPS:
-            if problem.t - mark[1] < STALL_FRACTION * max(abs(problem.t), 1e-3 * t_end):
+            if problem.t - mark[1] < STALL_FRACTION * max(abs(problem.t), dt0):
                 status = "diverged"
                 message = (
                     f"stalled at t = {problem.t:.6g} s: {STALL_STEPS} steps moved t by only "

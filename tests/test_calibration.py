@@ -185,3 +185,14 @@ def test_conflicts_names_incompatible_pairs_and_impossible_targets():
     out = conflicts(m, [Target(mu.name, mu.quantity, 0.38, 0.01, "", "", mu.evaluate), other, expo], free)
     assert out["alone"] == ["wave_exponent"]
     assert [p[:2] for p in out["pairs"]] == [("mu_critical", "mu_high")]
+
+
+def test_confined_column_at_rest_isotropises_unless_lambda1_relaxes_fast():
+    """One depth of a silo filled by the dynamics and left at rest (targets.rest_K): the
+    lateral stress ratio K rises towards 1 with Lambda/Lambda1 (relaxation of u* against that
+    of Delta); the default's 8.98, which puts the critical state inside the static cone, leaves
+    K above the measured 0.4-0.8 (docs/validation.md, the Janssen row)."""
+    mat = load_material()
+    K = [tg.rest_K(with_parameters(mat, {"k_relax": k})) for k in (2.0, 3.3, 8.98)]
+    assert K[0] < K[1] < K[2] < 1.0
+    assert K[0] < 0.8 < K[2]

@@ -316,6 +316,22 @@ def test_a_stalled_run_stops_and_says_why():
     assert res.steps < 2 * STALL_STEPS + 100
 
 
+def test_a_long_hold_with_moderate_steps_is_not_a_stall():
+    """The stall rule is relative to t, not to t_end: steps held at 1e-3 s early in a run that
+    is to last 1e7 s (a silo's hold) move t by 0.2 s per STALL_STEPS and go on."""
+    from gsh_fem.dynamic import StepReport
+
+    pb, _ = drained_box(1500.0, 1e-3)
+    real = pb.advance
+
+    def advance(dt):
+        return real(dt) if dt <= 1e-3 else StepReport(False, 1, 1, None, "too long")
+
+    pb.advance = advance
+    res = run(pb, 1e7, 1e-4, on_step=lambda p: p.t > 0.5)
+    assert res.status == "stopped" and res.steps > 500
+
+
 def test_a_failed_linear_solve_does_not_poison_later_steps():
     """A step whose Jacobian is singular (every cell in tension: no stiffness) fails with that
     reason; the direct solver is then reset, so the next step from a sound state converges

@@ -457,6 +457,47 @@ def critical_line_gap(mat: Material) -> float:
     return float(abs(a - b) / (0.5 * (a + b)))
 
 
+# --- a confined column left at rest (Janssen's K) ----------------------------------------------
+
+RHO_SILO = 1500.0  # kg/m^3: problems/silo.py's density
+
+
+@functools.lru_cache(maxsize=64)
+def rest_K(
+    mat: Material, p0: float = 3e3, sigma1: float = 1e4, fill_time: float = 1.0, T0: float = 1e-3
+) -> float:
+    """K = sigma_11/sigma_33 of one depth of a silo filled by the dynamics and left at rest
+    (element test, what problems/silo.py --method dynamic does at each depth away from the
+    walls): no lateral strain, sigma_33 ramped from p0 (isotropic start, T_g = T0 of pouring) to
+    sigma1 over fill_time, then held until T_g < 1e-2 T_alpha. While T_g decays the relaxation
+    lambda T_g u* [2c-7xx] takes the shear strain out of the confined grains: K -> 1 when
+    lambda times the integral of T_g over the rest is >> 1 (a long T_g memory, large b)."""
+    from gsh_fem.element import ElementState, ElementTest
+    from gsh_fem.material import pointwise
+
+    Delta0 = law.isotropic_compression(RHO_SILO, p0, T0, mat)
+    state = ElementState(-Delta0 / 3 * np.eye(3), RHO_SILO, T0)
+
+    def ramp(t: float) -> float:
+        return p0 + (sigma1 - p0) * min(t / fill_time, 1.0)
+
+    lateral = [("rate", 0.0), ("rate", 0.0)]
+    shear = [("rate", 0.0)] * 3
+    state = ElementTest(mat, [*lateral, ("stress", ramp), *shear], rtol=1e-6).run(
+        state, fill_time, 1e-4 * fill_time
+    )
+    hold = ElementTest(mat, [*lateral, ("stress", sigma1), *shear], rtol=1e-6)
+    T_end, span, total = 1e-2 * mat.transport.T_alpha, 10 * fill_time, 0.0
+    while state.T_g > T_end:
+        state = hold.run(state, span, 1e-6 * span)
+        total += span
+        span = 9 * total
+        if total > 1e14:
+            raise RuntimeError("rest_K: T_g did not decay")
+    sig = pointwise.total_stress(state.u, state.rho, state.T_g, np.zeros((3, 3)), mat)
+    return float(sig[0, 0] / sig[2, 2])
+
+
 # --- the glass-bead list -------------------------------------------------------------------
 
 JOP = "Jop, Forterre & Pouliquen, Nature 441, 727 (2006), 0.5 mm glass beads"
@@ -680,6 +721,18 @@ GLASS_BEADS: tuple[Target, ...] = (
         creep_length,
         scale="log",
         note="2.5-10 d",
+    ),
+    Target(
+        "janssen_rest_K",
+        "K = sigma_h/sigma_v of a confined column filled by the dynamics, left at rest (10 kPa)",
+        0.6,
+        0.2,
+        "",
+        "Vanel & Clement, Eur. Phys. J. B 11, 525 (1999); Ovarlez, Fond & Clement, PRE 67, "
+        "060302 (2003): Janssen fits of glass-bead columns, K 0.4-0.8",
+        rest_K,
+        fit=False,
+        note="range 0.4-0.8; not in the fit (added after it): set by Lambda/Lambda1 (docs, item 6)",
     ),
     Target(
         "lambda_ratio_seed",
