@@ -26,11 +26,8 @@ from gsh_fem.output import SceneOutput
 from gsh_fem.static import StaticOptions
 
 
-def parser(description: str) -> argparse.ArgumentParser:
-    """Common options of static scenes; scenes add their own."""
-    p = argparse.ArgumentParser(
-        description=description, epilog="PETSc options (e.g. -snes_monitor -ksp_type cg) pass through."
-    )
+def _material_arguments(p: argparse.ArgumentParser) -> None:
+    """--material and --set, common to every scene."""
     p.add_argument("--material", default=None, help="material TOML file (default: glass beads)")
     p.add_argument(
         "--set",
@@ -39,6 +36,21 @@ def parser(description: str) -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a material parameter, e.g. --set B0=3e9 (repeatable)",
     )
+
+
+def _output_arguments(p: argparse.ArgumentParser) -> None:
+    """--results, --msh and --quiet, common to every scene."""
+    p.add_argument("--results", default=None, help="results root folder (default ./results)")
+    p.add_argument("--msh", default=None, help="use this gmsh .msh file instead of building one")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def parser(description: str) -> argparse.ArgumentParser:
+    """Common options of static scenes; scenes add their own."""
+    p = argparse.ArgumentParser(
+        description=description, epilog="PETSc options (e.g. -snes_monitor -ksp_type cg) pass through."
+    )
+    _material_arguments(p)
     p.add_argument("--degree", type=int, default=2, help="Lagrange degree of the displacement (1-3)")
     p.add_argument(
         "--quadrature-degree",
@@ -53,9 +65,7 @@ def parser(description: str) -> argparse.ArgumentParser:
         default=StaticOptions.stiffness_floor,
         help="regularisation eps (relative linear stiffness), default %(default)g",
     )
-    p.add_argument("--results", default=None, help="results root folder (default ./results)")
-    p.add_argument("--msh", default=None, help="use this gmsh .msh file instead of building one")
-    p.add_argument("--quiet", action="store_true", help="no progress output")
+    _output_arguments(p)
     return p
 
 
@@ -67,14 +77,7 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         description=description, epilog="PETSc options (e.g. -snes_monitor -ksp_type gmres) pass through."
     )
-    p.add_argument("--material", default=None, help="material TOML file (default: glass beads)")
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a material parameter, e.g. --set B0=3e9 (repeatable)",
-    )
+    _material_arguments(p)
     p.add_argument("--degree", type=int, default=d.degree, help="velocity degree k (strain DG k-1)")
     p.add_argument("--scheme", default=d.scheme, choices=SCHEMES, help="time scheme")
     p.add_argument("--rtol", type=float, default=d.rtol, help="local error per step, default %(default)g")
@@ -94,9 +97,7 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
     )
     p.add_argument("--restart", action="store_true", help="continue from the checkpoint in the results")
     p.add_argument("--write-every", type=int, default=10, metavar="N", help="fields to XDMF every N steps")
-    p.add_argument("--results", default=None, help="results root folder (default ./results)")
-    p.add_argument("--msh", default=None, help="use this gmsh .msh file instead of building one")
-    p.add_argument("--quiet", action="store_true", help="no progress output")
+    _output_arguments(p)
     return p
 
 

@@ -323,18 +323,22 @@ def crept_layer(mat: Material, p: float = P_REF, below: float = 0.98) -> tuple[n
         ("rate", 0.0),
         ("stress", sig[0, 1]),
     ]
-    test = ElementTest(mat, controls, rtol=1e-5)
-    T_end = 1e-2 * mat.transport.T_alpha  # alpha down to 1% of alpha_bar
     lam, _ = law.relaxation_rates(start.rho, mat)
-    span, total, state = 10.0 / (lam * start.T_g), 0.0, start
-    while True:  # hold on, 10x longer each time, until T_g has decayed (T_g(t) ~ 1/t [3b-10])
+    state = _hold_until_cool(ElementTest(mat, controls, rtol=1e-5), start, 10.0 / (lam * start.T_g))
+    return state.u, state.rho
+
+
+def _hold_until_cool(test, state, first_span: float):
+    """Run the element test on, 10x longer each time (T_g(t) ~ 1/t [3b-10]), until T_g is below
+    1e-2 T_alpha (alpha down to 1% of alpha_bar): the state it comes to rest in."""
+    T_end, span, total = 1e-2 * test.mat.transport.T_alpha, first_span, 0.0
+    while state.T_g > T_end:
         state = test.run(state, span, 1e-6 * span)
         total += span
-        if state.T_g <= T_end:
-            return state.u, state.rho
         span = 9 * total
         if total > 1e14:
-            raise RuntimeError("crept_layer: T_g did not decay")
+            raise RuntimeError("the element test's T_g did not decay")
+    return state
 
 
 def left_layer_stability_deg(mat: Material, p: float = P_REF, crept: bool = False) -> float:
@@ -487,13 +491,7 @@ def rest_K(
         state, fill_time, 1e-4 * fill_time
     )
     hold = ElementTest(mat, [*lateral, ("stress", sigma1), *shear], rtol=1e-6)
-    T_end, span, total = 1e-2 * mat.transport.T_alpha, 10 * fill_time, 0.0
-    while state.T_g > T_end:
-        state = hold.run(state, span, 1e-6 * span)
-        total += span
-        span = 9 * total
-        if total > 1e14:
-            raise RuntimeError("rest_K: T_g did not decay")
+    state = _hold_until_cool(hold, state, 10 * fill_time)
     sig = pointwise.total_stress(state.u, state.rho, state.T_g, np.zeros((3, 3)), mat)
     return float(sig[0, 0] / sig[2, 2])
 
