@@ -17,12 +17,12 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from gsh_fem import forms, solvers
+from gsh_fem.constants import G
 from gsh_fem.domain import box
 from gsh_fem.material import pointwise
 from gsh_fem.static import StaticOptions, StaticProblem, roller
 
 RESULTS = Path(__file__).resolve().parents[1] / "results" / "benchmarks"
-G = 9.81
 
 
 def column_problem(

@@ -18,6 +18,7 @@ import numpy as np
 
 from benchmarks.common import RESULTS, finish_png, markdown, write_csv
 from benchmarks.scene_convergence import run
+from gsh_fem.constants import G
 
 CASES = [  # (label, slope, surface pressure, extra arguments)
     *[(c, 30, 1000, ["--construction", c]) for c in ("one-go", "horizontal", "surface")],
@@ -94,7 +95,7 @@ def main() -> None:
     for (label, slope), prof in sorted(profiles.items(), key=lambda kv: (-kv[0][1], kv[0][0])):
         r, pb = np.asarray(prof["r"]), np.asarray(prof["p_base"])
         H = np.tan(np.radians(slope))
-        ax.plot(r, pb / (1500 * 9.81 * H), "-" if slope == 30 else "--", label=f"{slope} deg, {label}")
+        ax.plot(r, pb / (1500 * G * H), "-" if slope == 30 else "--", label=f"{slope} deg, {label}")
     finish_png(
         fig,
         ax,

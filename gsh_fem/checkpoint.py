@@ -17,6 +17,7 @@ import numpy as np
 
 from gsh_fem.dynamic import DynamicProblem
 from gsh_fem.errors import InputError
+from gsh_fem.history import Accepted
 
 
 def _cells(problem: DynamicProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -34,18 +35,19 @@ def save(problem: DynamicProblem, path: str | Path) -> Path:
     comm = problem.comm
     orig, dofs, geo = _cells(problem)
     local = {"orig": orig}
-    for k, (_, z, x) in enumerate(problem._past):
-        local[f"z{k}"] = z[dofs]
-        if x is not None:
-            local[f"x{k}"] = x[geo]
+    for k, state in enumerate(problem.history):
+        local[f"z{k}"] = state.z[dofs]
+        if state.x is not None:
+            local[f"x{k}"] = state.x[geo]
     parts = comm.gather(local, root=0)
     path = Path(path)
     if comm.rank == 0:
         data = {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
         order = np.argsort(data["orig"])
         data = {key: val[order] for key, val in data.items()}
-        data["times"] = np.array([t for t, _, _ in problem._past])
-        data["scalars"] = np.array([problem.t, problem.steps, getattr(problem, "_dt_next", None) or np.nan])
+        data["times"] = np.array([state.t for state in problem.history])
+        dt_next = problem.history.dt_next
+        data["scalars"] = np.array([problem.t, problem.steps, np.nan if dt_next is None else dt_next])
         data["signature"] = np.array(_signature(problem))
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".ckpt-", suffix=".npz")
@@ -92,11 +94,8 @@ def load(problem: DynamicProblem, path: str | Path) -> None:
         if f"x{k}" in data:
             x = msh.geometry.x.copy()
             x[geo] = data[f"x{k}"][pos]
-        past.append((float(t), z, x))
-    problem._past = past
+        past.append(Accepted(float(t), z, x))
     t, steps, dt_next = data["scalars"]
+    problem.history.replace(past, None if np.isnan(dt_next) else float(dt_next))
     problem.t, problem.steps = float(t), int(steps)
-    problem._dt_next = None if np.isnan(dt_next) else float(dt_next)
-    problem.z.x.array[:] = past[0][1]
-    if past[0][2] is not None:
-        msh.geometry.x[:] = past[0][2]
+    problem.restore()

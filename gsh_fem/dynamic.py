@@ -47,6 +47,7 @@ from gsh_fem.assembly import TransformedSystem, dirichlet_dofs
 from gsh_fem.constraints import MPC, Periodic, periodic_rows_for
 from gsh_fem.domain import Domain
 from gsh_fem.errors import InputError
+from gsh_fem.history import Accepted, StepHistory
 from gsh_fem.material import law
 from gsh_fem.material.parameters import Material
 
@@ -283,9 +284,8 @@ class DynamicProblem:
         self._set_initial(initial)
         self._build_solver(constraints)
         self._geometry_setup()
-        self._past: list[tuple[float, np.ndarray, np.ndarray | None]] = []  # accepted (t, z, x)
-        self._remember()
-        self._dt_next: float | None = None  # the step size the stepper would try next
+        self.history = StepHistory()  # accepted states, newest first; the next step size
+        self.history.restart(self._accepted())
         self.timers = {"assembly+solve": 0.0, "steps": 0}
 
     # --- set-up ------------------------------------------------------------------------------
@@ -316,9 +316,7 @@ class DynamicProblem:
         if self.steps:
             staging.join_unloaded(self, new)
         self.stages.build(new, self.t, ramp)
-        self._past = []
-        self._remember()
-        self._dt_next = None
+        self.history.restart(self._accepted())
 
     def deactivate_all_but(self, cells: np.ndarray, ramp: float = 0.0) -> None:
         """Start of a staged run (before the first step): only these local cells are built."""
@@ -398,7 +396,7 @@ class DynamicProblem:
                 F += built * kappa * ufl.dot(ufl.grad(T), ufl.grad(th)) / sc.s * dx
         self.F_ufl = F
         self.J_ufl = ufl.derivative(F, self.z)
-        self._dx = dx
+        self.dx = dx
         self._one = fem.Constant(msh, PETSc.ScalarType(1.0))
         self._body_ufl = built if self.staged else self._one  # integrates to the body's volume
         self._mass_ufl = self._body_ufl * rho
@@ -437,8 +435,7 @@ class DynamicProblem:
         self.z.x.scatter_forward()
         self.z_n.x.array[:] = self.z.x.array
         self.z_nm1.x.array[:] = self.z.x.array
-        self._past = []
-        self._remember()
+        self.history.restart(self._accepted())
 
     def _build_solver(self, constraints: Sequence[Periodic]) -> None:
         o = self.opts
@@ -538,6 +535,11 @@ class DynamicProblem:
         return self.stages is not None
 
     # --- state access --------------------------------------------------------------------
+    def field_dofs(self, i: int) -> np.ndarray:
+        """Local dof indices (owned and ghost) of sub-field i (0 v, 1 u components, 2 rho, 3 T_g)
+        in the mixed unknown's array."""
+        return self._maps[i]
+
     def field_array(self, i: int, z: fem.Function | None = None) -> np.ndarray:
         """Owned dof values of sub-field i (0 v, 1 u components, 2 rho, 3 T_g)."""
         m = self._maps[i]
@@ -551,17 +553,17 @@ class DynamicProblem:
         out[:, : self.gdim] = vv
         return out
 
-    def _remember(self) -> None:
+    def _accepted(self) -> Accepted:
         x = self.domain.mesh.geometry.x.copy() if self._g2v is not None else None
-        self._past.insert(0, (self.t, self.z.x.array.copy(), x))
-        del self._past[3:]
+        return Accepted(self.t, self.z.x.array.copy(), x)
 
     # --- one step --------------------------------------------------------------------------
     def _order(self) -> int:
-        return 2 if self.opts.scheme == "bdf2" and len(self._past) >= 2 else 1
+        return 2 if self.opts.scheme == "bdf2" and len(self.history) >= 2 else 1
 
     def _set_coefficients(self, dt: float) -> None:
-        dt_prev = self._past[0][0] - self._past[1][0] if self._order() == 2 else None
+        h = self.history
+        dt_prev = h[0].t - h[1].t if self._order() == 2 else None
         a = bdf.coefficients(dt, dt_prev)
         for const, val in zip((self.bdf.a0, self.bdf.a1, self.bdf.a2, self.bdf.dt), (*a, dt), strict=True):
             const.value = val
@@ -580,8 +582,8 @@ class DynamicProblem:
     def _set_geometry(self, x_vel: np.ndarray, dt: float) -> None:
         """x_{n+1} from the BDF formula (a0 x + a1 x_n + a2 x_nm1)/dt = v."""
         a0, a1, a2 = self._a
-        x_n = self._past[0][2]
-        x_m = self._past[1][2] if a2 != 0 else 0.0
+        x_n = self.history[0].x
+        x_m = self.history[1].x if a2 != 0 else 0.0
         self.domain.mesh.geometry.x[:] = (dt * x_vel - a1 * x_n - a2 * x_m) / a0
 
     def advance(self, dt: float) -> StepReport:
@@ -589,12 +591,13 @@ class DynamicProblem:
         t1 = self.t + dt
         self._set_coefficients(dt)
         self._update_time_functions(t1)
-        self.z_n.x.array[:] = self._past[0][1]
+        h = self.history
+        self.z_n.x.array[:] = h[0].z
         if self._a[2] != 0:
-            self.z_nm1.x.array[:] = self._past[1][1]
-        npred = min(len(self._past), self._order() + 1)
-        pts = [(t, z) for t, z, _ in self._past[:npred]]
-        pred = bdf.extrapolate(pts, t1) if npred > 1 else self._past[0][1].copy()
+            self.z_nm1.x.array[:] = h[1].z
+        npred = min(len(h), self._order() + 1)
+        pts = [(h[k].t, h[k].z) for k in range(npred)]
+        pred = bdf.extrapolate(pts, t1) if npred > 1 else h[0].z.copy()
         self.z.x.array[:] = pred
         if self._g2v is not None:
             self._set_geometry(self._vertex_velocity(), dt)  # predicted end-of-step configuration
@@ -609,7 +612,7 @@ class DynamicProblem:
         self.timers["assembly+solve"] += time.perf_counter() - t0
         its, lits = self.snes.getIterationNumber(), self.snes.getLinearSolveIterations()
         if reason <= 0:
-            self._restore()
+            self.restore()
             # a failed factorisation (singular or non-finite Jacobian) leaves the direct
             # solver in an error state that fails every later solve: start it afresh
             self.snes.getKSP().reset()
@@ -624,17 +627,17 @@ class DynamicProblem:
             assign(x, self.z)
             self.z.x.scatter_forward()
         if not np.all(np.isfinite(self.z.x.array)):
-            self._restore()
+            self.restore()
             return StepReport(False, its, lits, None, "non-finite state")
         bad = self._out_of_range()
         if bad:
-            self._restore()
+            self.restore()
             return StepReport(False, its, lits, None, bad)
         if self._g2v is not None:
             self._set_geometry(self._vertex_velocity(), dt)
         err = None
         if npred > 1:
-            C = bdf.error_constant(self._order(), npred, dt, self.t - self._past[1][0])
+            C = bdf.error_constant(self._order(), npred, dt, self.t - self.history[1].t)
             err = C * self.scaled_difference(pred)
         self._dt_try = dt
         return StepReport(True, its, lits, err, "converged")
@@ -669,10 +672,10 @@ class DynamicProblem:
 
     def undo_last(self) -> None:
         """Forget the last accepted step (the start-up error check of stepping.run)."""
-        self._past.pop(0)
-        self.t = self._past[0][0]
+        self.history.drop_newest()
+        self.t = self.history.newest.t
         self.steps -= 1
-        self._restore()
+        self.restore()
 
     def spread(self, i: int) -> float:
         """(max - min)/|mean of the extremes| of sub-field i over all ranks: how far the state is
@@ -685,15 +688,17 @@ class DynamicProblem:
     def _global_max(self, a: np.ndarray) -> float:
         return self.comm.allreduce(float(a.max()) if len(a) else 0.0, op=MPI.MAX)
 
-    def _restore(self) -> None:
-        self.z.x.array[:] = self._past[0][1]
-        if self._g2v is not None:
-            self.domain.mesh.geometry.x[:] = self._past[0][2]
+    def restore(self) -> None:
+        """Put the newest accepted state back into the unknowns (and the mesh)."""
+        newest = self.history.newest
+        self.z.x.array[:] = newest.z
+        if self._g2v is not None and newest.x is not None:
+            self.domain.mesh.geometry.x[:] = newest.x
 
     def accept(self) -> None:
         self.t += self._dt_try
         self.steps += 1
-        self._remember()
+        self.history.push(self._accepted())
 
     # --- observables -------------------------------------------------------------------
     def integral(self, expr: Any) -> float:
@@ -701,7 +706,7 @@ class DynamicProblem:
         object: keep the expression to evaluate it again cheaply)."""
         key = id(expr)
         if key not in self._forms:
-            self._forms[key] = (expr, fem.form(expr * self._dx))
+            self._forms[key] = (expr, fem.form(expr * self.dx))
         return self.comm.allreduce(fem.assemble_scalar(self._forms[key][1]), op=MPI.SUM)
 
     def volume(self) -> float:

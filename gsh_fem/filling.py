@@ -22,6 +22,7 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
+from gsh_fem.constants import G
 from gsh_fem.domain import Domain
 from gsh_fem.dynamic import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
 from gsh_fem.dynamic_output import DynamicFields, yield_ratio
@@ -29,8 +30,6 @@ from gsh_fem.errors import InputError
 from gsh_fem.material.parameters import Material
 from gsh_fem.output import FieldSeries
 from gsh_fem.stepping import RunResult, run
-
-G = 9.81
 
 
 @dataclass

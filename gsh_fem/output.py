@@ -54,7 +54,9 @@ class SceneOutput:
         self.tmp = Path(comm.bcast(tmp, root=0))
         self.files: list[str] = []
 
-    def _publish(self, names: Sequence[str]) -> None:
+    def publish(self, names: Sequence[str]) -> None:
+        """Move files written into ``tmp`` to the result folder (every rank waits; a file is
+        either whole there or absent)."""
         self.comm.Barrier()
         if self.comm.rank == 0:
             for n in names:
@@ -72,14 +74,14 @@ class SceneOutput:
             xdmf.write_mesh(msh)
             for f in out:
                 xdmf.write_function(f)
-        self._publish([f"{name}.xdmf", f"{name}.h5"])
+        self.publish([f"{name}.xdmf", f"{name}.h5"])
         return self.dir / f"{name}.xdmf"
 
     def png(self, name: str, draw) -> Path:
         """Rank 0 calls ``draw(path)`` (matplotlib or pyvista); published when it returns."""
         if self.comm.rank == 0:
             draw(self.tmp / name)
-        self._publish([name])
+        self.publish([name])
         return self.dir / name
 
     def field_png(
@@ -230,4 +232,4 @@ class FieldSeries:
 
     def close(self) -> None:
         self.xdmf.close()
-        self.out._publish([f"{self.name}.xdmf", f"{self.name}.h5"])
+        self.out.publish([f"{self.name}.xdmf", f"{self.name}.h5"])

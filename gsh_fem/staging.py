@@ -69,11 +69,10 @@ def join_unloaded(pb: DynamicProblem, cells: np.ndarray) -> None:
     without bound as dt -> 0 (Newton fails at every step size)."""
     st = pb.stages
     if st._join is None:
-        _, _, _, rho, T = pb._split(pb.z)
-        Tp = df.positive(T)
+        rho, Tp = pb.rho_ufl, df.positive(pb.T_ufl)
         stiff = (1 - law.softening(rho, Tp, pb.mat)[0]) * law.B_of_rho(rho, pb.mat)
         v0 = ufl.TestFunction(st.active.function_space)
-        forms = [fem.form(e * v0 * pb._dx) for e in (pb._one, stiff, law.seismic_pressure(rho, Tp, pb.mat))]
+        forms = [fem.form(e * v0 * pb.dx) for e in (1.0, stiff, law.seismic_pressure(rho, Tp, pb.mat))]
         V1, vmap = pb.W.sub(1).collapse()
         st._join = (forms, V1.dofmap.list.copy(), np.asarray(vmap).reshape(-1))
     forms, strain_cells, vmap = st._join

@@ -35,6 +35,7 @@ from petsc4py import PETSc
 from gsh_fem import forms, solvers
 from gsh_fem.assembly import TransformedSystem, dirichlet_dofs
 from gsh_fem.boundary import Spring, Support, Traction, fixed, pressure, roller
+from gsh_fem.constants import G
 from gsh_fem.constraints import Periodic, Slip, build_mpc
 from gsh_fem.contact import CoulombWall, FrictionNodes
 from gsh_fem.domain import Domain
@@ -91,7 +92,7 @@ class StaticProblem(LoadPath):
         msh = domain.mesh
         self.comm = msh.comm
         gdim = domain.gdim
-        g = tuple(gravity) if gravity is not None else tuple([0.0] * (gdim - 1) + [-9.81])
+        g = tuple(gravity) if gravity is not None else tuple([0.0] * (gdim - 1) + [-G])
         if len(g) != gdim or not all(math.isfinite(c) for c in g):
             raise InputError(f"gravity must be {gdim} finite numbers, got {gravity!r}")
         for s in supports:

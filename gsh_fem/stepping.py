@@ -59,7 +59,7 @@ def run(
     if not (o.dt_min <= dt0 <= o.dt_max):
         raise InputError(f"dt0 = {dt0} must lie in [dt_min, dt_max] = [{o.dt_min}, {o.dt_max}]")
     rank0 = problem.comm.rank == 0
-    dt = dt0 if problem._dt_next is None else problem._dt_next
+    dt = dt0 if problem.history.dt_next is None else problem.history.dt_next
     t_start = time.perf_counter()
     rejected = newton = linear = 0
     status, message = "ok", "reached t_end"
@@ -77,7 +77,7 @@ def run(
                 message = f"fixed step {dt:g} s failed at t = {problem.t:.6g} s: {rep.reason}"
                 break
             rep.error = None
-        elif len(problem._past) == 1:  # no history: check the first step by step halving
+        elif len(problem.history) == 1:  # no history: check the first step by step halving
             rep = _first_step(problem, dt)
         else:
             rep = problem.advance(dt)
@@ -131,7 +131,7 @@ def run(
         if rep.newton > 6:
             fac = min(fac, 1.5)
         dt = dt0 if fixed else dt * fac
-        problem._dt_next = dt
+        problem.history.dt_next = dt
         if checkpoint is not None and checkpoint_every and problem.steps % checkpoint_every == 0:
             ckpt.save(problem, checkpoint)
         if on_step is not None and on_step(problem):
@@ -139,7 +139,7 @@ def run(
             break
     else:
         status, message = "diverged", f"{max_steps} steps did not reach t = {t_end} s"
-    problem._dt_next = dt
+    problem.history.dt_next = dt
     return RunResult(
         status,
         problem.t,
@@ -162,7 +162,7 @@ def _first_step(problem: DynamicProblem, dt: float) -> StepReport:
     if not full.converged:
         return full
     z_full = problem.z.x.array.copy()
-    problem._restore()
+    problem.restore()
     half = problem.advance(dt / 2)
     if not half.converged:
         return half

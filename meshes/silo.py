@@ -14,7 +14,7 @@ import numpy as np
 from mpi4py import MPI
 
 from gsh_fem.domain import Domain
-from meshes.common import box_of, build, check_h, physical_groups, positive, refine_near
+from gsh_fem.meshes.common import box_of, build, check_h, physical_groups, positive, refine_near
 
 BOUNDARIES = ("base", "wall", "top")
 

@@ -16,7 +16,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 from gsh_fem.domain import Domain
-from meshes.common import box_of, build, check_h, physical_groups, positive, refine_near
+from gsh_fem.meshes.common import box_of, build, check_h, physical_groups, positive, refine_near
 
 BOUNDARIES = ("bottom", "top", "side", "sym_x")
 

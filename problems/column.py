@@ -20,11 +20,12 @@ import numpy as np
 from mpi4py import MPI
 
 from gsh_fem import scene
+from gsh_fem.constants import G
 from gsh_fem.domain import read_msh
 from gsh_fem.material import pointwise
+from gsh_fem.meshes.column import column
 from gsh_fem.probe import Probe
 from gsh_fem.static import StaticProblem, fixed, pressure, roller
-from meshes.column import column
 
 
 def cli():
@@ -67,7 +68,7 @@ def main(args, petsc, out):
     else:
         supports = [fixed("base"), fixed("walls_x")] + ([fixed("walls_y")] if d == 3 else [])
     gravity = [0.0] * d
-    gravity[up] = -9.81
+    gravity[up] = -G
     tractions = [pressure("top", args.surcharge)] if args.surcharge else []
     problem = StaticProblem(
         domain, mat, args.density, gravity=gravity, supports=supports, tractions=tractions, options=opts
@@ -94,7 +95,7 @@ def main(args, petsc, out):
     probe = Probe(domain.mesh, pts)
     s = probe(fields["stress"]).reshape(-1, 3, 3)
     s_v, s_h = s[:, up, up], s[:, 0, 0]
-    g = 9.81
+    g = G
     exact, settlement = uniaxial_closed_form(mat, args.density, g, H, args.surcharge, z)
     top = np.zeros((1, 3))
     top[0, 0] = W / 2

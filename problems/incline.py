@@ -23,12 +23,11 @@ import numpy as np
 from mpi4py import MPI
 
 from gsh_fem import scene
+from gsh_fem.constants import G
 from gsh_fem.constraints import Periodic
 from gsh_fem.domain import box
 from gsh_fem.material import pointwise
 from gsh_fem.static import StaticProblem, fixed
-
-G = 9.81
 
 
 def cli():

@@ -38,16 +38,15 @@ import numpy as np
 from mpi4py import MPI
 
 from gsh_fem import scene
+from gsh_fem.constants import G
 from gsh_fem.contact import CoulombWall
 from gsh_fem.domain import read_msh
 from gsh_fem.dynamic import Velocity
 from gsh_fem.errors import InputError
 from gsh_fem.filling import Filling, fill
+from gsh_fem.meshes.pile import layer_scales, pile
 from gsh_fem.probe import Probe
 from gsh_fem.static import Spring, StaticProblem, Support, fixed, roller
-from meshes.pile import layer_scales, pile
-
-G = 9.81
 
 
 def cli():

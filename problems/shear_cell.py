@@ -215,7 +215,7 @@ def main(args, petsc, out):
             w = csv.writer(fh)
             w.writerow(list(prof))
             w.writerows(zip(*prof.values(), strict=True))
-    out._publish(["history.csv", "profiles.csv"])
+    out.publish(["history.csv", "profiles.csv"])
     out.png("shear_cell.png", lambda path: draw(path, rd.rows, prof, sweep, args))
     if out.comm.rank == 0 and not args.quiet:
         for s in sweep:

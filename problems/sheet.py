@@ -25,11 +25,10 @@ from dolfinx.fem.petsc import LinearProblem
 from mpi4py import MPI
 
 from gsh_fem import forms, scene, solvers
+from gsh_fem.constants import G
+from gsh_fem.meshes.sheet import sheet
 from gsh_fem.probe import Probe
 from gsh_fem.static import StaticProblem, fixed, pressure, roller
-from meshes.sheet import sheet
-
-G = 9.81
 
 
 def cli():

@@ -37,17 +37,16 @@ import numpy as np
 from mpi4py import MPI
 
 from gsh_fem import scene
+from gsh_fem.constants import G
 from gsh_fem.constraints import Slip
 from gsh_fem.contact import CoulombWall
 from gsh_fem.domain import read_msh
 from gsh_fem.dynamic import Velocity
 from gsh_fem.errors import InputError
 from gsh_fem.filling import Filling, fill
+from gsh_fem.meshes.silo import silo, wall_normal
 from gsh_fem.probe import Probe
 from gsh_fem.static import StaticProblem, fixed, pressure, roller
-from meshes.silo import silo, wall_normal
-
-G = 9.81
 
 
 def cli():

@@ -31,11 +31,11 @@ from gsh_fem.dynamic_output import DynamicFields, yield_ratio
 from gsh_fem.errors import InputError
 from gsh_fem.material import pointwise
 from gsh_fem.material.friction import friction_angle_coulomb
+from gsh_fem.meshes.triaxial import triaxial_sample
 from gsh_fem.output import FieldSeries
 from gsh_fem.plots import triaxial_png
 from gsh_fem.soil_tests import drained_triaxial, triaxial_T_g
 from gsh_fem.stepping import run
-from meshes.triaxial import triaxial_sample
 
 KEYS = ("axial_strain", "q", "p", "volumetric_strain", "void_ratio", "T_g", "rho", "Y_max", "T_spread", "t")
 
@@ -276,7 +276,7 @@ def main(args, petsc, out):
                 w = csv.writer(fh)
                 w.writerow(KEYS)
                 w.writerows(zip(*(c[k] for k in KEYS), strict=True))
-        out._publish([f"curves_{r:.0f}.csv"])
+        out.publish([f"curves_{r:.0f}.csv"])
         pb = info["problem"]
         mesh_info = {**dom.describe(), "dofs": pb.num_dofs()}
     title = (

@@ -11,6 +11,7 @@ from gsh_fem.domain import box
 from gsh_fem.dynamic import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
 from gsh_fem.element import ElementState, ElementTest
 from gsh_fem.errors import InputError
+from gsh_fem.history import Accepted
 from gsh_fem.material import law, load_material
 from gsh_fem.soil_tests import drained_triaxial, triaxial_T_g
 from gsh_fem.stepping import run
@@ -339,12 +340,12 @@ def test_a_failed_linear_solve_does_not_poison_later_steps():
     pb, _ = drained_box(1500.0, 1e-3, cells=1)
     assert pb.advance(1e-3).converged
     pb.accept()
-    t, good, x = pb._past[0]
-    bad = good.copy()
-    bad[pb._maps[1]] *= -1.0  # elastic strain reversed: grains apart, zero stiffness
-    bad[pb._maps[3]] = 0.0
-    pb._past[0] = (t, bad, x)
+    good = list(pb.history)
+    z = good[0].z.copy()
+    z[pb.field_dofs(1)] *= -1.0  # elastic strain reversed: grains apart, zero stiffness
+    z[pb.field_dofs(3)] = 0.0
+    pb.history.replace([Accepted(good[0].t, z, good[0].x), *good[1:]], pb.history.dt_next)
     rep = pb.advance(1e-3)
     assert not rep.converged and "linear solve failed" in rep.reason
-    pb._past[0] = (t, good, x)
+    pb.history.replace(good, pb.history.dt_next)
     assert pb.advance(1e-3).converged

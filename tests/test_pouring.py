@@ -9,7 +9,7 @@ from gsh_fem.dynamic import DynamicProblem, Velocity, isotropic_state
 from gsh_fem.errors import InputError
 from gsh_fem.filling import Filling, fill
 from gsh_fem.material import load_material
-from meshes.pile import pile
+from gsh_fem.meshes.pile import pile
 from tests.test_scenes import scene
 
 MAT = load_material("glass_beads_seed")  # the FEM verification set (tests of the default: below)

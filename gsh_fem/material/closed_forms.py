@@ -152,7 +152,7 @@ def incline_stability_deg(mat: Material) -> float:
     uniaxial strain plus simple shear (u_xx = u_zz = 0), and yields [2b-3] where
     tan(theta_S) = sqrt(4 xi - 4/3)/(2 xi + 4/3) (Drucker-Prager energy). The seed's
     estimate [sb12] tan(theta_S) = sqrt(A/B) assumes an isotropic pressure instead."""
-    if not pointwise._is_drucker_prager(mat):
+    if not pointwise.is_drucker_prager(mat):
         raise ValueError("incline_stability_deg: closed form only for the Drucker-Prager energy")
     xi = mat.xi
     return math.degrees(math.atan(math.sqrt(4 * xi - 4 / 3) / (2 * xi + 4 / 3)))

@@ -171,7 +171,7 @@ def min_curvature(u: np.ndarray, rho: Any, mat: Material) -> np.ndarray:
         return np.where(Delta > 0, lam / (_B(rho, mat) * np.sqrt(np.abs(Delta))), -np.inf)
 
 
-def _is_drucker_prager(mat: Material) -> bool:
+def is_drucker_prager(mat: Material) -> bool:
     return mat.C_over_B == 0 and mat.D1 == 0 and mat.D2 == 0 and mat.D3 == 0
 
 
@@ -190,7 +190,7 @@ def yield_ratio(
     us = np.sqrt(us2)
     with np.errstate(invalid="ignore", divide="ignore"):
         ratio = np.where(Delta > 0, us / Delta, np.inf)
-    if method == "auto" and _is_drucker_prager(mat):
+    if method == "auto" and is_drucker_prager(mat):
         return ratio / mat.yield_ratio
     flat_D, flat_us = Delta.reshape(-1), us.reshape(-1)
     n = ustar.reshape(-1, 3, 3) / np.where(flat_us > 0, flat_us, 1.0)[:, None, None]
