@@ -2,7 +2,7 @@
 # gsh-fem developer entry point. Sets up .venv/ at the repository root when it is missing or
 # out of date, then runs what is asked:
 #   ./dev.sh demo        static demo scene on 2 MPI ranks -> results/column/
-#   ./dev.sh test        ruff check, ruff format --check, then the whole test suite (what CI runs);
+#   ./dev.sh test        ruff check, ruff format --check, mypy, then the whole test suite (what CI runs);
 #                        ./dev.sh test -m fast: the mesh-free tests (seconds)
 #   ./dev.sh setup       only the set-up
 #   ./dev.sh run CMD...  any command inside the environment (e.g. ./dev.sh run mpirun -n 2 python ...)
@@ -109,6 +109,8 @@ case "$cmd" in
         # style first (seconds): ruff lint and format check over the repository
         ruff check -q . || { say "ruff check failed (fix: ruff check --fix .)"; exit 1; }
         ruff format --check -q . || { say "ruff format --check failed (fix: ruff format .)"; exit 1; }
+        # type check of the library modules listed in pyproject.toml [tool.mypy] files
+        mypy || { say "mypy failed on the typed library modules (pyproject.toml [tool.mypy])"; exit 1; }
         python -m pytest -q "$@"
         ;;
     run) setup; env_on; "$@" ;;

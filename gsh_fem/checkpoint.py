@@ -52,7 +52,7 @@ def save(problem: DynamicProblem, path: str | Path) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".ckpt-", suffix=".npz")
         with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **data)
+            np.savez(fh, **data)  # type: ignore[arg-type]  # numpy stubs type **kwds as allow_pickle
         os.replace(tmp, path)
     comm.barrier()
     return path

@@ -99,7 +99,7 @@ def entropy_rhs(rho: Any, T: Any, vrate: Any, v_T: Any, mat: Material) -> Any:
     """Local part of [2c-4] in the material frame: D_t s_g = eta1 (v_s^2 + v_T^2) + zeta1 v_ll^2
     - gamma T_g - s_g v_ll (the divergence of the convective flux moved to the left)."""
     Tp = positive(T)
-    t = mat.transport
+    t = mat.require_transport()
     eta1, _ = law.eta1_gamma1(rho, mat)
     zeta1 = t.zeta1 * ((mat.rho_cp - rho) / (mat.rho_cp - t.rho_ref)) ** t.n_zeta1
     vs2 = ufl.inner(ufl.dev(vrate), ufl.dev(vrate))

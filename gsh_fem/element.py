@@ -20,8 +20,8 @@ in the FEM stepper (stepping.py).
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -72,10 +72,11 @@ class ElementTest:
     constant or functions of time. ``v_T`` is the ambient agitation as an equivalent shear rate."""
 
     mat: Material
-    controls: list[Control]
+    controls: Sequence[Control]
     v_T: float = 0.0
     rtol: float = 1e-5
     dt_min: float = 1e-9  # relative to t_end: below it a failing step ends the run
+    _J: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
         self.mat.require("b0", "a", "transport")
@@ -115,7 +116,7 @@ class ElementTest:
         du = dustar - dDelta / 3 * _I
         drho = -rho * vll
         eta1, _ = law.eta1_gamma1(rho, m)
-        t = m.transport
+        t = m.require_transport()
         zeta1 = t.zeta1 * ((m.rho_cp - rho) / (m.rho_cp - t.rho_ref)) ** t.n_zeta1
         vs2 = float(np.vdot(vstar, vstar))
         b = law.b_of_rho(rho, m)
@@ -162,7 +163,7 @@ class ElementTest:
         y, f, c = parts
         return np.concatenate(((a0 * y + old - dt * f) * self._residual_scale, c))
 
-    def _jacobian(self, z: np.ndarray, parts: tuple, t1: float) -> tuple[np.ndarray, ...]:
+    def _jacobian(self, z: np.ndarray, parts: tuple, t1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Finite-difference derivatives of (y, f, c) in z: the Newton matrix for any (a0, dt)
         is assembled from them without new evaluations (see _matrix)."""
         y, f, c = parts
@@ -176,6 +177,7 @@ class ElementTest:
         return dy, df, dc
 
     def _matrix(self, a0: float, dt: float) -> np.ndarray:
+        assert self._J is not None
         dy, df, dc = self._J
         return np.vstack(((a0 * dy - dt * df) * self._residual_scale[:, None], dc))
 
@@ -183,7 +185,7 @@ class ElementTest:
         self, z: np.ndarray, past: list[np.ndarray], a: tuple[float, float, float], t1: float, dt: float
     ) -> np.ndarray:
         """Newton from the predictor z; reuses the last derivatives (refreshed when it stalls)."""
-        old = sum(c * self._balanced(p) for c, p in zip(a[1 : 1 + len(past)], past, strict=True))
+        old = np.asarray(sum(c * self._balanced(p) for c, p in zip(a[1 : 1 + len(past)], past, strict=True)))
         self._residual_scale = np.r_[
             np.full(6, 1 / self._strain_scale), 1 / past[0][6], 1 / self._entropy_scale
         ]

@@ -166,7 +166,7 @@ def fill(
             confinement=how.p_surface,
         )
         pb.deactivate_all_but(stages[0], ramp=how.fill_time)
-    T_end = how.T_end if how.T_end is not None else 0.1 * mat.transport.T_alpha
+    T_end = how.T_end if how.T_end is not None else 0.1 * mat.require_transport().T_alpha
     Ys: list[float] = []
     poured = how.fill_time * (1 if stages is None else len(stages))  # the end of the pouring
 

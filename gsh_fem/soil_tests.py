@@ -12,7 +12,7 @@ given (T_g at the stationary value of the strain rate the controls impose at the
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -34,7 +34,7 @@ def _check(mat: Material, rho0: float, **positive: float) -> None:
 
 def _record(
     mat: Material,
-    controls: list[Control],
+    controls: Sequence[Control],
     state: ElementState,
     t_end: float,
     rtol: float,
@@ -82,7 +82,7 @@ def _isotropic(mat: Material, rho0: float, p0: float, T0: float) -> ElementState
 
 
 def consistent_T_g(
-    mat: Material, controls: list[Control], state: ElementState, iterations: int = 30
+    mat: Material, controls: Sequence[Control], state: ElementState, iterations: int = 30
 ) -> float:
     """T_g of a sample that is already deforming as the controls make it deform: the stationary
     T_g [2c-6] of the strain rate whose free components keep the controlled stresses (or
@@ -127,7 +127,7 @@ def _v_s(v: np.ndarray) -> float:
     return float(np.sqrt(np.sum(vstar * vstar)))
 
 
-def _shearing_start(mat: Material, rho0: float, p0: float, controls: list[Control]) -> ElementState:
+def _shearing_start(mat: Material, rho0: float, p0: float, controls: Sequence[Control]) -> ElementState:
     """The isotropic state at p0 with the T_g of the motion the controls start (consistent_T_g):
     T_g and the stress of the isotropic strain are found together (a few fixed-point rounds)."""
     T = 0.0
@@ -148,8 +148,9 @@ def triaxial_T_g(
 
 
 def _triaxial_controls(p0: float, rate: float, extension: bool, plane_strain: bool) -> list[Control]:
-    second = ("rate", 0.0) if plane_strain else ("stress", p0)
-    return [("stress", p0), second, ("rate", rate if extension else -rate)] + [("rate", 0.0)] * 3
+    second: Control = ("rate", 0.0) if plane_strain else ("stress", p0)
+    out: list[Control] = [("stress", p0), second, ("rate", rate if extension else -rate)]
+    return out + [("rate", 0.0)] * 3
 
 
 def drained_triaxial(
@@ -207,7 +208,7 @@ def isotropic_compression(
     followed). Returns the curves against time with the target pressure ``p_target``."""
     _check(mat, rho0, p0=p0, p1=p1, duration=duration)
     if T0 is None:
-        t = mat.transport
+        t = mat.require_transport()
         D0 = law.isotropic_compression(rho0, p0, 0.0, mat)
         v_ll = 2 / 3 * math.log(p1 / p0) / duration * D0 / (1 - t.alpha_bar)  # d ln p/dt = 1.5 dD/D
         T0 = float(law.stationary_T_g(rho0, 0.0, v_ll, mat))
@@ -237,8 +238,8 @@ def oedometric(
     silo between frictionless walls goes through). Adds ``K`` = sigma_11/sigma_33."""
     _check(mat, rho0, p0=p0, t_end=t_end, T0=T0)
     state = _isotropic(mat, rho0, p0, T0)
-    controls = [("rate", 0.0), ("rate", 0.0), ("stress", sigma)] + [("rate", 0.0)] * 3
-    c, _ = _record(mat, controls, state, t_end, rtol, dt0=1e-4 * t_end)
+    controls: list[Control] = [("rate", 0.0), ("rate", 0.0), ("stress", sigma)]
+    c, _ = _record(mat, controls + [("rate", 0.0)] * 3, state, t_end, rtol, dt0=1e-4 * t_end)
     c["K"] = c["sigma"][:, 0, 0] / c["sigma"][:, 2, 2]
     return c
 

@@ -119,7 +119,7 @@ def solver_summary(snes: PETSc.SNES) -> dict[str, object]:
     """What solved it (for summary.json)."""
     ksp = snes.getKSP()
     pc = ksp.getPC()
-    d = {
+    d: dict[str, object] = {
         "snes": snes.getType(),
         "linesearch": snes.getLineSearch().getType(),
         "ksp": ksp.getType(),

@@ -87,7 +87,7 @@ def run(
         if not rep.converged or (rep.error is not None and rep.error > o.rtol):
             rejected += 1
             last_failure = rep.reason if not rep.converged else f"local error {rep.error:.3g}"
-            if rep.converged:
+            if rep.converged and rep.error is not None:
                 dt *= max(0.2, 0.9 * (o.rtol / rep.error) ** (1.0 / (order + 1)))
             else:
                 dt /= 4

@@ -22,6 +22,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
+from typing import Any
 
 import numpy as np
 
@@ -48,7 +49,7 @@ def critical_design(mat: Material) -> dict[str, float]:
     """(P_c_ref, r_c, k_relax) of a material (see _DESIGN)."""
     from gsh_fem.material import law
 
-    t = mat.transport
+    t = mat.require_transport()
     lam, lam1 = law.relaxation_rates(t.rho_ref, mat)
     eta1, gamma1 = law.eta1_gamma1(t.rho_ref, mat)
     c = math.sqrt(eta1 / gamma1)
@@ -64,7 +65,7 @@ def _apply_design(mat: Material, design: dict[str, float]) -> Material:
     from gsh_fem.material import law
 
     d = {**critical_design(mat), **design}
-    t = mat.transport
+    t = mat.require_transport()
     one_a = 1 - t.alpha_bar
     r, k = d["r_c"], d["k_relax"]
     B = float(law.B_of_rho(t.rho_ref, mat))
@@ -102,7 +103,7 @@ def get_parameter(mat: Material, name: str) -> float:
         return get_parameter(mat, first) / factor
     if name in _TRANSPORT:
         mat.require("transport")
-        return float(getattr(mat.transport, name))
+        return float(getattr(mat.require_transport(), name))
     return float(getattr(mat, name))
 
 
@@ -112,7 +113,8 @@ def with_parameters(mat: Material, values: dict[str, float]) -> Material:
     stiffness and viscosities; those not named keep their values."""
     design = {k: float(v) for k, v in values.items() if k in _DESIGN}
     keep = {k: v for k, v in critical_design(mat).items() if k not in design} if design else {}
-    top, tr = {}, {}
+    top: dict[str, Any] = {}
+    tr: dict[str, float] = {}
     for name, v in values.items():
         if name in _DESIGN:
             continue
@@ -124,8 +126,7 @@ def with_parameters(mat: Material, values: dict[str, float]) -> Material:
             else:
                 raise InputError(f"calibration: unknown parameter '{name}'")
     if tr:
-        mat.require("transport")
-        top["transport"] = replace(mat.transport, **tr)
+        top["transport"] = replace(mat.require_transport(), **tr)
     mat = replace(mat, **top)
     return _apply_design(mat, {**keep, **design}) if design else mat
 
@@ -294,7 +295,7 @@ def conflicts(
 def reanchor(mat: Material, rho_ref: float) -> Material:
     """The same material with its density-dependent transport values given at ``rho_ref``
     (X(rho_ref) from X_ref ((rho_cp - rho)/(rho_cp - rho_ref_old))^n_X): nothing changes."""
-    t = mat.transport
+    t = mat.require_transport()
     f = (mat.rho_cp - rho_ref) / (mat.rho_cp - t.rho_ref)
     scaled = {
         k: getattr(t, k) * f ** getattr(t, "n_" + k.rstrip("_"))

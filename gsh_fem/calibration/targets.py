@@ -208,7 +208,7 @@ def wave_exponent(mat: Material) -> float:
 def relaxation_ratio(mat: Material) -> float:
     """Lambda/Lambda1 = lambda/lambda1 [3b-4] (the seed takes 3.3; compressional relaxation
     slower than shear relaxation means > 1)."""
-    lam, lam1 = law.relaxation_rates(mat.transport.rho_ref, mat)
+    lam, lam1 = law.relaxation_rates(mat.require_transport().rho_ref, mat)
     return lam / lam1
 
 
@@ -219,7 +219,7 @@ def quasi_elastic_rate(mat: Material) -> float:
     from scipy.optimize import brentq
 
     rho = critical_simple_shear(mat, P_REF).rho
-    T_a = mat.transport.T_alpha
+    T_a = mat.require_transport().T_alpha
 
     def f(log_v: float) -> float:
         return math.log(float(law.stationary_T_g(rho, math.exp(log_v), 0.0, mat)) / T_a)
@@ -230,10 +230,10 @@ def quasi_elastic_rate(mat: Material) -> float:
 def creep_length(mat: Material) -> float:
     """sqrt(kappa1/gamma1) in grain diameters: the length over which T_g (and creep) decays
     next to a flowing region [creep motion], far below the critical stress."""
-    mat.require("d")
+    d = mat.required("d")
     rho = critical_simple_shear(mat, P_REF).rho
     kappa1 = float(law.conductivity(rho, 1.0, mat))
-    return math.sqrt(kappa1 / law.eta1_gamma1(rho, mat)[1]) / mat.d
+    return math.sqrt(kappa1 / law.eta1_gamma1(rho, mat)[1]) / d
 
 
 # --- a layer left at rest by a flow ---------------------------------------------------------
@@ -331,7 +331,7 @@ def crept_layer(mat: Material, p: float = P_REF, below: float = 0.98) -> tuple[n
 def _hold_until_cool(test, state, first_span: float):
     """Run the element test on, 10x longer each time (T_g(t) ~ 1/t [3b-10]), until T_g is below
     1e-2 T_alpha (alpha down to 1% of alpha_bar): the state it comes to rest in."""
-    T_end, span, total = 1e-2 * test.mat.transport.T_alpha, first_span, 0.0
+    T_end, span, total = 1e-2 * test.mat.require_transport().T_alpha, first_span, 0.0
     while state.T_g > T_end:
         state = test.run(state, span, 1e-6 * span)
         total += span

@@ -134,14 +134,12 @@ def steady_state_at_pressure(mat: Material, p: float, v: np.ndarray, stress: str
 
 def inertial_number(mat: Material, gamma_dot: float, p: float) -> float:
     """I = gamma_dot d / sqrt(p / rho_g) (GDR MiDi 2004); needs the grain diameter d."""
-    mat.require("d")
-    return gamma_dot * mat.d / math.sqrt(p / mat.rho_g)
+    return gamma_dot * mat.required("d") / math.sqrt(p / mat.rho_g)
 
 
 def shear_rate_of_I(mat: Material, I: float, p: float) -> float:
     """gamma_dot = I sqrt(p / rho_g) / d (inverse of ``inertial_number``)."""
-    mat.require("d")
-    return I * math.sqrt(p / mat.rho_g) / mat.d
+    return I * math.sqrt(p / mat.rho_g) / mat.required("d")
 
 
 # --- static, elastic (T_g = 0) ---------------------------------------------------------------
@@ -181,7 +179,7 @@ def T_g_relaxation_time(mat: Material, rho: float, v_s: float) -> float:
     2 gamma1 T_g)."""
     T = float(law.stationary_T_g(rho, v_s, 0.0, mat))
     gamma1 = law.eta1_gamma1(rho, mat)[1]
-    return float(law.b_of_rho(rho, mat)) * rho / (mat.transport.gamma0 + 2 * gamma1 * T)
+    return float(law.b_of_rho(rho, mat)) * rho / (mat.require_transport().gamma0 + 2 * gamma1 * T)
 
 
 def bagnold_coefficients(mat: Material, rho: float) -> tuple[float, float]:
@@ -190,7 +188,7 @@ def bagnold_coefficients(mat: Material, rho: float) -> tuple[float, float]:
     e2 = eta1 sqrt(eta1/gamma1)."""
     eta1, gamma1 = law.eta1_gamma1(rho, mat)
     c2 = eta1 / gamma1
-    e1 = mat.a * float(law.b_of_rho(rho, mat)) * rho**2 * c2 / (2 * (mat.rho_cp - rho))
+    e1 = mat.required("a") * float(law.b_of_rho(rho, mat)) * rho**2 * c2 / (2 * (mat.rho_cp - rho))
     return e1, eta1 * math.sqrt(c2)
 
 
@@ -198,4 +196,4 @@ def quasi_elastic_crossover(mat: Material, rho: float) -> float:
     """Shear rate v_s where gamma1 T_g = gamma0 (h^2 = 2 [2c-5a]): below it T_g ~ v_s^2 (quasi-
     elastic [TgVs2]), above it T_g ~ v_s (hypoplastic [TgVs])."""
     eta1, gamma1 = law.eta1_gamma1(rho, mat)
-    return mat.transport.gamma0 * math.sqrt(2) / math.sqrt(eta1 * gamma1)
+    return mat.require_transport().gamma0 * math.sqrt(2) / math.sqrt(eta1 * gamma1)

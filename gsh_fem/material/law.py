@@ -89,25 +89,19 @@ def seismic_pressure(rho: Expr, T_g: Expr, mat: Material) -> Expr:
 
 
 def _scaled(value: float, n: float, rho: Expr, mat: Material) -> Expr:
-    t = mat.transport
+    t = mat.require_transport()
     return value * ((mat.rho_cp - rho) / (mat.rho_cp - t.rho_ref)) ** n
-
-
-def _transport(mat: Material):
-    if mat.transport is None:
-        mat.require("transport")
-    return mat.transport
 
 
 def relaxation_rates(rho: Expr, mat: Material) -> tuple[Expr, Expr]:
     """(lambda, lambda1): relaxation of u* and Delta is lambda T_g, lambda1 T_g [2c-7xx, 2c-8]."""
-    t = _transport(mat)
+    t = mat.require_transport()
     return (_scaled(t.lambda_, t.n_lambda, rho, mat), _scaled(t.lambda1, t.n_lambda1, rho, mat))
 
 
 def softening(rho: Expr, T_g: Expr, mat: Material) -> tuple[Expr, Expr]:
     """(alpha, alpha1) = (alpha_bar, alpha1_bar) T_g/(T_alpha + T_g) [2c-3]."""
-    t = _transport(mat)
+    t = mat.require_transport()
     s = T_g / (t.T_alpha + T_g)
     return (
         _scaled(t.alpha_bar, t.n_alpha_bar, rho, mat) * s,
@@ -117,31 +111,31 @@ def softening(rho: Expr, T_g: Expr, mat: Material) -> tuple[Expr, Expr]:
 
 def viscosities(rho: Expr, T_g: Expr, mat: Material) -> tuple[Expr, Expr]:
     """(eta_g, zeta_g) = (eta1, zeta1) T_g [2c-3]."""
-    t = _transport(mat)
+    t = mat.require_transport()
     return (_scaled(t.eta1, t.n_eta1, rho, mat) * T_g, _scaled(t.zeta1, t.n_zeta1, rho, mat) * T_g)
 
 
 def conductivity(rho: Expr, T_g: Expr, mat: Material) -> Expr:
     """kappa = kappa1 T_g [2c-3]."""
-    t = _transport(mat)
+    t = mat.require_transport()
     return _scaled(t.kappa1, t.n_kappa1, rho, mat) * T_g
 
 
 def temperature_relaxation(rho: Expr, T_g: Expr, mat: Material) -> Expr:
     """gamma = gamma0 + gamma1 T_g [2c-5]."""
-    t = _transport(mat)
+    t = mat.require_transport()
     return t.gamma0 + _scaled(t.gamma1, t.n_gamma1, rho, mat) * T_g
 
 
 def eta1_gamma1(rho: Expr, mat: Material) -> tuple[Expr, Expr]:
     """(eta1(rho), gamma1(rho)) [density-dependence]."""
-    t = _transport(mat)
+    t = mat.require_transport()
     return _scaled(t.eta1, t.n_eta1, rho, mat), _scaled(t.gamma1, t.n_gamma1, rho, mat)
 
 
 def h_factor(rho: Expr, T_g: Expr, mat: Material, m: Any = math) -> Expr:
     """h = sqrt(1 + gamma0/(gamma1 T_g)) [2c-5a]: 1 hypoplastic, -> infinity quasi-elastic."""
-    t = _transport(mat)
+    t = mat.require_transport()
     return m.sqrt(1 + t.gamma0 / (_scaled(t.gamma1, t.n_gamma1, rho, mat) * T_g))
 
 
@@ -160,7 +154,7 @@ def stationary_T_g(rho: Expr, v_s: Expr, v_ll: Expr, mat: Material, m: Any = mat
     quasi-elastic limit (T -> v_s^2 eta1/gamma0 [TgVs2]) as well as the hypoplastic one
     (T -> |v_s| sqrt(eta1/gamma1) [TgVs]).
     """
-    t = _transport(mat)
+    t = mat.require_transport()
     eta1, gamma1 = eta1_gamma1(rho, mat)
     S = eta1 * v_s**2 + _scaled(t.zeta1, t.n_zeta1, rho, mat) * v_ll**2
     return 2 * S / (t.gamma0 + m.sqrt(t.gamma0**2 + 4 * gamma1 * S))

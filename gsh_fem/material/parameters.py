@@ -89,6 +89,18 @@ class Material:
         """rho_bar = (20 rho_lp - 11 rho_cp)/9 [2b-4]: B(rho) vanishes there."""
         return (20.0 * self.rho_lp - 11.0 * self.rho_cp) / 9.0
 
+    def required(self, name: str) -> float:
+        """The value of an optional parameter (b0, a, d); InputError naming the file if unset."""
+        self.require(name)
+        return float(getattr(self, name))
+
+    def require_transport(self) -> Transport:
+        """The [transport] table (the dynamics need it); InputError naming the file if absent."""
+        if self.transport is None:
+            self.require("transport")
+        assert self.transport is not None
+        return self.transport
+
     def require(self, *names: str) -> None:
         """Raise InputError unless the named optional parameters are set."""
         missing = [n for n in names if getattr(self, n) is None]

@@ -224,6 +224,6 @@ def yield_ratio(
             lo = np.where(found & c, mid, lo)
             hi = np.where(found & ~c, mid, hi)
         s_c[ok] = np.where(found, 0.5 * (lo + hi), np.inf)
-    s_c = s_c.reshape(Delta.shape)
+    s_yield = s_c.reshape(Delta.shape)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(Delta > 0, np.where(s_c > 0, ratio / s_c, np.inf), np.inf)
+        return np.where(Delta > 0, np.where(s_yield > 0, ratio / s_yield, np.inf), np.inf)
