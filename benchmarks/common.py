@@ -16,11 +16,12 @@ from dolfinx.fem.petsc import LinearProblem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from gsh_fem import forms, solvers
 from gsh_fem.constants import G
-from gsh_fem.domain import box
+from gsh_fem.fem import solvers
+from gsh_fem.fem.domain import box
 from gsh_fem.material import pointwise
-from gsh_fem.static import StaticOptions, StaticProblem, roller
+from gsh_fem.material import ufl_law as forms
+from gsh_fem.static.problem import StaticOptions, StaticProblem, roller
 
 RESULTS = Path(__file__).resolve().parents[1] / "results" / "benchmarks"
 

@@ -11,8 +11,8 @@ import csv
 import time
 
 from benchmarks.common import RESULTS
+from gsh_fem.homogeneous.soil_tests import drained_triaxial
 from gsh_fem.material import load_material
-from gsh_fem.soil_tests import drained_triaxial
 
 
 def main() -> None:

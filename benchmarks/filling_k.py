@@ -17,8 +17,8 @@ import time
 import gsh_fem.dolfinx_env  # noqa: F401
 
 from benchmarks.common import RESULTS, finish_png, markdown, write_csv
-from gsh_fem import soil_tests
-from gsh_fem.element import ControlLostError
+from gsh_fem.homogeneous import soil_tests
+from gsh_fem.homogeneous.element_test import ControlLostError
 from gsh_fem.material import load_material
 
 P0, P1, RHO = 3000.0, 30000.0, 1500.0

@@ -15,9 +15,9 @@ import gsh_fem.dolfinx_env  # noqa: F401
 from mpi4py import MPI
 
 from benchmarks.common import RESULTS, markdown, write_csv
-from gsh_fem import mms
 from gsh_fem.material import load_material
-from gsh_fem.static import StaticOptions
+from gsh_fem.static import mms
+from gsh_fem.static.problem import StaticOptions
 
 SERIES = {  # (gdim, degree, solver): refinements n (cells per side)
     (2, 1, "direct"): [8, 16, 32, 64, 128],

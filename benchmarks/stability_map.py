@@ -17,11 +17,11 @@ import time
 import numpy as np
 
 from benchmarks.common import RESULTS
-from gsh_fem import waves
-from gsh_fem.element import ElementState
+from gsh_fem.homogeneous import waves
+from gsh_fem.homogeneous.element_test import ElementState
+from gsh_fem.homogeneous.soil_tests import drained_triaxial
 from gsh_fem.material import load_material
 from gsh_fem.material.parameters import Transport
-from gsh_fem.soil_tests import drained_triaxial
 
 P0, RATE, STRAIN = 1e5, 1e-3, 1e-3
 

@@ -21,11 +21,11 @@ import gsh_fem.dolfinx_env  # noqa: F401
 from mpi4py import MPI
 
 from benchmarks.common import RESULTS
-from gsh_fem.domain import box
-from gsh_fem.dynamic import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.dynamic.stepping import run
+from gsh_fem.fem.domain import box
+from gsh_fem.homogeneous.soil_tests import triaxial_T_g
 from gsh_fem.material import load_material
-from gsh_fem.soil_tests import triaxial_T_g
-from gsh_fem.stepping import run
 
 MAT = load_material()
 RHO, P0, RATE, STRAIN = 1570.0, 1e5, 1e-3, 0.06

@@ -31,9 +31,9 @@ from benchmarks.common import RESULTS, markdown, write_csv
 from gsh_fem.calibration import Free, conflicts, with_parameters
 from gsh_fem.calibration import targets as tg
 from gsh_fem.calibration.fit import critical_design, evaluate, material_toml
+from gsh_fem.homogeneous.soil_tests import drained_triaxial
 from gsh_fem.material import closed_forms as cf
 from gsh_fem.material import load_material
-from gsh_fem.soil_tests import drained_triaxial
 
 ROOT = Path(__file__).resolve().parents[1]
 MATERIALS = {"new": "glass_beads", "seed": "glass_beads_seed"}

@@ -1,7 +1,7 @@
 """gsh-fem: finite elements for Granular Solid Hydrodynamics (Jiang & Liu) on FEniCSx.
 
 ``gsh_fem.material`` is mesh-free (NumPy/sympy only); importing the FEM parts
-(``gsh_fem.fem``, ``gsh_fem.static``, ...) loads dolfinx through ``gsh_fem.dolfinx_env``.
+(``gsh_fem.fem``, ``gsh_fem.static.problem``, ...) loads dolfinx through ``gsh_fem.dolfinx_env``.
 """
 
 from gsh_fem.errors import InputError

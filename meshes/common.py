@@ -8,8 +8,8 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-from gsh_fem.domain import Domain, from_gmsh_model
 from gsh_fem.errors import InputError
+from gsh_fem.fem.domain import Domain, from_gmsh_model
 
 
 def positive(**values: float) -> None:

@@ -18,8 +18,8 @@ from pathlib import Path
 
 from mpi4py import MPI
 
-from gsh_fem.domain import Domain
 from gsh_fem.errors import InputError
+from gsh_fem.fem.domain import Domain
 from gsh_fem.meshes.common import box_of, build, check_h, physical_groups, positive, refine_near
 
 BOUNDARIES = ("base", "axis", "axis_y", "surface")

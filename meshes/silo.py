@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from mpi4py import MPI
 
-from gsh_fem.domain import Domain
+from gsh_fem.fem.domain import Domain
 from gsh_fem.meshes.common import box_of, build, check_h, physical_groups, positive, refine_near
 
 BOUNDARIES = ("base", "wall", "top")

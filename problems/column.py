@@ -19,13 +19,13 @@ import gsh_fem.dolfinx_env  # noqa: F401
 import numpy as np
 from mpi4py import MPI
 
-from gsh_fem import scene
 from gsh_fem.constants import G
-from gsh_fem.domain import read_msh
+from gsh_fem.fem.domain import read_msh
+from gsh_fem.fem.probe import Probe
+from gsh_fem.io import scene
 from gsh_fem.material import pointwise
 from gsh_fem.meshes.column import column
-from gsh_fem.probe import Probe
-from gsh_fem.static import StaticProblem, fixed, pressure, roller
+from gsh_fem.static.problem import StaticProblem, fixed, pressure, roller
 
 
 def cli():

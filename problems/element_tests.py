@@ -1,4 +1,4 @@
-"""Uniform element tests (no mesh): the soil-lab programs of gsh_fem/soil_tests.py as curves (CSV)
+"""Uniform element tests (no mesh): the soil-lab programs of gsh_fem/homogeneous/soil_tests.py as curves (CSV)
 and pictures (PNG) in results/element_tests/.
 
     python problems/element_tests.py [--test triaxial|extension|undrained|isotropic|simple-shear|
@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from gsh_fem import soil_tests
-from gsh_fem.element import ControlLostError
 from gsh_fem.errors import InputError
+from gsh_fem.homogeneous import soil_tests
+from gsh_fem.homogeneous.element_test import ControlLostError
+from gsh_fem.io.plots import panels_png, triaxial_png
 from gsh_fem.material import law, load_material, pointwise
 from gsh_fem.material.friction import friction_angle_coulomb, friction_angle_drucker_prager
-from gsh_fem.plots import panels_png, triaxial_png
 
 TESTS = ("triaxial", "extension", "undrained", "isotropic", "simple-shear", "creep", "tapping")
 COLUMNS = (

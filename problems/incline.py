@@ -22,12 +22,12 @@ import gsh_fem.dolfinx_env  # noqa: F401
 import numpy as np
 from mpi4py import MPI
 
-from gsh_fem import scene
+from gsh_fem.conditions.constraints import Periodic
 from gsh_fem.constants import G
-from gsh_fem.constraints import Periodic
-from gsh_fem.domain import box
+from gsh_fem.fem.domain import box
+from gsh_fem.io import scene
 from gsh_fem.material import pointwise
-from gsh_fem.static import StaticProblem, fixed
+from gsh_fem.static.problem import StaticProblem, fixed
 
 
 def cli():

@@ -12,7 +12,7 @@ base pressure against radius, ``dip_ratio`` = pressure under the apex / maximum,
 the maximum, and the yield ratio Y in the pile (slopes steeper than the GSH stability angle are
 beyond the static yield surface near the surface; the plastic treatment holds them there).
 
-``--method dynamic`` (the default) builds the pile by the GSH dynamics (gsh_fem/filling.py):
+``--method dynamic`` (the default) builds the pile by the GSH dynamics (gsh_fem/dynamic/filling.py):
 gravity ramped up, T_g from the grains' motion relaxing the elastic strain, held until T_g has
 decayed; the free slope carries a small pressure (``--surface-pressure``) so that its grains stay
 in contact. With ``--construction horizontal|surface`` the layers are poured one after the other
@@ -37,16 +37,16 @@ import gsh_fem.dolfinx_env  # noqa: F401
 import numpy as np
 from mpi4py import MPI
 
-from gsh_fem import scene
+from gsh_fem.conditions.contact import CoulombWall
 from gsh_fem.constants import G
-from gsh_fem.contact import CoulombWall
-from gsh_fem.domain import read_msh
-from gsh_fem.dynamic import Velocity
+from gsh_fem.dynamic.filling import Filling, fill
+from gsh_fem.dynamic.problem import Velocity
 from gsh_fem.errors import InputError
-from gsh_fem.filling import Filling, fill
+from gsh_fem.fem.domain import read_msh
+from gsh_fem.fem.probe import Probe
+from gsh_fem.io import scene
 from gsh_fem.meshes.pile import layer_scales, pile
-from gsh_fem.probe import Probe
-from gsh_fem.static import Spring, StaticProblem, Support, fixed, roller
+from gsh_fem.static.problem import Spring, StaticProblem, Support, fixed, roller
 
 
 def cli():
@@ -286,7 +286,7 @@ def filling_from_args(args, petsc) -> Filling:
 
 
 def build_dynamically(domain, mat, args, petsc, d, R, theta, out):
-    """The pile built by the GSH dynamics (gsh_fem/filling.py); the outputs of solve_static."""
+    """The pile built by the GSH dynamics (gsh_fem/dynamic/filling.py); the outputs of solve_static."""
     if args.base_sag or args.base_stiffness:
         raise InputError(
             "--method dynamic builds the pile on a rigid base: leave --base-sag and --base-stiffness at 0"

@@ -24,16 +24,16 @@ import gsh_fem.dolfinx_env  # noqa: F401
 import numpy as np
 from mpi4py import MPI
 
-from gsh_fem import scene
-from gsh_fem.constraints import Periodic
-from gsh_fem.domain import box
-from gsh_fem.dynamic import DynamicProblem, Load, Velocity, isotropic_state
-from gsh_fem.dynamic_output import DynamicFields
+from gsh_fem.conditions.constraints import Periodic
+from gsh_fem.dynamic.fields import DynamicFields
+from gsh_fem.dynamic.problem import DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.dynamic.stepping import run
 from gsh_fem.errors import InputError
+from gsh_fem.fem.domain import box
+from gsh_fem.fem.probe import Probe
+from gsh_fem.io import scene
+from gsh_fem.io.output import FieldSeries
 from gsh_fem.material import law
-from gsh_fem.output import FieldSeries
-from gsh_fem.probe import Probe
-from gsh_fem.stepping import run
 
 
 def arguments():

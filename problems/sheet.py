@@ -24,11 +24,13 @@ from dolfinx import fem
 from dolfinx.fem.petsc import LinearProblem
 from mpi4py import MPI
 
-from gsh_fem import forms, scene, solvers
 from gsh_fem.constants import G
+from gsh_fem.fem import solvers
+from gsh_fem.fem.probe import Probe
+from gsh_fem.io import scene
+from gsh_fem.material import ufl_law as forms
 from gsh_fem.meshes.sheet import sheet
-from gsh_fem.probe import Probe
-from gsh_fem.static import StaticProblem, fixed, pressure, roller
+from gsh_fem.static.problem import StaticProblem, fixed, pressure, roller
 
 
 def cli():

@@ -36,17 +36,17 @@ import gsh_fem.dolfinx_env  # noqa: F401
 import numpy as np
 from mpi4py import MPI
 
-from gsh_fem import scene
+from gsh_fem.conditions.constraints import Slip
+from gsh_fem.conditions.contact import CoulombWall
 from gsh_fem.constants import G
-from gsh_fem.constraints import Slip
-from gsh_fem.contact import CoulombWall
-from gsh_fem.domain import read_msh
-from gsh_fem.dynamic import Velocity
+from gsh_fem.dynamic.filling import Filling, fill
+from gsh_fem.dynamic.problem import Velocity
 from gsh_fem.errors import InputError
-from gsh_fem.filling import Filling, fill
+from gsh_fem.fem.domain import read_msh
+from gsh_fem.fem.probe import Probe
+from gsh_fem.io import scene
 from gsh_fem.meshes.silo import silo, wall_normal
-from gsh_fem.probe import Probe
-from gsh_fem.static import StaticProblem, fixed, pressure, roller
+from gsh_fem.static.problem import StaticProblem, fixed, pressure, roller
 
 
 def cli():
@@ -171,7 +171,7 @@ def solve_static(domain, mat, args, petsc, d, D, H, out):
 
 
 def fill_dynamically(domain, mat, args, petsc, d, D, H, out):
-    """GSH filling (gsh_fem/filling.py): the same outputs as solve_static."""
+    """GSH filling (gsh_fem/dynamic/filling.py): the same outputs as solve_static."""
     if args.walls == "coulomb" or (args.walls == "frictionless" and d == 3):
         raise InputError(
             "--method dynamic takes --walls rough (= no-slip: the dynamics relax the grains "

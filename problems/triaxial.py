@@ -25,17 +25,19 @@ import gsh_fem.dolfinx_env  # noqa: F401
 import numpy as np
 from mpi4py import MPI
 
-from gsh_fem import checkpoint, scene, waves
-from gsh_fem.dynamic import DynamicProblem, Load, Velocity, isotropic_state
-from gsh_fem.dynamic_output import DynamicFields, yield_ratio
+from gsh_fem.dynamic import checkpoint
+from gsh_fem.dynamic.fields import DynamicFields, yield_ratio
+from gsh_fem.dynamic.problem import DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.dynamic.stepping import run
 from gsh_fem.errors import InputError
+from gsh_fem.homogeneous import waves
+from gsh_fem.homogeneous.soil_tests import drained_triaxial, triaxial_T_g
+from gsh_fem.io import scene
+from gsh_fem.io.output import FieldSeries
+from gsh_fem.io.plots import triaxial_png
 from gsh_fem.material import pointwise
 from gsh_fem.material.friction import friction_angle_coulomb
 from gsh_fem.meshes.triaxial import triaxial_sample
-from gsh_fem.output import FieldSeries
-from gsh_fem.plots import triaxial_png
-from gsh_fem.soil_tests import drained_triaxial, triaxial_T_g
-from gsh_fem.stepping import run
 
 KEYS = ("axial_strain", "q", "p", "volumetric_strain", "void_ratio", "T_g", "rho", "Y_max", "T_spread", "t")
 
@@ -250,7 +252,7 @@ def main(args, petsc, out):
     if args.strain >= 1:
         raise InputError(f"--strain must be < 1 (a log strain), got {args.strain}")
     if args.msh:
-        from gsh_fem.domain import read_msh
+        from gsh_fem.fem.domain import read_msh
 
         dom = read_msh(args.msh, MPI.COMM_WORLD, args.dim, required=("bottom", "top", "side", "sym_x"))
     else:

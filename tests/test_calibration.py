@@ -22,7 +22,7 @@ def any_mat(request):
 def test_critical_state_is_stationary_for_the_element_test(any_mat):
     """The tensorial critical state [3b-3a] makes every time derivative of the element test
     vanish (strain, density, T_g) at its rate: it is the steady state, not an approximation."""
-    from gsh_fem.element import ElementState, ElementTest
+    from gsh_fem.homogeneous.element_test import ElementState, ElementTest
 
     for path in cf.PATHS:
         v = cf.rate_tensor(path, 1e-2)
@@ -40,7 +40,7 @@ def test_critical_state_is_stationary_for_the_element_test(any_mat):
 def test_simple_shear_element_test_ends_on_the_closed_form(any_mat):
     """Simple shear at 100 kPa, 1 /s, to a shear strain of 3: the element test's stress ratio and
     density end on steady_state_at_pressure (full stress [2c-2])."""
-    from gsh_fem.soil_tests import simple_shear
+    from gsh_fem.homogeneous.soil_tests import simple_shear
 
     s = cf.steady_state_at_pressure(any_mat, 1e5, cf.rate_tensor("simple_shear", 1.0))
     rho0 = s.rho + 15.0  # start off the critical line: the test must get there
@@ -78,7 +78,7 @@ def test_critical_density_inverts_the_pressure(any_mat):
 def test_drained_triaxial_ends_on_the_critical_line(rho0):
     """Loose and dense samples of the default material at 100% axial strain: q/p and density on
     the closed-form critical state of the final pressure (triaxial compression, full stress)."""
-    from gsh_fem.soil_tests import drained_triaxial
+    from gsh_fem.homogeneous.soil_tests import drained_triaxial
 
     m = load_material()
     c = drained_triaxial(m, rho0, 1e5, 1e-3, 1.0)

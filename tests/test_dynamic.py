@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from gsh_fem import checkpoint
-from gsh_fem.domain import box
-from gsh_fem.dynamic import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
-from gsh_fem.element import ElementState, ElementTest
+from gsh_fem.dynamic import checkpoint
+from gsh_fem.dynamic.history import Accepted
+from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.dynamic.stepping import run
 from gsh_fem.errors import InputError
-from gsh_fem.history import Accepted
+from gsh_fem.fem.domain import box
+from gsh_fem.homogeneous.element_test import ElementState, ElementTest
+from gsh_fem.homogeneous.soil_tests import drained_triaxial, triaxial_T_g
 from gsh_fem.material import law, load_material
-from gsh_fem.soil_tests import drained_triaxial, triaxial_T_g
-from gsh_fem.stepping import run
 
 MAT = load_material("glass_beads_seed")  # the FEM verification set (tests of the default: below)
 P0 = 1e5
@@ -113,7 +113,7 @@ def test_fem_approach_to_critical_state_closed_form():
         Velocity("x1", (0,), (rate,)),
         Velocity("y1", (1,), (-rate,)),
     ]
-    from gsh_fem.dynamic import UniformState
+    from gsh_fem.dynamic.problem import UniformState
 
     pb = DynamicProblem(
         dom,
@@ -254,7 +254,7 @@ def test_inertia_free_fall_is_exact(ramp):
     """With inertia and no supports, a uniformly compressed sample (held by a pressure) falls freely:
     v = g t everywhere (BDF2 is exact for it), the elastic state untouched; with gravity ramped
     up as g t/tau, v = g t^2/(2 tau) (to the first backward-Euler step's error)."""
-    from gsh_fem.dynamic import UniformState
+    from gsh_fem.dynamic.problem import UniformState
 
     dom = box(MPI.COMM_WORLD, [1.0, 1.0], [2, 2])
     g = -9.81 if ramp is None else (lambda t: -9.81 * t / ramp)
@@ -301,8 +301,8 @@ def test_a_stalled_run_stops_and_says_why():
     """If from some time on only tiny steps succeed (here: beyond t = 0.05 s any step above 1e-9 s
     is made to fail), the run does not crawl on for ever: after STALL_STEPS accepted steps that
     barely move t it stops with the reason."""
-    from gsh_fem.dynamic import StepReport
-    from gsh_fem.stepping import STALL_STEPS
+    from gsh_fem.dynamic.problem import StepReport
+    from gsh_fem.dynamic.stepping import STALL_STEPS
 
     pb, _ = drained_box(1500.0, 1e-3)
     real = pb.advance
@@ -320,7 +320,7 @@ def test_a_stalled_run_stops_and_says_why():
 def test_a_long_hold_with_moderate_steps_is_not_a_stall():
     """The stall rule is relative to t, not to t_end: steps held at 1e-3 s early in a run that
     is to last 1e7 s (a silo's hold) move t by 0.2 s per STALL_STEPS and go on."""
-    from gsh_fem.dynamic import StepReport
+    from gsh_fem.dynamic.problem import StepReport
 
     pb, _ = drained_box(1500.0, 1e-3)
     real = pb.advance

@@ -75,8 +75,8 @@ def test_shear_cell_bagnold_scaling(tmp_path):
     assert runs[0]["T_g"] == pytest.approx(0.01 / 2**0.5, rel=2e-2)
     assert s["results"]["bagnold"]["exponent"] == pytest.approx(2.0, abs=0.1)
     # the homogeneous layer equals the element test of simple shear at constant normal stress
+    from gsh_fem.homogeneous.soil_tests import simple_shear
     from gsh_fem.material import load_material
-    from gsh_fem.soil_tests import simple_shear
 
     rec = -simple_shear(load_material(), 1500.0, 1e5, 100.0, 1.0, rtol=1e-6)["tau"]
     assert runs[1]["tau"] == pytest.approx(rec[-1], rel=1e-3)

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from gsh_fem.element import ElementState, ElementTest
+from gsh_fem.homogeneous.element_test import ElementState, ElementTest
+from gsh_fem.homogeneous.soil_tests import triaxial_T_g
 from gsh_fem.material import law, load_material
 from gsh_fem.material.parameters import Transport
-from gsh_fem.soil_tests import triaxial_T_g
 
 MAT = load_material("glass_beads_seed")  # the set most tests here were designed on; closed
 # forms run on both sets (the ``both`` fixture)
@@ -121,7 +121,7 @@ def test_triaxial_loose_contracts_dense_dilates_to_one_critical_state():
     """Pressure-controlled (drained) triaxial compression, paper Fig. 3: the loose sample
     contracts monotonically; the dense one contracts, then dilates, with a peak of q/p; both
     end on one critical state (density and stress ratio)."""
-    from gsh_fem.soil_tests import drained_triaxial
+    from gsh_fem.homogeneous.soil_tests import drained_triaxial
 
     loose = drained_triaxial(MAT, 1420.0, 1e5, 1e-3, 0.4)
     dense = drained_triaxial(MAT, 1570.0, 1e5, 1e-3, 0.4)
@@ -161,7 +161,7 @@ def test_tapping_compacts_at_constant_pressure():
     """Ambient agitation under a held isotropic pressure relaxes the elastic strain, which the
     grains make up by compacting: the density rises monotonically, ever more slowly as the
     relaxation rate lambda1 T_g ~ (rho_cp - rho) dies out near random close packing."""
-    from gsh_fem.soil_tests import tapping
+    from gsh_fem.homogeneous.soil_tests import tapping
 
     p0 = 1e5
     c = tapping(MAT, RHO, p0, 0.1, 2.0)  # starts already agitated: (1 - alpha) pi + P_T = p0
@@ -176,7 +176,7 @@ def test_tapping_compacts_at_constant_pressure():
 
 def test_triaxial_is_rate_independent_in_the_hypoplastic_regime():
     """Curves against strain coincide across two decades of rate (T_g ~ v_s)."""
-    from gsh_fem.soil_tests import drained_triaxial
+    from gsh_fem.homogeneous.soil_tests import drained_triaxial
 
     slow = drained_triaxial(MAT, 1570.0, 1e5, 1e-3, 0.15)
     fast = drained_triaxial(MAT, 1570.0, 1e5, 1e-1, 0.15)
@@ -227,7 +227,7 @@ def test_critical_state_is_lode_independent_for_drucker_prager():
     """With C = 0 the energy depends on u_s only, so loose samples in drained compression and
     extension end on the same critical ratio |q|/p (at different pressures and densities: the
     pressure rises in compression and falls in extension)."""
-    from gsh_fem.soil_tests import drained_triaxial
+    from gsh_fem.homogeneous.soil_tests import drained_triaxial
 
     comp = drained_triaxial(MAT, 1420.0, 1e5, 1e-3, 0.4)
     ext = drained_triaxial(MAT, 1420.0, 1e5, 1e-3, 0.4, extension=True)
@@ -286,8 +286,8 @@ def test_logarithmic_creep(both, frac):
     shear strain creeps logarithmically, eps_s = ln(1 + C v0 t)/C, C = A T0/v0 [3b-9..3b-11].
     Exact when the elastic shear strain is held (the paper's setting); with every stress held
     (the lab test) the sample also compacts, which changes A by a few per cent."""
+    from gsh_fem.homogeneous.soil_tests import creep
     from gsh_fem.material import closed_forms as cf
-    from gsh_fem.soil_tests import creep
 
     MAT = both
     mat = MAT.with_(transport=Transport(**{**MAT.transport.__dict__, "gamma0": 0.0, "T_alpha": 1e-12}))
@@ -319,8 +319,8 @@ def test_dense_drained_extension_loses_control_and_says_so():
     probe: after a short step the lateral stress falls for every rate tried), and the element
     test stops with ControlLostError naming the controlled component. At rho = 1500 the test
     runs to 5%."""
-    from gsh_fem.element import ControlLostError
-    from gsh_fem.soil_tests import drained_triaxial
+    from gsh_fem.homogeneous.element_test import ControlLostError
+    from gsh_fem.homogeneous.soil_tests import drained_triaxial
 
     p0, rate = 1e5, 1e-3
     assert drained_triaxial(MAT, 1500.0, p0, rate, 0.05, extension=True)["q"][-1] < 0
@@ -344,8 +344,8 @@ def test_densest_peak_crosses_the_static_yield_surface():
     """The peak of a denser sample (1580) lies beyond the static yield surface (Y > 1 before
     the peak of q/p: the paper expects shear bands there); the default dense sample (1570) stays
     inside it (Y_max 0.77)."""
+    from gsh_fem.homogeneous.soil_tests import drained_triaxial
     from gsh_fem.material import pointwise
-    from gsh_fem.soil_tests import drained_triaxial
 
     Y_max = {}
     for rho in (1570.0, 1580.0):
@@ -362,7 +362,7 @@ def test_isotropic_compression_elastic_closed_form_and_plastic_compaction():
     (zeta1 -> 0) T_g stays 0 and the response is elastic: p = B(rho)(Delta0 + ln(rho/rho0))^1.5
     at every step, the unloading retraces. With zeta1 = 0.5 Pa s^2 and a 1 s ramp the compaction
     heats the grains, Delta relaxes, and the sample ends denser: an open loop in e - ln p."""
-    from gsh_fem.soil_tests import isotropic_compression
+    from gsh_fem.homogeneous.soil_tests import isotropic_compression
 
     cold = MAT.with_(transport=Transport(**{**MAT.transport.__dict__, "zeta1": 1e-12}))
     c = isotropic_compression(cold, RHO, 1e5, 1e6, 100.0, T0=0.0, rtol=1e-7)
@@ -380,7 +380,7 @@ def test_simple_shear_at_constant_volume_reaches_the_pure_shear_critical_state(b
     """Without rotation terms, simple shear (v_12 only) is pure shear in other axes: at constant
     volume it ends at u_c, Delta_c of law.critical_state for v_s = gamma_dot/sqrt(2) [3b-3a];
     at constant normal stress the loose layer contracts."""
-    from gsh_fem.soil_tests import simple_shear
+    from gsh_fem.homogeneous.soil_tests import simple_shear
 
     MAT = both
     rate = 1e-2

@@ -7,11 +7,11 @@ import sys
 import pytest
 from mpi4py import MPI
 
-from gsh_fem.domain import box, read_msh
 from gsh_fem.errors import InputError
+from gsh_fem.fem.domain import box, read_msh
 from gsh_fem.material import load_material
 from gsh_fem.meshes.column import column
-from gsh_fem.static import StaticOptions, StaticProblem, roller
+from gsh_fem.static.problem import StaticOptions, StaticProblem, roller
 from tests.conftest import ROOT
 
 COMM = MPI.COMM_WORLD

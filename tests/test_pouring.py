@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from gsh_fem.domain import box
-from gsh_fem.dynamic import DynamicProblem, Velocity, isotropic_state
+from gsh_fem.dynamic.filling import Filling, fill
+from gsh_fem.dynamic.problem import DynamicProblem, Velocity, isotropic_state
 from gsh_fem.errors import InputError
-from gsh_fem.filling import Filling, fill
+from gsh_fem.fem.domain import box
 from gsh_fem.material import load_material
 from gsh_fem.meshes.pile import pile
 from tests.test_scenes import scene

@@ -77,8 +77,8 @@ def test_silo_rough_walls_relaxed_by_the_gsh_dynamics(tmp_path):
     # frictionless walls: every depth is an oedometric element test under its own stress ramp
     import numpy as np
 
+    from gsh_fem.homogeneous.soil_tests import oedometric
     from gsh_fem.material import load_material
-    from gsh_fem.soil_tests import oedometric
 
     prof = f["results"]["profile"]
     depth, s_zz, s_n = (np.array(prof[k]) for k in ("depth", "sigma_zz_wall", "sigma_n_wall"))

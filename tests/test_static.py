@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from gsh_fem import mms
-from gsh_fem.domain import box
+from gsh_fem.fem.domain import box
+from gsh_fem.fem.probe import Probe
 from gsh_fem.material import closed_forms as cf
 from gsh_fem.material import law, pointwise
-from gsh_fem.probe import Probe
-from gsh_fem.static import StaticOptions, StaticProblem, Support, Traction, fixed, pressure, roller
+from gsh_fem.static import mms
+from gsh_fem.static.problem import StaticOptions, StaticProblem, Support, Traction, fixed, pressure, roller
 
 COMM = MPI.COMM_WORLD
 

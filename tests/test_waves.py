@@ -8,13 +8,13 @@ import pytest
 import ufl
 from mpi4py import MPI
 
-from gsh_fem import waves
-from gsh_fem.constraints import Periodic
-from gsh_fem.domain import box
-from gsh_fem.dynamic import DynamicOptions, DynamicProblem, UniformState, Velocity
+from gsh_fem.conditions.constraints import Periodic
+from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, UniformState, Velocity
+from gsh_fem.dynamic.stepping import run
+from gsh_fem.fem.domain import box
+from gsh_fem.homogeneous import waves
 from gsh_fem.material import law, load_material
 from gsh_fem.material.parameters import Transport
-from gsh_fem.stepping import run
 
 MAT = load_material("glass_beads_seed")  # the FEM verification set (tests of the default: below)
 RHO, D = 1500.0, 1e-3
@@ -139,8 +139,8 @@ def test_fem_damped_shear_wave_follows_the_plane_wave_analysis(alpha1_bar):
 
 def triaxial_state(mat, rho0, strain=1e-3):
     """(state, strain rate) of drained compression (p0 = 100 kPa, 1e-3 /s) at ``strain``."""
-    from gsh_fem.element import ElementState
-    from gsh_fem.soil_tests import drained_triaxial
+    from gsh_fem.homogeneous.element_test import ElementState
+    from gsh_fem.homogeneous.soil_tests import drained_triaxial
 
     c = drained_triaxial(mat, rho0, 1e5, 1e-3, strain)
     return ElementState(c["u"][-1], c["rho"][-1], c["T_g"][-1]), c["rate"][-1]

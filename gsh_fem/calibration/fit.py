@@ -307,10 +307,10 @@ def reanchor(mat: Material, rho_ref: float) -> Material:
 def material_toml(mat: Material, header: str = "") -> str:
     """The material as a TOML file in the layout ``load_material`` reads (values only; the
     reasoning behind each belongs in comments the author adds)."""
-    from gsh_fem.material.parameters import _SECTIONS
+    from gsh_fem.material.parameters import SECTIONS
 
     lines = [f"# {h}" for h in header.splitlines()] + [f'name = "{mat.name}"', ""]
-    for section, keys in _SECTIONS.items():
+    for section, keys in SECTIONS.items():
         vals = [(k, getattr(mat, k)) for k in keys if getattr(mat, k) is not None]
         if vals:
             lines += [f"[{section}]"] + [f"{k} = {v!r}" for k, v in vals] + [""]

@@ -242,7 +242,7 @@ def creep_length(mat: Material) -> float:
 def _below_critical(mat: Material, p: float, below: float):
     """The critical state of simple shear at normal stress p with its shear strain lowered to
     ``below`` u_c, moving at the rate that keeps u* steady: (state, rate, total stress)."""
-    from gsh_fem.element import ElementState, ElementTest
+    from gsh_fem.homogeneous.element_test import ElementState, ElementTest
 
     crit = critical_simple_shear(mat, p)
     a, _ = law.softening(crit.rho, crit.T_g, mat)
@@ -312,7 +312,7 @@ def crept_layer(mat: Material, p: float = P_REF, below: float = 0.98) -> tuple[n
     normal and shear stresses held with no lateral strain (v_11 = v_33 = 0) until T_g has
     decayed to 1e-2 T_alpha: the layer creeps to rest. (At the critical state itself stress
     control is singular: the stress does not depend on the rate.)"""
-    from gsh_fem.element import ElementTest
+    from gsh_fem.homogeneous.element_test import ElementTest
 
     start, _, sig = _below_critical(mat, p, below)
     controls = [
@@ -377,7 +377,7 @@ TRIAXIAL_RATE, TRIAXIAL_END = 1e-3, 0.3
 @functools.lru_cache(maxsize=64)
 def triaxial(mat: Material, rho0: float) -> dict:
     """Drained triaxial compression at 100 kPa, 1e-3 /s, to 30% axial strain."""
-    from gsh_fem.soil_tests import drained_triaxial
+    from gsh_fem.homogeneous.soil_tests import drained_triaxial
 
     return drained_triaxial(mat, rho0, P_REF, TRIAXIAL_RATE, TRIAXIAL_END, allow_loss=True)
 
@@ -393,7 +393,7 @@ def path_growth(
     """Largest growth rate (1/s) of plane-wave perturbations (wavelength 6 cm, quasi-static,
     waves.modes) about the uniform drained triaxial state of rho0 at the given axial strains:
     > 0 means the uniform test is unstable (a FEM sample localises or stalls)."""
-    from gsh_fem import waves
+    from gsh_fem.homogeneous import waves
 
     c = triaxial(mat, rho0)
     worst = -math.inf
@@ -476,7 +476,7 @@ def rest_K(
     sigma1 over fill_time, then held until T_g < 1e-2 T_alpha. While T_g decays the relaxation
     lambda T_g u* [2c-7xx] takes the shear strain out of the confined grains: K -> 1 when
     lambda times the integral of T_g over the rest is >> 1 (a long T_g memory, large b)."""
-    from gsh_fem.element import ElementState, ElementTest
+    from gsh_fem.homogeneous.element_test import ElementState, ElementTest
     from gsh_fem.material import pointwise
 
     Delta0 = law.isotropic_compression(RHO_SILO, p0, T0, mat)

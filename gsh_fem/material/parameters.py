@@ -192,7 +192,7 @@ def _validate_transport(t: Transport, m: Material) -> None:
 
 
 # TOML layout: section -> keys of Material (transport keys go to Transport)
-_SECTIONS: dict[str, tuple[str, ...]] = {
+SECTIONS: dict[str, tuple[str, ...]] = {
     "packing": ("rho_g", "rho_cp", "rho_lp", "d"),
     "elasticity": ("B0", "xi", "C_over_B", "D1", "D2", "D3"),
     "granular_temperature": ("b0", "a"),
@@ -212,10 +212,10 @@ def _check_keys(where: str, got: dict[str, Any], allowed: tuple[str, ...], path:
 
 def material_from_dict(data: dict[str, Any], path: str = "<dict>") -> Material:
     """Build a Material from the nested TOML layout, refusing unknown sections and keys."""
-    allowed_top = ("name", *_SECTIONS, "transport")
+    allowed_top = ("name", *SECTIONS, "transport")
     _check_keys("top level", data, allowed_top, path)
     kwargs: dict[str, Any] = {"name": str(data.get("name", Path(path).stem)), "source": path}
-    for section, keys in _SECTIONS.items():
+    for section, keys in SECTIONS.items():
         sec = data.get(section, {})
         if not isinstance(sec, dict):
             raise InputError(f"{path}: [{section}] must be a table")

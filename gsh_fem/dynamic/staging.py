@@ -19,12 +19,12 @@ import ufl
 from dolfinx import fem, la
 from petsc4py import PETSc
 
-from gsh_fem import dynamic_forms as df
+from gsh_fem.dynamic import forms as df
 from gsh_fem.errors import InputError
 from gsh_fem.material import law
 
 if TYPE_CHECKING:
-    from gsh_fem.dynamic import DynamicProblem
+    from gsh_fem.dynamic.problem import DynamicProblem
 
 
 class Stages:

@@ -32,19 +32,20 @@ from dolfinx.fem.petsc import NonlinearProblem, assemble_jacobian, assemble_resi
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from gsh_fem import forms, solvers
-from gsh_fem.assembly import TransformedSystem, dirichlet_dofs
-from gsh_fem.boundary import Spring, Support, Traction, fixed, pressure, roller
+from gsh_fem.conditions.boundary import Spring, Support, Traction, fixed, pressure, roller
+from gsh_fem.conditions.constraints import Periodic, Slip, build_mpc
+from gsh_fem.conditions.contact import CoulombWall, FrictionNodes
 from gsh_fem.constants import G
-from gsh_fem.constraints import Periodic, Slip, build_mpc
-from gsh_fem.contact import CoulombWall, FrictionNodes
-from gsh_fem.domain import Domain
 from gsh_fem.errors import InputError
-from gsh_fem.load_path import STATUSES, LoadPath, StaticOptions, StaticResult
+from gsh_fem.fem import solvers
+from gsh_fem.fem.assembly import TransformedSystem, dirichlet_dofs
+from gsh_fem.fem.domain import Domain
+from gsh_fem.fem.pointfields import QuadratureProbe
+from gsh_fem.fem.probe import Probe
 from gsh_fem.material import law
+from gsh_fem.material import ufl_law as forms
 from gsh_fem.material.parameters import Material
-from gsh_fem.pointfields import QuadratureProbe
-from gsh_fem.probe import Probe
+from gsh_fem.static.continuation import STATUSES, LoadPath, StaticOptions, StaticResult
 
 __all__ = [
     "STATUSES",

@@ -18,8 +18,8 @@ from typing import Any
 
 import ufl
 
-from gsh_fem import forms
 from gsh_fem.material import law
+from gsh_fem.material import ufl_law as forms
 from gsh_fem.material.parameters import Material
 
 # independent components of the 3x3 elastic strain: plane strain keeps u_33 (it relaxes even

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from gsh_fem.dynamic import DynamicProblem
+from gsh_fem.dynamic.history import Accepted
+from gsh_fem.dynamic.problem import DynamicProblem
 from gsh_fem.errors import InputError
-from gsh_fem.history import Accepted
 
 
 def _cells(problem: DynamicProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

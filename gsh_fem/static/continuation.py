@@ -21,9 +21,10 @@ from dolfinx.fem.petsc import LinearProblem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from gsh_fem import forms, solvers
 from gsh_fem.errors import InputError
-from gsh_fem.pointfields import yield_and_tension
+from gsh_fem.fem import solvers
+from gsh_fem.fem.pointfields import yield_and_tension
+from gsh_fem.material import ufl_law as forms
 
 STATUSES = ("ok", "yield", "tension", "diverged", "error")
 
@@ -199,7 +200,7 @@ class LoadPath:
         (x0 carries the Dirichlet values; their rows are held at zero correction)."""
         from dolfinx.fem.petsc import assemble_matrix, assemble_vector, assign
 
-        from gsh_fem.assembly import dirichlet_dofs
+        from gsh_fem.fem.assembly import dirichlet_dofs
 
         A = assemble_matrix(lp.a, bcs=[])
         A.assemble()

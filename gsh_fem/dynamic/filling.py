@@ -23,13 +23,13 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from gsh_fem.constants import G
-from gsh_fem.domain import Domain
-from gsh_fem.dynamic import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
-from gsh_fem.dynamic_output import DynamicFields, yield_ratio
+from gsh_fem.dynamic.fields import DynamicFields, yield_ratio
+from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.dynamic.stepping import RunResult, run
 from gsh_fem.errors import InputError
+from gsh_fem.fem.domain import Domain
+from gsh_fem.io.output import FieldSeries
 from gsh_fem.material.parameters import Material
-from gsh_fem.output import FieldSeries
-from gsh_fem.stepping import RunResult, run
 
 
 @dataclass

@@ -23,13 +23,13 @@ from dolfinx import fem, io, plot
 from mpi4py import MPI
 
 
-def _jsonable(obj: Any) -> Any:
+def jsonable(obj: Any) -> Any:
     if isinstance(obj, Mapping):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
+        return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
+        return [jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
+        return jsonable(obj.tolist())
     if isinstance(obj, (np.floating, float)):
         return float(obj) if math.isfinite(obj) else str(float(obj))
     if isinstance(obj, (np.integer,)):
@@ -129,7 +129,7 @@ class SceneOutput:
     def write_summary(self, summary: Mapping[str, Any]) -> Path:
         """summary.json, written atomically by rank 0 (all ranks hold the same data)."""
         if self.comm.rank == 0:
-            data = _jsonable({**summary, "files": sorted(self.files)})
+            data = jsonable({**summary, "files": sorted(self.files)})
             fd, tmp = tempfile.mkstemp(dir=self.dir, prefix=".summary-", suffix=".json")
             with os.fdopen(fd, "w") as fh:
                 json.dump(data, fh, indent=2)

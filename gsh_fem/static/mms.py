@@ -19,10 +19,10 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from gsh_fem import forms
-from gsh_fem.domain import box
+from gsh_fem.fem.domain import box
+from gsh_fem.material import ufl_law as forms
 from gsh_fem.material.parameters import Material
-from gsh_fem.static import StaticOptions, StaticProblem, Support
+from gsh_fem.static.problem import StaticOptions, StaticProblem, Support
 
 
 def exact_displacement(x: Any, gdim: int, m: Any, Delta0: float = 1e-3, amp: float = 0.2) -> list:

@@ -15,8 +15,8 @@ from dolfinx import fem
 from dolfinx.fem.petsc import assemble_matrix, assemble_vector, assign, set_bc
 from petsc4py import PETSc
 
-from gsh_fem.constraints import MPC
-from gsh_fem.contact import FrictionNodes
+from gsh_fem.conditions.constraints import MPC
+from gsh_fem.conditions.contact import FrictionNodes
 
 
 def dirichlet_dofs(bcs) -> np.ndarray:

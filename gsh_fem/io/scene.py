@@ -19,11 +19,11 @@ import gsh_fem.dolfinx_env  # noqa: F401
 
 from mpi4py import MPI
 
-from gsh_fem import solvers
 from gsh_fem.errors import InputError
+from gsh_fem.fem import solvers
+from gsh_fem.io.output import SceneOutput
 from gsh_fem.material.parameters import Material, load_material
-from gsh_fem.output import SceneOutput
-from gsh_fem.static import StaticOptions
+from gsh_fem.static.problem import StaticOptions
 
 
 def _material_arguments(p: argparse.ArgumentParser) -> None:
@@ -71,7 +71,7 @@ def parser(description: str) -> argparse.ArgumentParser:
 
 def dynamic_parser(description: str) -> argparse.ArgumentParser:
     """Common options of time-stepped scenes; scenes add their own."""
-    from gsh_fem.dynamic import SCHEMES, TEMPERATURE_MODES, DynamicOptions
+    from gsh_fem.dynamic.problem import SCHEMES, TEMPERATURE_MODES, DynamicOptions
 
     d = DynamicOptions()
     p = argparse.ArgumentParser(
@@ -102,7 +102,7 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
 
 
 def dynamic_options_from_args(args: argparse.Namespace, petsc: dict, **extra: Any):
-    from gsh_fem.dynamic import DynamicOptions
+    from gsh_fem.dynamic.problem import DynamicOptions
 
     opts = DynamicOptions(
         degree=args.degree,
@@ -222,12 +222,12 @@ def _write_or_abort(out: SceneOutput, summary: dict, comm: MPI.Comm) -> None:
     import os
     import tempfile
 
-    from gsh_fem.output import _jsonable
+    from gsh_fem.io.output import jsonable
 
     out.dir.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=out.dir, prefix=".summary-", suffix=".json")
     with os.fdopen(fd, "w") as fh:
-        json.dump(_jsonable(summary), fh, indent=2)
+        json.dump(jsonable(summary), fh, indent=2)
     os.replace(tmp, out.dir / "summary.json")
     if comm.size > 1:
         sys.stderr.flush()

@@ -16,8 +16,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from gsh_fem.element import VOIGT, Control, ControlLostError, ElementState, ElementTest
 from gsh_fem.errors import InputError
+from gsh_fem.homogeneous.element_test import VOIGT, Control, ControlLostError, ElementState, ElementTest
 from gsh_fem.material import law
 from gsh_fem.material.parameters import Material
 

@@ -41,13 +41,15 @@ from dolfinx.fem.petsc import NonlinearProblem, assign
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from gsh_fem import bdf, solvers, staging
-from gsh_fem import dynamic_forms as df
-from gsh_fem.assembly import TransformedSystem, dirichlet_dofs
-from gsh_fem.constraints import MPC, Periodic, periodic_rows_for
-from gsh_fem.domain import Domain
+from gsh_fem import bdf
+from gsh_fem.conditions.constraints import MPC, Periodic, periodic_rows_for
+from gsh_fem.dynamic import forms as df
+from gsh_fem.dynamic import staging
+from gsh_fem.dynamic.history import Accepted, StepHistory
 from gsh_fem.errors import InputError
-from gsh_fem.history import Accepted, StepHistory
+from gsh_fem.fem import solvers
+from gsh_fem.fem.assembly import TransformedSystem, dirichlet_dofs
+from gsh_fem.fem.domain import Domain
 from gsh_fem.material import law
 from gsh_fem.material.parameters import Material
 
@@ -270,7 +272,7 @@ class DynamicProblem:
         self.supports, self.loads = list(supports), list(loads)
         self._confinement_value = confinement
         self.confinement = self._c(_at(confinement, 0.0))
-        self.stages = None  # staged construction (gsh_fem/staging.py)
+        self.stages = None  # staged construction (gsh_fem/dynamic/staging.py)
         if staged:
             if callable(confinement) or not confinement > 0:
                 raise InputError(

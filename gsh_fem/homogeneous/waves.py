@@ -24,8 +24,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from gsh_fem.element import VOIGT, ElementState, ElementTest, tensor, voigt
 from gsh_fem.errors import InputError
+from gsh_fem.homogeneous.element_test import VOIGT, ElementState, ElementTest, tensor, voigt
 from gsh_fem.material import law, pointwise
 from gsh_fem.material.parameters import Material
 

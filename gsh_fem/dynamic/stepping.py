@@ -15,7 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gsh_fem.dynamic import DynamicProblem, StepReport
+from gsh_fem.dynamic.problem import DynamicProblem, StepReport
 from gsh_fem.errors import InputError
 
 
@@ -51,7 +51,7 @@ def run(
     """Advance to t_end from problem.t with adaptive steps starting at dt0 (``fixed``: constant
     steps dt0, no error control, for convergence studies). ``on_step(problem)`` runs after
     every accepted step (record curves there); returning True stops the run."""
-    from gsh_fem import checkpoint as ckpt
+    from gsh_fem.dynamic import checkpoint as ckpt
 
     o = problem.opts
     if not (t_end > problem.t and math.isfinite(t_end)):

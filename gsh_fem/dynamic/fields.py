@@ -12,8 +12,8 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
-from gsh_fem import dynamic_forms as df
-from gsh_fem.dynamic import DynamicProblem
+from gsh_fem.dynamic import forms as df
+from gsh_fem.dynamic.problem import DynamicProblem
 
 
 def yield_ratio(problem: DynamicProblem) -> float:

@@ -1,0 +1,2 @@
+"""Boundary conditions: supports, tractions and springs (static), slip and periodic
+constraints, Coulomb walls."""

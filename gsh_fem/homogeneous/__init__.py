@@ -1,0 +1,2 @@
+"""Homogeneous (mesh-free) samples: the element test, lab programmes (soil tests), waves and
+the stability of uniform states."""
