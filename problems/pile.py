@@ -253,7 +253,7 @@ def solve_static(domain, mat, args, petsc, d, R, theta, out):
         "base_mu": args.base_mu,
     }
     if walls:
-        extra["base_contact"] = problem.friction.report(problem.system.full_residual(False))
+        extra["base_contact"] = problem.contact_report()
     # the pile's own compression on the axis: apex settlement relative to the base below it
     H = R * math.tan(theta)
     axis = np.zeros((2, 3))

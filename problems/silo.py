@@ -163,8 +163,9 @@ def solve_static(domain, mat, args, petsc, d, D, H, out):
     out.field_png("P.png", fields["P"], "P (Pa)")
     out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
     extra = {}
-    if problem.friction is not None:
-        extra["wall_contact"] = problem.friction.report(problem.system.full_residual(False))
+    report = problem.contact_report()
+    if report is not None:
+        extra["wall_contact"] = report
     forces = (float(problem.reaction("base")[up]), float(problem.reaction("wall")[up]))
     common = scene.summary(problem, result, domain, mat, {})
     return fields["stress"], forces, result.status, result.diagnostics, common, extra

@@ -111,7 +111,7 @@ class Material:
             )
 
     @property
-    def yield_ratio(self) -> float:
+    def yield_strain_ratio(self) -> float:
         """Static yield (convexity) bound on u_s/Delta: sqrt(2 xi) [2b-3]."""
         return math.sqrt(2.0 * self.xi)
 

@@ -191,7 +191,7 @@ def yield_ratio(
     with np.errstate(invalid="ignore", divide="ignore"):
         ratio = np.where(Delta > 0, us / Delta, np.inf)
     if method == "auto" and is_drucker_prager(mat):
-        return ratio / mat.yield_ratio
+        return ratio / mat.yield_strain_ratio
     flat_D, flat_us = Delta.reshape(-1), us.reshape(-1)
     n = ustar.reshape(-1, 3, 3) / np.where(flat_us > 0, flat_us, 1.0)[:, None, None]
     n[flat_us == 0] = np.diag([1.0, -0.5, -0.5]) / math.sqrt(1.5)  # any direction will do
@@ -204,7 +204,7 @@ def yield_ratio(
         uu = nn * (s * D)[:, None, None] - (D / 3)[:, None, None] * np.eye(3)
         return min_curvature(uu, rr, mat) > 0
 
-    grid = np.linspace(0.0, 4.0 * mat.yield_ratio, samples + 1)
+    grid = np.linspace(0.0, 4.0 * mat.yield_strain_ratio, samples + 1)
     lo = np.zeros(D.shape)
     hi = np.full(D.shape, np.inf)
     found = np.zeros(D.shape, bool)

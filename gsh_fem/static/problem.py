@@ -380,6 +380,14 @@ class StaticProblem(LoadPath):
         floor = self.K_ref * ufl.tr(e) * ufl.Identity(3) + 2 * self.G_ref * ufl.dev(e)
         return forms.elastic_stress(e, self.B, self.mat, self._delta_ufl, self.plastic) - self.floor * floor
 
+    def contact_report(self) -> dict[str, Any] | None:
+        """The Coulomb walls' state at the current solution (stuck and slipping nodes, forces,
+        the grain-limited friction per node; ``contact.FrictionNodes.report``), None without
+        walls."""
+        if self.friction is None or self.system is None:
+            return None
+        return self.friction.report(self.system.full_residual(False))
+
     def wall_stress(self) -> np.ndarray:
         """Stress pi (compression positive) at the owned Coulomb-wall nodes, (m, 3, 3): the
         DG(k-1) interpolant evaluated just inside the wall (1e-6 of the body's size along the
