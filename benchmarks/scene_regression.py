@@ -106,7 +106,7 @@ def main(argv: list[str]) -> int:
                 print(f"{name}: rc {snap[name]['returncode']}, {snap[name]['seconds']:.0f} s", flush=True)
         Path(a.out).write_text(json.dumps(snap, indent=1))
     if a.compare:
-        before = json.loads(Path(a.compare).read_text())
+        before = {k: v for k, v in json.loads(Path(a.compare).read_text()).items() if k in scenes}
         moved = compare(snap, before, a.rtol, a.atol)
         noisy = set()
         if a.noise:

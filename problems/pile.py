@@ -45,6 +45,7 @@ from gsh_fem.errors import InputError
 from gsh_fem.fem.domain import read_msh
 from gsh_fem.fem.probe import Probe
 from gsh_fem.io import scene
+from gsh_fem.io.output import write_end_state
 from gsh_fem.meshes.pile import layer_scales, pile
 from gsh_fem.static.problem import Spring, StaticProblem, Support, fixed, roller
 
@@ -305,7 +306,7 @@ def build_dynamically(domain, mat, args, petsc, d, R, theta, out):
     # one go, or poured layer after layer (continuous feeding)
     stages = stage_cells(domain, args, R, theta) if args.construction != "one-go" else None
     f = fill(domain, mat, args.density, supports, "surface", up, how, stages)
-    f.write(out, "pile")
+    write_end_state(out, "pile", f.fields, f.problem.t)
     status, block, common = f.report(mat, domain)
     return f.stress, float(f.problem.reaction("base")[up]), status, block, {}, common, f.problem.mass()
 

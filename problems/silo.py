@@ -45,6 +45,7 @@ from gsh_fem.errors import InputError
 from gsh_fem.fem.domain import read_msh
 from gsh_fem.fem.probe import Probe
 from gsh_fem.io import scene
+from gsh_fem.io.output import write_end_state
 from gsh_fem.meshes.silo import silo, wall_normal
 from gsh_fem.static.problem import StaticProblem, fixed, pressure, roller
 
@@ -199,7 +200,7 @@ def fill_dynamically(domain, mat, args, petsc, d, D, H, out):
             f"silo {d}D D={D} H={H}, GSH filling: {domain.num_cells()} cells, walls {args.walls}", flush=True
         )
     f = fill(domain, mat, args.density, [Velocity("base"), wall], "top", up, how)
-    f.write(out, "silo")
+    write_end_state(out, "silo", f.fields, f.problem.t)
     status, block, common = f.report(mat, domain)
     pb = f.problem
     extra = {"mass": pb.mass(), "section": pb.boundary_measure("top")}

@@ -28,7 +28,6 @@ from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, Load, Veloci
 from gsh_fem.dynamic.stepping import RunResult, run
 from gsh_fem.errors import InputError
 from gsh_fem.fem.domain import Domain
-from gsh_fem.io.output import FieldSeries
 from gsh_fem.material.parameters import Material
 
 
@@ -85,14 +84,6 @@ class Filled:
     yielded_fraction_end: float
     T_g_max_end: float
     static: bool  # T_g fell below T_end everywhere
-
-    def write(self, out, name: str) -> None:
-        """Fields of the end state to ``name``.xdmf, P and Y pictures."""
-        series = FieldSeries(out, name, list(self.fields.values()))
-        series.write(self.problem.t)
-        series.close()
-        out.field_png("P.png", self.fields["P"], "P (Pa)")
-        out.field_png("Y.png", self.fields["Y"], "Y (yield ratio)")
 
     def report(self, mat: Material, domain: Domain) -> tuple[str, dict, dict]:
         """(status "ok"/"diverged", the yield and run block, the summary's common part); a

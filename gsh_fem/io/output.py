@@ -233,3 +233,13 @@ class FieldSeries:
     def close(self) -> None:
         self.xdmf.close()
         self.out.publish([f"{self.name}.xdmf", f"{self.name}.h5"])
+
+
+def write_end_state(out: SceneOutput, name: str, fields: dict[str, fem.Function], t: float) -> None:
+    """The end state of a time-stepped run (e.g. a body built by ``dynamic.filling``):
+    ``name``.xdmf with every field at time t, and the P and Y pictures."""
+    series = FieldSeries(out, name, list(fields.values()))
+    series.write(t)
+    series.close()
+    out.field_png("P.png", fields["P"], "P (Pa)")
+    out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
