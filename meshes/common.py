@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Callable
 from pathlib import Path
 
@@ -19,11 +20,20 @@ def positive(**values: float) -> None:
             raise InputError(f"mesh parameter '{name}' = {v!r} must be a positive finite number")
 
 
+MAX_CELLS = 1e8  # a mesh estimated larger than this is refused before gmsh starts
+
+
 def check_h(h: float, *lengths: float) -> None:
-    """The mesh size must be positive and not larger than the geometry."""
+    """The mesh size must be positive, not larger than the geometry, and not so small that the
+    mesh (about prod(lengths)/h^n cells for n lengths) could not be built here."""
     positive(h=h)
     if h > max(lengths):
         raise InputError(f"mesh size h = {h!r} is larger than the geometry ({max(lengths)!r})")
+    cells = math.prod(L / h for L in lengths)
+    if cells > MAX_CELLS:
+        raise InputError(
+            f"mesh size h = {h!r} would give about {cells:.1e} cells (at most {MAX_CELLS:.0e}): raise h"
+        )
 
 
 @contextlib.contextmanager

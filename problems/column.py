@@ -33,7 +33,12 @@ def cli():
     p.add_argument("--dim", type=int, default=2, choices=(2, 3))
     p.add_argument("--width", type=float, default=0.2, help="m")
     p.add_argument("--height", type=float, default=1.0, help="m")
-    p.add_argument("--h", type=float, default=None, help="mesh size, m (default height/40 in 2D, /12 in 3D)")
+    p.add_argument(
+        "--h",
+        type=scene.positive_float,
+        default=None,
+        help="mesh size, m (default height/40 in 2D, /12 in 3D)",
+    )
     p.add_argument("--density", type=float, default=1500.0, help="kg/m^3")
     p.add_argument("--surcharge", type=float, default=0.0, help="pressure on the top, Pa")
     p.add_argument("--walls", default="frictionless", choices=("frictionless", "rough"))

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import sys
 import time
 from pathlib import Path
@@ -23,6 +24,7 @@ import numpy as np
 from gsh_fem.errors import InputError
 from gsh_fem.homogeneous import soil_tests
 from gsh_fem.homogeneous.element_test import ControlLostError
+from gsh_fem.io.cli_types import float_list
 from gsh_fem.io.plots import panels_png, triaxial_png
 from gsh_fem.material import law, load_material, pointwise
 from gsh_fem.material.friction import friction_angle_coulomb, friction_angle_drucker_prager
@@ -65,7 +67,7 @@ def arguments(argv):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--test", default="triaxial", choices=(*TESTS, "all"))
     p.add_argument("--material", default=None)
-    p.add_argument("--densities", default="1440,1560", help="initial densities, kg/m^3")
+    p.add_argument("--densities", type=float_list, default="1440,1560", help="initial densities, kg/m^3")
     p.add_argument("--p0", type=float, default=1e5, help="confining / normal / initial pressure, Pa")
     p.add_argument("--rate", type=float, default=1e-3, help="axial strain rate or shear rate, 1/s")
     p.add_argument("--strain", type=float, default=0.4, help="final axial or shear strain")
@@ -118,15 +120,20 @@ def describe(name: str, c: dict, mat) -> str:
 
 
 def main(argv=None) -> int:
+    from mpi4py import MPI
+
+    if MPI.COMM_WORLD.rank != 0:  # mesh-free and serial: under mpirun the other ranks idle
+        return 0
     a = arguments(argv)
     mat = load_material(a.material)
-    rhos = [float(r) for r in a.densities.split(",")]
+    rhos = a.densities
     for r in rhos:
         if not mat.rho_lp < r < mat.rho_cp:
             raise InputError(f"density {r} outside (rho_lp, rho_cp) = ({mat.rho_lp}, {mat.rho_cp})")
     out = Path(a.results) / "element_tests"
     out.mkdir(parents=True, exist_ok=True)
     status = 0
+    results: dict[str, dict] = {}
     for name in TESTS if a.test == "all" else (a.test,):
         curves = {}
         for r in rhos:
@@ -135,10 +142,17 @@ def main(argv=None) -> int:
                 c = run_one(name, mat, r, a)
             except ControlLostError as err:
                 print(f"{name} rho0 = {r:.0f}: {err}")
+                results.setdefault(name, {})[f"{r:.0f}"] = {"status": "control lost", "message": str(err)}
                 status = 1
                 continue
             c["Y"] = pointwise.yield_ratio(c["u"], c["rho"], mat)
             curves[f"rho0 = {r:.0f}"] = c
+            results.setdefault(name, {})[f"{r:.0f}"] = {
+                "status": "ok",
+                "steps": int(c["steps"]),
+                **{f"{k}_end": float(c[k][-1]) for k in ("t", "p", "q", "rho", "T_g") if k in c},
+                "Y_max": float(np.max(c["Y"])),
+            }
             with open(out / f"{name}_{r:.0f}.csv", "w", newline="") as fh:
                 w = csv.writer(fh)
                 keys = [k for k in COLUMNS if k in c]
@@ -155,6 +169,17 @@ def main(argv=None) -> int:
             panels_png(out / f"{name}.png", curves, PANELS[name], title)
         else:
             triaxial_png(out / f"{name}.png", curves, title)
+    summary = {
+        "scene": "element_tests",
+        "status": "ok" if status == 0 else "control lost",
+        "argv": sys.argv[1:] if argv is None else argv,
+        "parameters": mat.as_dict(),
+        "units": {"stress, pressure": "Pa", "density": "kg/m^3", "time": "s", "T_g": "1/s"},
+        "results": results,
+    }
+    tmp = out / ".summary.json.partial"
+    tmp.write_text(json.dumps(summary, indent=2))
+    tmp.replace(out / "summary.json")  # whole or absent
     print(f"wrote {out}")
     return status
 

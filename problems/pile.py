@@ -55,7 +55,9 @@ def cli():
     p.add_argument("--dim", type=int, default=2, choices=(2, 3))
     p.add_argument("--radius", type=float, default=1.0, help="base radius R, m")
     p.add_argument("--slope", type=float, default=20.0, help="slope angle theta, degrees")
-    p.add_argument("--h", type=float, default=None, help="mesh size, m (default R/30 in 2D, R/8 in 3D)")
+    p.add_argument(
+        "--h", type=scene.positive_float, default=None, help="mesh size, m (default R/30 in 2D, R/8 in 3D)"
+    )
     p.add_argument("--density", type=float, default=1500.0, help="kg/m^3")
     p.add_argument("--base", default="rough", choices=("rough", "frictionless"))
     p.add_argument("--construction", default="one-go", choices=("one-go", "horizontal", "surface"))

@@ -50,7 +50,9 @@ def arguments():
     p.add_argument("--height", type=float, default=0.02, help="layer thickness H, m")
     p.add_argument("--length", type=float, default=0.005, help="periodic length L, m")
     p.add_argument("--ny", type=int, default=8, help="cells across the layer")
-    p.add_argument("--rates", default="", help="Bagnold sweep: comma-separated shear rates, 1/s")
+    p.add_argument(
+        "--rates", type=scene.float_list, default=None, help="Bagnold sweep: comma-separated shear rates, 1/s"
+    )
     p.add_argument("--ramp-time", type=float, default=1e-3, help="stress mode: loading time of tau, s")
     p.add_argument(
         "--runaway-rate",
@@ -168,7 +170,7 @@ def main(args, petsc, out):
     nx = max(1, round(args.length / (args.height / args.ny)))
     dom = box(MPI.COMM_WORLD, [args.length, args.height], [nx, args.ny], name="shear_cell")
     dom.boundaries = {"bottom": dom.boundaries["y0"], "top": dom.boundaries["y1"], **dom.boundaries}
-    rates = [float(r) for r in args.rates.split(",") if r] if args.rates else [args.shear_rate]
+    rates = args.rates or [args.shear_rate]
     if args.mode == "stress" and len(rates) > 1:
         raise InputError("--rates needs --mode rate")
     sweep, status = [], "ok"

@@ -36,7 +36,9 @@ from gsh_fem.static.problem import StaticProblem, fixed, pressure, roller
 def cli():
     p = scene.parser(__doc__.split("\n")[0])
     p.add_argument("--dim", type=int, default=2, choices=(2, 3))
-    p.add_argument("--thicknesses", default="0.05,0.1,0.2", help="layer thicknesses h, m")
+    p.add_argument(
+        "--thicknesses", type=scene.float_list, default="0.05,0.1,0.2", help="layer thicknesses h, m"
+    )
     p.add_argument("--width-ratio", type=float, default=None, help="L / h (default 5 in 2D, 2.5 in 3D)")
     p.add_argument("--patch-ratio", type=float, default=None, help="a / h (default 0.1 in 2D, 0.3 in 3D)")
     p.add_argument("--cells", type=int, default=None, help="cells across h (default 12 in 2D, 3 in 3D)")
@@ -167,7 +169,7 @@ def one_sheet(args, petsc, mat, h, comm):
 def main(args, petsc, out):
     comm = MPI.COMM_WORLD
     mat = scene.material_from_args(args)
-    hs = [float(v) for v in args.thicknesses.split(",")]
+    hs = args.thicknesses
     if any(not (v > 0) for v in hs):
         from gsh_fem.errors import InputError
 

@@ -55,7 +55,9 @@ def cli():
     p.add_argument("--dim", type=int, default=2, choices=(2, 3))
     p.add_argument("--diameter", type=float, default=0.2, help="D, m")
     p.add_argument("--height", type=float, default=None, help="H, m (default 10 D in 2D, 5 D in 3D)")
-    p.add_argument("--h", type=float, default=None, help="mesh size, m (default D/10 in 2D, D/5 in 3D)")
+    p.add_argument(
+        "--h", type=scene.positive_float, default=None, help="mesh size, m (default D/10 in 2D, D/5 in 3D)"
+    )
     p.add_argument("--density", type=float, default=1500.0, help="kg/m^3")
     p.add_argument("--walls", default="coulomb", choices=("frictionless", "coulomb", "rough", "no-slip"))
     p.add_argument("--mu-w", type=float, default=0.4, help="wall friction coefficient")

@@ -47,7 +47,7 @@ def arguments():
     p.add_argument("--dim", type=int, default=3, choices=(2, 3), help="3: cylinder, 2: plane strain")
     p.add_argument("--diameter", type=float, default=0.05, help="sample diameter / width, m")
     p.add_argument("--height", type=float, default=0.1, help="sample height, m")
-    p.add_argument("--h", type=float, default=0.0125, help="mesh size, m")
+    p.add_argument("--h", type=scene.positive_float, default=0.0125, help="mesh size, m")
     p.add_argument(
         "--mesh",
         default="layered",
@@ -63,7 +63,9 @@ def arguments():
     p.add_argument("--p0", type=float, default=1e5, help="confining pressure, Pa")
     p.add_argument("--rate", type=float, default=1e-3, help="axial strain rate, 1/s")
     p.add_argument("--strain", type=float, default=0.3, help="final axial strain")
-    p.add_argument("--densities", default="1440,1560", help="initial densities, kg/m^3")
+    p.add_argument(
+        "--densities", type=scene.float_list, default="1440,1560", help="initial densities, kg/m^3"
+    )
     return p
 
 
@@ -134,8 +136,12 @@ def test_one(dom, mat, rho0, args, petsc, out) -> tuple[str, dict, dict]:
     pb = sample_problem(dom, mat, rho0, args, petsc)
     lab = LabReadings(pb, args)
     ck = out.dir / f"checkpoint_{label}.npz"
-    if args.restart and ck.is_file():
-        checkpoint.load(pb, ck)
+    # what decides the run besides the state: a restart with any of it changed is refused
+    context = {"material": mat.as_dict(), "rho0": rho0, "petsc": petsc, **vars(args)}
+    for k in ("restart", "results", "quiet", "checkpoint_every", "write_every"):
+        context.pop(k)
+    if args.restart and ck.is_file():  # (a sample not begun before the stop has none)
+        checkpoint.load(pb, ck, context)
         lab.rows = json.loads(ck.with_suffix(".json").read_text())
         if comm.rank == 0 and not args.quiet:
             print(f"  restarted from {ck} at t = {pb.t:.6g} s", flush=True)
@@ -162,6 +168,7 @@ def test_one(dom, mat, rho0, args, petsc, out) -> tuple[str, dict, dict]:
         on_step=on_step,
         checkpoint=ck if args.checkpoint_every else None,
         checkpoint_every=args.checkpoint_every,
+        checkpoint_context=context,
     )
     fields.update()
     series.write(pb.t)
@@ -242,10 +249,12 @@ def summarise(mat, rho0, c, info, args, ref) -> dict:
 def main(args, petsc, out):
     mat = scene.material_from_args(args)
     mat.require("transport")
-    rhos = [float(r) for r in args.densities.split(",")]
+    rhos = args.densities
     for r in rhos:
         if not mat.rho_lp < r < mat.rho_cp:
             raise InputError(f"density {r} outside (rho_lp, rho_cp) = ({mat.rho_lp}, {mat.rho_cp})")
+    if args.restart and not list(out.dir.glob("checkpoint_*.npz")):
+        raise InputError(f"--restart: no checkpoint in '{out.dir}' (write them with --checkpoint-every N)")
     for name in ("rate", "strain", "p0"):
         if not getattr(args, name) > 0:
             raise InputError(f"--{name} must be > 0, got {getattr(args, name)}")

@@ -64,6 +64,22 @@ def test_triaxial_checkpoint_restart_on_two_ranks(tmp_path):
     for key in ("rho_end", "q_over_p_end", "volumetric_strain_end"):
         assert b[key] == pytest.approx(a[key], rel=1e-9), key
     assert b["steps"] == a["steps"]
+    # a restart never mixes two runs: changed physics, options or no checkpoint are refused
+    for change, named in (
+        (("--p0", "9e4"), "p0"),
+        (("--set", "B0=9e9"), "material"),
+        (("--rtol", "3e-5"), "rtol"),
+    ):
+        rc, bad = scene("triaxial", 2, tmp_path, *args, *change, "--restart")
+        assert rc == 2 and "belongs to another run" in bad["message"] and named in bad["message"], bad[
+            "message"
+        ]
+    rc, none = scene("triaxial", 1, tmp_path / "fresh", *args, "--restart")
+    assert rc == 2 and "no checkpoint" in none["message"]
+    ck = tmp_path / "triaxial" / "checkpoint_1560.npz"
+    ck.write_bytes(ck.read_bytes()[:100])  # truncated
+    rc, broken = scene("triaxial", 1, tmp_path, *args, "--restart")
+    assert rc == 2 and "cannot be read" in broken["message"] and str(ck) in broken["message"]
 
 
 def test_shear_cell_bagnold_scaling(tmp_path):

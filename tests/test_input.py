@@ -129,7 +129,7 @@ def run_scene(args, tmp_path):
 @pytest.mark.parametrize(
     "args,word",
     [
-        (["--h", "-0.1"], "'h' = -0.1"),
+        (["--h", "1e-9"], "would give about"),
         (["--density", "1200"], "outside the static range"),
         (["--set", "B0=-3"], "'B0' = -3.0 must be > 0"),
         (["--material", "nope.toml"], "does not exist"),
@@ -140,7 +140,7 @@ def test_scene_reports_bad_input(tmp_path, args, word):
     """A scene with bad input exits non-zero, says why on stderr and in summary.json, and never
     starts solving (no 'snes' record)."""
     r = run_scene(args, tmp_path)
-    assert r.returncode != 0
+    assert r.returncode == 2  # bad input (1: the physics failed, 3: a crash)
     assert word in r.stderr
     summary = json.loads((tmp_path / "column" / "summary.json").read_text())
     assert summary["status"] == "error" and word in summary["message"]
@@ -191,3 +191,82 @@ def test_new_scene_options_are_checked(tmp_path, scene_name, args, word):
     assert word in r.stderr
     summary = json.loads((tmp_path / scene_name / "summary.json").read_text())
     assert summary["status"] == "error" and "snes" not in summary
+
+
+def mpi_scene(name, ranks, args, timeout=120):
+    from tests.test_mpi import mpirun
+
+    cmd = [mpirun(), "-n", str(ranks), sys.executable, str(ROOT / "problems" / f"{name}.py"), *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.mpi
+@pytest.mark.parametrize(
+    "name,args,word",
+    [
+        ("column", ["--h", "0"], "argument --h: 0 must be > 0"),
+        ("column", ["--h", "abc"], "argument --h: 'abc' is not a number"),
+        ("triaxial", ["--densities", "14x0"], "'14x0' is not a comma-separated list of numbers"),
+        ("shear_cell", ["--rates", "1,abc"], "'1,abc' is not a comma-separated list of numbers"),
+    ],
+)
+def test_command_line_mistakes_stop_every_rank_with_one_message(tmp_path, name, args, word):
+    """A mistyped value on 2 ranks: exit code 2 and the message printed once (rank 0 only),
+    not a traceback per rank, before anything is built."""
+    r = mpi_scene(name, 2, ["--results", str(tmp_path), *args])
+    assert r.returncode == 2
+    assert r.stderr.count(word) == 1, r.stderr
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.mpi
+def test_help_prints_once_on_two_ranks():
+    r = mpi_scene("silo", 2, ["--help"])
+    assert r.returncode == 0 and r.stdout.count("usage: silo.py") == 1
+
+
+@pytest.mark.mpi
+def test_an_unwritable_results_folder_ends_every_rank(tmp_path):
+    """--results pointing at a file: rank 0 cannot create the folder; every rank stops with one
+    message (it used to leave rank 1 waiting for ever in a broadcast)."""
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    r = mpi_scene("column", 2, ["--results", str(blocker)], timeout=60)
+    assert r.returncode == 2
+    assert r.stderr.count("cannot write results to") == 1
+
+
+def test_set_with_an_unknown_key_lists_the_valid_ones(tmp_path):
+    r = run_scene(["--set", "foo=1"], tmp_path)
+    assert r.returncode == 2
+    assert "unknown material parameter 'foo'" in r.stderr and "B0" in r.stderr and "xi" in r.stderr
+
+
+def test_summary_records_provenance_and_units_and_is_strict_json(tmp_path):
+    """summary.json says which code made it (versions, git commit when run from a checkout, the
+    start time) and in which units, and holds no non-JSON tokens (nan, inf become null)."""
+    r = run_scene(["--h", "0.1"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    text = (tmp_path / "column" / "summary.json").read_text()
+
+    def refuse(token):
+        raise ValueError(f"non-JSON number {token}")
+
+    s = json.loads(text, parse_constant=refuse)
+    prov = s["provenance"]
+    assert prov["dolfinx"].startswith("0.") and prov["gsh_fem"] and prov["started_utc"].endswith("+00:00")
+    assert prov["git_commit"] is None or len(prov["git_commit"]) >= 40
+    assert s["units"]["stress, pressure"] == "Pa"
+
+
+@pytest.mark.mpi
+def test_element_tests_scene_on_two_ranks_writes_once_with_a_summary(tmp_path):
+    """The mesh-free element tests under mpirun: each line printed once, one summary.json
+    with the samples' end states (both on one critical line at 30% strain)."""
+    r = mpi_scene("element_tests", 2, ["--results", str(tmp_path), "--strain", "0.3"])
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.count("triaxial rho0 = 1440") == 1
+    s = json.loads((tmp_path / "element_tests" / "summary.json").read_text())
+    loose, dense = s["results"]["triaxial"]["1440"], s["results"]["triaxial"]["1560"]
+    assert s["status"] == "ok" and loose["status"] == dense["status"] == "ok"
+    assert abs(loose["rho_end"] - dense["rho_end"]) < 1.0

@@ -5,13 +5,21 @@ mixed space as the cell sees it, and the cell's vertex coordinates for each reme
 configuration. A restart on any partition of the same mesh puts every value back where it was,
 so a restarted run continues exactly as the uninterrupted one. Rank 0 writes one ``.npz``
 (atomically: a crash never leaves a half-written file); every rank reads it.
+
+``context``: what else decides the run (material, loads, the scene's options), a JSON-able
+mapping saved with the state; a restart with a different context is refused, naming the keys
+that changed, so a restart never mixes two runs.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
+import zipfile
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +36,7 @@ def _cells(problem: DynamicProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return orig, problem.W.dofmap.list[:n], msh.geometry.dofmaps[0][:n]
 
 
-def save(problem: DynamicProblem, path: str | Path) -> Path:
+def save(problem: DynamicProblem, path: str | Path, context: Mapping[str, Any] | None = None) -> Path:
     """Write the accepted state (and the step history BDF2 needs) to ``path``."""
     if problem.staged:
         raise InputError("checkpoints of staged problems are not implemented (cell stages are not saved)")
@@ -49,6 +57,7 @@ def save(problem: DynamicProblem, path: str | Path) -> Path:
         dt_next = problem.history.dt_next
         data["scalars"] = np.array([problem.t, problem.steps, np.nan if dt_next is None else dt_next])
         data["signature"] = np.array(_signature(problem))
+        data["context"] = np.array(_context_text(context))
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".ckpt-", suffix=".npz")
         with os.fdopen(fd, "wb") as fh:
@@ -66,12 +75,29 @@ def _signature(problem: DynamicProblem) -> str:
     )
 
 
-def load(problem: DynamicProblem, path: str | Path) -> None:
+def _context_text(context: Mapping[str, Any] | None) -> str:
+    from gsh_fem.io.output import jsonable
+
+    return json.dumps(jsonable(dict(context or {})), sort_keys=True)
+
+
+def load(problem: DynamicProblem, path: str | Path, context: Mapping[str, Any] | None = None) -> None:
     """Put a checkpoint's state into a freshly built problem of the same mesh and options."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"checkpoint '{path}' does not exist")
-    data = np.load(path)
+    try:
+        data = np.load(path)
+        saved = json.loads(str(data["context"])) if "context" in data else {}
+    except (zipfile.BadZipFile, OSError, ValueError, KeyError, EOFError) as exc:
+        raise InputError(f"checkpoint '{path}' cannot be read ({exc}); delete it to start afresh") from None
+    now = json.loads(_context_text(context))
+    changed = sorted(k for k in saved.keys() | now.keys() if saved.get(k) != now.get(k))
+    if changed:
+        raise InputError(
+            f"checkpoint '{path}' belongs to another run: {', '.join(changed)} changed "
+            "(restart with the same material and options, or delete the checkpoint)"
+        )
     if str(data["signature"]) != _signature(problem):
         raise InputError(
             f"checkpoint '{path}' was written for '{data['signature']}', "

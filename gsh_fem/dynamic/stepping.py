@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from gsh_fem.dynamic.problem import DynamicProblem, StepReport
 from gsh_fem.errors import InputError
@@ -44,6 +45,7 @@ def run(
     on_step: Callable[[DynamicProblem], bool | None] | None = None,
     checkpoint: str | Path | None = None,
     checkpoint_every: int = 0,
+    checkpoint_context: Mapping[str, Any] | None = None,
     progress_every: int = 10,
     max_steps: int = 1_000_000,
     fixed: bool = False,
@@ -133,7 +135,7 @@ def run(
         dt = dt0 if fixed else dt * fac
         problem.history.dt_next = dt
         if checkpoint is not None and checkpoint_every and problem.steps % checkpoint_every == 0:
-            ckpt.save(problem, checkpoint)
+            ckpt.save(problem, checkpoint, checkpoint_context)
         if on_step is not None and on_step(problem):
             status, message = "stopped", f"stopped by the scene at t = {problem.t:.6g} s"
             break

@@ -22,8 +22,11 @@ import numpy as np
 from dolfinx import fem, io, plot
 from mpi4py import MPI
 
+from gsh_fem.errors import InputError
+
 
 def jsonable(obj: Any) -> Any:
+    """Plain JSON types (non-finite numbers become null)."""
     if isinstance(obj, Mapping):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -31,7 +34,7 @@ def jsonable(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return jsonable(obj.tolist())
     if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(obj) else str(float(obj))
+        return float(obj) if math.isfinite(obj) else None  # JSON has no nan/inf: null
     if isinstance(obj, (np.integer,)):
         return int(obj)
     if isinstance(obj, Path):
@@ -46,12 +49,18 @@ class SceneOutput:
         self.scene, self.comm = scene, comm
         base = Path(root) if root is not None else Path(os.environ.get("GSH_RESULTS", "results"))
         self.dir = base / scene
-        tmp = None
+        tmp, failure = None, None
         if comm.rank == 0:
-            self.dir.mkdir(parents=True, exist_ok=True)
-            (self.dir / "summary.json").unlink(missing_ok=True)
-            tmp = tempfile.mkdtemp(prefix=".partial-", dir=self.dir)
-        self.tmp = Path(comm.bcast(tmp, root=0))
+            try:
+                self.dir.mkdir(parents=True, exist_ok=True)
+                (self.dir / "summary.json").unlink(missing_ok=True)
+                tmp = tempfile.mkdtemp(prefix=".partial-", dir=self.dir)
+            except OSError as exc:
+                failure = f"cannot write results to '{self.dir}': {exc.strerror or exc}"
+        tmp, failure = comm.bcast((tmp, failure), root=0)  # every rank learns of a failure
+        if failure is not None:
+            raise InputError(failure)
+        self.tmp = Path(tmp)
         self.files: list[str] = []
 
     def publish(self, names: Sequence[str]) -> None:

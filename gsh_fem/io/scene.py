@@ -9,10 +9,13 @@ exits non-zero unless the status is ``ok``. PETSc options on the command line (`
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 import time
 import traceback
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import gsh_fem.dolfinx_env  # noqa: F401
@@ -21,6 +24,7 @@ from mpi4py import MPI
 
 from gsh_fem.errors import InputError
 from gsh_fem.fem import solvers
+from gsh_fem.io.cli_types import float_list, positive_float  # noqa: F401  (the scenes' types)
 from gsh_fem.io.output import SceneOutput
 from gsh_fem.material.parameters import Material, load_material
 from gsh_fem.static.problem import StaticOptions
@@ -119,12 +123,18 @@ def dynamic_options_from_args(args: argparse.Namespace, petsc: dict, **extra: An
 
 
 def parse(p: argparse.ArgumentParser, argv: list[str] | None = None) -> tuple[argparse.Namespace, dict]:
-    """(scene args, PETSc options). Unknown '--' options are refused; '-x' ones go to PETSc."""
+    """(scene args, PETSc options). Unknown '--' options are refused; '-x' ones go to PETSc.
+    Every rank parses the same command line (so all stop together on a mistake, exit code 2),
+    only rank 0 prints (help, errors)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    args, rest = p.parse_known_args(argv)
-    bad = [t for t in rest if t.startswith("--")]
-    if bad:
-        p.error(f"unknown option(s): {' '.join(bad)}")
+    quiet = MPI.COMM_WORLD.rank != 0
+    with open(os.devnull, "w") as null:
+        with contextlib.redirect_stdout(null if quiet else sys.stdout):
+            with contextlib.redirect_stderr(null if quiet else sys.stderr):
+                args, rest = p.parse_known_args(argv)
+                bad = [t for t in rest if t.startswith("--")]
+                if bad:
+                    p.error(f"unknown option(s): {' '.join(bad)}")
     return args, solvers.command_line_petsc_options(rest)
 
 
@@ -175,6 +185,56 @@ def write_fields(out: SceneOutput, name: str, fields: dict) -> None:
     out.write_fields(name, [fields[k] for k in FIELDS])
 
 
+UNITS = {
+    "length": "m",
+    "stress, pressure": "Pa",
+    "density": "kg/m^3",
+    "time": "s",
+    "T_g, rates": "1/s",
+    "angles": "deg",
+    "forces": "N (N/m in 2D plane strain)",
+}
+
+
+def provenance(comm: MPI.Comm) -> dict[str, Any]:
+    """Versions, the git commit of the package's checkout (if it is one) and the start time."""
+    import datetime
+    import platform
+    import subprocess
+
+    import dolfinx
+    import petsc4py
+
+    import gsh_fem
+
+    info: dict[str, Any] | None = None
+    if comm.rank == 0:
+        try:
+            here = Path(gsh_fem.__file__).resolve().parent
+            commit = subprocess.run(
+                ["git", "-C", str(here), "describe", "--always", "--dirty", "--abbrev=40"],
+                capture_output=True,
+                text=True,
+                timeout=10,
+            ).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            commit = ""
+        info = {
+            "gsh_fem": gsh_fem.__version__,
+            "git_commit": commit or None,
+            "dolfinx": dolfinx.__version__,
+            "petsc4py": petsc4py.__version__,
+            "python": platform.python_version(),
+            "started_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        }
+    return comm.bcast(info, root=0)
+
+
+# exit codes of a scene: ok; the physics did not reach status ok (diverged, yield, ...); bad
+# input (argparse's own errors exit with 2 as well); an unexpected error (a crash, traceback)
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_CRASH = 0, 1, 2, 3
+
+
 def run(
     name: str,
     main: Callable[[argparse.Namespace, dict, SceneOutput], tuple[str, dict]],
@@ -185,11 +245,18 @@ def run(
     comm = MPI.COMM_WORLD
     args, petsc = parse(p, argv)
     t0 = time.perf_counter()
-    out = SceneOutput(name, comm, args.results)
+    try:
+        out = SceneOutput(name, comm, args.results)
+    except InputError as exc:  # every rank raises it (the result folder cannot be written)
+        if comm.rank == 0:
+            print(f"error: {exc}", file=sys.stderr, flush=True)
+        return EXIT_INPUT
     summary: dict[str, Any] = {
         "scene": name,
         "ranks": comm.size,
         "argv": sys.argv[1:] if argv is None else argv,
+        "provenance": provenance(comm),
+        "units": UNITS,
     }
     try:
         status, body = main(args, petsc, out)
@@ -199,6 +266,7 @@ def run(
         summary.update(status="error", message=f"bad input: {exc}")
         if comm.rank == 0:
             print(f"error: {exc}", file=sys.stderr, flush=True)
+        exit_code = EXIT_INPUT
     except Exception as exc:  # a crash still leaves a complete summary saying why
         where = f" (on rank {comm.rank} of {comm.size})" if comm.size > 1 else ""
         summary.update(status="error", message=f"{type(exc).__name__}{where}: {exc}")
@@ -206,13 +274,15 @@ def run(
         traceback.print_exc()
         summary.setdefault("timings", {})["total"] = time.perf_counter() - t0
         _write_or_abort(out, summary, comm)  # other ranks may wait in a collective: stop them
-        return 1
+        return EXIT_CRASH
+    else:
+        exit_code = EXIT_OK if summary["status"] == "ok" else EXIT_FAILED
     summary.setdefault("timings", {})["total"] = time.perf_counter() - t0
     out.write_summary(summary)
     out.close()
     if comm.rank == 0 and not args.quiet:
         print(f"{name}: status {summary['status']}; results in {out.dir}", flush=True)
-    return 0 if summary["status"] == "ok" else 1
+    return exit_code
 
 
 def _write_or_abort(out: SceneOutput, summary: dict, comm: MPI.Comm) -> None:

@@ -258,6 +258,8 @@ def load_material(path: str | Path | None = None, **overrides: Any) -> Material:
             if k not in known:
                 hint = difflib.get_close_matches(k, sorted(known), n=1)
                 extra = f" (did you mean '{hint[0]}'?)" if hint else ""
-                raise InputError(f"unknown material parameter '{k}'{extra}")
+                raise InputError(
+                    f"unknown material parameter '{k}'{extra}; --set takes: {', '.join(sorted(known))}"
+                )
         mat = mat.with_(**overrides)
     return mat
