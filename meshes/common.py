@@ -10,7 +10,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 from gsh_fem.errors import InputError
-from gsh_fem.fem.domain import Domain, from_gmsh_model
+from gsh_fem.fem.domain import Domain, from_gmsh_model, python_signal_handlers
 
 
 def positive(**values: float) -> None:
@@ -42,16 +42,17 @@ def gmsh_session(comm: MPI.Comm, name: str, verbose: bool = False):
     import gmsh
 
     model = None
-    if comm.rank == 0:
-        gmsh.initialize(interruptible=False)
-        gmsh.option.setNumber("General.Terminal", 1 if verbose else 0)
-        gmsh.model.add(name)
-        model = gmsh.model
-    try:
-        yield model
-    finally:
+    with python_signal_handlers():
         if comm.rank == 0:
-            gmsh.finalize()
+            gmsh.initialize(interruptible=False)
+            gmsh.option.setNumber("General.Terminal", 1 if verbose else 0)
+            gmsh.model.add(name)
+            model = gmsh.model
+        try:
+            yield model
+        finally:
+            if comm.rank == 0:
+                gmsh.finalize()
 
 
 def build(

@@ -33,6 +33,7 @@ def test_run_a_scene_on_two_ranks_as_its_script_does(tmp_path):
     """gsh-fem run column = python problems/column.py: same summary numbers, same exit codes."""
     r = cli("run", "column", "--h", "0.1", "--results", str(tmp_path / "cli"), "--quiet", ranks=2)
     assert r.returncode == 0, r.stderr
+    assert "bad X server" not in r.stderr  # the off-screen pictures warn no more
     script = [mpirun(), "-n", "2", sys.executable, str(ROOT / "problems" / "column.py")]
     r2 = subprocess.run([*script, "--h", "0.1", "--results", str(tmp_path / "py"), "--quiet"], timeout=300)
     assert r2.returncode == 0

@@ -148,3 +148,34 @@ def test_element_tests_scene_runs_every_program(tmp_path):
     rate_mid = (g[len(g) // 2] - g[len(g) // 2 - 1]) / (t[len(g) // 2] - t[len(g) // 2 - 1])
     rate_end = (g[-1] - g[-2]) / (t[-1] - t[-2])
     assert rate_end < 0.5 * rate_mid  # decelerating creep
+
+
+@pytest.mark.parametrize("ranks,sig", [(1, "SIGTERM"), (2, "SIGINT")])
+def test_a_signal_stops_the_run_with_status_interrupted(tmp_path, ranks, sig):
+    """SIGTERM (a batch system's stop) or Ctrl-C (SIGINT to mpirun) in the middle of stepping:
+    every rank stops, exit code 130, summary.json says 'interrupted', no .partial-* folder
+    (PETSc used to turn the signal into a failed step that the stepper retried)."""
+    import signal
+    import time
+
+    cmd = [
+        sys.executable,
+        str(ROOT / "problems" / "triaxial.py"),
+        "--rtol",
+        "1e-9",
+        "--results",
+        str(tmp_path),
+    ]
+    if ranks > 1:
+        cmd = [mpirun(), "-n", str(ranks), *cmd]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    for line in proc.stdout:  # wait until it is stepping
+        if "step" in line and "t =" in line or time.time() - t0 > 120:
+            break
+    proc.send_signal(getattr(signal, sig))
+    proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    s = json.loads((tmp_path / "triaxial" / "summary.json").read_text())
+    assert s["status"] == "interrupted"
+    assert not list((tmp_path / "triaxial").glob(".partial-*"))

@@ -7,6 +7,8 @@ boundaries located by coordinates (tests).
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -106,13 +108,27 @@ def from_gmsh_model(model, comm: MPI.Comm, gdim: int, name: str, rank: int = 0) 
     return Domain(data.mesh, data.facet_tags, names, name=name, build_seconds=time.perf_counter() - t0)
 
 
+@contextlib.contextmanager
+def python_signal_handlers():
+    """gmsh installs C signal handlers of its own (SIGTERM then kills the process outright):
+    put back the Python ones (a scene's SIGINT/SIGTERM -> KeyboardInterrupt) afterwards."""
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            if handler is not None:
+                signal.signal(sig, handler)
+
+
 def read_msh(path: str | Path, comm: MPI.Comm, gdim: int, required: Sequence[str] = ()) -> Domain:
     """Read a user's gmsh file; refuse it early if a needed boundary name is missing."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"mesh file '{p}' does not exist")
     t0 = time.perf_counter()
-    data = dgmsh.read_from_msh(str(p), comm, 0, gdim=gdim)
+    with python_signal_handlers():
+        data = dgmsh.read_from_msh(str(p), comm, 0, gdim=gdim)
     tdim = data.mesh.topology.dim
     names = {k: g.tag for k, g in data.physical_groups.items() if g.dim == tdim - 1}
     missing = [r for r in required if r not in names]

@@ -101,8 +101,10 @@ class SceneOutput:
 
         def draw(path: Path) -> None:
             import pyvista as pv
+            from vtkmodules.vtkCommonCore import vtkLogger
 
             pv.OFF_SCREEN = True
+            vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)  # no "bad X server" warning
             topo, types, x, vals, disp = grid_data
             grid = pv.UnstructuredGrid(topo, types, x)
             grid.cell_data[title] = vals

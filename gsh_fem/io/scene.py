@@ -232,7 +232,26 @@ def provenance(comm: MPI.Comm) -> dict[str, Any]:
 
 # exit codes of a scene: ok; the physics did not reach status ok (diverged, yield, ...); bad
 # input (argparse's own errors exit with 2 as well); an unexpected error (a crash, traceback)
-EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_CRASH = 0, 1, 2, 3
+EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_CRASH, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+
+def _interrupt_with_keyboard_interrupt() -> None:
+    """SIGINT and SIGTERM raise KeyboardInterrupt in Python (PETSc's own handler, which turns
+    them into a solver error the stepper would retry, is removed)."""
+    import signal
+
+    from petsc4py import PETSc
+
+    try:
+        PETSc.Sys.popSignalHandler()
+    except Exception:  # no handler pushed (e.g. -no_signal_handler): nothing to remove
+        pass
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
 
 
 def run(
@@ -258,6 +277,7 @@ def run(
         "provenance": provenance(comm),
         "units": UNITS,
     }
+    _interrupt_with_keyboard_interrupt()
     try:
         status, body = main(args, petsc, out)
         summary.update(body)
@@ -267,6 +287,13 @@ def run(
         if comm.rank == 0:
             print(f"error: {exc}", file=sys.stderr, flush=True)
         exit_code = EXIT_INPUT
+    except KeyboardInterrupt:  # SIGINT or SIGTERM: stop every rank, leave a summary saying so
+        summary.update(status="interrupted", message="interrupted by a signal (SIGINT or SIGTERM)")
+        if comm.rank == 0:
+            print(f"{name}: interrupted", file=sys.stderr, flush=True)
+        summary.setdefault("timings", {})["total"] = time.perf_counter() - t0
+        _write_or_abort(out, summary, comm, code=EXIT_INTERRUPTED)
+        return EXIT_INTERRUPTED
     except Exception as exc:  # a crash still leaves a complete summary saying why
         where = f" (on rank {comm.rank} of {comm.size})" if comm.size > 1 else ""
         summary.update(status="error", message=f"{type(exc).__name__}{where}: {exc}")
@@ -285,9 +312,10 @@ def run(
     return exit_code
 
 
-def _write_or_abort(out: SceneOutput, summary: dict, comm: MPI.Comm) -> None:
-    """After an unexpected exception: the failing rank writes the summary without collectives
-    (the others may wait in a collective forever), then the job is aborted."""
+def _write_or_abort(out: SceneOutput, summary: dict, comm: MPI.Comm, code: int = 1) -> None:
+    """After an unexpected exception or a signal: the rank writes the summary without
+    collectives (the others may wait in a collective forever), removes the partial files, and
+    the job is aborted (exit ``code``)."""
     import json
     import os
     import tempfile
@@ -299,6 +327,9 @@ def _write_or_abort(out: SceneOutput, summary: dict, comm: MPI.Comm) -> None:
     with os.fdopen(fd, "w") as fh:
         json.dump(jsonable(summary), fh, indent=2)
     os.replace(tmp, out.dir / "summary.json")
+    import shutil
+
+    shutil.rmtree(out.tmp, ignore_errors=True)  # no half-written files left behind
     if comm.size > 1:
         sys.stderr.flush()
-        comm.Abort(1)
+        comm.Abort(code)
