@@ -153,6 +153,7 @@ def test_scene_passes_petsc_options(tmp_path):
     r = run_scene(["--h", "0.1", "-snes_monitor", "-ksp_type", "cg", "-pc_type", "gamg"], tmp_path)
     assert r.returncode == 0, r.stderr
     assert "SNES Function norm" in r.stdout
+    assert "not used by the solver" not in r.stderr
     summary = json.loads((tmp_path / "column" / "summary.json").read_text())
     assert summary["problem"]["solver"]["ksp"] == "cg" and summary["problem"]["solver"]["pc"] == "gamg"
 
@@ -270,3 +271,11 @@ def test_element_tests_scene_on_two_ranks_writes_once_with_a_summary(tmp_path):
     loose, dense = s["results"]["triaxial"]["1440"], s["results"]["triaxial"]["1560"]
     assert s["status"] == "ok" and loose["status"] == dense["status"] == "ok"
     assert abs(loose["rho_end"] - dense["rho_end"]) < 1.0
+
+
+def test_a_misspelt_petsc_option_is_named(tmp_path):
+    """-ksp_tpye (for -ksp_type) is read by no solver: one warning names it (it used to be
+    ignored silently); the run itself goes on."""
+    r = run_scene(["--h", "0.1", "-ksp_tpye", "cg"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.count("PETSc option(s) -ksp_tpye not used by the solver") == 1

@@ -456,8 +456,8 @@ class DynamicProblem:
                 if self.comm.size == 1
                 else {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu"}
             )
-        opts.update(o.petsc_options)
         self._prefix = solvers.unique_prefix("gsh_dynamic")
+        opts, extra = solvers.stage_user_options(self._prefix, opts, o.petsc_options)
         self.problem = NonlinearProblem(
             self.F_ufl,
             self.z,
@@ -466,7 +466,8 @@ class DynamicProblem:
             petsc_options_prefix=self._prefix,
             petsc_options=opts,
         )
-        solvers.clear_options(self._prefix, opts)
+        self.unused_petsc_options = solvers.report_unused(self._prefix, extra, self.comm)
+        solvers.clear_options(self._prefix, {**opts, **extra})
         self.snes = self.problem.solver
         self._set_convergence_test()
         self.mpc = None

@@ -83,6 +83,39 @@ def unique_prefix(name: str) -> str:
     return f"{name}{_COUNTER[0]}_"
 
 
+_WARNED: set[str] = set()  # user options already reported unused in this process
+
+
+def stage_user_options(prefix: str, internal: dict, user: dict) -> tuple[dict, dict]:
+    """(options to hand to dolfinx's solver, the user's other options). The user's values win
+    where they name one of ours; their other options are put in PETSc's database under
+    ``prefix`` (dolfinx removes the options it is given before one can see whether they were
+    read), so that ``report_unused`` can tell afterwards which of them no solver read."""
+    passed = {**internal, **{k: v for k, v in user.items() if k in internal}}
+    extra = {k: v for k, v in user.items() if k not in internal}
+    db = PETSc.Options()
+    for k, v in extra.items():
+        db.setValue(f"{prefix}{k}", "" if v is None else v)
+    return passed, extra
+
+
+def report_unused(prefix: str, given: dict, comm) -> list[str]:
+    """The user's PETSc options (``given``) that the solver just set up never read - a typo
+    (``-ksp_tpye``) or an option for another kind of solver - named on rank 0 as a warning."""
+    db = PETSc.Options()
+    unused = [k for k in given if not db.used(f"{prefix}{k}")]  # (hasName would mark it used)
+    new = [k for k in unused if k not in _WARNED]
+    _WARNED.update(new)
+    if new and comm.rank == 0:  # once per run, whatever the number of solvers
+        names = ", ".join(f"-{k}" for k in new)
+        print(
+            f"warning: PETSc option(s) {names} not used by the solver (misspelt?)",
+            file=sys.stderr,
+            flush=True,
+        )
+    return unused
+
+
 def clear_options(prefix: str, options: dict[str, object]) -> None:
     """Remove options from PETSc's database once the objects have read them."""
     db = PETSc.Options()

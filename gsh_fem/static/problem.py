@@ -297,12 +297,13 @@ class StaticProblem(LoadPath):
             "snes_max_funcs": 100000,
             **solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim, symmetric),
         }
-        opts.update(self.opts.petsc_options)
         self._prefix = solvers.unique_prefix("gsh_static")
+        opts, extra = solvers.stage_user_options(self._prefix, opts, self.opts.petsc_options)
         self.problem = NonlinearProblem(
             F, self.disp, bcs=self.bcs, petsc_options_prefix=self._prefix, petsc_options=opts
         )
-        solvers.clear_options(self._prefix, opts)
+        self.unused_petsc_options = solvers.report_unused(self._prefix, extra, self.comm)
+        solvers.clear_options(self._prefix, {**opts, **extra})
         snes = self.problem.solver
         self.problem.A.setOption(PETSc.Mat.Option.SYMMETRIC, symmetric)
         fixed = dirichlet_dofs(self.bcs)
