@@ -74,11 +74,12 @@ def linear_elastic_seconds(problem: StaticProblem) -> float:
     opts = solvers.linear_solver_options(problem.opts.linear_solver, problem.domain.gdim)
     prefix = solvers.unique_prefix("bench_le")
     lp = LinearProblem(a, L, bcs=problem.bcs, u=u, petsc_options_prefix=prefix, petsc_options=opts)
-    solvers.clear_options(prefix, opts)
+    keep = solvers.SetupOptions(prefix, opts, {})  # the factorisation's options wait for it
     lp.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
     if problem.opts.linear_solver == "iterative":
         lp.A.setNearNullSpace(solvers.rigid_body_modes(V))
     lp.solve()
+    keep.settle(problem.comm)
     problem.comm.Barrier()
     return time.perf_counter() - t0
 

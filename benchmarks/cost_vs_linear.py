@@ -40,6 +40,36 @@ CASES = {
     "rtol=1e-12": {"rtol": 1e-12},
     "no P1 start": {"degree_sequencing": False},
     "no P1 start, rtol=1e-6": {"degree_sequencing": False, "rtol": 1e-6},
+    "AMF ordering": {"petsc_options": {"mat_mumps_icntl_7": 2}},
+    "METIS ordering": {"petsc_options": {"mat_mumps_icntl_7": 5}},
+    "Jacobian lag 2": {"petsc_options": {"snes_lag_jacobian": 2}},
+    "P1 start rtol=1e-3": {"p1_start_rtol": 1e-3},
+    "AMF, P1 rtol=1e-3": {"p1_start_rtol": 1e-3, "petsc_options": {"mat_mumps_icntl_7": 2}},
+    "AMF, P1 rtol=1e-3, lag 2": {
+        "p1_start_rtol": 1e-3,
+        "petsc_options": {"mat_mumps_icntl_7": 2, "snes_lag_jacobian": 2},
+    },
+    "AMF, P1 rtol=1e-3, lag 2, rtol=1e-6": {
+        "rtol": 1e-6,
+        "p1_start_rtol": 1e-3,
+        "petsc_options": {"mat_mumps_icntl_7": 2, "snes_lag_jacobian": 2},
+    },
+    "AMF, P1 rtol=1e-3, P2 lag 2": {
+        "p1_start_rtol": 1e-3,
+        "jacobian_lag": 2,
+        "petsc_options": {"mat_mumps_icntl_7": 2},
+    },
+    "AMF, P1 rtol=1e-3, P2 lag 2, rtol=1e-6": {
+        "rtol": 1e-6,
+        "p1_start_rtol": 1e-3,
+        "jacobian_lag": 2,
+        "petsc_options": {"mat_mumps_icntl_7": 2},
+    },
+    "AMF, P1 rtol=1e-3, P2 lag 3": {
+        "p1_start_rtol": 1e-3,
+        "jacobian_lag": 3,
+        "petsc_options": {"mat_mumps_icntl_7": 2},
+    },
     "lagged-PC cg": {"petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-10, "snes_lag_preconditioner": -2}},
     "lagged-PC cg-1e-4": {
         "petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-4, "snes_lag_preconditioner": -2}

@@ -21,7 +21,8 @@ import gsh_fem.dolfinx_env  # noqa: F401
 from mpi4py import MPI
 
 from benchmarks.common import RESULTS
-from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.conditions.boundary import Support, Traction
+from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, isotropic_state
 from gsh_fem.dynamic.stepping import run
 from gsh_fem.fem.domain import box
 from gsh_fem.homogeneous.soil_tests import triaxial_T_g
@@ -38,8 +39,8 @@ def sample(comm, scheme: str, rtol: float = 1e-4, cells: int = 1) -> DynamicProb
         dom,
         MAT,
         isotropic_state(MAT, RHO, P0, T0),
-        [Velocity("x0", (0,)), Velocity("y0", (1,)), Velocity("y1", (1,), (-RATE,))],
-        [Load("x1", P0)],
+        [Support("x0", (0,)), Support("y0", (1,)), Support("y1", (1,), (-RATE,))],
+        [Traction("x1", pressure=P0)],
         options=DynamicOptions(scheme=scheme, rtol=rtol, lagrangian=False, verbose=False),
     )
 

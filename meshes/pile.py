@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 from mpi4py import MPI
 
 from gsh_fem.errors import InputError
@@ -31,6 +32,32 @@ def layer_scales(kind: str, n: int, core: float) -> list[float]:
     if kind == "horizontal":
         return [k / n for k in range(1, n)]
     return [core + (1.0 - core) * k / (n - 1) for k in range(n - 1)]
+
+
+def layer_of(x: np.ndarray, dim: int, R: float, theta: float, n: int, kind: str, core: float) -> np.ndarray:
+    """Construction layer (0 first) of points x (columns) of a pile of base radius R and slope
+    theta (radians), bounded by the interfaces of ``layer_scales``: the height z/H (horizontal)
+    or the scale of the similar pile through the point (surface) is counted against them."""
+    H = R * math.tan(theta)
+    z = x[dim - 1]
+    r = x[0] if dim == 2 else np.hypot(x[0], x[1])
+    s = z / H if kind == "horizontal" else (z + r * math.tan(theta)) / H
+    return np.searchsorted(layer_scales(kind, n, core), s).astype(int)
+
+
+def layer_cells(
+    domain: Domain, R: float, slope_deg: float, kind: str, n: int, core: float
+) -> list[np.ndarray] | None:
+    """Local cells (owned then ghost) of each of the n construction layers of the pile (base
+    radius R, slope in degrees), by their midpoints; None for ``kind`` "one-go"."""
+    if kind == "one-go":
+        return None
+    msh, d = domain.mesh, domain.gdim
+    imap = msh.topology.index_map(msh.topology.dim)
+    count = imap.size_local + imap.num_ghosts
+    mid = msh.geometry.x[:, :d][msh.geometry.dofmaps[0][:count]].mean(axis=1).T
+    layer = layer_of(mid, d, R, math.radians(slope_deg), n, kind, core)
+    return [np.nonzero(layer == k)[0] for k in range(n)]
 
 
 def pile(

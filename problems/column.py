@@ -1,11 +1,9 @@
 """Granular column under gravity on a rigid base: the static demo scene.
 
-With frictionless walls the state is uniaxial strain, which GSH solves in closed form: the
-vertical stress is the weight above, sigma_zz = q + rho g (H - z), and the lateral ratio
-K0 = sigma_xx/sigma_zz = (1 - 1/(3 xi))/(1 + 5/(3 xi)) = 0.4 for every B and Delta. The scene
-checks both against the FEM solution (and the settlement of the top). Rough walls (``--walls
-rough``) hold part of the weight by friction (the Janssen effect, full scene in silo.py) and put
-the top corners beyond the static yield surface, which the solver reports.
+Frictionless walls (the default) give uniaxial strain, which GSH solves in closed form: the
+scene checks sigma_zz, K0 = sigma_xx/sigma_zz and the settlement of the top against it.
+``--walls rough`` holds part of the weight by wall friction (the Janssen effect, see silo.py).
+Physics and options: docs/static_scenes.md, "The column (column.py)".
 
     mpirun -n 2 python problems/column.py [--dim 3] [--h 0.02] [--walls rough] [-snes_monitor]
 """
@@ -21,9 +19,10 @@ from mpi4py import MPI
 
 from gsh_fem.constants import G
 from gsh_fem.fem.domain import read_msh
-from gsh_fem.fem.probe import Probe
 from gsh_fem.io import scene
-from gsh_fem.material import pointwise
+from gsh_fem.io.exports import Profile
+from gsh_fem.io.plots import lines_png
+from gsh_fem.material import closed_forms
 from gsh_fem.meshes.column import column
 from gsh_fem.static.problem import StaticProblem, fixed, pressure, roller
 
@@ -45,29 +44,22 @@ def cli():
     return p
 
 
-def uniaxial_closed_form(mat, rho, g, H, q, z):
-    """sigma_zz(z), Delta(z) and the top settlement of the uniaxial column."""
-    up = np.zeros((3, 3))
-    up[2, 2] = -1.0
-    c0 = pointwise.stress(up, rho, mat)[2, 2]  # pi_zz = c0 Delta^1.5 on this strain path
-    sigma = q + rho * g * (H - z)
-    zz = np.linspace(0.0, H, 4001)
-    Delta = ((q + rho * g * (H - zz)) / c0) ** (2.0 / 3.0)
-    settlement = float(np.sum(0.5 * (Delta[1:] + Delta[:-1]) * np.diff(zz)))
-    return sigma, settlement
-
-
 def main(args, petsc, out):
     comm = MPI.COMM_WORLD
-    mat = scene.material_from_args(args)
-    opts = scene.options_from_args(args, petsc)
     d, W, H = args.dim, args.width, args.height
+    up = d - 1
+
+    # geometry: a rectangle (2D) or a square prism (3D), or the user's mesh
     h = args.h or (H / 40 if d == 2 else H / 12)
     if args.msh:
         domain = read_msh(args.msh, comm, d, required=("base", "walls_x", "top"))
     else:
         domain = column(comm, W, H, h, dim=d)
-    up = d - 1
+
+    # material
+    mat = scene.material_from_args(args)
+
+    # conditions: the base and the walls, gravity, an optional surcharge on the top
     if args.walls == "frictionless":
         supports = [roller("base", up), roller("walls_x", 0)] + ([roller("walls_y", 1)] if d == 3 else [])
     else:
@@ -75,6 +67,9 @@ def main(args, petsc, out):
     gravity = [0.0] * d
     gravity[up] = -G
     tractions = [pressure("top", args.surcharge)] if args.surcharge else []
+
+    # solve
+    opts = scene.options_from_args(args, petsc)
     problem = StaticProblem(
         domain, mat, args.density, gravity=gravity, supports=supports, tractions=tractions, options=opts
     )
@@ -85,35 +80,24 @@ def main(args, petsc, out):
         )
     result = problem.solve()
 
+    # observe: the fields, the stresses on the axis and the settlement of the top
     fields = problem.fields()
     scene.write_fields(out, "column", fields)
     out.field_png("P.png", fields["P"], "P (Pa)")
     out.field_png("Y.png", fields["Y"], "Y = (u_s/Delta)/sqrt(2 xi)")
-
-    # vertical profile on the axis
+    axis = [W / 2] + ([W / 2] if d == 3 else [])
     z = np.linspace(0.0, H, 41)[:-1] + H / 80
-    pts = np.zeros((len(z), 3))
-    pts[:, 0] = W / 2
-    if d == 3:
-        pts[:, 1] = W / 2
-    pts[:, up] = z
-    probe = Probe(domain.mesh, pts)
-    s = probe(fields["stress"]).reshape(-1, 3, 3)
+    s = Profile(domain.mesh, z, up, axis)(fields["stress"])
     s_v, s_h = s[:, up, up], s[:, 0, 0]
-    g = G
-    exact, settlement = uniaxial_closed_form(mat, args.density, g, H, args.surcharge, z)
-    top = np.zeros((1, 3))
-    top[0, 0] = W / 2
-    top[0, up] = H
-    if d == 3:
-        top[0, 1] = W / 2
-    w_top = -Probe(domain.mesh, top)(fields["displacement"])[0, up]
+    w_top = -Profile(domain.mesh, [H], up, axis)(fields["displacement"])[0, up]
+    exact, settlement = closed_forms.uniaxial_column(mat, args.density, H, args.surcharge, z)
     inner = z < 0.9 * H  # away from the free surface, where Delta -> 0
+    K = s_h[inner] / s_v[inner]
     results = {
         "walls": args.walls,
-        "K_axis_mean": float(np.mean(s_h[inner] / s_v[inner])),
-        "K_axis_range": [float(np.min(s_h[inner] / s_v[inner])), float(np.max(s_h[inner] / s_v[inner]))],
-        "K0_closed_form": (1 - 1 / (3 * mat.xi)) / (1 + 5 / (3 * mat.xi)),
+        "K_axis_mean": float(np.mean(K)),
+        "K_axis_range": [float(np.min(K)), float(np.max(K))],
+        "K0_closed_form": closed_forms.K0(mat),
         "sigma_zz_axis_rel_error_max": float(np.max(np.abs(s_v[inner] - exact[inner]) / exact[inner])),
         "base_sigma_zz_axis": float(s_v[0]),
         "top_settlement": float(w_top),
@@ -121,33 +105,29 @@ def main(args, petsc, out):
         "yield": result.diagnostics,
         "profile": {"z": z, "sigma_zz": s_v, "sigma_xx": s_h, "sigma_zz_closed_form": exact},
     }
-
-    def draw(path):
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(1, 2, figsize=(9, 4.5))
-        ax[0].plot(s_v / 1e3, H - z, "o", ms=3, label="FEM sigma_zz (axis)")
-        ax[0].plot(exact / 1e3, H - z, "-", label="uniaxial closed form")
-        ax[0].plot(s_h / 1e3, H - z, "s", ms=3, label="FEM sigma_xx (axis)")
-        ax[0].invert_yaxis()
-        ax[0].set_xlabel("stress (kPa)")
-        ax[0].set_ylabel("depth (m)")
-        ax[0].legend()
-        ax[1].plot(s_h / s_v, H - z, "o-", ms=3, label="FEM")
-        ax[1].axvline(results["K0_closed_form"], color="k", ls="--", label="K0 = 0.4")
-        ax[1].invert_yaxis()
-        if args.walls == "frictionless":
-            ax[1].set_xlim(0.3, 0.5)
-        ax[1].set_xlabel("K = sigma_xx / sigma_zz")
-        ax[1].legend()
-        fig.suptitle(f"GSH column {d}D, walls {args.walls}, status {result.status}")
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-
-    out.png("profiles.png", draw)
-    summary = scene.summary(problem, result, domain, mat, results)
-    return result.status, summary
+    stresses = {
+        "lines": [
+            (s_v / 1e3, H - z, "o", {"ms": 3, "label": "FEM sigma_zz (axis)"}),
+            (exact / 1e3, H - z, "-", {"label": "uniaxial closed form"}),
+            (s_h / 1e3, H - z, "s", {"ms": 3, "label": "FEM sigma_xx (axis)"}),
+        ],
+        "invert_y": True,
+        "xlabel": "stress (kPa)",
+        "ylabel": "depth (m)",
+        "legend": None,
+    }
+    ratio = {
+        "lines": [(s_h / s_v, H - z, "o-", {"ms": 3, "label": "FEM"})],
+        "vlines": [(results["K0_closed_form"], {"color": "k", "ls": "--", "label": "K0 = 0.4"})],
+        "invert_y": True,
+        "xlabel": "K = sigma_xx / sigma_zz",
+        "legend": None,
+    }
+    if args.walls == "frictionless":
+        ratio["xlim"] = (0.3, 0.5)
+    title = f"GSH column {d}D, walls {args.walls}, status {result.status}"
+    out.png("profiles.png", lambda path: lines_png(path, [stresses, ratio], title, (9, 4.5)))
+    return result.status, scene.summary(problem, result, domain, mat, results)
 
 
 if __name__ == "__main__":

@@ -4,16 +4,12 @@ and pictures (PNG) in results/element_tests/.
     python problems/element_tests.py [--test triaxial|extension|undrained|isotropic|simple-shear|
                                              creep|tapping|all] [--densities 1420,1570] [--p0 1e5]
 
-triaxial/extension/undrained: --rate (axial, 1/s), --strain; isotropic: --p1, --duration (one
-ramp, then unloading); simple-shear: --rate (gamma_dot), --strain (gamma), --constant-volume;
-creep: --fraction (held elastic shear strain over the critical one, T_g of shearing at --rate),
---duration; tapping: --v-T, --duration.
+Each program's own options and the curves: docs/dynamics.md, "Uniform element tests".
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 import time
@@ -25,42 +21,14 @@ from gsh_fem.errors import InputError
 from gsh_fem.homogeneous import soil_tests
 from gsh_fem.homogeneous.element_test import ControlLostError
 from gsh_fem.io.cli_types import float_list
-from gsh_fem.io.plots import panels_png, triaxial_png
+from gsh_fem.io.exports import write_table
+from gsh_fem.io.plots import SOIL_TEST_PANELS, panels_png, triaxial_png
 from gsh_fem.material import law, load_material, pointwise
-from gsh_fem.material.friction import friction_angle_coulomb, friction_angle_drucker_prager
 
 TESTS = ("triaxial", "extension", "undrained", "isotropic", "simple-shear", "creep", "tapping")
-COLUMNS = (
-    "t",
-    "p",
-    "q",
-    "tau",
-    "axial_strain",
-    "shear_strain",
-    "volumetric_strain",
-    "void_ratio",
-    "rho",
-    "T_g",
-    "Y",
-)
-PANELS = {
-    "isotropic": [
-        ("log:p", "void_ratio", "log10 p (Pa)", "void ratio e"),
-        ("t", "p", "t (s)", "p (Pa)"),
-        ("t", "T_g", "t (s)", "T_g (1/s)"),
-    ],
-    "simple-shear": [
-        ("shear_strain", "tau", "shear strain gamma", "tau (Pa)"),
-        ("shear_strain", "volumetric_strain", "gamma", "compaction ln(rho/rho0)"),
-        ("shear_strain", "T_g", "gamma", "T_g (1/s)"),
-    ],
-    "creep": [
-        ("log:t", "shear_strain", "log10 t (s)", "creep shear strain"),
-        ("log:t", "log:T_g", "log10 t (s)", "log10 T_g (1/s)"),
-        ("log:t", "volumetric_strain", "log10 t (s)", "compaction ln(rho/rho0)"),
-    ],
-    "tapping": [("t", "rho", "t (s)", "rho (kg/m^3)"), ("t", "T_g", "t (s)", "T_g (1/s)")],
-}
+AXIAL = TESTS[:3]  # the triaxial programs: q/p and friction angles
+COLUMNS = ("t", "p", "q", "tau", "axial_strain", "shear_strain", "volumetric_strain", "void_ratio")
+COLUMNS += ("rho", "T_g", "Y")  # of the CSV files, those a program gives
 
 
 def arguments(argv):
@@ -93,30 +61,6 @@ def run_one(name: str, mat, rho: float, a) -> dict:
         T0 = law.critical_state(rho, a.rate / np.sqrt(2), mat)["T_g"]  # just stopped shearing at --rate
         return soil_tests.creep(mat, rho, a.p0, a.fraction, T0, a.duration or 100.0)
     return soil_tests.tapping(mat, rho, a.p0, a.v_T, a.duration or 2.0)
-
-
-def describe(name: str, c: dict, mat) -> str:
-    r = c["q"][-1] / c["p"][-1] if "q" in c else None
-    text = f"end rho {c['rho'][-1]:.1f}, p {c['p'][-1]:.4g} Pa"
-    if name in ("triaxial", "extension", "undrained"):
-        text += (
-            f", q/p {r:.3f} (peak {np.max(np.abs(c['q'] / c['p'])):.3f}), friction angle "
-            f"{np.degrees(friction_angle_coulomb(c['sigma'][-1])):.1f} deg (Coulomb; "
-            f"{np.degrees(friction_angle_drucker_prager(abs(r) * np.sqrt(2 / 3))):.1f} deg in the "
-            f"paper's Drucker-Prager form)"
-        )
-    if "tau" in c:
-        text += f", tau {c['tau'][-1]:.4g} Pa"
-    if "shear_strain" in c:
-        text += f", shear strain {c['shear_strain'][-1]:.4g}"
-    Y = c["Y"]
-    where = (
-        f"crosses the static yield surface at t = {c['t'][np.argmax(Y > 1)]:.3g} s"
-        if np.any(Y > 1)
-        else "inside the static yield surface"
-    )
-    text += f", Y_max {Y.max():.2f} ({where})"
-    return text
 
 
 def main(argv=None) -> int:
@@ -153,20 +97,16 @@ def main(argv=None) -> int:
                 **{f"{k}_end": float(c[k][-1]) for k in ("t", "p", "q", "rho", "T_g") if k in c},
                 "Y_max": float(np.max(c["Y"])),
             }
-            with open(out / f"{name}_{r:.0f}.csv", "w", newline="") as fh:
-                w = csv.writer(fh)
-                keys = [k for k in COLUMNS if k in c]
-                w.writerow(keys)
-                w.writerows(zip(*(c[k] for k in keys), strict=True))
+            write_table(out, f"{name}_{r:.0f}.csv", {k: c[k] for k in COLUMNS if k in c})
             print(
-                f"{name} rho0 = {r:.0f}: {describe(name, c, mat)}; {int(c['steps'])} steps in "
+                f"{name} rho0 = {r:.0f}: {soil_tests.describe(c, name in AXIAL)}; {int(c['steps'])} steps in "
                 f"{time.perf_counter() - t0:.2f} s"
             )
         if not curves:
             continue
         title = f"GSH element test: {name}, p0 = {a.p0 / 1e3:g} kPa"
-        if name in PANELS:
-            panels_png(out / f"{name}.png", curves, PANELS[name], title)
+        if name in SOIL_TEST_PANELS:
+            panels_png(out / f"{name}.png", curves, SOIL_TEST_PANELS[name], title)
         else:
             triaxial_png(out / f"{name}.png", curves, title)
     summary = {

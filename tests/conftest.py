@@ -14,7 +14,14 @@ os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
 
 # Markers (pyproject.toml): fast (mesh-free or tiny, the whole set in well under a minute),
 # slow (everything else), mpi (spawns mpirun -n 2). `./dev.sh test -m fast` runs the fast set.
-_FAST_MODULES = {"test_material", "test_calibration", "test_element", "test_waves", "test_input"}
+_FAST_MODULES = {
+    "test_material",
+    "test_calibration",
+    "test_element",
+    "test_waves",
+    "test_input",
+    "test_exports",
+}
 _MPI_MODULES = {"test_mpi", "test_dynamic_scenes"}
 
 

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
+from gsh_fem.conditions.boundary import Support, Traction
 from gsh_fem.dynamic import checkpoint
 from gsh_fem.dynamic.history import Accepted
-from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, isotropic_state
 from gsh_fem.dynamic.stepping import run
 from gsh_fem.errors import InputError
 from gsh_fem.fem.domain import box
@@ -30,9 +31,9 @@ def drained_box(rho, rate, dim=2, cells=2, top=None, mat=MAT, **opts):
     T0 = triaxial_T_g(mat, rho, P0, rate, plane_strain=dim == 2)  # as the element test starts
     dom = box(MPI.COMM_WORLD, [1.0] * dim, [cells] * dim)
     up = "yz"[dim - 2]
-    sup = [Velocity(f"{ax}0", (i,)) for i, ax in enumerate("xyz"[:dim])]
-    sup.append(Velocity(f"{up}1", (dim - 1,), (top or -rate,)))
-    loads = [Load(f"{ax}1", P0) for ax in "xyz"[: dim - 1]]
+    sup = [Support(f"{ax}0", (i,)) for i, ax in enumerate("xyz"[:dim])]
+    sup.append(Support(f"{up}1", (dim - 1,), (top or -rate,)))
+    loads = [Traction(f"{ax}1", pressure=P0) for ax in "xyz"[: dim - 1]]
     o = {"verbose": False, **opts}
     return DynamicProblem(
         dom, mat, isotropic_state(mat, rho, P0, T0), sup, loads, options=DynamicOptions(**o)
@@ -108,10 +109,10 @@ def test_fem_approach_to_critical_state_closed_form():
     D0 = 1e-3
     dom = box(MPI.COMM_WORLD, [1.0, 1.0], [2, 2])
     sup = [
-        Velocity("x0", (0,)),
-        Velocity("y0", (1,)),
-        Velocity("x1", (0,), (rate,)),
-        Velocity("y1", (1,), (-rate,)),
+        Support("x0", (0,)),
+        Support("y0", (1,)),
+        Support("x1", (0,), (rate,)),
+        Support("y1", (1,), (-rate,)),
     ]
     from gsh_fem.dynamic.problem import UniformState
 
@@ -262,7 +263,10 @@ def test_inertia_free_fall_is_exact(ramp):
         dom,
         MAT,
         UniformState(-1e-3 / 3 * np.eye(3), 1500.0, 0.0),
-        loads=[Load(b, float(law.B_of_rho(1500.0, MAT)) * 1e-3**1.5) for b in ("x0", "x1", "y0", "y1")],
+        tractions=[
+            Traction(b, pressure=float(law.B_of_rho(1500.0, MAT)) * 1e-3**1.5)
+            for b in ("x0", "x1", "y0", "y1")
+        ],
         gravity=(0.0, g),
         options=DynamicOptions(inertia=True, verbose=False),
     )
@@ -349,3 +353,65 @@ def test_a_failed_linear_solve_does_not_poison_later_steps():
     assert not rep.converged and "linear solve failed" in rep.reason
     pb.history.replace(good, pb.history.dt_next)
     assert pb.advance(1e-3).converged
+
+
+def test_boundary_values_of_the_other_solver_are_refused_naming_the_boundary():
+    """One vocabulary (conditions.boundary) for both solvers: a dynamic Support prescribes
+    velocities (numbers or functions of t), so a function of x (a static displacement field) is
+    refused; a static problem has no time, so functions of t are refused there."""
+    from gsh_fem.static.problem import StaticProblem
+
+    dom = box(MPI.COMM_WORLD, [1.0, 1.0], [1, 1])
+    state = isotropic_state(MAT, 1500.0, P0, 1e-3)
+    field = Support("y1", None, lambda x: np.zeros((2, x.shape[1])))
+    with pytest.raises(InputError, match="support on 'y1': a function of x"):
+        DynamicProblem(dom, MAT, state, [Support("y0"), field], options=DynamicOptions(verbose=False))
+    ramp = lambda t: 1e-3 * t  # noqa: E731
+    for supports, tractions, where in (
+        ([Support("y0"), Support("y1", (1,), (ramp,))], [], "support on 'y1'"),
+        ([Support("y0")], [Traction("x1", pressure=ramp)], "traction on 'x1'"),
+        ([Support("y0")], [Traction("x1", (0.0, ramp))], "traction on 'x1'"),
+    ):
+        with pytest.raises(InputError, match=f"{where}.*time"):
+            StaticProblem(dom, MAT, 1500.0, supports=supports, tractions=tractions)
+
+
+def test_the_order_is_the_problems():
+    """problem.order: backward Euler until two accepted states are known, then BDF2 (the step
+    controller reads the same property)."""
+    pb, _ = drained_box(1500.0, 1e-3, cells=1)
+    assert pb.order == 1
+    assert pb.advance(1e-3).converged
+    assert pb.order == 1  # the step just taken, not accepted yet
+    pb.accept()
+    assert pb.order == 2
+    be, _ = drained_box(1500.0, 1e-3, cells=1, scheme="be")
+    assert be.advance(1e-3).converged
+    be.accept()
+    assert be.order == 1
+
+
+def test_yield_ratio_is_the_static_one_with_caps():
+    """The dynamic Y (its maximum and the output field) is material.pointwise.yield_ratio, so a
+    material with the third-invariant term C/B [2b-6] gets its own yield surface, not the
+    Drucker-Prager cone (C/B = 0.1 widens it in triaxial compression: Y falls)."""
+    from gsh_fem.dynamic.fields import DynamicFields, yield_ratio
+    from gsh_fem.material import pointwise
+
+    mat = MAT.with_(C_over_B=0.1)
+    pb, _ = drained_box(1500.0, 1e-2, mat=mat, cells=1)
+    for _ in range(5):
+        assert pb.advance(0.1).converged
+        pb.accept()
+    c = components(pb)
+    u = np.zeros((len(c), 3, 3))
+    for k, (i, j) in enumerate(((0, 0), (1, 1), (2, 2), (0, 1))):
+        u[:, i, j] = u[:, j, i] = c[:, k]
+    Y = pointwise.yield_ratio(u, 1500.0, mat)
+    worst = pb.comm.allreduce(float(Y.max()) if Y.size else 0.0, op=MPI.MAX)
+    assert yield_ratio(pb) == pytest.approx(worst, rel=1e-12)
+    Y_field = DynamicFields(pb).update()["Y"].x.array
+    assert pb.comm.allreduce(float(Y_field.max()), op=MPI.MAX) == pytest.approx(worst, rel=1e-12)
+    Delta = -np.trace(u, axis1=1, axis2=2)
+    us = np.linalg.norm(u + Delta[:, None, None] / 3 * np.eye(3), axis=(1, 2))
+    assert np.all(Y < us / Delta / mat.yield_strain_ratio)  # below the Drucker-Prager value

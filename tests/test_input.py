@@ -11,7 +11,7 @@ from gsh_fem.errors import InputError
 from gsh_fem.fem.domain import box, read_msh
 from gsh_fem.material import load_material
 from gsh_fem.meshes.column import column
-from gsh_fem.static.problem import StaticOptions, StaticProblem, roller
+from gsh_fem.static.problem import StaticOptions, StaticProblem, Support, Traction, roller
 from tests.conftest import ROOT
 
 COMM = MPI.COMM_WORLD
@@ -110,6 +110,13 @@ def test_problem_set_up_errors(mat):
         StaticProblem(dom, mat, 1500.0)
     with pytest.raises(InputError, match="gravity must be 2"):
         StaticProblem(dom, mat, 1500.0, gravity=[0, 0, -9.81], supports=[roller("y0", 1)])
+    # a static support or traction is its value at full load: a function of time is a mistake
+    with pytest.raises(InputError, match="support on 'y1'.*not functions of time"):
+        StaticProblem(dom, mat, 1500.0, supports=[roller("y0", 1), Support("y1", (1,), (lambda t: t,))])
+    with pytest.raises(InputError, match="traction on 'y1'.*not a function of time"):
+        StaticProblem(
+            dom, mat, 1500.0, supports=[roller("y0", 1)], tractions=[Traction("y1", pressure=lambda t: t)]
+        )
     for bad, word in [
         ({"degree": 5}, "degree"),
         ({"stiffness_floor": -1.0}, "stiffness_floor"),

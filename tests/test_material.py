@@ -373,3 +373,45 @@ def test_grain_limited_wall_friction_is_the_yield_surface(mat):
                     assert friction.grain_limited_mu(s[None], n, np.array([2]), mat.xi)[0] > ratio * 1.05
     beyond = np.diag([1.0, 1.0, 4.0])  # |dev| = sqrt(6) > sqrt(2/xi) P = 2.19: no law stress gets here
     assert friction.grain_limited_mu(beyond[None], np.array([[1.0, 0.0]]), np.array([2]), mat.xi)[0] == 0.0
+
+
+_CACHE_PROBE = """
+import json, sys
+import numpy as np
+from gsh_fem.material import load_material, pointwise
+mat = load_material()
+rng = np.random.default_rng(7)
+u = -0.2e-3 * np.eye(3) + 0.3e-4 * rng.standard_normal((5, 3, 3))
+u = 0.5 * (u + np.swapaxes(u, -1, -2))
+out = {
+    "sympy_imported_before": "sympy" in sys.modules,
+    "energy": pointwise.energy(u, 1550.0, mat).tolist(),
+    "stress": pointwise.stress(u, 1550.0, mat).tolist(),
+    "tangent": pointwise.tangent(u, 1550.0, mat).tolist(),
+    "one": pointwise.stress_one(u[0], 1550.0, mat).tolist(),
+    "sympy_imported": "sympy" in sys.modules,
+}
+print(json.dumps(out))
+"""
+
+
+def test_the_compiled_law_is_cached_on_disk_and_identical(tmp_path):
+    """The first run builds the law with sympy and stores it; the next one loads it without
+    importing sympy and gives bit-identical energy, stress, tangent and single-point stress;
+    GSH_CACHE=off builds in memory and agrees too."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    def run(cache):
+        env = {**os.environ, "GSH_CACHE": str(cache)}
+        r = subprocess.run([sys.executable, "-c", _CACHE_PROBE], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
+        return json.loads(r.stdout.strip().splitlines()[-1])
+
+    first, second, off = run(tmp_path), run(tmp_path), run("off")
+    assert sorted(p.name.split("-")[0] for p in tmp_path.glob("*.py")) == ["law", "stress"]
+    assert first["sympy_imported"] and not second["sympy_imported"] and off["sympy_imported"]
+    for key in ("energy", "stress", "tangent", "one"):
+        assert first[key] == second[key] == off[key], key

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
+from gsh_fem.conditions.boundary import Support
 from gsh_fem.dynamic.filling import Filling, fill
-from gsh_fem.dynamic.problem import DynamicProblem, Velocity, isotropic_state
+from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
 from gsh_fem.errors import InputError
 from gsh_fem.fem.domain import box
 from gsh_fem.material import load_material
@@ -25,7 +26,7 @@ def test_one_stage_equals_the_one_go_filling():
         dom = pile(MPI.COMM_WORLD, 1.0, 30.0, 0.1, 2)
         imap = dom.mesh.topology.index_map(2)
         stages = [np.arange(imap.size_local + imap.num_ghosts)] if staged else None
-        f = fill(dom, MAT, 1500.0, [Velocity("base"), Velocity("axis", (0,))], "surface", 1, how, stages)
+        f = fill(dom, MAT, 1500.0, [Support("base"), Support("axis", (0,))], "surface", 1, how, stages)
         runs.append((f.problem.t, f.problem.reaction("base")[1], f.max_Y_end, f.problem.mass()))
     assert runs[1] == pytest.approx(runs[0], rel=1e-7)
     assert runs[0][1] == pytest.approx(9.81 * runs[0][3] + 1000.0 * 1.0, rel=1e-8)
@@ -69,8 +70,8 @@ def test_staged_input_is_checked():
     dom = box(MPI.COMM_WORLD, [0.1, 0.1], [2, 2])
     state = isotropic_state(MAT, 1500.0, 1000.0, 1e-3)
     with pytest.raises(InputError, match="confinement"):
-        DynamicProblem(dom, MAT, state, [Velocity("y0")], staged=True)
-    pb = DynamicProblem(dom, MAT, state, [Velocity("y0")])
+        DynamicProblem(dom, MAT, state, [Support("y0")], staged=True)
+    pb = DynamicProblem(dom, MAT, state, [Support("y0")])
     with pytest.raises(InputError, match="staged=True"):
         pb.activate(np.array([0]))
     with pytest.raises(InputError, match="void_capacity"):

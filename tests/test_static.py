@@ -270,3 +270,23 @@ def test_prescribed_density_field(mat):
     Y = field_values(pb, "Y")
     assert np.median(Y) == pytest.approx(1 / math.sqrt(3 * mat.xi), rel=1e-4)
     assert 1 / math.sqrt(3 * mat.xi) < res.diagnostics["max_Y"] < 1.1 / math.sqrt(3 * mat.xi)  # the free top
+
+
+@pytest.mark.parametrize("ordering", [0, 2, 5])
+def test_a_mumps_option_reaches_the_factorisation(mat, ordering):
+    """Options read when the factorisation is first set up (here MUMPS's ordering, ICNTL(7):
+    0 AMD, 2 AMF, 5 METIS) reach it: MUMPS reports the ordering it used (INFOG(7)), and the
+    option is not named as unused. They used to be removed before the first solve read them."""
+    pb = StaticProblem(
+        box(MPI.COMM_WORLD, [0.2, 1.0], [4, 20]),
+        mat,
+        1500.0,
+        supports=[fixed("y0"), roller("x0", 0), roller("x1", 0)],
+        options=StaticOptions(
+            verbose=False, degree_sequencing=False, petsc_options={"mat_mumps_icntl_7": ordering}
+        ),
+    )
+    assert pb.solve().ok
+    factor = pb.nonlinear.solver.getKSP().getPC().getFactorMatrix()
+    assert factor.getMumpsInfog(7) == ordering
+    assert pb.unused_petsc_options == []

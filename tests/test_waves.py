@@ -8,8 +8,9 @@ import pytest
 import ufl
 from mpi4py import MPI
 
+from gsh_fem.conditions.boundary import Support
 from gsh_fem.conditions.constraints import Periodic
-from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, UniformState, Velocity
+from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, UniformState
 from gsh_fem.dynamic.stepping import run
 from gsh_fem.fem.domain import box
 from gsh_fem.homogeneous import waves
@@ -73,7 +74,7 @@ def standing_wave(mat, u, T, comp=1, per_period=100, periods=1.5, V=1e-4, nx=32)
         inertia=True, temperature="prescribed", T_prescribed=T, lagrangian=False, verbose=False
     )
     pb = DynamicProblem(
-        dom, mat, UniformState(u, RHO, T), [Velocity("x0"), Velocity("x1")], constraints=[per], options=opts
+        dom, mat, UniformState(u, RHO, T), [Support("x0"), Support("x1")], constraints=[per], options=opts
     )
 
     def v0(x):

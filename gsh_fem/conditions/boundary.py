@@ -1,22 +1,39 @@
-"""Boundary conditions of static problems: supports (Dirichlet) and tractions (Neumann)."""
+"""Boundary conditions of the static and the dynamic problems: supports (Dirichlet), tractions
+(Neumann) and springs (static).
+
+One vocabulary for both solvers; what a value means depends on the solver. A static problem
+(``StaticProblem``) prescribes displacements and tractions at full load (its load factor scales
+them); a dynamic one (``DynamicProblem``) prescribes velocities and tractions at time t, each
+entry a number or a function of time. Each solver refuses a value of the other kind, naming the
+boundary (``check_dynamic`` here; the static one in static/spec.py).
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from gsh_fem.errors import InputError
+
+TimeValue = float | Callable[[float], float]  # a number, or a function of time t (s): dynamic only
+FieldValue = Callable[[np.ndarray], np.ndarray]  # x -> (gdim, n) array: static only
+
 
 @dataclass(frozen=True)
 class Support:
-    """Prescribed displacement on a boundary: all components (rough/clamped) or some
-    (frictionless wall: the normal one). ``value`` is the displacement at full load: one
-    number per component, or (all components only) a function x -> (gdim, n) array."""
+    """Prescribed motion of a boundary: all components (rough/clamped) or some (frictionless
+    wall: the normal one); ``value`` None holds them at zero.
+
+    Static problem: ``value`` is the displacement (m) at full load, one number per component,
+    or (all components only) a function x -> (gdim, n) array.
+    Dynamic problem: ``value`` is the velocity (m/s), one entry per component, each a number or
+    a function of time t (s). A rigid platen moving at V: Support("top", (2,), (V,))."""
 
     boundary: str | int
     components: tuple[int, ...] | None = None
-    value: tuple[float, ...] | Callable[[np.ndarray], np.ndarray] | None = None
+    value: tuple[TimeValue, ...] | FieldValue | None = None
 
 
 def fixed(boundary: str | int) -> Support:
@@ -25,8 +42,24 @@ def fixed(boundary: str | int) -> Support:
 
 
 def roller(boundary: str | int, component: int) -> Support:
-    """Frictionless rigid wall normal to axis ``component``: that displacement is zero."""
+    """Frictionless rigid wall normal to axis ``component``: that displacement (dynamic: that
+    velocity) is zero."""
     return Support(boundary, (component,))
+
+
+def sinking(boundary: str | int, sag: float, radius: float, gdim: int) -> Support:
+    """Static: a rough boundary z = 0 that sinks under the vertical axis as w(r) = -sag (1 -
+    r^2/a^2)^2 for r < a = ``radius`` (smooth at r = a; r from the axis x = 0, or x = y = 0 in
+    3D), in proportion to the load: a yielding support (Savage's explanation of the dip under
+    elastic sand piles)."""
+
+    def value(x: np.ndarray) -> np.ndarray:
+        r2 = x[0] ** 2 + (x[1] ** 2 if gdim == 3 else 0.0)
+        out = np.zeros((gdim, x.shape[1]))
+        out[gdim - 1] = -sag * np.clip(1.0 - r2 / radius**2, 0.0, None) ** 2
+        return out
+
+    return Support(boundary, None, value)
 
 
 @dataclass(frozen=True)
@@ -39,16 +72,67 @@ class Spring:
     stiffness: float
 
 
+def base(
+    boundary: str | int,
+    gdim: int,
+    rough: bool = True,
+    mu: float = 0.0,
+    stiffness: float = 0.0,
+    sag: float = 0.0,
+    sag_radius: float = 1.0,
+) -> dict[str, list]:
+    """Static: the conditions of a horizontal base z = 0 a body stands on, as the ``supports``,
+    ``springs`` and ``walls`` keywords of a static problem: rigid and ``rough`` (no slip) or
+    frictionless; elastic across it (a Winkler base of ``stiffness`` k > 0, rough along it);
+    Coulomb friction ``mu`` > 0 along it (2D, started from no slip); or rough and sinking by
+    ``sag`` under the axis (``sinking``, over r < ``sag_radius``)."""
+    from gsh_fem.conditions.contact import CoulombWall
+
+    up = gdim - 1
+    out: dict[str, list] = {"supports": [], "springs": [], "walls": []}
+    if stiffness:  # rough along the base, elastic across it
+        out["supports"] = [roller(boundary, c) for c in range(up)]
+        out["springs"] = [Spring(boundary, up, stiffness)]
+    elif mu:  # Coulomb friction along the base, started from no slip
+
+        def down(x: np.ndarray) -> np.ndarray:
+            return np.vstack([np.zeros(x.shape[1]), -np.ones(x.shape[1])])
+
+        out["supports"] = [roller(boundary, up)]
+        out["walls"] = [CoulombWall(boundary, mu, 0, down, start_stuck=True)]
+    elif sag:
+        out["supports"] = [sinking(boundary, sag, sag_radius, gdim)]
+    else:
+        out["supports"] = [fixed(boundary) if rough else roller(boundary, up)]
+    return out
+
+
 @dataclass(frozen=True)
 class Traction:
-    """Cauchy traction (tension positive, Pa) on a boundary at full load; ``pressure`` adds a
-    compressive normal pressure p (traction -p n)."""
+    """Cauchy traction ``vector`` (tension positive, Pa, gdim entries) on a boundary; ``pressure``
+    adds a compressive normal pressure p (traction -p n).
+
+    Static problem: numbers, the traction at full load.
+    Dynamic problem: the traction at time t, each entry a number or a function of time t (s)
+    (a ramp, a cyclic load)."""
 
     boundary: str | int
-    vector: tuple[float, ...] | None = None
-    pressure: float = 0.0
+    vector: tuple[TimeValue, ...] | None = None
+    pressure: TimeValue = 0.0
 
 
-def pressure(boundary: str | int, p: float) -> Traction:
-    """Uniform compressive pressure p (Pa) on a boundary."""
+def pressure(boundary: str | int, p: TimeValue) -> Traction:
+    """Uniform compressive pressure p (Pa; dynamic problems: a number or a function of time)."""
     return Traction(boundary, None, p)
+
+
+def check_dynamic(supports: Sequence[Support]) -> None:
+    """InputError naming the boundary whose support value is a function of x (a static
+    displacement field): a dynamic support prescribes velocities, each entry a number or a
+    function of time t. (A Traction's callables are functions of time in either case.)"""
+    for s in supports:
+        if callable(s.value):
+            raise InputError(
+                f"support on '{s.boundary}': a function of x is a static displacement field; a dynamic "
+                "support prescribes velocities, one per component, each a number or a function of time t"
+            )

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
@@ -20,6 +21,9 @@ from petsc4py import PETSc
 
 from gsh_fem.errors import InputError
 
+if TYPE_CHECKING:
+    from gsh_fem.fem.domain import Domain
+
 
 @dataclass(frozen=True)
 class Periodic:
@@ -28,6 +32,16 @@ class Periodic:
     is_slave: Callable[[np.ndarray], np.ndarray]
     to_master: Callable[[np.ndarray], np.ndarray]
     name: str = "periodic"
+
+    @classmethod
+    def along(cls, axis: int, length: float) -> Periodic:
+        """Periodicity of period ``length`` along ``axis`` of a box starting at 0: the nodes at
+        x_axis = length are tied to those at x_axis = 0."""
+        return cls(
+            lambda x: np.abs(x[axis] - length) < 1e-9 * length,
+            lambda x: x - length * np.eye(3)[axis][:, None],
+            name=f"periodic {'xyz'[axis]}",
+        )
 
 
 @dataclass(frozen=True)
@@ -41,7 +55,7 @@ class Slip:
 class MPC:
     """Assembled constraint matrix P and the bookkeeping around it."""
 
-    def __init__(self, V: fem.FunctionSpace, rows: dict[int, list[tuple[int, float]]]):
+    def __init__(self, V: fem.FunctionSpace, rows: dict[int, list[tuple[int, float]]]) -> None:
         """``rows``: owned slave global dof -> [(master global dof, coefficient)]."""
         self.V = V
         imap, bs = V.dofmap.index_map, V.dofmap.index_map_bs
@@ -49,7 +63,9 @@ class MPC:
         comm = V.mesh.comm
         start = comm.exscan(n_local) or 0
         n_global = comm.allreduce(n_local)
-        indptr, cols, vals = [0], [], []
+        indptr: list[int] = [0]
+        cols: list[int] = []
+        vals: list[float] = []
         for i in range(start, start + n_local):
             if i in rows:  # structural zero on the diagonal keeps it in P^T J P
                 entries = sorted([(i, 0.0), *rows[i]])
@@ -61,7 +77,7 @@ class MPC:
         P = PETSc.Mat().createAIJ(
             ((n_local, n_global), (n_local, n_global)),
             comm=comm,
-            csr=(
+            csr=(  # type: ignore[arg-type]
                 np.array(indptr, dtype=PETSc.IntType),
                 np.array(cols, dtype=PETSc.IntType),
                 np.array(vals, dtype=PETSc.ScalarType),
@@ -71,12 +87,12 @@ class MPC:
         self.P = P
         self.slaves = np.array(sorted(rows), dtype=np.int32)
         self.n_slaves = comm.allreduce(len(rows))
-        self._J = None
+        self._J: PETSc.Mat | None = None
 
     def expand(self, x: PETSc.Vec, y: PETSc.Vec) -> None:
         """y = P x (slave entries of x are dummies), ghosts updated."""
         self.P.mult(x, y)
-        y.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        y.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)  # type: ignore[arg-type]
 
     def reduce_vector(self, b_full: PETSc.Vec, b: PETSc.Vec) -> None:
         self.P.multTranspose(b_full, b)
@@ -85,11 +101,11 @@ class MPC:
         """P^T A P with 1 on the slave diagonal (the matrix is reused between calls)."""
         if self._J is None:
             self._J = A.PtAP(self.P)
-            self._J.setOption(PETSc.Mat.Option.KEEP_NONZERO_PATTERN, True)
+            self._J.setOption(PETSc.Mat.Option.KEEP_NONZERO_PATTERN, True)  # type: ignore[arg-type]
         else:
             A.PtAP(self.P, result=self._J)
         for s in self.slaves:
-            self._J.setValue(int(s), int(s), 1.0, addv=PETSc.InsertMode.ADD_VALUES)
+            self._J.setValue(int(s), int(s), 1.0, addv=PETSc.InsertMode.ADD_VALUES)  # type: ignore[arg-type]
         self._J.assemble()
         return self._J
 
@@ -102,7 +118,10 @@ def _global_dofs(V: fem.FunctionSpace) -> np.ndarray:
 
 
 def build_mpc(
-    V: fem.FunctionSpace, domain, constraints: Sequence[Periodic | Slip], dirichlet_local: np.ndarray
+    V: fem.FunctionSpace,
+    domain: Domain,
+    constraints: Sequence[Periodic | Slip],
+    dirichlet_local: np.ndarray,
 ) -> MPC | None:
     """Collect every constraint's slave rows (owned), resolve chains, drop Dirichlet slaves."""
     if not constraints:
@@ -126,7 +145,8 @@ def build_mpc(
         all_rows.update(part)
     for s in list(rows):
         for _ in range(8):
-            new, changed = [], False
+            new: list[tuple[int, float]] = []
+            changed = False
             for m, cm in rows[s]:
                 if m in all_rows and m != s:
                     new.extend((mm, cm * cc) for mm, cc in all_rows[m])
@@ -196,11 +216,11 @@ def periodic_rows_for(
     """Periodic slave rows for the continuous sub-field ``sub`` of a mixed space W (bs = 1),
     added to ``rows``; slaves under Dirichlet conditions are dropped."""
     comm = W.mesh.comm
-    Vs, dofs = W.sub(sub).collapse()
+    Vs, sub_dofs = W.sub(sub).collapse()
     bs = Vs.dofmap.index_map_bs
     n_owned_W = W.dofmap.index_map.size_local
     x = Vs.tabulate_dof_coordinates()
-    dofs = np.asarray(dofs).reshape(-1, bs)
+    dofs = np.asarray(sub_dofs).reshape(-1, bs)
     gdofs = W.dofmap.index_map.local_to_global(dofs.reshape(-1).astype(np.int32)).reshape(-1, bs)
     owned = dofs[:, 0] < n_owned_W
     order = np.argsort(~owned, kind="stable")

@@ -20,8 +20,9 @@ solves, with the slip states, until neither changes.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
@@ -32,6 +33,9 @@ from petsc4py import PETSc
 
 from gsh_fem.errors import InputError
 from gsh_fem.material.friction import grain_limited_mu
+
+if TYPE_CHECKING:
+    from gsh_fem.fem.domain import Domain
 
 
 @dataclass(frozen=True)
@@ -73,7 +77,9 @@ SHRINK = 0.5
 class FrictionNodes:
     """Owned wall nodes of all Coulomb walls: their dofs, normals and current states."""
 
-    def __init__(self, V: fem.FunctionSpace, domain, walls, fixed_local: np.ndarray):
+    def __init__(
+        self, V: fem.FunctionSpace, domain: Domain, walls: Sequence[CoulombWall], fixed_local: np.ndarray
+    ) -> None:
         bs = V.dofmap.index_map_bs
         n_owned = V.dofmap.index_map.size_local
         fdim = domain.mesh.topology.dim - 1
@@ -158,9 +164,10 @@ class FrictionNodes:
                 else:
                     assert np.array_equal(cols, cols_acc)  # same node: same sparsity
                     vals_acc += c * vals
+            assert cols_acc is not None and vals_acc is not None  # a unit normal has a nonzero entry
             updates.append((row_start + self.t_dof[i], cols_acc, vals_acc))
         for row, cols, vals in updates:
-            A.setValues([row], cols, vals, addv=PETSc.InsertMode.ADD_VALUES)
+            A.setValues([row], cols, vals, addv=PETSc.InsertMode.ADD_VALUES)  # type: ignore[arg-type]
         A.assemble()
 
     def limit_by_grains(

@@ -22,9 +22,10 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
+from gsh_fem.conditions.boundary import Support, Traction
 from gsh_fem.constants import G
 from gsh_fem.dynamic.fields import DynamicFields, yield_ratio
-from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, Load, Velocity, isotropic_state
+from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, isotropic_state
 from gsh_fem.dynamic.stepping import RunResult, run
 from gsh_fem.errors import InputError
 from gsh_fem.fem.domain import Domain
@@ -119,7 +120,7 @@ def fill(
     domain: Domain,
     mat: Material,
     rho: float,
-    supports: Sequence[Velocity],
+    supports: Sequence[Support],
     surface: str,
     up: int,
     how: Filling,
@@ -142,7 +143,13 @@ def fill(
     if stages is None:
         gravity[up] = lambda t: -G * min(t / how.fill_time, 1.0)
         pb = DynamicProblem(
-            domain, mat, state, supports, [Load(surface, how.p_surface)], gravity=gravity, options=opts
+            domain,
+            mat,
+            state,
+            supports,
+            [Traction(surface, pressure=how.p_surface)],
+            gravity=gravity,
+            options=opts,
         )
     else:
         gravity[up] = -G  # each stage's weight is ramped by its cells' own clock
@@ -188,6 +195,8 @@ def fill(
             res = now if res is None else _chain(res, now)
             if now.status not in ("ok", "stopped"):
                 break
+    if res is None:
+        raise InputError("fill: stages must hold at least one stage")
     fields = DynamicFields(pb).update()
     stress = fem.Function(fem.functionspace(domain.mesh, ("DG", 0, (3, 3))), name="stress")
     stress.interpolate(fem.Expression(pb.sigma, stress.function_space.element.interpolation_points))
@@ -224,5 +233,5 @@ def _chain(first: RunResult, then: RunResult) -> RunResult:
     )
 
 
-def _max(pb: DynamicProblem, a) -> float:
+def _max(pb: DynamicProblem, a: np.ndarray) -> float:
     return pb.comm.allreduce(float(a.max()) if a.size else -float("inf"), op=MPI.MAX)

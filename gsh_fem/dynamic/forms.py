@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import ufl
 
 from gsh_fem.material import law
@@ -45,6 +46,20 @@ class Scales:
     rho: float
     s: float
     length: float
+
+    @classmethod
+    def of(cls, u: Any, rho: float, T_g: float, mat: Material, length: float) -> Scales:
+        """The scales of a uniform state (elastic strain u, 3x3) on a body of size ``length``:
+        p = B Delta^1.5, s = b rho max(T_g, 1e-3 /s)."""
+        Delta = max(-float(np.trace(u)), 1e-8)
+        T_s = max(T_g, 1e-3)
+        return cls(
+            p=float(law.B_of_rho(rho, mat)) * Delta**1.5,
+            Delta=Delta,
+            rho=rho,
+            s=float(law.b_of_rho(rho, mat)) * rho * T_s,
+            length=length,
+        )
 
 
 @dataclass

@@ -10,14 +10,14 @@ the elastic strain at which it starts in balance with the confinement.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
 import ufl
-from dolfinx import fem, la
-from petsc4py import PETSc
+from dolfinx import default_scalar_type, fem, la
+from dolfinx.mesh import Mesh
 
 from gsh_fem.dynamic import forms as df
 from gsh_fem.errors import InputError
@@ -30,15 +30,17 @@ if TYPE_CHECKING:
 class Stages:
     """Built cells and their weight; ``void_eta`` is the filler viscosity (Pa s) of the rest."""
 
-    def __init__(self, mesh, void_eta: float):
+    def __init__(self, mesh: Mesh, void_eta: float):
         V0 = fem.functionspace(mesh, ("DG", 0))
         self.active, self.weight = (fem.Function(V0, name=n) for n in ("active", "weight"))
         self.active.x.array[:] = 1.0
         self.weight.x.array[:] = 1.0
         n = len(self.active.x.array)
         self.birth, self.ramp = np.zeros(n), np.zeros(n)
-        self.void_eta = fem.Constant(mesh, PETSc.ScalarType(void_eta))
-        self._join = None  # join_unloaded's compiled forms and strain dof map, made once
+        self.void_eta = fem.Constant(mesh, default_scalar_type(void_eta))
+        self.join_cache: tuple[list[Any], np.ndarray, np.ndarray] | None = (
+            None  # join_unloaded's forms, dof maps
+        )
 
     def unbuilt(self, cells: np.ndarray) -> np.ndarray:
         """Those of the (local) cells not built yet."""
@@ -68,16 +70,18 @@ def join_unloaded(pb: DynamicProblem, cells: np.ndarray) -> None:
     are. Without it a joining cell is a sudden load, under which the quasi-static GSH heats
     without bound as dt -> 0 (Newton fails at every step size)."""
     st = pb.stages
-    if st._join is None:
+    if st is None:
+        raise InputError("join_unloaded: the problem was not made with staged=True")
+    if st.join_cache is None:
         rho, Tp = pb.rho_ufl, df.positive(pb.T_ufl)
         stiff = (1 - law.softening(rho, Tp, pb.mat)[0]) * law.B_of_rho(rho, pb.mat)
         v0 = ufl.TestFunction(st.active.function_space)
         forms = [fem.form(e * v0 * pb.dx) for e in (1.0, stiff, law.seismic_pressure(rho, Tp, pb.mat))]
         V1, vmap = pb.W.sub(1).collapse()
-        st._join = (forms, V1.dofmap.list.copy(), np.asarray(vmap).reshape(-1))
-    forms, strain_cells, vmap = st._join
+        st.join_cache = (forms, V1.dofmap.list.copy(), np.asarray(vmap).reshape(-1))
+    compiled, strain_cells, strain_dofs = st.join_cache
     integrals = []
-    for form in forms:
+    for form in compiled:
         vec = fem.assemble_vector(form)
         vec.scatter_reverse(la.InsertMode.add)  # ghost cells: integrated by their owner
         vec.scatter_forward()
@@ -90,4 +94,4 @@ def join_unloaded(pb: DynamicProblem, cells: np.ndarray) -> None:
     comps = df.COMPONENTS[pb.gdim]
     blocks = strain_cells[cells] * len(comps)  # (cells, dofs per cell)
     for m, (i, j) in enumerate(comps):
-        pb.z.x.array[vmap[blocks + m]] = (-Delta / 3)[:, None] if i == j else 0.0
+        pb.z.x.array[strain_dofs[blocks + m]] = (-Delta / 3)[:, None] if i == j else 0.0

@@ -85,7 +85,7 @@ def run(
             rep = problem.advance(dt)
         newton += rep.newton
         linear += rep.linear
-        order = 2 if (o.scheme == "bdf2" and problem.steps >= 1) else 1
+        order = problem.order  # of the step just taken (not accepted yet)
         if not rep.converged or (rep.error is not None and rep.error > o.rtol):
             rejected += 1
             last_failure = rep.reason if not rep.converged else f"local error {rep.error:.3g}"

@@ -10,9 +10,10 @@ from __future__ import annotations
 import contextlib
 import signal
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
@@ -46,6 +47,7 @@ class Domain:
     def facets(self, boundary: str | int) -> np.ndarray:
         """Local facet indices of a named (or numbered) boundary."""
         tag = self.tag(boundary)
+        assert self.facet_tags is not None
         return self.facet_tags.find(tag)
 
     def tag(self, boundary: str | int) -> int:
@@ -98,7 +100,7 @@ class Domain:
         }
 
 
-def from_gmsh_model(model, comm: MPI.Comm, gdim: int, name: str, rank: int = 0) -> Domain:
+def from_gmsh_model(model: Any, comm: MPI.Comm, gdim: int, name: str, rank: int = 0) -> Domain:
     """Distribute a gmsh model (built on ``rank``) and keep its named physical groups."""
     t0 = time.perf_counter()
     data = dgmsh.model_to_mesh(model, comm, rank, gdim=gdim)
@@ -109,7 +111,7 @@ def from_gmsh_model(model, comm: MPI.Comm, gdim: int, name: str, rank: int = 0) 
 
 
 @contextlib.contextmanager
-def python_signal_handlers():
+def python_signal_handlers() -> Iterator[None]:
     """gmsh installs C signal handlers of its own (SIGTERM then kills the process outright):
     put back the Python ones (a scene's SIGINT/SIGTERM -> KeyboardInterrupt) afterwards."""
     saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -142,7 +144,7 @@ def read_msh(path: str | Path, comm: MPI.Comm, gdim: int, required: Sequence[str
 
 
 def tag_boundaries(
-    msh: dmesh.Mesh, locators: dict[str, Callable[[np.ndarray], np.ndarray]], name: str = "box"
+    msh: dmesh.Mesh, locators: Mapping[str, Callable[[np.ndarray], np.ndarray]], name: str = "box"
 ) -> Domain:
     """Tag boundary facets of a dolfinx mesh with named locator functions x -> bool (in order;
     a facet keeps the first name that claims it)."""
@@ -182,7 +184,7 @@ def box(
         ct = dmesh.CellType.tetrahedron if cell_type in (None, "tetrahedron") else dmesh.CellType.hexahedron
         msh = dmesh.create_box(comm, [[0.0] * 3, list(lengths)], list(cells), ct)
     tol = 1e-10 * max(lengths)
-    locs = {}
+    locs: dict[str, Callable[..., np.ndarray]] = {}
     for i, ax in enumerate("xyz"[:d]):
         locs[f"{ax}0"] = lambda x, i=i: np.abs(x[i]) < tol
         locs[f"{ax}1"] = lambda x, i=i, L=lengths[i]: np.abs(x[i] - L) < tol

@@ -8,7 +8,7 @@ the quadrature points of the energy integral, where the energy's convexity matte
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
@@ -37,10 +37,11 @@ class QuadratureProbe:
 
     def __init__(self, msh: Any, strain: Any, rho: Any, degree: int):
         cell = msh.basix_cell()
-        pts, wts = basix.make_quadrature(cell, max(degree, 1))
+        # basix annotates the points and weights as ArrayLike; they are arrays
+        pts, wts = cast(tuple[np.ndarray, np.ndarray], basix.make_quadrature(cell, max(degree, 1)))
         self.msh, self.weights = msh, wts
         self._strain = fem.Expression(strain, pts)
-        self._detJ = fem.Expression(abs(ufl.JacobianDeterminant(msh)), pts)
+        self._detJ = fem.Expression(abs(ufl.JacobianDeterminant(msh)), pts)  # type: ignore[arg-type]
         x = ufl.SpatialCoordinate(msh)
         self._x = fem.Expression(x, pts)
         self._rho = None if isinstance(rho, (int, float)) else fem.Expression(rho, pts)

@@ -4,7 +4,7 @@ the rigid-body near-nullspace that GAMG needs for elasticity."""
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
@@ -99,7 +99,7 @@ def stage_user_options(prefix: str, internal: dict, user: dict) -> tuple[dict, d
     return passed, extra
 
 
-def report_unused(prefix: str, given: dict, comm) -> list[str]:
+def report_unused(prefix: str, given: Mapping[str, object], comm) -> list[str]:
     """The user's PETSc options (``given``) that the solver just set up never read - a typo
     (``-ksp_tpye``) or an option for another kind of solver - named on rank 0 as a warning."""
     db = PETSc.Options()
@@ -116,7 +116,34 @@ def report_unused(prefix: str, given: dict, comm) -> list[str]:
     return unused
 
 
-def clear_options(prefix: str, options: dict[str, object]) -> None:
+class SetupOptions:
+    """A solver's PETSc options kept in PETSc's database until its first solve has set it up.
+
+    dolfinx removes the options it is given once SNES, KSP and PC have read them at
+    construction, but some are read only when the preconditioner is first set up: a direct
+    solver's (``-mat_mumps_icntl_7``: the ordering) and multigrid levels' (``-mg_levels_*``).
+    So ours are put back under the solver's ``prefix`` and the user's others (already there,
+    ``stage_user_options``) stay; ``settle()``, called after the first solve, names the user's
+    options that nothing read (``report_unused``) and removes them all."""
+
+    def __init__(self, prefix: str, internal: Mapping[str, object], user_extra: Mapping[str, object]):
+        self.prefix, self.internal, self.extra = prefix, dict(internal), dict(user_extra)
+        self.settled = False
+        db = PETSc.Options()
+        for k, v in self.internal.items():
+            db.setValue(f"{prefix}{k}", "" if v is None else v)  # type: ignore[arg-type]
+
+    def settle(self, comm) -> list[str]:
+        """After the first solve: the user's unused options (warned once on rank 0); clears."""
+        if self.settled:
+            return []
+        self.settled = True
+        unused = report_unused(self.prefix, self.extra, comm)
+        clear_options(self.prefix, {**self.internal, **self.extra})
+        return unused
+
+
+def clear_options(prefix: str, options: Mapping[str, object]) -> None:
     """Remove options from PETSc's database once the objects have read them."""
     db = PETSc.Options()
     for k in options:

@@ -326,3 +326,78 @@ def tapping(mat: Material, rho0: float, p0: float, v_T: float, t_end: float, rto
         mat, [("stress", p0)] * 3 + [("rate", 0.0)] * 3, state, t_end, rtol, v_T=v_T, dt0=1e-4 * t_end
     )
     return c
+
+
+def describe(c: Curves, axial: bool) -> str:
+    """One line on the end of a program's curves (with the yield ratio ``Y`` added): density,
+    pressure, for ``axial`` (triaxial) tests q/p and the friction angle (Coulomb and the paper's
+    Drucker-Prager form), tau and shear strain where given, and where Y first passes 1."""
+    from gsh_fem.material.friction import friction_angle_coulomb, friction_angle_drucker_prager
+
+    r = c["q"][-1] / c["p"][-1] if "q" in c else None
+    text = f"end rho {c['rho'][-1]:.1f}, p {c['p'][-1]:.4g} Pa"
+    if axial and r is not None:
+        text += (
+            f", q/p {r:.3f} (peak {np.max(np.abs(c['q'] / c['p'])):.3f}), friction angle "
+            f"{np.degrees(friction_angle_coulomb(c['sigma'][-1])):.1f} deg (Coulomb; "
+            f"{np.degrees(friction_angle_drucker_prager(abs(r) * np.sqrt(2 / 3))):.1f} deg in the "
+            f"paper's Drucker-Prager form)"
+        )
+    if "tau" in c:
+        text += f", tau {c['tau'][-1]:.4g} Pa"
+    if "shear_strain" in c:
+        text += f", shear strain {c['shear_strain'][-1]:.4g}"
+    Y = c["Y"]
+    where = (
+        f"crosses the static yield surface at t = {c['t'][np.argmax(Y > 1)]:.3g} s"
+        if np.any(Y > 1)
+        else "inside the static yield surface"
+    )
+    return text + f", Y_max {Y.max():.2f} ({where})"
+
+
+def triaxial_summary(c: Curves) -> dict[str, float | bool]:
+    """What a triaxial curve shows (``c``: q, p, rho, axial_strain, volumetric_strain, as from
+    ``drained_triaxial`` or a FEM sample): the end density and q/p, the peak of q/p and where,
+    the friction angle of the end state (Coulomb, principal stresses p + 2q/3, p - q/3), the
+    largest compaction, the end volumetric strain and whether the sample dilates after it."""
+    from gsh_fem.material.friction import friction_angle_coulomb
+
+    ratio = c["q"] / c["p"]
+    ipk = int(np.argmax(ratio))
+    s1, s3 = c["p"][-1] + 2 * c["q"][-1] / 3, c["p"][-1] - c["q"][-1] / 3
+    return {
+        "rho_end": float(c["rho"][-1]),
+        "q_over_p_end": float(ratio[-1]),
+        "q_over_p_peak": float(ratio[ipk]),
+        "peak_axial_strain": float(c["axial_strain"][ipk]),
+        "critical_friction_angle_deg": float(np.degrees(friction_angle_coulomb(np.diag([s3, s3, s1])))),
+        "max_compaction": float(c["volumetric_strain"].max()),
+        "volumetric_strain_end": float(c["volumetric_strain"][-1]),
+        "dilates_after_compaction": bool(c["volumetric_strain"][-1] < c["volumetric_strain"].max() - 1e-4),
+    }
+
+
+def yield_crossing(axial_strain: np.ndarray, Y: np.ndarray) -> tuple[float, float | None]:
+    """(largest yield ratio Y along a curve, the axial strain where Y first passes 1, or None)."""
+    crossing = np.nonzero(Y > 1)[0]
+    return float(Y.max()), float(axial_strain[crossing[0]]) if len(crossing) else None
+
+
+def against_element_test(c: Curves, ref: Curves, mat: Material, p0: float) -> dict[str, float | None]:
+    """A FEM triaxial curve (``c``: axial_strain, q, Y_max, T_spread) against the element test's
+    (``ref``, from ``drained_triaxial``): the largest yield ratio of each and the axial strain
+    where it first passes 1, the largest deviation of q over p0, the largest T_g spread."""
+    from gsh_fem.material import pointwise
+
+    Y_max, crossed = yield_crossing(c["axial_strain"], c["Y_max"])
+    Y_ref, crossed_ref = yield_crossing(ref["axial_strain"], pointwise.yield_ratio(ref["u"], ref["rho"], mat))
+    e_ref = np.interp(c["axial_strain"], ref["axial_strain"], ref["q"])
+    return {
+        "Y_max": Y_max,
+        "static_yield_crossed_at_axial_strain": crossed,
+        "element_test_q_deviation_over_p0": float(np.max(np.abs(c["q"] - e_ref)) / p0),
+        "T_spread_max": float(c["T_spread"].max()),
+        "element_test_Y_max": Y_ref,
+        "element_test_static_yield_crossed_at_axial_strain": crossed_ref,
+    }

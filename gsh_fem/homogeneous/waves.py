@@ -20,6 +20,7 @@ depend on |q|).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -158,3 +159,41 @@ def max_growth(
         )
         best = max(best, (float(s[0].real), float(th)))
     return best
+
+
+def path_stability(mat: Material, path: Mapping[str, np.ndarray], q_norm: float, rate: float) -> dict:
+    """Plane-wave stability (``max_growth``, quasi-static, 10 angles) of the uniform states of an
+    element-test path (``path``: axial_strain, u, rho, T_g, rate, e.g. ``soil_tests``' curves; 12
+    states sampled evenly along it) at |q| = q_norm: where Re s > 100 ``rate`` (an e-fold per 1%
+    of strain), the equations do not keep a sample uniform and a FEM curve holds only while
+    nothing seeds the growing mode. Largest growth rate, where, and the last strain unstable."""
+    idx = np.unique(np.linspace(0, len(path["axial_strain"]) - 1, 12).astype(int))
+    g = [
+        (
+            max_growth(mat, path["u"][i], path["rho"][i], path["T_g"][i], path["rate"][i], q_norm, angles=10)[
+                0
+            ],
+            float(path["axial_strain"][i]),
+        )
+        for i in idx
+    ]
+    unstable = [e for gi, e in g if gi > 100 * rate]  # an e-fold per 1% of strain or faster
+    gmax, at = max(g)
+    return {
+        "q_per_m": q_norm,
+        "max_growth_rate_per_s": gmax,
+        "at_axial_strain": at,
+        "unstable_until_axial_strain": max(unstable) if unstable else None,
+    }
+
+
+def instability_note(stability: Mapping[str, float | None]) -> str:
+    """The sentence a failed run's message gets when ``path_stability`` found the uniform states
+    unstable ("" when they are stable): a non-uniform mode took over (localisation)."""
+    if stability["unstable_until_axial_strain"] is None:
+        return ""
+    return (
+        f" - the uniform state is unstable here (growth {stability['max_growth_rate_per_s']:.3g} /s, "
+        f"waves.modes): a non-uniform mode took over (localisation, which needs a length scale "
+        f"this model does not have)"
+    )

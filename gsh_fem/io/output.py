@@ -12,7 +12,7 @@ import math
 import os
 import shutil
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -86,7 +86,7 @@ class SceneOutput:
         self.publish([f"{name}.xdmf", f"{name}.h5"])
         return self.dir / f"{name}.xdmf"
 
-    def png(self, name: str, draw) -> Path:
+    def png(self, name: str, draw: Callable[[Path], object]) -> Path:
         """Rank 0 calls ``draw(path)`` (matplotlib or pyvista); published when it returns."""
         if self.comm.rank == 0:
             draw(self.tmp / name)
@@ -105,12 +105,13 @@ class SceneOutput:
 
             pv.OFF_SCREEN = True
             vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)  # no "bad X server" warning
+            assert grid_data is not None  # drawn on rank 0, where the grid is gathered
             topo, types, x, vals, disp = grid_data
             grid = pv.UnstructuredGrid(topo, types, x)
             grid.cell_data[title] = vals
             if disp is not None and scale:
                 grid.points = x + scale * disp
-            p = pv.Plotter(off_screen=True, window_size=(900, 900))
+            p = pv.Plotter(off_screen=True, window_size=(900, 900))  # type: ignore[arg-type]
             p.add_mesh(
                 grid,
                 scalars=title,
@@ -128,9 +129,9 @@ class SceneOutput:
                 },
             )
             if np.ptp(x[:, 2]) == 0:
-                p.view_xy()
+                p.view_xy()  # type: ignore[call-arg]
             else:
-                p.view_isometric()
+                p.view_isometric()  # type: ignore[call-arg]
             p.add_text(self.scene, font_size=10)
             p.screenshot(str(path))
             p.close()
@@ -176,7 +177,9 @@ def _xdmf_compatible(f: fem.Function) -> fem.Function:
     return g
 
 
-def gather_cell_grid(f: fem.Function, disp: fem.Function | None = None):
+def gather_cell_grid(
+    f: fem.Function, disp: fem.Function | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None] | None:
     """Gather owned cells, their vertex coordinates and the DG0 values of f (scalar) on rank 0:
     (topology, cell types, points, cell values, point displacements or None)."""
     msh = f.function_space.mesh
@@ -185,7 +188,7 @@ def gather_cell_grid(f: fem.Function, disp: fem.Function | None = None):
     n_owned = msh.topology.index_map(tdim).size_local
     cells = np.arange(n_owned, dtype=np.int32)
     P1 = fem.functionspace(msh, ("Lagrange", 1))
-    topo, types, x = plot.vtk_mesh(P1, cells)  # points = P1 dof coordinates, in dof order
+    topo, types, x = plot.vtk_mesh(P1, cells)  # type: ignore[arg-type]  # points = P1 dof coordinates, in dof order
     W = fem.functionspace(msh, ("DG", 0))
     g = fem.Function(W)
     g.interpolate(f)

@@ -2,10 +2,31 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+# the panels of the soil-test programs drawn by panels_png (the triaxial ones: triaxial_png)
+SOIL_TEST_PANELS: dict[str, list[tuple[str, str, str, str]]] = {
+    "isotropic": [
+        ("log:p", "void_ratio", "log10 p (Pa)", "void ratio e"),
+        ("t", "p", "t (s)", "p (Pa)"),
+        ("t", "T_g", "t (s)", "T_g (1/s)"),
+    ],
+    "simple-shear": [
+        ("shear_strain", "tau", "shear strain gamma", "tau (Pa)"),
+        ("shear_strain", "volumetric_strain", "gamma", "compaction ln(rho/rho0)"),
+        ("shear_strain", "T_g", "gamma", "T_g (1/s)"),
+    ],
+    "creep": [
+        ("log:t", "shear_strain", "log10 t (s)", "creep shear strain"),
+        ("log:t", "log:T_g", "log10 t (s)", "log10 T_g (1/s)"),
+        ("log:t", "volumetric_strain", "log10 t (s)", "compaction ln(rho/rho0)"),
+    ],
+    "tapping": [("t", "rho", "t (s)", "rho (kg/m^3)"), ("t", "T_g", "t (s)", "T_g (1/s)")],
+}
 
 
 def triaxial_png(path: str | Path, curves: Mapping[str, Mapping[str, np.ndarray]], title: str) -> None:
@@ -79,3 +100,125 @@ def panels_png(
         for a, (xk, yk, _, _) in zip(ax[0], panels, strict=True):
             a.plot(values(c, xk), values(c, yk), label=label, lw=1.6)
     _finish(fig, ax, [(xl, yl) for _, _, xl, yl in panels], title, path)
+
+
+def lines_png(
+    path: str | Path,
+    panels: Sequence[Mapping[str, Any]],
+    title: str = "",
+    figsize: tuple[float, float] = (10, 4.5),
+) -> None:
+    """Line plots, one panel per mapping: ``lines`` = [(x, y, fmt, style)] (style: matplotlib
+    keywords such as label, ms, color), and optionally ``xlabel``, ``ylabel``, ``xlim``,
+    ``invert_y``, ``grid``, ``legend`` (font size), ``vlines`` / ``hlines`` = [(value, style)],
+    ``scale`` ("loglog", "semilogy"), ``title``, ``twiny`` (a panel drawn on a second x axis)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(panels), figsize=figsize, squeeze=False)
+    for ax, panel in zip(axes[0], panels, strict=True):
+        _panel(ax, panel)
+        if "twiny" in panel:
+            _panel(ax.twiny(), panel["twiny"])
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _panel(ax: Any, panel: Mapping[str, Any]) -> None:
+    """One panel of ``lines_png``."""
+    for x, y, fmt, style in panel.get("lines", ()):
+        getattr(ax, panel.get("scale", "plot"))(x, y, fmt, **style)
+    for v, style in panel.get("vlines", ()):
+        ax.axvline(v, **style)
+    for v, style in panel.get("hlines", ()):
+        ax.axhline(v, **style)
+    if "xlim" in panel:
+        ax.set_xlim(*panel["xlim"])
+    if panel.get("invert_y"):
+        ax.invert_yaxis()
+    if "xlabel" in panel:
+        ax.set_xlabel(panel["xlabel"])
+    if "ylabel" in panel:
+        ax.set_ylabel(panel["ylabel"])
+    if "title" in panel:
+        ax.set_title(panel["title"], fontsize=panel.get("title_size"))
+    if panel.get("grid"):
+        ax.grid(alpha=0.3)
+    if "legend" in panel:
+        ax.legend(fontsize=panel["legend"])
+
+
+def silo_png(
+    path: str | Path, profile: Mapping[str, np.ndarray], rho: float, q: float, title: str, lam: float | None
+) -> None:
+    """Stresses against depth in a silo (``profile``: ``exports.SiloProfiles``), the hydrostatic
+    line q + rho g z and (Janssen length ``lam`` unless None) Janssen's law; the ratios of the
+    horizontal to the vertical stresses."""
+    from gsh_fem.constants import G
+    from gsh_fem.io.exports import janssen_stress
+
+    z = profile["depth"]
+    stresses = [
+        (profile["sigma_zz_mean"] / 1e3, z, "k-", {"lw": 2, "label": "sigma_zz, section mean"}),
+        (profile["sigma_zz_axis"] / 1e3, z, "b--", {"label": "sigma_zz, axis"}),
+        (profile["sigma_zz_wall"] / 1e3, z, "g:", {"label": "sigma_zz, wall"}),
+        (profile["sigma_n_wall"] / 1e3, z, "r-.", {"label": "sigma_n, wall"}),
+        ((q + rho * G * z) / 1e3, z, "-", {"color": "0.6", "label": "hydrostatic rho g z"}),
+    ]
+    if lam is not None:
+        label = f"Janssen fit, lambda = {lam:.3f} m"
+        stresses.append((janssen_stress(z, rho, lam, q) / 1e3, z, "m", {"alpha": 0.6, "label": label}))
+    ratios = [
+        (
+            profile["sigma_n_wall"] / profile["sigma_zz_mean"],
+            z,
+            "r-",
+            {"label": "sigma_n,wall / mean sigma_zz"},
+        ),
+        (profile["sigma_xx_axis"] / profile["sigma_zz_axis"], z, "b--", {"label": "sigma_xx/sigma_zz, axis"}),
+    ]
+    panels = [
+        {"lines": stresses, "xlabel": "stress (kPa)", "ylabel": "depth z (m)", "invert_y": True, "legend": 8},
+        {
+            "lines": ratios,
+            "vlines": [(0.4, {"color": "k", "ls": ":", "label": "K0 = 0.4"})],
+            "xlim": (0, 1),
+            "invert_y": True,
+            "xlabel": "K",
+            "legend": 8,
+        },
+    ]
+    lines_png(path, panels, title, (10, 5))
+
+
+def shear_cell_png(
+    path: str | Path,
+    history: Sequence[Mapping[str, float]],
+    profile: Mapping[str, np.ndarray],
+    sweep: Sequence[Mapping[str, Any]],
+    title: str,
+) -> None:
+    """A shear cell: tau / normal stress against the shear strain, the velocity and T_g across the
+    layer (``profile``: y, v_x, T_g), and the stress against the shear rate of a sweep (several
+    runs) or the mean T_g against time (one run)."""
+    strain = [r["shear_strain"] for r in history]
+    stress = {"lines": [(strain, [r["mu"] for r in history], "-", {})], "grid": True}
+    stress |= {"xlabel": "shear strain", "ylabel": "tau / normal stress"}
+    across = {"lines": [(profile["v_x"], profile["y"], "-", {"label": "v_x (m/s)"})], "grid": True}
+    across |= {"xlabel": "v_x (m/s)", "ylabel": "y (m)"}
+    across["twiny"] = {"lines": [(profile["T_g"], profile["y"], "r--", {})], "xlabel": "T_g (1/s), dashed"}
+    last: dict[str, Any]
+    if len(sweep) > 1:
+        rates, taus = [s["shear_rate"] for s in sweep], [s["tau"] for s in sweep]
+        last = {"lines": [(rates, taus, "o-", {})], "scale": "loglog"}
+        last |= {"xlabel": "shear rate (1/s)", "ylabel": "tau (Pa)"}
+    else:
+        T = [max(r["T_g"], 1e-30) for r in history]
+        last = {"lines": [([r["t"] for r in history], T, "-", {})], "scale": "semilogy"}
+        last |= {"xlabel": "t (s)", "ylabel": "mean T_g (1/s)"}
+    lines_png(path, [stress, across, last | {"grid": True}], title, (13, 4))

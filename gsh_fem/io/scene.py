@@ -75,7 +75,7 @@ def parser(description: str) -> argparse.ArgumentParser:
 
 def dynamic_parser(description: str) -> argparse.ArgumentParser:
     """Common options of time-stepped scenes; scenes add their own."""
-    from gsh_fem.dynamic.problem import SCHEMES, TEMPERATURE_MODES, DynamicOptions
+    from gsh_fem.dynamic.options import SCHEMES, TEMPERATURE_MODES, DynamicOptions
 
     d = DynamicOptions()
     p = argparse.ArgumentParser(
@@ -106,7 +106,7 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
 
 
 def dynamic_options_from_args(args: argparse.Namespace, petsc: dict, **extra: Any):
-    from gsh_fem.dynamic.problem import DynamicOptions
+    from gsh_fem.dynamic.options import DynamicOptions
 
     opts = DynamicOptions(
         degree=args.degree,
@@ -164,6 +164,160 @@ def options_from_args(args: argparse.Namespace, petsc: dict) -> StaticOptions:
     return opts
 
 
+def filling_arguments(
+    p: argparse.ArgumentParser, fill_help: str = "dynamic: gravity ramp, s", staged: bool = False
+) -> None:
+    """--fill-time, --hold-time and --T0 of the static scenes a ``--method dynamic`` builds by
+    the GSH dynamics (``filling_from_args``); ``staged``: also --void-viscosity and
+    --void-capacity, for bodies poured layer by layer."""
+    p.add_argument("--fill-time", type=float, default=1.0, help=fill_help)
+    p.add_argument(
+        "--hold-time",
+        type=float,
+        default=1e7,
+        help="dynamic: latest end, s (the run ends once T_g < 0.1 T_alpha everywhere)",
+    )
+    p.add_argument("--T0", type=float, default=1e-3, help="dynamic: initial T_g of the poured grains, 1/s")
+    if staged:
+        p.add_argument(
+            "--void-viscosity",
+            type=float,
+            default=1e-6,
+            help="dynamic, staged: viscosity of the cells not yet poured (x p_scale x 1 s)",
+        )
+        p.add_argument(
+            "--void-capacity",
+            type=float,
+            default=1e-6,
+            help="dynamic, staged: heat capacity share of the cells not yet poured",
+        )
+
+
+def filling_from_args(args: argparse.Namespace, petsc: dict, p_surface: float):
+    """The ``dynamic.filling.Filling`` of the options of ``filling_arguments`` (and the linear
+    solver, PETSc options, --quiet), with the pressure ``p_surface`` on the free surface."""
+    from gsh_fem.dynamic.filling import Filling
+
+    voids = {k: getattr(args, k) for k in ("void_viscosity", "void_capacity") if hasattr(args, k)}
+    return Filling(
+        fill_time=args.fill_time,
+        hold_time=args.hold_time,
+        T0=args.T0,
+        p_surface=p_surface,
+        linear_solver=args.linear_solver,
+        petsc_options=petsc,
+        verbose=not args.quiet,
+        **voids,
+    )
+
+
+def run_context(args: argparse.Namespace, **facts: Any) -> dict[str, Any]:
+    """What decides a checkpointed run besides its state: ``facts`` (e.g. the material, the
+    sample) and the options, but those of output, restart and checkpointing (a restart with any
+    of it changed is refused)."""
+    skip = ("restart", "results", "quiet", "checkpoint_every", "write_every")
+    return {**facts, **{k: v for k, v in vars(args).items() if k not in skip}}
+
+
+def base_arguments(p: argparse.ArgumentParser) -> None:
+    """--base, --base-sag, --sag-radius, --base-stiffness and --base-mu: the horizontal base a
+    static body stands on (``conditions.boundary.base``; ``check_base`` checks them)."""
+    p.add_argument("--base", default="rough", choices=("rough", "frictionless"))
+    p.add_argument(
+        "--base-sag",
+        type=float,
+        default=0.0,
+        help="static, rough base: the base sinks by this much (m) under the axis, growing with the load "
+        "(a yielding support)",
+    )
+    p.add_argument(
+        "--base-stiffness",
+        type=float,
+        default=0.0,
+        help="static, rough base: an elastic (Winkler) base of this stiffness, Pa/m, instead of a "
+        "rigid one (0: rigid)",
+    )
+    p.add_argument(
+        "--base-mu",
+        type=float,
+        default=0.0,
+        help="static, 2D: a Coulomb base with this friction coefficient (0: rough, no slip)",
+    )
+    p.add_argument(
+        "--sag-radius",
+        type=float,
+        default=0.3,
+        help="radius of the sinking part of the base, as a fraction of the body's radius (0-1]",
+    )
+
+
+def check_base(args: argparse.Namespace) -> None:
+    """The options of ``base_arguments`` (with --dim and --method): InputError naming the first
+    bad one."""
+    sag, k, mu, rough = args.base_sag, args.base_stiffness, args.base_mu, args.base == "rough"
+    static_2d = args.dim == 2 and args.method == "static" and rough and not (sag or k)
+    require_all(
+        (sag >= 0.0, f"--base-sag must be >= 0 (a base that sinks under the body), got {sag}"),
+        (not sag or rough, "--base-sag needs --base rough (a frictionless base cannot hold a pile)"),
+        (
+            not k or (k > 0 and not sag and rough),
+            f"--base-stiffness = {k} must be > 0 Pa/m, with --base rough and no --base-sag",
+        ),
+        (
+            not mu or (0 < mu < 10 and static_2d),
+            f"--base-mu = {mu}: a Coulomb base takes 0 < mu < 10, in 2D (one friction direction), "
+            "static, instead of the rough base (no --base-sag or --base-stiffness)",
+        ),
+        (
+            0.0 < args.sag_radius <= 1.0,
+            f"--sag-radius is a fraction of the base radius, in (0, 1]; got {args.sag_radius}",
+        ),
+    )
+
+
+def base_from_args(args: argparse.Namespace, radius: float, gdim: int) -> dict[str, list]:
+    """The static conditions (supports, springs, walls) of the base of ``base_arguments`` under a
+    body of radius ``radius`` (the sinking part: --sag-radius of it)."""
+    from gsh_fem.conditions.boundary import base
+
+    rough = args.base == "rough"
+    return base(
+        "base", gdim, rough, args.base_mu, args.base_stiffness, args.base_sag, args.sag_radius * radius
+    )
+
+
+def say(args: argparse.Namespace, message: str) -> None:
+    """Progress output of a scene: printed by rank 0 unless --quiet."""
+    if MPI.COMM_WORLD.rank == 0 and not args.quiet:
+        print(message, flush=True)
+
+
+def require(ok: bool, message: str) -> None:
+    """A check of the scene's input: ``InputError(message)`` unless ``ok``."""
+    if not ok:
+        raise InputError(message)
+
+
+def require_positive(args: argparse.Namespace, *names: str) -> None:
+    """Each option ``names`` (argparse destinations) is > 0, else InputError naming the first."""
+    for name in names:
+        value = getattr(args, name)
+        require(value > 0, f"--{name.replace('_', '-')} must be > 0, got {value}")
+
+
+def require_density(mat: Material, rho: float, what: str) -> None:
+    """A density inside the material's range (rho_lp, rho_cp), else InputError naming ``what``."""
+    require(
+        mat.rho_lp < rho < mat.rho_cp, f"{what} {rho} outside (rho_lp, rho_cp) = ({mat.rho_lp}, {mat.rho_cp})"
+    )
+
+
+def require_all(*checks: tuple[bool, str]) -> None:
+    """Checks of the scene's input, (ok, message) each: the first that fails raises its message."""
+    for ok, message in checks:
+        require(ok, message)
+
+
 FIELDS = ("displacement", "stress", "P", "pi_s", "Delta", "Y")
 
 
@@ -180,9 +334,13 @@ def summary(problem, result, domain, mat: Material, results: dict) -> dict[str, 
     }
 
 
-def write_fields(out: SceneOutput, name: str, fields: dict) -> None:
-    """The standard field file of a scene (displacement, stress, P, pi_s, Delta, Y)."""
+def write_fields(out: SceneOutput, name: str, fields: dict, pictures: bool = False) -> None:
+    """The standard field file of a scene (displacement, stress, P, pi_s, Delta, Y); with
+    ``pictures`` also P.png and Y.png."""
     out.write_fields(name, [fields[k] for k in FIELDS])
+    if pictures:
+        out.field_png("P.png", fields["P"], "P (Pa)")
+        out.field_png("Y.png", fields["Y"], "Y (yield ratio)")
 
 
 UNITS = {

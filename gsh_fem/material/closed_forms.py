@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gsh_fem.constants import G
 from gsh_fem.material import law, pointwise
 from gsh_fem.material.parameters import Material
 
@@ -145,12 +146,13 @@ def shear_rate_of_I(mat: Material, I: float, p: float) -> float:
 # --- static, elastic (T_g = 0) ---------------------------------------------------------------
 
 
-def incline_stability_deg(mat: Material) -> float:
+def incline_stability_deg(mat: Material, strict: bool = True) -> float:
     """Stability angle of a deep layer built in one go on a rough plane: the layer is in
     uniaxial strain plus simple shear (u_xx = u_zz = 0), and yields [2b-3] where
     tan(theta_S) = sqrt(4 xi - 4/3)/(2 xi + 4/3) (Drucker-Prager energy). The seed's
-    estimate [sb12] tan(theta_S) = sqrt(A/B) assumes an isotropic pressure instead."""
-    if not pointwise.is_drucker_prager(mat):
+    estimate [sb12] tan(theta_S) = sqrt(A/B) assumes an isotropic pressure instead.
+    ``strict=False`` gives the formula's value for any energy (the scenes' reference line)."""
+    if strict and not pointwise.is_drucker_prager(mat):
         raise ValueError("incline_stability_deg: closed form only for the Drucker-Prager energy")
     xi = mat.xi
     return math.degrees(math.atan(math.sqrt(4 * xi - 4 / 3) / (2 * xi + 4 / 3)))
@@ -160,6 +162,22 @@ def K0(mat: Material) -> float:
     """sigma_xx/sigma_zz of uniaxial strain: (1 - 1/(3 xi))/(1 + 5/(3 xi)) (Drucker-Prager)."""
     xi = mat.xi
     return (1 - 1 / (3 * xi)) / (1 + 5 / (3 * xi))
+
+
+def uniaxial_column(
+    mat: Material, rho: float, H: float, q: float, z: np.ndarray, g: float = G
+) -> tuple[np.ndarray, float]:
+    """Column of height H in uniaxial strain (frictionless walls) under its weight and a
+    surcharge q: (sigma_zz(z) = q + rho g (H - z), settlement of the top). On this strain path
+    pi_zz = c0 Delta^1.5, so Delta(z) follows from sigma_zz and the settlement is its integral."""
+    up = np.zeros((3, 3))
+    up[2, 2] = -1.0
+    c0 = pointwise.stress(up, rho, mat)[2, 2]
+    sigma = q + rho * g * (H - z)
+    zz = np.linspace(0.0, H, 4001)
+    Delta = ((q + rho * g * (H - zz)) / c0) ** (2.0 / 3.0)
+    settlement = float(np.sum(0.5 * (Delta[1:] + Delta[:-1]) * np.diff(zz)))
+    return sigma, settlement
 
 
 def isotropic_wave_speeds(mat: Material, rho: float, p: float) -> tuple[float, float]:

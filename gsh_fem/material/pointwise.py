@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from gsh_fem.material import law
+from gsh_fem.material.compiled import load_or_build
 from gsh_fem.material.parameters import Material
 
 _VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
@@ -44,9 +45,7 @@ def _symbolic() -> tuple[Any, Any, list]:
     return args, w, [sp.diff(w, c) for c in comps]
 
 
-@functools.lru_cache(maxsize=1)
-def _compiled() -> tuple[Any, Any, Any]:
-    """Lambdified (energy, gradient, Hessian), vectorised over NumPy arrays."""
+def _build_vectorised() -> tuple[Any, Any, Any]:
     import sympy as sp
 
     args, w, grad = _symbolic()
@@ -58,13 +57,24 @@ def _compiled() -> tuple[Any, Any, Any]:
 
 
 @functools.lru_cache(maxsize=1)
-def _compiled_scalar() -> Any:
-    """The gradient compiled for one tensor of Python floats (``math``): ten times cheaper
-    than the vectorised function on a single point (element tests)."""
+def _compiled() -> tuple[Any, ...]:
+    """Lambdified (energy, gradient, Hessian), vectorised over NumPy arrays (cached on disk:
+    ``compiled.py``)."""
+    return load_or_build("law", "numpy", _build_vectorised)
+
+
+def _build_scalar() -> tuple[Any]:
     import sympy as sp
 
     args, _, grad = _symbolic()
-    return sp.lambdify(args, grad, "math", cse=True)
+    return (sp.lambdify(args, grad, "math", cse=True),)
+
+
+@functools.lru_cache(maxsize=1)
+def _compiled_scalar() -> Any:
+    """The gradient compiled for one tensor of Python floats (``math``): ten times cheaper
+    than the vectorised function on a single point (element tests; cached on disk)."""
+    return load_or_build("stress", "math", _build_scalar)[0]
 
 
 def stress_one(u: np.ndarray, rho: float, mat: Material) -> np.ndarray:

@@ -4,8 +4,10 @@
 
 is minimised over displacements d (SNES Newton, symmetric Jacobian = Hessian of Pi); how the
 minimum is reached (continuation, predictors, the homotopy on failure, diagnosis) lives in
-``load_path.py``. This module sets the problem up: spaces, supports and loads, the energy with
-its named regularisations, reactions and output fields.
+``continuation.py``. This module sets the problem up from a ``StaticSpec`` (density, gravity and
+the conditions): spaces, supports and loads, the energy with its named regularisations; it
+offers the continuation its state (load factor, floor, iterate, Newton solve, predictor,
+diagnosis) and the user reactions and output fields.
 
 Named numerical parameters (``StaticOptions``, effects measured in tests/ and the README):
   stiffness_floor   eps: + eps * (linear energy at the reference moduli) keeps the Hessian regular
@@ -20,32 +22,34 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict
-from typing import Any
+from dataclasses import asdict, dataclass, replace
+from typing import Any, cast
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
 import ufl
 from dolfinx import fem
-from dolfinx.fem.petsc import NonlinearProblem, assemble_jacobian, assemble_residual
+from dolfinx.fem.petsc import LinearProblem, NonlinearProblem, assemble_jacobian, assemble_residual
 from mpi4py import MPI
 from petsc4py import PETSc
 
 from gsh_fem.conditions.boundary import Spring, Support, Traction, fixed, pressure, roller
 from gsh_fem.conditions.constraints import Periodic, Slip, build_mpc
 from gsh_fem.conditions.contact import CoulombWall, FrictionNodes
-from gsh_fem.constants import G
 from gsh_fem.errors import InputError
 from gsh_fem.fem import solvers
-from gsh_fem.fem.assembly import TransformedSystem, dirichlet_dofs
+from gsh_fem.fem.assembly import TransformedSystem, constrained_linear_solve, dirichlet_dofs
 from gsh_fem.fem.domain import Domain
-from gsh_fem.fem.pointfields import QuadratureProbe
+from gsh_fem.fem.pointfields import QuadratureProbe, yield_and_tension
 from gsh_fem.fem.probe import Probe
 from gsh_fem.material import law
 from gsh_fem.material import ufl_law as forms
 from gsh_fem.material.parameters import Material
-from gsh_fem.static.continuation import STATUSES, LoadPath, StaticOptions, StaticResult
+from gsh_fem.static import observe
+from gsh_fem.static.continuation import Continuation
+from gsh_fem.static.options import STATUSES, StaticOptions, StaticResult
+from gsh_fem.static.spec import Density, StaticSpec, check_spec
 
 __all__ = [
     "STATUSES",
@@ -54,6 +58,7 @@ __all__ = [
     "Slip",
     "StaticOptions",
     "StaticProblem",
+    "StaticSpec",
     "Spring",
     "StaticResult",
     "Support",
@@ -63,11 +68,26 @@ __all__ = [
     "roller",
 ]
 
-Density = float | Callable[[np.ndarray], np.ndarray] | fem.Function
+
+@dataclass(frozen=True)
+class NewtonOutcome:
+    """One Newton solve (with Coulomb walls: the whole active-set loop): converged, iteration
+    counts, residual relative to the force scale, and SNES's reason (-100: the active set did
+    not settle)."""
+
+    converged: bool
+    iterations: int
+    linear_iterations: int
+    residual: float
+    reason: int
 
 
-class StaticProblem(LoadPath):
-    """Static GSH equilibrium on a Domain. Knows nothing of a particular scene."""
+_SCALAR: Any = PETSc.ScalarType  # the real type of this PETSc build (float64)
+
+
+class StaticProblem:
+    """Static GSH equilibrium on a Domain. Knows nothing of a particular scene. ``solve()`` and
+    ``resolve()`` hand the problem to its ``Continuation``."""
 
     def __init__(
         self,
@@ -87,48 +107,26 @@ class StaticProblem(LoadPath):
         self.domain, self.mat = domain, material
         self.opts = options or StaticOptions()
         self.opts.validate()
-        self._args = (density, gravity, supports, tractions, body_force, constraints, walls)  # P1 start
+        self.spec = StaticSpec(
+            density,
+            None if gravity is None else tuple(gravity),
+            tuple(supports),
+            tuple(tractions),
+            body_force,
+            tuple(constraints),
+            tuple(walls),
+            tuple(springs),
+            staged,
+        )
         self.springs = list(springs)
-        self._coarse: StaticProblem | None = None
+        self.timers = {"assembly": 0.0, "linear_elastic": 0.0}
+        self.continuation = Continuation(self)
+        self._cell_Y: np.ndarray | None = None
+        self._cell_Delta: np.ndarray | None = None
         msh = domain.mesh
         self.comm = msh.comm
         gdim = domain.gdim
-        g = tuple(gravity) if gravity is not None else tuple([0.0] * (gdim - 1) + [-G])
-        if len(g) != gdim or not all(math.isfinite(c) for c in g):
-            raise InputError(f"gravity must be {gdim} finite numbers, got {gravity!r}")
-        for s in supports:
-            domain.tag(s.boundary)
-            if s.components is not None and not all(0 <= c < gdim for c in s.components):
-                raise InputError(f"support on '{s.boundary}': components must be in [0, {gdim})")
-            if callable(s.value):
-                if s.components is not None:
-                    raise InputError(f"support on '{s.boundary}': a function value needs all components")
-            elif s.value is not None and len(s.value) != (len(s.components) if s.components else gdim):
-                raise InputError(f"support on '{s.boundary}': value needs one entry per component")
-        for sp in springs:
-            domain.tag(sp.boundary)
-            if not 0 <= sp.component < gdim:
-                raise InputError(
-                    f"spring on '{sp.boundary}': component must be in [0, {gdim}), got {sp.component}"
-                )
-            if not (0 < sp.stiffness < math.inf):
-                raise InputError(
-                    f"spring on '{sp.boundary}': stiffness = {sp.stiffness!r} must be "
-                    "a positive finite number (Pa/m)"
-                )
-        for t in tractions:
-            domain.tag(t.boundary)
-            if t.vector is not None and len(t.vector) != gdim:
-                raise InputError(f"traction on '{t.boundary}' needs {gdim} components")
-        if not supports:
-            raise InputError("a static problem needs at least one support (rigid-body motion)")
-        if any(w.limited_by_grains for w in walls) and not (
-            material.C_over_B == material.D1 == material.D2 == material.D3 == 0
-        ):
-            raise InputError(
-                "walls limited by the grains need the Drucker-Prager energy (C_over_B = D1 = D2 "
-                "= D3 = 0): their friction cap uses its yield cone"
-            )
+        g = check_spec(self.spec, domain, material)
 
         self.V = fem.functionspace(msh, ("Lagrange", self.opts.degree, (gdim,)))
         self.disp = fem.Function(self.V, name="displacement")
@@ -136,14 +134,14 @@ class StaticProblem(LoadPath):
         self._check_density()
 
         # constants that continuation and scaling change without recompiling
-        self.load = fem.Constant(msh, PETSc.ScalarType(1.0))
+        self.load = fem.Constant(msh, _SCALAR(1.0))
         self.gravity = fem.Constant(msh, np.array(g, dtype=PETSc.ScalarType))
         rho_mean = self._mean(self.rho)
         self.B_ref = float(law.B_of_rho(rho_mean, material))
         B = (
             forms.B_field(self.rho, material)
             if isinstance(self.rho, fem.Function)
-            else fem.Constant(msh, PETSc.ScalarType(law.B_of_rho(self.rho, material)))
+            else fem.Constant(msh, _SCALAR(law.B_of_rho(self.rho, material)))
         )
         self.B = B
 
@@ -153,13 +151,13 @@ class StaticProblem(LoadPath):
         K_ref = 1.5 * self.B_ref * math.sqrt(self.Delta_ref)
         G_ref = self.B_ref / material.xi * math.sqrt(self.Delta_ref)
         self.K_ref, self.G_ref = K_ref, G_ref
-        self.floor = fem.Constant(msh, PETSc.ScalarType(self.opts.stiffness_floor))
-        self.delta = fem.Constant(msh, PETSc.ScalarType(self.opts.contact_strain * self.Delta_ref))
+        self.floor = fem.Constant(msh, _SCALAR(self.opts.stiffness_floor))
+        self.delta = fem.Constant(msh, _SCALAR(self.opts.contact_strain * self.Delta_ref))
         delta = self.delta if self.opts.contact_strain > 0 else 0.0
         self._delta_ufl = delta
 
         self.strain = forms.strain_tensor(self.disp)
-        active = 1.0
+        active: Any = 1.0
         if staged:  # construction in stages: cells join stress-free on the deformed body
             self.active = fem.Function(fem.functionspace(msh, ("DG", 0)), name="active")
             self.active.x.array[:] = 1.0
@@ -179,14 +177,14 @@ class StaticProblem(LoadPath):
             work += self.load * ufl.dot(body_force(ufl.SpatialCoordinate(msh)), self.disp) * dxf
         n = ufl.FacetNormal(msh)
         for t in self.tractions:
-            vec = -t.pressure * n
+            vec = -cast(float, t.pressure) * n  # static tractions are numbers (check_spec)
             if t.vector is not None:
                 vec = vec + ufl.as_vector(t.vector)
             work += self.load * ufl.dot(vec, self.disp) * ds(domain.tag(t.boundary))
         self.energy_ufl = w * dxq
         self.work_ufl = work
         Pi = self.energy_ufl - work
-        self._spring_ds = ds
+        self.ds = ds
         # elastic supports: 1/2 k u_c^2 on their boundary (also the predictor's, via its Hessian)
         terms = [
             0.5 * sp.stiffness * self.disp[sp.component] ** 2 * ds(domain.tag(sp.boundary))
@@ -204,7 +202,27 @@ class StaticProblem(LoadPath):
         self._load_vector = fem.form(ufl.derivative(work, self.disp, v))
         self._build_snes(F, J, constraints, walls)
         self.probe = QuadratureProbe(msh, self.strain, self.rho, self.opts.qdeg)
-        self._timers = {"assembly": 0.0, "linear_elastic": 0.0, "p1_start": 0.0}
+
+    @classmethod
+    def from_spec(
+        cls, domain: Domain, material: Material, spec: StaticSpec, options: StaticOptions | None = None
+    ) -> StaticProblem:
+        """The problem a StaticSpec describes (the P1 start of the degree sequencing is one)."""
+        s = spec
+        return cls(
+            domain,
+            material,
+            s.density,
+            s.gravity,
+            s.supports,
+            s.tractions,
+            options,
+            s.body_force,
+            s.constraints,
+            s.walls,
+            s.staged,
+            s.springs,
+        )
 
     # --- set-up helpers -----------------------------------------------------------------
 
@@ -241,14 +259,16 @@ class StaticProblem(LoadPath):
 
     def _make_bcs(self) -> tuple[list[fem.DirichletBC], list[tuple[Any, Any]]]:
         """Dirichlet conditions and, for load scaling, (Constant or Function, full-load value)."""
-        bcs, values = [], []
+        bcs: list[fem.DirichletBC] = []
+        values: list[tuple[Any, Any]] = []
         fdim = self.domain.mesh.topology.dim - 1
         gdim = self.domain.gdim
         for s in self.supports:
             facets = self.domain.facets(s.boundary)
             if callable(s.value):
                 g = fem.Function(self.V)
-                g.interpolate(lambda x: np.asarray(s.value(x), dtype=float).reshape(gdim, -1))
+                fx = s.value
+                g.interpolate(lambda x, fx=fx: np.asarray(fx(x), dtype=float).reshape(gdim, -1))
                 bcs.append(fem.dirichletbc(g, fem.locate_dofs_topological(self.V, fdim, facets)))
                 values.append((g, g.x.array.copy()))
                 continue
@@ -257,9 +277,9 @@ class StaticProblem(LoadPath):
             for c, val in zip(comps, vals, strict=True):
                 Vc = self.V.sub(c)
                 dofs = fem.locate_dofs_topological(Vc, fdim, facets)
-                const = fem.Constant(self.domain.mesh, PETSc.ScalarType(val))
+                const = fem.Constant(self.domain.mesh, _SCALAR(val))
                 bcs.append(fem.dirichletbc(const, dofs, Vc))
-                values.append((const, float(val)))
+                values.append((const, float(cast(float, val))))
         return bcs, values
 
     def _max_prescribed(self) -> float:
@@ -278,7 +298,8 @@ class StaticProblem(LoadPath):
             ghat = np.asarray(g) / gnorm
             p = self._rho_range[1] * gnorm * float(abs(np.dot(hi - lo, ghat)))
         for t in self.tractions:
-            p = max(p, abs(t.pressure), float(np.linalg.norm(t.vector)) if t.vector else 0.0)
+            vec = cast(tuple[float, ...] | None, t.vector)
+            p = max(p, abs(cast(float, t.pressure)), float(np.linalg.norm(vec)) if vec else 0.0)
         if p > 0:
             return p, (p / self.B_ref) ** (2.0 / 3.0)
         D = self._max_prescribed() / float(np.max(hi - lo))
@@ -297,36 +318,45 @@ class StaticProblem(LoadPath):
             "snes_max_funcs": 100000,
             **solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim, symmetric),
         }
+        if self.opts.jacobian_lag > 1:
+            opts["snes_lag_jacobian"] = self.opts.jacobian_lag
         self._prefix = solvers.unique_prefix("gsh_static")
         opts, extra = solvers.stage_user_options(self._prefix, opts, self.opts.petsc_options)
-        self.problem = NonlinearProblem(
+        self.nonlinear = NonlinearProblem(
             F, self.disp, bcs=self.bcs, petsc_options_prefix=self._prefix, petsc_options=opts
         )
-        self.unused_petsc_options = solvers.report_unused(self._prefix, extra, self.comm)
-        solvers.clear_options(self._prefix, {**opts, **extra})
-        snes = self.problem.solver
-        self.problem.A.setOption(PETSc.Mat.Option.SYMMETRIC, symmetric)
+        self.residual_form = self.nonlinear.F  # the residual of Pi: reactions are read from it
+        # options read when the factorisation is first set up (-mat_mumps_*) wait for it
+        self._setup_options = solvers.SetupOptions(self._prefix, opts, extra)
+        self.unused_petsc_options: list[str] = []
+        snes = self.nonlinear.solver
+        self.nonlinear.A.setOption(PETSc.Mat.Option.SYMMETRIC, symmetric)  # type: ignore[arg-type]
         fixed = dirichlet_dofs(self.bcs)
         self.mpc = build_mpc(self.V, self.domain, constraints, fixed)
         self.friction = FrictionNodes(self.V, self.domain, walls, fixed) if walls else None
         self.system = None
         if self.mpc is not None or self.friction is not None:
             self.system = TransformedSystem(
-                self.problem.F,
-                self.problem.J,
+                self.nonlinear.F,
+                self.nonlinear.J,
                 self.disp,
                 self.bcs,
-                self.problem.A,
-                self.problem.b,
+                self.nonlinear.A,
+                self.nonlinear.b,
                 self.mpc,
                 self.friction,
             )
             matrix, res_fn, jac_fn = self.system.matrix(), self.system.residual, self.system.jacobian
-            matrix.setOption(PETSc.Mat.Option.SYMMETRIC, symmetric)
+            matrix.setOption(PETSc.Mat.Option.SYMMETRIC, symmetric)  # type: ignore[arg-type]
         else:
-            fctx = {"u": self.disp, "residual": self.problem.F, "jacobian": self.problem.J, "bcs": self.bcs}
-            jctx = {"u": self.disp, "jacobian": self.problem.J, "preconditioner": None, "bcs": self.bcs}
-            matrix = self.problem.A
+            fctx = {
+                "u": self.disp,
+                "residual": self.nonlinear.F,
+                "jacobian": self.nonlinear.J,
+                "bcs": self.bcs,
+            }
+            jctx = {"u": self.disp, "jacobian": self.nonlinear.J, "preconditioner": None, "bcs": self.bcs}
+            matrix = self.nonlinear.A
 
             def res_fn(s, x, b):
                 assemble_residual(s, x, b, **fctx)
@@ -340,15 +370,185 @@ class StaticProblem(LoadPath):
         def residual(s, x, b):
             t0 = time.perf_counter()
             res_fn(s, x, b)
-            self._timers["assembly"] += time.perf_counter() - t0
+            self.timers["assembly"] += time.perf_counter() - t0
 
         def jacobian(s, x, A, P):
             t0 = time.perf_counter()
             jac_fn(s, x, A, P)
-            self._timers["assembly"] += time.perf_counter() - t0
+            self.timers["assembly"] += time.perf_counter() - t0
 
-        snes.setFunction(residual, self.problem.b)
+        snes.setFunction(residual, self.nonlinear.b)
         snes.setJacobian(jacobian, matrix, None)
+
+    # --- the state the continuation drives --------------------------------------------
+
+    def solve(self, target: float = 1.0) -> StaticResult:
+        """Load continuation from 0 to ``target`` (``Continuation.solve``)."""
+        return self.continuation.solve(target)
+
+    def resolve(self) -> StaticResult:
+        """Solve again at the current load after the problem changed (``Continuation.resolve``)."""
+        return self.continuation.resolve()
+
+    def set_load(self, lam: float) -> None:
+        """Loads x lam, prescribed displacements and the contact strain delta x lam^(2/3) (so
+        the regularised problem stays homogeneous: its solution scales as lam^(2/3))."""
+        self.load.value = lam  # type: ignore[assignment]
+        scale = lam ** (2.0 / 3.0)
+        self.delta.value = self.opts.contact_strain * self.Delta_ref * scale
+        for obj, val in self._bc_values:
+            if isinstance(obj, fem.Function):
+                obj.x.array[:] = val * scale
+            else:
+                obj.value = val * scale
+
+    @property
+    def load_factor(self) -> float:
+        return float(self.load.value)
+
+    def set_gravity(self, g: Sequence[float]) -> None:
+        """Gravity (m/s^2, gdim components), e.g. a plane tilted to a new angle; the reference
+        scales are those of the set-up."""
+        if len(g) != self.domain.gdim or not all(math.isfinite(c) for c in g):
+            raise InputError(f"gravity must be {self.domain.gdim} finite numbers, got {g!r}")
+        self.gravity.value[:] = g
+
+    def set_floor(self, eps: float) -> None:
+        """The stiffness floor eps of the energy (the homotopy's parameter)."""
+        self.floor.value = eps  # type: ignore[assignment]
+
+    @property
+    def floor_value(self) -> float:
+        return float(self.floor.value)
+
+    def state(self) -> np.ndarray:
+        """A copy of the displacement dofs (owned and ghost)."""
+        return self.disp.x.array.copy()
+
+    def set_state(self, values: np.ndarray) -> None:
+        """Displacement dofs from an array of ``state()``'s layout."""
+        self.disp.x.array[:] = values
+        self.disp.x.scatter_forward()
+
+    def interpolate_from(self, other: StaticProblem) -> None:
+        """The displacement of another problem on the same mesh (e.g. its P1 solution)."""
+        self.disp.interpolate(other.disp)
+        self.disp.x.scatter_forward()
+
+    def elastic_predictor(self) -> None:
+        """Linear-elastic solve at the reference moduli, then the factor c minimising
+        Pi(c d) (exact for homogeneous data: c^1.5 = work / (2.5 elastic energy))."""
+        t0 = time.perf_counter()
+        du, v = ufl.TrialFunction(self.V), ufl.TestFunction(self.V)
+        e_du, e_v = forms.strain_tensor(du), forms.strain_tensor(v)
+        a = (
+            self.K_ref * ufl.tr(e_du) * ufl.tr(e_v) + 2 * self.G_ref * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))
+        ) * ufl.dx
+        if self.spring_energy_ufl is not None:
+            a += ufl.derivative(ufl.derivative(self.spring_energy_ufl, self.disp, v), self.disp, du)
+        L = ufl.derivative(self.work_ufl, self.disp, v)
+        prefix = solvers.unique_prefix("gsh_predictor")
+        lopts = solvers.linear_solver_options(self.opts.linear_solver, self.domain.gdim)
+        lp = LinearProblem(
+            a,
+            L,
+            bcs=self.bcs + self._stuck_wall_bcs(),
+            u=self.disp,
+            petsc_options_prefix=prefix,
+            petsc_options=lopts,
+        )
+        keep = solvers.SetupOptions(prefix, lopts, {})  # factorisation options wait for the solve
+        lp.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)  # type: ignore[arg-type]
+        if self.opts.linear_solver == "iterative":
+            lp.A.setNearNullSpace(solvers.rigid_body_modes(self.V))
+        a_form, L_form = lp.a, lp.L
+        assert isinstance(a_form, fem.Form) and isinstance(L_form, fem.Form)
+        if self.mpc is None:
+            lp.solve()
+        else:
+            constrained_linear_solve(a_form, L_form, list(lp.bcs), self.mpc, self.disp)
+        keep.settle(self.comm)
+        self.disp.x.scatter_forward()
+        self.timers["linear_elastic"] += time.perf_counter() - t0
+        if self.opts.predictor_scaling and self._max_prescribed() == 0.0:
+            W, L_ = self.elastic_energy(), self.external_work()
+            if W > 0 and L_ > 0:
+                self.disp.x.array[:] *= (L_ / (2.5 * W)) ** (2.0 / 3.0)
+
+    def _stuck_wall_bcs(self) -> list[fem.DirichletBC]:
+        """The predictor holds the friction axis of walls that start stuck (no-slip)."""
+        fdim = self.domain.mesh.topology.dim - 1
+        out = []
+        for w in (w for w in self.spec.walls if w.start_stuck):
+            Vc = self.V.sub(w.tangent)
+            dofs = fem.locate_dofs_topological(Vc, fdim, self.domain.facets(w.boundary))
+            out.append(fem.dirichletbc(_SCALAR(0.0), dofs, Vc))
+        return out
+
+    def start_walls(self) -> None:
+        """Coulomb walls: their stick/slip states from the current iterate, and the caps of
+        walls limited by the grains from its stress (nothing without walls)."""
+        if self.friction is not None:
+            self.friction.start(self.disp.x.array)
+            self._limit_walls()
+
+    def newton(self, max_it: int | None = None) -> NewtonOutcome:
+        """Newton from the current iterate; with Coulomb walls inside an active-set loop (the
+        walls' states updated between solves until none changes)."""
+        if self.friction is None:
+            return self._newton_once(max_it)
+        its = lin = 0
+        for _ in range(self.opts.max_active_set):
+            out = self._newton_once(max_it)
+            its, lin = its + out.iterations, lin + out.linear_iterations
+            if not out.converged:
+                return replace(out, iterations=its, linear_iterations=lin)
+            assert self.system is not None
+            F = self.system.full_residual(with_friction=False)
+            scale = max(self.force_scale(), 1e-300)
+            umax = self.comm.allreduce(float(np.max(np.abs(self.disp.x.array), initial=0.0)), op=MPI.MAX)
+            changes = self.friction.update(F, self.disp.x.array, self.opts.rtol * scale, 1e-9 * umax)
+            changes += self._limit_walls(F)
+            if changes == 0:
+                return replace(out, iterations=its, linear_iterations=lin)
+        return NewtonOutcome(False, its, lin, out.residual, -100)
+
+    def _limit_walls(self, F: np.ndarray | None = None) -> int:
+        """Walls limited by the grains: their friction caps from the current stress; the
+        number that moved (F: residual without friction; None at a start: no count)."""
+        if self.friction is None or not self.friction.any_limited:
+            return 0
+        return self.friction.limit_by_grains(self.wall_stress(), self.mat.xi, self.opts.wall_mu_rtol, F)
+
+    def _newton_once(self, max_it: int | None = None) -> NewtonOutcome:
+        snes = self.nonlinear.solver
+        fnorm_ext = self.force_scale()
+        atol = self.opts.rtol * max(fnorm_ext, 1e-300)
+        snes.setTolerances(atol=atol, rtol=1e-14, stol=1e-14, max_it=max_it or self.opts.max_newton)
+        # the iterate must satisfy the Dirichlet data (the energy line search sees no bc rows)
+        for bc in self.bcs:
+            bc.set(self.disp.x.array)
+        self.disp.x.scatter_forward()
+        self.nonlinear.solve()
+        if not self._setup_options.settled:
+            self.unused_petsc_options = self._setup_options.settle(self.comm)
+        if self.system is not None:  # slave dofs of x are dummies: u = P x
+            self.system.set_state(self.nonlinear.x)
+        reason = int(snes.getConvergedReason())  # type: ignore[call-overload]
+        its, lin = snes.getIterationNumber(), snes.getLinearSolveIterations()
+        fnorm = snes.getFunctionNorm()
+        converged = reason > 0 and math.isfinite(fnorm) and fnorm <= 10 * atol
+        if reason <= 0:  # a failed factorisation would fail every later solve: start afresh
+            snes.getKSP().reset()
+        self.disp.x.scatter_forward()
+        return NewtonOutcome(bool(converged), its, lin, fnorm / max(fnorm_ext, 1e-300), reason)
+
+    def diagnose(self) -> dict[str, Any]:
+        """Yield ratio, tension and their locations at the quadrature points of the energy."""
+        report, self._cell_Y, self._cell_Delta = yield_and_tension(
+            self.probe.sample(), self.mat, self.comm, self.opts.tension_tolerance * self.Delta_ref
+        )
+        return report
 
     # --- energies ------------------------------------------------------------------------
 
@@ -366,10 +566,10 @@ class StaticProblem(LoadPath):
         """max(|f_ext|, |reactions|) at the current load and iterate: the force scale of the
         absolute Newton tolerance (reactions matter where displacements drive the problem)."""
         norms = []
-        for form in (self._load_vector, self.problem.F):
+        for form in (self._load_vector, self.nonlinear.F):
             b = fem.petsc.assemble_vector(form)
-            b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-            norms.append(b.norm())
+            b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]
+            norms.append(float(b.norm()))  # type: ignore[arg-type]
             b.destroy()
         return max(norms)
 
@@ -395,6 +595,7 @@ class StaticProblem(LoadPath):
         inward normal, a third of that along the friction axis), so that each node reads one
         cell whatever the partition (the DG stress jumps between the cells at a node)."""
         fr = self.friction
+        assert fr is not None, "wall_stress needs Coulomb walls"
         if not hasattr(self, "_wall_sigma"):
             msh, k = self.domain.mesh, max(self.opts.degree - 1, 0)
             f = fem.Function(fem.functionspace(msh, ("DG", k, (3, 3))))
@@ -435,87 +636,30 @@ class StaticProblem(LoadPath):
         self.activate(cells)
 
     def _cells_changed(self) -> None:
-        if self._coarse is not None:  # the P1 start knows nothing of stages
-            self._coarse = None
-        self.opts.degree_sequencing = False
+        # the P1 start knows nothing of stages: no degree sequencing from now on
+        self.opts = replace(self.opts, degree_sequencing=False)
 
     def reaction(self, boundary: str | int) -> np.ndarray:
-        """Force (N, or N/m in plane strain) the boundary exerts on the body, from the residual
-        at the dofs it holds: exactly consistent with the discrete equilibrium, so a column's
-        base reaction equals its weight to solver tolerance. Held dofs are those of its supports
-        and, on slip or Coulomb walls, every dof of its nodes not held by another support (the
-        normal reaction and the friction force)."""
-        b = fem.petsc.assemble_vector(self.problem.F)
-        b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        arr = b.getArray(readonly=True)
-        fdim = self.domain.mesh.topology.dim - 1
-        tag = self.domain.tag(boundary)
-        facets = self.domain.facets(boundary)
-        gdim, bs = self.domain.gdim, self.V.dofmap.index_map_bs
-        n_owned = self.V.dofmap.index_map.size_local * bs
-        held: set[int] = set()
-        claimed: set[int] = set()  # a dof held by two supports counts for the first one only
-        for sup in self.supports:
-            sf = self.domain.facets(sup.boundary)
-            for c in sup.components if sup.components is not None else range(gdim):
-                d = fem.locate_dofs_topological(self.V.sub(c), fdim, sf)
-                d = set(d[d < n_owned].tolist()) - claimed
-                if self.domain.tag(sup.boundary) == tag:
-                    held.update(d)
-                claimed.update(d)
-        _, _, _, _, _, constraints, walls = self._args
-        if any(
-            self.domain.tag(c.boundary) == tag
-            for c in list(constraints) + list(walls)
-            if hasattr(c, "boundary")
-        ):
-            nodes = fem.locate_dofs_topological(self.V, fdim, facets)
-            held.update(
-                k
-                for node in nodes
-                for k in range(node * bs, node * bs + bs)
-                if k < n_owned and k not in claimed
-            )
-        out = np.zeros(gdim)
-        for k in held:
-            out[k % bs] += arr[k]
-        b.destroy()
-        for sp in self.springs:  # an elastic support pushes with -k u_c
-            if self.domain.tag(sp.boundary) == tag:
-                f = fem.form(-sp.stiffness * self.disp[sp.component] * self._spring_ds(tag))
-                out[sp.component] += fem.assemble_scalar(f)
-        self.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)
-        return out
+        """Force (N, or N/m in plane strain) the boundary exerts on the body
+        (``observe.reaction``)."""
+        return observe.reaction(self, boundary)
 
     def fields(self) -> dict[str, fem.Function]:
-        """Output fields: displacement; stress pi, P = tr(pi)/3, pi_s = |dev pi| and Delta in
-        DG(k-1) (exact for the strain, nodal for the stress); Y and min Delta per cell (DG0,
-        from the quadrature points, so they match the reported yield/tension)."""
-        msh, k = self.domain.mesh, max(self.opts.degree - 1, 0)
-        pi = self.stress()
-        P = ufl.tr(pi) / 3
-        exprs = {
-            "stress": pi,
-            "P": P,
-            "pi_s": ufl.sqrt(ufl.inner(ufl.dev(pi), ufl.dev(pi))),
-            "Delta": -ufl.tr(self.strain),
-        }
-        out = {"displacement": self.disp}
-        for name, e in exprs.items():
-            shape = e.ufl_shape
-            W = fem.functionspace(msh, ("DG", k, shape) if shape else ("DG", k))
-            f = fem.Function(W, name=name)
-            f.interpolate(fem.Expression(e, W.element.interpolation_points))
-            out[name] = f
-        if not hasattr(self, "_cell_Y"):
+        """Output fields (``observe.output_fields``)."""
+        return observe.output_fields(self)
+
+    def cell_diagnostics(self) -> tuple[np.ndarray, np.ndarray]:
+        """Yield ratio Y and min Delta per owned active cell (from the quadrature points, so they
+        match the reported yield/tension; ``diagnose()`` first if not yet done)."""
+        if self._cell_Y is None or self._cell_Delta is None:
             self.diagnose()
-        Q = fem.functionspace(msh, ("DG", 0))
-        for name, vals in (("Y", self._cell_Y), ("Delta_min", self._cell_Delta)):
-            f = fem.Function(Q, name=name)
-            f.x.array[self.probe.cells] = vals
-            f.x.scatter_forward()
-            out[name] = f
-        return out
+        assert self._cell_Y is not None and self._cell_Delta is not None
+        return self._cell_Y, self._cell_Delta
+
+    def tangent_linear_response(self, tractions: Sequence[Traction]) -> tuple[fem.Function, fem.Function]:
+        """Linear elasticity at the current tangent moduli under ``tractions`` alone: its
+        displacement and stress (``observe.tangent_linear_response``)."""
+        return observe.tangent_linear_response(self, tractions)
 
     def num_dofs(self) -> int:
         return self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
@@ -530,5 +674,5 @@ class StaticProblem(LoadPath):
             "Delta_ref": self.Delta_ref,
             "density_range": list(self._rho_range),
             "options": {k: v for k, v in asdict(self.opts).items() if k != "petsc_options"},
-            "solver": solvers.solver_summary(self.problem.solver),
+            "solver": solvers.solver_summary(self.nonlinear.solver),
         }

@@ -1,0 +1,102 @@
+"""What drives a DynamicProblem in time: prescribed velocities (``Support``), tractions
+(``Traction``), gravity, the agitation v_T, a prescribed T_g and the confinement p_c.
+
+Every entry is a number or a function of time t; each becomes a dolfinx Constant that
+``TimeFunctions.update(t)`` sets before a step, so the compiled forms never change.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gsh_fem.dolfinx_env  # noqa: F401
+
+import numpy as np
+import ufl
+from dolfinx import default_scalar_type, fem
+from dolfinx.mesh import Mesh
+
+from gsh_fem.conditions.boundary import Support, Traction, check_dynamic
+from gsh_fem.dynamic.options import Value, value_at
+from gsh_fem.errors import InputError
+from gsh_fem.fem.domain import Domain
+
+
+def check(domain: Domain, supports: Sequence[Support], tractions: Sequence[Traction]) -> None:
+    """InputError naming the boundary of a support or traction a dynamic problem cannot take."""
+    gdim = domain.gdim
+    check_dynamic(supports)
+    for s in supports:
+        domain.tag(s.boundary)
+        comps = s.components if s.components is not None else tuple(range(gdim))
+        if not all(0 <= c < gdim for c in comps):
+            raise InputError(f"velocity on '{s.boundary}': components must be in [0, {gdim})")
+        if isinstance(s.value, tuple) and len(s.value) != len(comps):
+            raise InputError(f"velocity on '{s.boundary}': one value per component needed")
+    for t in tractions:
+        domain.tag(t.boundary)
+        if t.vector is not None and len(t.vector) != gdim:
+            raise InputError(f"traction on '{t.boundary}' needs {gdim} vector components")
+
+
+class TimeFunctions:
+    """The Constants of every time-dependent coefficient, with the values (numbers or functions
+    of t) they take: ``update(t)`` sets them all."""
+
+    def __init__(
+        self, mesh: Mesh, gravity: Sequence[Value], v_T: Value, T_prescribed: Value, confinement: Value
+    ):
+        self.mesh = mesh
+        self._pairs: list[tuple[fem.Constant, Value]] = []
+        self.v_T = self.constant(v_T)
+        self.T_prescribed = self.constant(T_prescribed)
+        self._gravity_values = tuple(gravity)  # each a number or a function of time (a ramp)
+        self.gravity = fem.Constant(
+            mesh, np.array([value_at(g, 0.0) for g in self._gravity_values], dtype=default_scalar_type)
+        )
+        self.confinement = self.constant(confinement)
+
+    def constant(self, value: Value) -> fem.Constant:
+        """A Constant holding ``value`` (at t = 0 now; at t after update(t))."""
+        const = fem.Constant(self.mesh, default_scalar_type(value_at(value, 0.0)))
+        self._pairs.append((const, value))
+        return const
+
+    def update(self, t: float) -> None:
+        for const, value in self._pairs:
+            const.value = np.asarray(value_at(value, t))
+        self.gravity.value[:] = [value_at(g, t) for g in self._gravity_values]
+
+
+def velocity_bcs(
+    V: fem.FunctionSpace, domain: Domain, supports: Sequence[Support], clock: TimeFunctions
+) -> list[fem.DirichletBC]:
+    """Dirichlet conditions on the velocity sub-space V (of the mixed space), one per held
+    component, each value a Constant of ``clock``."""
+    fdim = domain.mesh.topology.dim - 1
+    bcs = []
+    for s in supports:
+        comps = s.components if s.components is not None else tuple(range(domain.gdim))
+        vals = s.value if isinstance(s.value, tuple) else (0.0,) * len(comps)
+        facets = domain.facets(s.boundary)
+        for c, val in zip(comps, vals, strict=True):
+            const = clock.constant(val)
+            dofs = fem.locate_dofs_topological(V.sub(c), fdim, facets)
+            bcs.append(fem.dirichletbc(const, dofs, V.sub(c)))
+    return bcs
+
+
+def traction_work(
+    tractions: Sequence[Traction], domain: Domain, w: Any, ds: Any, clock: TimeFunctions
+) -> Any:
+    """sum over the tractions of the integral of t . w on their boundaries (t = -p n + vector),
+    or 0 without tractions."""
+    n = ufl.FacetNormal(domain.mesh)
+    work: Any = 0
+    for tr in tractions:
+        tvec = -clock.constant(tr.pressure) * n
+        if tr.vector is not None:
+            tvec = tvec + ufl.as_vector([clock.constant(e) for e in tr.vector])
+        work = work + ufl.dot(tvec, w) * ds(domain.tag(tr.boundary))
+    return work

@@ -1,0 +1,162 @@
+"""The Newton solver of one dynamic step: PETSc SNES on the monolithic residual, its
+convergence test, and periodic constraints (a transformed system) when asked.
+
+Newton stops when the scaled residual is below ``newton_tol``, or when the last update of the
+state (elastic strain, density, T_g, each relative to its scale) is below 1e-10: at tiny steps
+the residual's round-off floor (~eps/dt) can exceed any fixed tolerance while the state has
+long converged. A failed solve resets the linear solver (a failed factorisation would fail
+every later solve).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, cast
+
+import gsh_fem.dolfinx_env  # noqa: F401
+
+import numpy as np
+from dolfinx import fem
+from dolfinx.fem.petsc import NonlinearProblem, assign
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from gsh_fem.conditions.constraints import MPC, Periodic, periodic_rows_for
+from gsh_fem.dynamic.options import DynamicOptions
+from gsh_fem.fem import solvers
+from gsh_fem.fem.assembly import TransformedSystem, dirichlet_dofs
+from gsh_fem.fem.domain import Domain
+
+
+@dataclass
+class Outcome:
+    """One solve: converged?, Newton and linear iterations, why it failed ("" if it did not)."""
+
+    converged: bool
+    newton: int
+    linear: int
+    reason: str
+
+
+class NewtonSolver:
+    """Solves F(z) = 0 for the Function z (Jacobian J, Dirichlet ``bcs``) on the mixed space of
+    a DynamicProblem. The residual tolerance is newton_tol x ``volume`` / sqrt(number of dofs);
+    ``inverse_scale``: 1/scale of every owned dof of z (0 where the update does not count: the
+    velocity), for the state-update stop. Periodic ``constraints`` act on the continuous
+    sub-fields (the velocity, and T_g when it is diffusive)."""
+
+    def __init__(
+        self,
+        F: Any,
+        J: Any,
+        z: fem.Function,
+        bcs: list[fem.DirichletBC],
+        opts: DynamicOptions,
+        volume: float,
+        inverse_scale: np.ndarray,
+        domain: Domain,
+        constraints: Sequence[Periodic] = (),
+    ):
+        self.z, self.comm = z, z.function_space.mesh.comm
+        W = z.function_space
+        atol = opts.newton_tol * volume / math.sqrt(W.dofmap.index_map.size_global)
+        petsc = {
+            "snes_type": "newtonls",
+            "snes_linesearch_type": "basic",
+            "snes_max_it": opts.max_newton,
+            "snes_rtol": 1e-14,
+            "snes_stol": 0.0,
+            "snes_atol": atol,
+            **solvers.linear_solver_options(opts.linear_solver, domain.gdim, symmetric=False),
+        }
+        if opts.linear_solver == "iterative":
+            petsc.update(
+                {"ksp_type": "gmres", "pc_type": "ilu"}
+                if self.comm.size == 1
+                else {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu"}
+            )
+        prefix = solvers.unique_prefix("gsh_dynamic")
+        petsc, extra = solvers.stage_user_options(prefix, petsc, opts.petsc_options)
+        self.problem = NonlinearProblem(F, z, bcs=bcs, J=J, petsc_options_prefix=prefix, petsc_options=petsc)
+        # options read when the factorisation is first set up (-mat_mumps_*) wait for it
+        self.setup_options = solvers.SetupOptions(prefix, petsc, extra)
+        self.unused_petsc_options: list[str] = []
+        self.snes = self.problem.solver
+        self._set_convergence_test(inverse_scale, opts.max_newton)
+        self.mpc: MPC | None = None
+        self.system: TransformedSystem | None = None
+        if constraints:
+            rows: dict[int, list[tuple[int, float]]] = {}
+            held = dirichlet_dofs(bcs)
+            for i in (0, 3) if opts.temperature == "diffusive" else (0,):  # DG fields need none
+                periodic_rows_for(W, i, constraints, held, rows)
+            self.mpc = MPC(W, rows)
+            p = self.problem
+            self.system = TransformedSystem(p.F, p.J, z, bcs, p.A, p.b, self.mpc, None)
+            self.snes.setFunction(self.system.residual, p.b)
+            self.snes.setJacobian(self.system.jacobian, self.system.matrix(), None)
+
+    @property
+    def residual_form(self) -> fem.Form:
+        """The compiled residual F (reactions are read from it)."""
+        F = self.problem.F
+        assert isinstance(F, fem.Form)  # one residual, not a block system
+        return F
+
+    def _set_convergence_test(self, inv: np.ndarray, max_it: int) -> None:
+        self._inv, self._max_it = inv, max_it
+        self._atol = self.snes.getTolerances()[1]
+        # The SNES holds this bound method, so the solver lives as long as the program: PETSc
+        # keeps the reference out of the garbage collector's sight. That is deliberate: freeing
+        # the MUMPS factorisation is collective, and a problem dropped on one rank while another
+        # rank still holds it (a reference kept on rank 0 only, e.g. by a picture) would hang.
+        self.snes.setConvergenceTest(self._converged)
+
+    def _converged(self, snes: PETSc.SNES, it: int, norms: tuple[float, float, float]) -> Any:
+        """SNES convergence test (see the module docstring); returns a ConvergedReason."""
+        R = PETSc.SNES.ConvergedReason
+        fnorm = norms[2]
+        if not math.isfinite(fnorm):
+            return R.DIVERGED_FUNCTION_NANORINF
+        if fnorm <= self._atol:
+            return R.CONVERGED_FNORM_ABS
+        if it > 0:
+            n_owned = len(self._inv)
+            dx = snes.getSolutionUpdate().getArray(readonly=True)
+            step = float(np.max(np.abs(dx[:n_owned]) * self._inv)) if n_owned else 0.0
+            if self.comm.allreduce(step, op=MPI.MAX) < 1e-10:
+                return R.CONVERGED_SNORM_RELATIVE
+        if it >= self._max_it:
+            return R.DIVERGED_MAX_IT
+        return R.ITERATING
+
+    def solve(self) -> Outcome:
+        """Newton from the current z; on success z holds the solution (ghosts updated)."""
+        x = self.problem.x
+        assign(self.z, x)
+        msg = ""
+        try:
+            self.snes.solve(None, x)
+            reason = cast(int, self.snes.getConvergedReason())
+        except RuntimeError as exc:  # NaN/inf in assembly, PETSc error
+            reason, msg = -100, str(exc).splitlines()[0]
+        if not self.setup_options.settled:
+            self.unused_petsc_options = self.setup_options.settle(self.comm)
+        its, lits = self.snes.getIterationNumber(), self.snes.getLinearSolveIterations()
+        if reason <= 0:
+            # a failed factorisation (singular or non-finite Jacobian) leaves the direct
+            # solver in an error state that fails every later solve: start it afresh
+            self.snes.getKSP().reset()
+            why = "Newton diverged" if reason != -100 else f"PETSc error in the solve ({msg})"
+            if reason == PETSc.SNES.ConvergedReason.DIVERGED_LINEAR_SOLVE:
+                why = "the linear solve failed (singular Jacobian: grains apart or a lost state?)"
+            return Outcome(False, its, lits, f"{why} (SNES reason {reason})")
+        if self.system is not None:
+            self.system.set_state(x)
+        else:
+            x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)  # type: ignore[arg-type]
+            assign(x, self.z)  # type: ignore[arg-type]  # the stubs have the Vec -> Function overload backwards
+            self.z.x.scatter_forward()
+        return Outcome(True, its, lits, "")

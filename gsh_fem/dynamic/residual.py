@@ -1,0 +1,115 @@
+"""The residual of one time step of a DynamicProblem, assembled from the pieces of forms.py.
+
+Tested with (w, q, r, theta) it is: momentum (equilibrium with the total stress, the confinement,
+gravity, tractions; inertia optionally) by p_scale/length, the elastic strain equations by
+Delta_scale, mass by rho_scale, entropy (with heat conduction when T_g is diffusive) by s_scale:
+dimensionless per unit volume, so one Newton tolerance fits all. A staged body (staging.py)
+freezes the cells not yet built and gives them a faint viscous filler and no weight.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import gsh_fem.dolfinx_env  # noqa: F401
+
+import ufl
+from dolfinx import fem
+
+from gsh_fem.conditions.boundary import Traction
+from gsh_fem.dynamic import forms as df
+from gsh_fem.dynamic.loading import TimeFunctions, traction_work
+from gsh_fem.dynamic.options import DynamicOptions
+from gsh_fem.dynamic.staging import Stages
+from gsh_fem.fem.domain import Domain
+from gsh_fem.material import law
+from gsh_fem.material.parameters import Material
+
+
+@dataclass
+class StepEquations:
+    """The residual F, its exact Jacobian J, the volume measure, and the UFL fields of the
+    unknown z: total stress, velocity gradient (3x3), elastic strain (3x3), rho and T_g."""
+
+    F: Any
+    J: Any
+    dx: Any
+    sigma: Any
+    vrate: Any
+    u: Any
+    rho: Any
+    T: Any
+    momentum_scale: float  # factor of the momentum rows (length / p_scale)
+
+
+def split(z: fem.Function, gdim: int, T_prescribed: Any) -> tuple[Any, Any, Any, Any, Any]:
+    """(v, u (3x3), strain components, rho, T_g) of a mixed state; T_g is ``T_prescribed``
+    when the space has no T_g field."""
+    parts = ufl.split(z)
+    v, c, rho = parts[0], parts[1], parts[2]
+    T = parts[3] if len(parts) == 4 else T_prescribed
+    return v, df.strain_from_components(c, gdim), c, rho, T
+
+
+def step_equations(
+    states: tuple[fem.Function, fem.Function, fem.Function],
+    domain: Domain,
+    mat: Material,
+    scales: df.Scales,
+    opts: DynamicOptions,
+    bdf: df.BDF,
+    clock: TimeFunctions,
+    tractions: Sequence[Traction],
+    stages: Stages | None,
+) -> StepEquations:
+    """The residual of a step from z_n (and z_nm1) to z, ``states`` = (z, z_n, z_nm1), for
+    the BDF coefficients ``bdf`` (see the module docstring)."""
+    z, z_n, z_nm1 = states
+    msh, sc, gdim = domain.mesh, scales, domain.gdim
+    v, u, c, rho, T = split(z, gdim, clock.T_prescribed)
+    v_n, _, c_n, rho_n, T_n = split(z_n, gdim, clock.T_prescribed)
+    v_m, _, c_m, rho_m, T_m = split(z_nm1, gdim, clock.T_prescribed)
+    tests = ufl.TestFunctions(z.function_space)
+    w, q, r = tests[0], tests[1], tests[2]
+    qdeg = opts.quadrature_degree or max(2 * opts.degree, 2)
+    dx = ufl.dx(domain=msh, metadata={"quadrature_degree": qdeg})
+    ds = ufl.Measure("ds", domain=msh, subdomain_data=domain.facet_tags)
+    Dt = bdf.Dt
+    vrate = df.forms.strain_tensor(v)
+    sigma = df.total_stress(u, rho, T, vrate, mat, opts.contact_strain * sc.Delta)
+
+    # a confining pressure p_c on the body's whole boundary, written by the divergence
+    # theorem as the volume term p_c div w: it then follows a staged body's changing free
+    # surface (where supports hold the normal velocity it does no work)
+    body = sigma - clock.confinement * ufl.Identity(3)
+    # staged: cells not yet built have a frozen state, a faint viscous filler and no mass
+    built, weight = (stages.active, stages.weight) if stages is not None else (1.0, 1.0)
+    if stages is not None:
+        body = built * body - (1 - built) * stages.void_eta * vrate
+    mom = (
+        -ufl.inner(df.in_plane(body, gdim), ufl.grad(w)) * dx - weight * rho * ufl.dot(clock.gravity, w) * dx
+    )
+    if opts.inertia:
+        mom += built * rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
+    if tractions:
+        mom -= traction_work(tractions, domain, w, ds, clock)
+    momentum_scale = sc.length / sc.p
+    F = momentum_scale * mom
+    rhs = built * df.strain_rate_rhs(u, rho, T, vrate, mat)
+    comps = df.COMPONENTS[gdim]
+    F += sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k] for k, (i, j) in enumerate(comps)) / sc.Delta * dx
+    F += (Dt(rho, rho_n, rho_m) + built * rho * ufl.tr(vrate)) * r / sc.rho * dx
+    if len(tests) == 4:
+        th = tests[3]
+        s = lambda rr, TT: df.entropy(rr, TT, mat)  # noqa: E731
+        s_rhs = built * df.entropy_rhs(rho, T, vrate, clock.v_T, mat)
+        # cells not yet built keep their T_g (a frozen share of void_capacity of their heat
+        # capacity, so that a vertex on the body's surface follows the body's cells)
+        cap = built + (1 - built) * opts.void_capacity if stages is not None else 1.0
+        F += (cap * Dt(s(rho, T), s(rho_n, T_n), s(rho_m, T_m)) - s_rhs) * th / sc.s * dx
+        if opts.temperature == "diffusive":
+            kappa = law.conductivity(rho, df.positive(T), mat)
+            F += built * kappa * ufl.dot(ufl.grad(T), ufl.grad(th)) / sc.s * dx
+    return StepEquations(F, ufl.derivative(F, z), dx, sigma, vrate, u, rho, T, momentum_scale)

@@ -1,0 +1,126 @@
+"""What the static solver is asked and what it answers: its numerical options (each one's effect
+measured in tests/ or benchmarks/) and the result of a solve (status, message, steps, timings)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from gsh_fem.errors import InputError
+from gsh_fem.fem import solvers
+
+STATUSES = ("ok", "yield", "tension", "diverged", "error")
+
+
+@dataclass
+class StaticOptions:
+    """Numerical parameters of the static solver (each one's effect is measured in tests or
+    benchmarks/)."""
+
+    degree: int = 2
+    quadrature_degree: int | None = None
+    linear_solver: str = "direct"
+    stiffness_floor: float = 1e-8
+    contact_strain: float = 1e-4
+    tension_tolerance: float = 1e-3
+    yield_tolerance: float = 1e-6
+    rtol: float = 1e-9
+    max_newton: int = 30
+    first_step: float = 1.0
+    min_step: float = 1.0 / 256
+    growth: float = 2.0
+    max_steps: int = 64
+    predictor: str = "homogeneous"
+    predictor_scaling: bool = True
+    max_active_set: int = 30
+    # walls limited by the grains: their caps count as settled once the wall friction force
+    # moves by less than this fraction of its total between solves. Default rough silo: lambda
+    # = 0.28446 / 0.28386 m for 1e-3 / 1e-4; 1e-5 does not settle within max_active_set
+    wall_mu_rtol: float = 1e-4
+    homotopy: bool = True  # on a failed Newton solve, the floor homotopy (diagnosis, robustness)
+    yield_treatment: str = "none"  # "plastic": yielded regions perfectly plastic, loose grains accepted
+    # the plastic continuation has a cohesion-like energy as Delta -> 0: it is trusted for small
+    # regions only (corners, toes); above this yielded volume fraction the status is 'yield'
+    plastic_volume_limit: float = 0.02
+    degree_sequencing: bool = True
+    # Newton tolerance of the P1 start (None: rtol): it only makes the first P2 iterate
+    p1_start_rtol: float | None = None
+    # Newton rebuilds (and refactorises) the Jacobian every jacobian_lag iterations (1: every one;
+    # the P1 start always 1): fewer factorisations for a few more, cheaper iterations
+    jacobian_lag: int = 1
+    linesearch: str = "cp"
+    petsc_options: dict[str, Any] = field(default_factory=dict)
+    verbose: bool = True
+
+    def validate(self) -> None:
+        def need(ok: bool, name: str, rng: str) -> None:
+            if not ok:
+                raise InputError(f"option '{name}' = {getattr(self, name)!r} must be {rng}")
+
+        need(self.degree in (1, 2, 3), "degree", "1, 2 or 3")
+        qmin = max(1, 2 * (self.degree - 1))  # below: rank-deficient element stiffness (spurious modes)
+        need(
+            self.quadrature_degree is None or qmin <= self.quadrature_degree <= 12,
+            "quadrature_degree",
+            f"None or an integer in [{qmin}, 12] for degree {self.degree}",
+        )
+        need(
+            self.linear_solver in solvers.LINEAR_SOLVERS, "linear_solver", f"one of {solvers.LINEAR_SOLVERS}"
+        )
+        need(0 <= self.stiffness_floor < 1, "stiffness_floor", "in [0, 1)")
+        need(0 <= self.tension_tolerance < 1, "tension_tolerance", "in [0, 1)")
+        need(0 <= self.contact_strain < 1, "contact_strain", "in [0, 1)")
+        need(0 < self.rtol < 1e-2, "rtol", "in (0, 1e-2)")
+        need(
+            self.p1_start_rtol is None or 0 < self.p1_start_rtol < 1e-1,
+            "p1_start_rtol",
+            "None or in (0, 0.1)",
+        )
+        need(self.max_newton >= 1, "max_newton", ">= 1")
+        need(1 <= self.jacobian_lag <= 10, "jacobian_lag", "an integer in [1, 10]")
+        need(0 < self.min_step <= self.first_step <= 1, "first_step", "in [min_step, 1]")
+        need(self.growth >= 1, "growth", ">= 1")
+        need(self.predictor in ("homogeneous", "previous"), "predictor", "'homogeneous' or 'previous'")
+        need(self.linesearch in ("bt", "basic", "cp", "l2"), "linesearch", "one of bt, basic, cp, l2")
+        need(self.yield_treatment in ("none", "plastic"), "yield_treatment", "'none' or 'plastic'")
+        need(0 <= self.plastic_volume_limit <= 1, "plastic_volume_limit", "in [0, 1]")
+        need(1e-6 <= self.wall_mu_rtol <= 0.1, "wall_mu_rtol", "in [1e-6, 0.1]")
+        need(self.max_active_set >= 1, "max_active_set", ">= 1")
+
+    @property
+    def qdeg(self) -> int:
+        return self.quadrature_degree or max(1, 2 * (self.degree - 1))
+
+
+@dataclass
+class StaticResult:
+    """Outcome of StaticProblem.solve(): ``status`` is one of STATUSES; ``message`` says why
+    and where; ``load`` is the load factor of the returned state."""
+
+    status: str
+    message: str
+    load: float
+    steps: list[dict[str, Any]]
+    newton_iterations: int
+    linear_iterations: int
+    diagnostics: dict[str, Any]
+    timings: dict[str, float]
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def snes_summary(self) -> dict[str, Any]:
+        fine = [s for s in self.steps if s["kind"] != "p1 start"]
+        p1 = [s for s in self.steps if s["kind"] == "p1 start"]
+        return {
+            "load_steps": len(fine),
+            "accepted_steps": sum(s["converged"] for s in fine),
+            "newton_iterations": self.newton_iterations,
+            "linear_iterations": self.linear_iterations,
+            "p1_start_newton_iterations": sum(s["newton"] for s in p1),
+            "steps": self.steps,
+        }
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)

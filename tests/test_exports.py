@@ -1,0 +1,106 @@
+"""gsh_fem.io.exports: the scenes' shared observations (fits and tables mesh-free; one on a mesh)."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from gsh_fem.constants import G
+from gsh_fem.io import exports
+
+
+def test_janssen_fit_recovers_lambda_and_overload():
+    depth = np.linspace(0.05, 1.8, 50)
+    sigma = exports.janssen_stress(depth, 1500.0, 0.4, 2000.0)
+    lam, rel_rms = exports.janssen_fit(depth, sigma, 1500.0, 2000.0)
+    assert lam == pytest.approx(0.4, rel=1e-6)
+    assert rel_rms < 1e-6
+    # deep down the stress saturates at rho g lambda
+    assert exports.janssen_stress(np.array([100.0]), 1500.0, 0.4)[0] == pytest.approx(1500.0 * G * 0.4)
+
+
+def test_janssen_block_gives_K_from_lambda_and_the_wall_ratio():
+    depth = np.linspace(0.0, 2.0, 61)[1:-1]
+    fit = (depth > 0.1) & (depth < 1.8)
+    mean = exports.janssen_stress(depth, 1500.0, 0.5)
+    block = exports.JanssenFit(depth, fit, 1500.0, 0.0, 0.2, 2)(mean, 0.45 * mean, 0.4)
+    assert block["lambda_fit"] == pytest.approx(0.5, rel=1e-6)
+    assert block["K_janssen"] == pytest.approx(0.2 / (2 * 0.4 * 0.5), rel=1e-6)
+    assert block["K_wall_mean"] == pytest.approx(0.45)
+    assert exports.JanssenFit(depth, fit, 1500.0, 0.0, 0.2, 2)(mean, 0.45 * mean, None)["K_janssen"] is None
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_section_weights_sum_to_one_and_points_lie_in_the_section(dim):
+    pts, w = exports.section_points(dim, 0.2)
+    assert w.sum() == pytest.approx(1.0)
+    if dim == 2:
+        assert np.all((pts > 0) & (pts < 0.2))
+    else:
+        assert np.all(np.hypot(pts[:, 0], pts[:, 1]) < 0.1)
+        # area weights: the mean of r^2 over the disc is R^2 / 2 (midpoint rule in r, close)
+        assert np.sum(w * (pts[:, 0] ** 2 + pts[:, 1] ** 2)) == pytest.approx(0.1**2 / 2, rel=1e-2)
+
+
+def test_response_summary_of_a_gaussian():
+    x = np.linspace(0.0, 5.0, 2001)
+    s = 0.5
+    r = np.exp(-(x**2) / (2 * s**2)) / (s * math.sqrt(2 * math.pi))
+    out = exports.response_summary(x, r, 2, 1.0)
+    assert out["response_integral"] == pytest.approx(1.0, rel=1e-6)
+    assert out["hwhm"] == pytest.approx(s * math.sqrt(2 * math.log(2)), abs=2e-3)
+    assert out["std"] == pytest.approx(s, rel=1e-4)
+    assert not out["double_peak"]
+
+
+def test_power_excess_fit_finds_bagnold_exponent_and_log_slope():
+    rates = [0.1, 1.0, 3.0, 10.0, 30.0]
+    tau = [4e4 + 7.0 * v**2 for v in rates]
+    fit = exports.power_excess_fit(rates, tau)
+    assert fit["tau_c"] == 4e4 + 7.0 * 0.01
+    assert fit["exponent"] == pytest.approx(2.0, abs=0.01)
+    assert exports.log_slope([1.0, 2.0, 4.0], [3.0, 6.0, 12.0]) == pytest.approx(1.0)
+    assert exports.log_slope([1.0], [3.0]) is None
+
+
+def test_history_rows_columns_and_tables(tmp_path):
+    class Clock:
+        t = 0.0
+
+    history = exports.History(lambda p: {"t": p.t, "twice": 2 * p.t})
+    clock = Clock()
+    for t in (0.0, 0.5, 1.0):
+        clock.t = t
+        history(clock)
+    assert list(history.columns()["twice"]) == [0.0, 1.0, 2.0]
+    history.save(tmp_path / "rows.json")
+    again = exports.History(history.read)
+    again.load(tmp_path / "rows.json")
+    assert again.rows == history.rows
+    path = exports.write_table(tmp_path, "h.csv", history.columns())
+    rows = list(csv.reader(path.open()))
+    assert rows[0] == ["t", "twice"] and rows[-1] == ["1.0", "2.0"]
+
+
+def test_profile_and_section_average_on_a_fem_mesh():
+    """A linear field on a box: the profile and the section mean are exact."""
+    import gsh_fem.dolfinx_env  # noqa: F401  (before dolfinx)
+
+    from dolfinx import fem
+    from mpi4py import MPI
+
+    from gsh_fem.fem.domain import box
+
+    dom = box(MPI.COMM_WORLD, [0.2, 1.0], [4, 10], name="profile")
+    V = fem.functionspace(dom.mesh, ("Lagrange", 1))
+    f = fem.Function(V)
+    f.interpolate(lambda x: 3.0 * x[0] + x[1])
+    z = np.array([0.25, 0.5, 0.75])
+    along = exports.Profile(dom.mesh, z, 1, [0.1])(f)
+    assert along == pytest.approx(0.3 + z)
+    W = fem.functionspace(dom.mesh, ("Lagrange", 1, (3, 3)))
+    g = fem.Function(W)
+    g.interpolate(lambda x: np.tile(3.0 * x[0] + x[1], (9, 1)))
+    mean = exports.SectionAverage(dom.mesh, z, 1, *exports.section_points(2, 0.2))(g, (1, 1))
+    assert mean == pytest.approx(0.3 + z)
