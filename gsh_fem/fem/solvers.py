@@ -22,13 +22,18 @@ def linear_solver_options(
     """KSP/PC options: 'direct' = MUMPS, Cholesky in 2D (the Hessian of an energy is symmetric)
     and LU in 3D, the faster of the two in benchmarks/ (3D P2, 47k dofs: LU 11 s, Cholesky 19 s;
     2D P2, 88k dofs: Cholesky 15% faster); 'iterative' = CG + GAMG with the rigid-body
-    near-nullspace. A non-symmetric Jacobian (Coulomb walls) gets LU and GMRES."""
+    near-nullspace. A non-symmetric Jacobian (Coulomb walls) gets LU and GMRES. The options
+    MUMPS reads at its first factorisation must stay in PETSc's database until then
+    (``SetupOptions``)."""
     if kind == "direct":
-        return {
+        out: dict[str, object] = {
             "ksp_type": "preonly",
             "pc_type": "cholesky" if gdim == 2 and symmetric else "lu",
             "pc_factor_mat_solver_type": "mumps",
         }
+        if gdim == 2 and symmetric:  # AMF ordering: 2D P2 column, 116k dofs, GSH solve -10..20%
+            out["mat_mumps_icntl_7"] = 2  # (benchmarks/cost_vs_linear.py; METIS: +10%)
+        return out
     if kind == "iterative":
         return {
             "ksp_type": "cg" if symmetric else "gmres",

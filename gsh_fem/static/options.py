@@ -43,8 +43,9 @@ class StaticOptions:
     # regions only (corners, toes); above this yielded volume fraction the status is 'yield'
     plastic_volume_limit: float = 0.02
     degree_sequencing: bool = True
-    # Newton tolerance of the P1 start (None: rtol): it only makes the first P2 iterate
-    p1_start_rtol: float | None = None
+    # Newton tolerance of the P1 start (None: rtol): it only makes the first P2 iterate; 1e-3
+    # saves 3 of its 5 Newton steps at 116k dofs with the same P2 iterations and L2 error
+    p1_start_rtol: float | None = 1e-3
     # Newton rebuilds (and refactorises) the Jacobian every jacobian_lag iterations (1: every one;
     # the P1 start always 1): fewer factorisations for a few more, cheaper iterations
     jacobian_lag: int = 1
