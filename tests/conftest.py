@@ -30,6 +30,7 @@ def pytest_collection_modifyitems(config, items):
         module = item.module.__name__.rsplit(".", 1)[-1]
         name = item.name
         heavy = any(w in name for w in ("fem", "scene", "petsc", "one_vs_two", "two_ranks", "poured"))
+        heavy = heavy or item.get_closest_marker("slow") is not None  # marked by hand
         item.add_marker(pytest.mark.fast if module in _FAST_MODULES and not heavy else pytest.mark.slow)
         if module in _MPI_MODULES or "two_ranks" in name or "one_vs_two" in name:
             item.add_marker(pytest.mark.mpi)

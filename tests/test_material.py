@@ -395,6 +395,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.slow  # three interpreters, two of them building the law with sympy
 def test_the_compiled_law_is_cached_on_disk_and_identical(tmp_path):
     """The first run builds the law with sympy and stores it; the next one loads it without
     importing sympy and gives bit-identical energy, stress, tangent and single-point stress;
