@@ -9,7 +9,6 @@ Each program's own options and the curves: docs/dynamics.md, "Uniform element te
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -20,7 +19,7 @@ import numpy as np
 from gsh_fem.errors import InputError
 from gsh_fem.homogeneous import soil_tests
 from gsh_fem.homogeneous.element_test import ControlLostError
-from gsh_fem.io.cli_types import float_list
+from gsh_fem.io.cli_types import SceneParser, float_list
 from gsh_fem.io.exports import write_table
 from gsh_fem.io.plots import SOIL_TEST_PANELS, panels_png, triaxial_png
 from gsh_fem.material import law, load_material, pointwise
@@ -32,7 +31,7 @@ COLUMNS += ("rho", "T_g", "Y")  # of the CSV files, those a program gives
 
 
 def arguments(argv):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p = SceneParser(description=__doc__.split("\n")[0])
     p.add_argument("--test", default="triaxial", choices=(*TESTS, "all"))
     p.add_argument("--material", default=None)
     p.add_argument("--densities", type=float_list, default="1440,1560", help="initial densities, kg/m^3")

@@ -43,3 +43,27 @@ def test_run_a_scene_on_two_ranks_as_its_script_does(tmp_path):
     assert cli("run", "column", "--h", "0").returncode == 2
     bad = cli("run", "nope")
     assert bad.returncode == 2 and "no scene 'nope'" in bad.stderr and "silo" in bad.stderr
+
+
+@pytest.mark.parametrize(
+    "scene,shown",
+    [
+        ("column", ["kg/m^3 (default: 1500.0)", "(default: frictionless)"]),
+        ("triaxial", ["(default: 100000.0)"]),
+        ("element_tests", ["(default: triaxial)", "(default: 1440,1560)"]),
+    ],
+)
+def test_help_shows_the_defaults(scene, shown):
+    """--help states each option's default (the scene's own and the common ones), and no
+    empty one (a repeatable --set starts empty)."""
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "problems" / f"{scene}.py"), "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    text = " ".join(r.stdout.split())  # argparse wraps lines
+    for s in shown:
+        assert s in text, (s, r.stdout)
+    assert "(default: [])" not in text and "(default: None)" not in text

@@ -1,8 +1,9 @@
-"""argparse types of the scenes' command lines (light: no dolfinx)."""
+"""argparse types and parser of the scenes' command lines (light: no dolfinx)."""
 
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
 
 def float_list(text: str) -> list[float]:
@@ -25,3 +26,16 @@ def positive_float(text: str) -> float:
     if not value > 0:
         raise argparse.ArgumentTypeError(f"{text} must be > 0")
     return value
+
+
+class SceneParser(argparse.ArgumentParser):
+    """ArgumentParser whose ``--help`` shows every option's default (options without one, or
+    whose help already states it, are left as they are)."""
+
+    def add_argument(self, *args: Any, **kwargs: Any) -> argparse.Action:
+        action = super().add_argument(*args, **kwargs)
+        shown = "default" in (action.help or "")
+        if action.option_strings and action.nargs != 0 and action.default is not None and not shown:
+            if action.default is not argparse.SUPPRESS and action.default != []:
+                action.help = f"{action.help or ''} (default: %(default)s)".strip()
+        return action

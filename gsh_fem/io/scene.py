@@ -24,7 +24,7 @@ from mpi4py import MPI
 
 from gsh_fem.errors import InputError
 from gsh_fem.fem import solvers
-from gsh_fem.io.cli_types import float_list, positive_float  # noqa: F401  (the scenes' types)
+from gsh_fem.io.cli_types import SceneParser, float_list, positive_float  # noqa: F401  (the scenes' types)
 from gsh_fem.io.output import SceneOutput
 from gsh_fem.material.parameters import Material, load_material
 from gsh_fem.static.problem import StaticOptions
@@ -51,7 +51,7 @@ def _output_arguments(p: argparse.ArgumentParser) -> None:
 
 def parser(description: str) -> argparse.ArgumentParser:
     """Common options of static scenes; scenes add their own."""
-    p = argparse.ArgumentParser(
+    p = SceneParser(
         description=description, epilog="PETSc options (e.g. -snes_monitor -ksp_type cg) pass through."
     )
     _material_arguments(p)
@@ -78,7 +78,7 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
     from gsh_fem.dynamic.options import SCHEMES, TEMPERATURE_MODES, DynamicOptions
 
     d = DynamicOptions()
-    p = argparse.ArgumentParser(
+    p = SceneParser(
         description=description, epilog="PETSc options (e.g. -snes_monitor -ksp_type gmres) pass through."
     )
     _material_arguments(p)
