@@ -36,6 +36,16 @@ class Support:
     value: tuple[TimeValue, ...] | FieldValue | None = None
 
 
+@dataclass(frozen=True)
+class HeldTemperature:
+    """Dynamic problem with a diffusive T_g: T_g held at ``value`` (1/s, a number or a function
+    of time) on ``boundary``; 0 is a wall that takes up the agitation it receives. Where no
+    T_g is held the boundary is adiabatic: kappa grad T_g . n = 0."""
+
+    boundary: str | int
+    value: TimeValue = 0.0
+
+
 def fixed(boundary: str | int) -> Support:
     """No-slip (rough) rigid boundary."""
     return Support(boundary)

@@ -71,7 +71,7 @@ def _signature(problem: DynamicProblem) -> str:
     o = problem.opts
     return (
         f"cells={problem.domain.num_cells()} dofs={problem.num_dofs()} degree={o.degree} "
-        f"temperature={o.temperature} lagrangian={o.lagrangian} scheme={o.scheme}"
+        f"temperature={o.temperature} lagrangian={o.lagrangian} frame_axes={o.frame_axes} scheme={o.scheme}"
     )
 
 

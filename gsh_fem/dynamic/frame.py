@@ -4,6 +4,10 @@ The vertices move by the same BDF formula as the state, (a0 x + a1 x_n + a2 x_nm
 v the velocity at the vertices (its P1 interpolant), so d_t is the material derivative and a
 sample compressed between platens shortens as a real one does. Needs an affine (degree-1)
 mesh geometry, whose nodes are the P1 dofs.
+
+``axes`` restricts the motion to some axes (an arbitrary Lagrangian-Eulerian frame): a layer
+flowing along x, periodic in x, follows its dilation along y only; the convective term v_x d_x
+that this frame drops vanishes for fields that do not depend on x.
 """
 
 from __future__ import annotations
@@ -22,12 +26,16 @@ from gsh_fem.errors import InputError
 
 class LagrangianFrame:
     """Moves ``mesh``'s geometry with a velocity field (gdim components, any continuous space);
-    ``length`` is the mesh's size (m), for the check that geometry nodes are P1 dofs."""
+    ``length`` is the mesh's size (m), for the check that geometry nodes are P1 dofs; ``axes``
+    the axes along which the vertices follow the grains (None: all)."""
 
-    def __init__(self, mesh: Mesh, gdim: int, length: float):
+    def __init__(self, mesh: Mesh, gdim: int, length: float, axes: Sequence[int] | None = None):
         if mesh.geometry.cmaps[0].degree != 1:
             raise InputError("the Lagrangian frame needs an affine (degree-1) mesh geometry")
         self.mesh, self.gdim = mesh, gdim
+        if axes is not None and not all(0 <= a < gdim for a in axes):
+            raise InputError(f"frame axes {tuple(axes)} must lie in [0, {gdim})")
+        self.axes = tuple(range(gdim)) if axes is None else tuple(axes)
         self._vg = fem.Function(fem.functionspace(mesh, ("Lagrange", 1, (gdim,))))
         V = self._vg.function_space
         g2v = np.empty(len(mesh.geometry.x), dtype=np.int64)
@@ -51,7 +59,7 @@ class LagrangianFrame:
         self._vg.x.scatter_forward()
         vv = self._vg.x.array.reshape(-1, self.gdim)[self._g2v]
         out = np.zeros_like(self.mesh.geometry.x)
-        out[:, : self.gdim] = vv
+        out[:, self.axes] = vv[:, self.axes]
         return out
 
     def move(self, velocity: fem.Function, dt: float, a: Sequence[float], history: StepHistory) -> None:

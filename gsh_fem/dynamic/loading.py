@@ -17,7 +17,7 @@ import ufl
 from dolfinx import default_scalar_type, fem
 from dolfinx.mesh import Mesh
 
-from gsh_fem.conditions.boundary import Support, Traction, check_dynamic
+from gsh_fem.conditions.boundary import HeldTemperature, Support, Traction, check_dynamic
 from gsh_fem.dynamic.options import Value, value_at
 from gsh_fem.errors import InputError
 from gsh_fem.fem.domain import Domain
@@ -85,6 +85,19 @@ def velocity_bcs(
             dofs = fem.locate_dofs_topological(V.sub(c), fdim, facets)
             bcs.append(fem.dirichletbc(const, dofs, V.sub(c)))
     return bcs
+
+
+def temperature_bcs(
+    T: fem.FunctionSpace, domain: Domain, held: Sequence[HeldTemperature], clock: TimeFunctions
+) -> list[fem.DirichletBC]:
+    """Dirichlet conditions on the (continuous) T_g sub-space T of the mixed space."""
+    fdim = domain.mesh.topology.dim - 1
+    return [
+        fem.dirichletbc(
+            clock.constant(h.value), fem.locate_dofs_topological(T, fdim, domain.facets(h.boundary)), T
+        )
+        for h in held
+    ]
 
 
 def traction_work(

@@ -58,6 +58,7 @@ class DynamicOptions:
     temperature: str = "diffusive"  # see dynamic/problem.py: "local" is unstable for dense samples
     T_prescribed: Value = 0.0  # T_g (1/s) when temperature = "prescribed"
     lagrangian: bool = True
+    frame_axes: tuple[int, ...] | None = None  # Lagrangian: axes the mesh follows (None: all)
     rtol: float = 1e-5  # local error per step, relative to the state scales
     T_floor: float = 1e-6  # 1/s: T_g below this counts as zero in the error norm
     v_floor: float = 1e-6  # m/s: so do velocities below this (inertial runs)
@@ -101,6 +102,8 @@ class DynamicOptions:
                 raise InputError(f"option {name} = {val} must lie in [{lo}, {hi}]")
         if not 0 < self.dt_min <= self.dt_max:
             raise InputError(f"need 0 < dt_min <= dt_max, got {self.dt_min}, {self.dt_max}")
+        if self.frame_axes is not None and (not self.lagrangian or not self.frame_axes):
+            raise InputError(f"frame_axes {self.frame_axes} needs lagrangian = True and one axis or more")
         if self.max_newton < 1:
             raise InputError(f"max_newton must be >= 1, got {self.max_newton}")
 

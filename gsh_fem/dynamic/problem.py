@@ -43,7 +43,7 @@ from dolfinx import default_scalar_type, fem
 from mpi4py import MPI
 
 from gsh_fem import bdf
-from gsh_fem.conditions.boundary import Support, Traction
+from gsh_fem.conditions.boundary import HeldTemperature, Support, Traction
 from gsh_fem.conditions.constraints import Periodic
 from gsh_fem.dynamic import forms as df
 from gsh_fem.dynamic import loading, staging
@@ -63,7 +63,8 @@ class DynamicProblem:
     """GSH time stepping on a Domain; knows nothing of a particular scene.
 
     ``supports``: prescribed velocities (``Support``, values numbers or functions of time);
-    ``tractions``: ``Traction``s (entries numbers or functions of time). ``advance(dt)`` takes
+    ``tractions``: ``Traction``s (entries numbers or functions of time); ``temperatures``:
+    ``HeldTemperature``s (elsewhere no T_g flux crosses the boundary). ``advance(dt)`` takes
     one step (kept only if ``accept()`` follows); ``stepping.run`` drives adaptive steps,
     checkpoints and progress output. ``confinement``: a pressure p_c on the body's whole free
     boundary; ``staged``: the body is built cell group by cell group (``deactivate_all_but``,
@@ -83,6 +84,7 @@ class DynamicProblem:
         options: DynamicOptions | None = None,
         staged: bool = False,
         confinement: Value = 0.0,
+        temperatures: Sequence[HeldTemperature] = (),
     ):
         self.domain, self.mat = domain, material
         self.opts = opts = options or DynamicOptions()
@@ -98,6 +100,13 @@ class DynamicProblem:
         if len(g) != self.gdim:
             raise InputError(f"gravity needs {self.gdim} components, got {gravity!r}")
         loading.check(domain, supports, tractions)
+        if temperatures and opts.temperature != "diffusive":
+            raise InputError(
+                f"a held T_g on '{temperatures[0].boundary}' needs temperature = 'diffusive' "
+                f"(a continuous T_g), not '{opts.temperature}'"
+            )
+        for held in temperatures:
+            domain.tag(held.boundary)
         if staged and (callable(confinement) or not confinement > 0):
             raise InputError(
                 f"a staged problem needs a constant confinement p_c > 0 Pa (the stress its "
@@ -109,7 +118,7 @@ class DynamicProblem:
         lo, hi = domain.bounding_box()
         self.scales = sc = df.Scales.of(initial.u, initial.rho, initial.T_g, material, float(np.max(hi - lo)))
         self.volume0 = domain.volume()
-        self.frame = LagrangianFrame(msh, self.gdim, self.scales.length) if opts.lagrangian else None
+        self.frame = LagrangianFrame(msh, self.gdim, sc.length, opts.frame_axes) if opts.lagrangian else None
 
         # --- time and what depends on it --------------------------------------------------
         self.t, self.steps = 0.0, 0
@@ -120,6 +129,8 @@ class DynamicProblem:
         self._a = (1.0, -1.0, 0.0)
         self.stages = staging.Stages(msh, opts.void_viscosity * self.scales.p) if staged else None
         self.bcs = loading.velocity_bcs(self.W.sub(0), domain, self.supports, self.clock)
+        if temperatures:
+            self.bcs += loading.temperature_bcs(self.W.sub(3), domain, temperatures, self.clock)
 
         states = (self.z, self.z_n, self.z_nm1)
         eq = step_equations(states, domain, material, sc, opts, self.bdf, clock, self.tractions, self.stages)
@@ -192,12 +203,16 @@ class DynamicProblem:
         self.set_field(0, velocity)
 
     def set_field(self, i: int, values: Callable[[np.ndarray], np.ndarray]) -> None:
-        """Replace the initial sub-field i (0 velocity, 2 density, 3 T_g) by ``values(x)``:
-        perturbations of the uniform state (stability checks). Only before the first step."""
+        """Replace the initial sub-field i (0 velocity, 1 elastic strain, 2 density, 3 T_g) by
+        ``values(x)``: a layered start (the strain's values are its components in the order of
+        ``forms.COMPONENTS``, shape (n_components, n)) or perturbations of the uniform state
+        (stability checks). Only before the first step."""
         if self.steps:
             raise InputError("set_field: the run has started; change the initial state before the first step")
-        if i not in (0, 2, 3) or i >= self.n_fields:
-            raise InputError(f"set_field: field {i} must be 0 (v), 2 (rho) or 3 (T_g, if it is a field)")
+        if i not in (0, 1, 2, 3) or i >= self.n_fields:
+            raise InputError(
+                f"set_field: field {i} must be 0 (v), 1 (u), 2 (rho) or 3 (T_g, if it is a field)"
+            )
         V, vmap = self.W.sub(i).collapse()
         f = fem.Function(V)
         f.interpolate(values)

@@ -215,3 +215,154 @@ def quasi_elastic_crossover(mat: Material, rho: float) -> float:
     elastic [TgVs2]), above it T_g ~ v_s (hypoplastic [TgVs])."""
     eta1, gamma1 = law.eta1_gamma1(rho, mat)
     return mat.require_transport().gamma0 * math.sqrt(2) / math.sqrt(eta1 * gamma1)
+
+
+# --- inclined layers --------------------------------------------------------------------------
+#
+# An infinite layer on a plane tilted by theta (x downhill, y normal to the plane): equilibrium
+# gives, at every depth, the normal stress sigma_yy = N and the shear stress |sigma_xy| = N tan
+# theta, whatever the law, when the free surface carries only the weight of what lies above.
+
+
+def layer_strain_at_rest(mat: Material, rho: float, theta_deg: float, N: float) -> np.ndarray:
+    """Elastic strain (3, 3) of a layer built in one go at rest (u_xx = u_zz = 0: uniaxial
+    strain plus simple shear) with sigma_yy = N and sigma_xy = -N tan(theta) (the downhill
+    traction on a plane y = const from above): the state of ``incline_stability_deg``.
+    ValueError past that angle (no elastic state)."""
+    from scipy.optimize import brentq
+
+    target = math.tan(math.radians(theta_deg))
+
+    def ray(g: float) -> np.ndarray:  # unit uniaxial compression plus the shear g
+        return np.array([[0.0, g / 2, 0.0], [g / 2, -1.0, 0.0], [0.0, 0.0, 0.0]])
+
+    def ratio(g: float) -> float:
+        s = pointwise.stress_one(ray(g), rho, mat)
+        return -s[0, 1] / s[1, 1]
+
+    g_max = math.sqrt(4 * mat.xi - 4 / 3)  # the static yield ray [2b-3]
+    if not 0 <= target < ratio(g_max * (1 - 1e-12)):
+        raise ValueError(
+            f"no layer at rest at {theta_deg} deg: the static yield surface is reached at "
+            f"{math.degrees(math.atan(ratio(g_max))):.4f} deg"
+        )
+    g = 0.0 if target == 0 else brentq(lambda x: ratio(x) - target, 0.0, g_max, xtol=1e-14)
+    s_unit = pointwise.stress_one(ray(g), rho, mat)[1, 1]  # the stress is of degree 1.5 in u
+    return ray(g) * (N / s_unit) ** (2.0 / 3.0)
+
+
+def simple_shear_at_normal_stress(mat: Material, N: float, gamma_dot: float) -> UniformState:
+    """The steady uniform simple shear (the critical state, with the Bagnold terms at high
+    rate) whose normal stress sigma_yy is N: the density adjusts. ValueError where no density
+    in (rho_bar, rho_cp) reaches N at this rate."""
+    from scipy.optimize import brentq
+
+    v = rate_tensor("simple_shear", gamma_dot)
+    lo, hi = mat.rho_bar + 1e-9 * mat.rho_cp, mat.rho_cp * (1 - 1e-9)
+
+    def f(r: float) -> float:
+        return math.log(critical_state(mat, r, v).sigma[1, 1] / N)
+
+    if f(lo) > 0 or f(hi) < 0:
+        raise ValueError(f"no steady simple shear at sigma_yy = {N:.4g} Pa and {gamma_dot:.4g} /s")
+    return critical_state(mat, float(brentq(f, lo, hi, xtol=1e-12 * mat.rho_cp)), v)
+
+
+def local_rate_of_friction(mat: Material, N: float, mu: float) -> UniformState:
+    """The steady simple shear at normal stress N whose friction sigma_xy/sigma_yy is mu:
+    the local rheology inverted. ValueError below the critical friction (no flow) or above
+    the largest mu the densities reach at N."""
+    from scipy.optimize import brentq
+
+    def f(log_rate: float) -> float:
+        return simple_shear_at_normal_stress(mat, N, math.exp(log_rate)).mu - mu
+
+    lo, hi = math.log(1e-3), math.log(1e6)  # from the rate-independent range
+    if f(lo) >= 0:
+        raise ValueError(f"mu = {mu:.4f} is at or below the critical friction: no steady flow")
+    while True:  # the largest rate with a steady state at N
+        try:
+            if f(hi) > 0:
+                break
+            raise ValueError(f"mu = {mu:.4f} is above what steady shear reaches at N = {N:.4g} Pa")
+        except ValueError:
+            hi -= 0.5
+            if hi <= lo:
+                raise
+    return simple_shear_at_normal_stress(mat, N, math.exp(brentq(f, lo, hi, xtol=1e-12)))
+
+
+@dataclass(frozen=True)
+class LayerFlow:
+    """Steady flow of an infinite layer under the local rheology: depth below the free
+    surface (m), and at each depth the shear rate (1/s), velocity (m/s, zero at the base),
+    density, T_g, normal stress N, the inertial number I and the elastic strain u (n, 3, 3)."""
+
+    depth: np.ndarray
+    shear_rate: np.ndarray
+    velocity: np.ndarray
+    rho: np.ndarray
+    T_g: np.ndarray
+    N: np.ndarray
+    I: np.ndarray
+    u: np.ndarray
+
+
+def local_layer_flow(
+    mat: Material, theta_deg: float, h: float, overburden: float = 0.0, n: int = 41, g: float = G
+) -> LayerFlow:
+    """The steady flow down a rough incline of a layer of thickness h (m) under GSH's local
+    rheology (no T_g diffusion): at every depth the steady simple shear whose friction is tan
+    theta at the normal stress N(depth), with dN/ddepth = rho g cos theta (rho of the flow
+    there) and N = ``overburden`` (Pa) at the surface; the velocity integrates the shear rate up
+    from the base. The reference of the FEM's steady profile away from its boundary layers."""
+    mu, c = math.tan(math.radians(theta_deg)), math.cos(math.radians(theta_deg))
+    depth = np.linspace(0.0, h, n)
+    N = np.empty(n)
+    states: list[UniformState] = []
+    N[0] = overburden
+    for k in range(n):  # march down: N from the weight of the flowing layer above (trapezoid,
+        # the density at depth k found with N there: a fixed point, a few iterations)
+        if k:
+            dz, rho_above = depth[k] - depth[k - 1], states[-1].rho
+            N[k] = N[k - 1] + g * c * rho_above * dz
+            for _ in range(8):
+                s = local_rate_of_friction(mat, N[k], mu)
+                N_new = N[k - 1] + g * c * 0.5 * (rho_above + s.rho) * dz
+                converged = abs(N_new - N[k]) <= 1e-13 * N_new
+                N[k] = N_new
+                if converged:
+                    break
+        states.append(local_rate_of_friction(mat, max(N[k], 1e-3 * g * c * mat.rho_cp * h), mu))
+    rate = np.array([2 * s.v[0, 1] for s in states])
+    # velocity: zero at the base (depth h), integrated upwards (trapezoid)
+    inc = 0.5 * (rate[1:] + rate[:-1]) * np.diff(depth)
+    velocity = np.concatenate([np.cumsum(inc[::-1])[::-1], [0.0]])
+    rho = np.array([s.rho for s in states])
+    d = mat.required("d")
+    I = rate * d / np.sqrt(np.maximum(N, 1e-300) / mat.rho_g)
+    T = np.array([s.T_g for s in states])
+    return LayerFlow(depth, rate, velocity, rho, T, N, I, np.array([s.u for s in states]))
+
+
+def largest_steady_friction(mat: Material, N: float, n: int = 121) -> tuple[float, float]:
+    """(mu_max, shear rate) of the steady simple shear at normal stress N over the rates 1e-2 ..
+    1e4 /s (log grid of n, refined by a parabola): as the rate grows the flow dilates, and
+    below a few kPa the friction passes a maximum before the density reaches rho_bar. A layer
+    steeper than atan(mu_max(N)) at a depth with normal stress N has no steady local state."""
+    rates = np.logspace(-2, 4, n)
+    mus = []
+    for r in rates:
+        try:
+            mus.append(simple_shear_at_normal_stress(mat, N, float(r)).mu)
+        except ValueError:
+            break
+    mu = np.array(mus)
+    k = int(np.argmax(mu))
+    if 0 < k < len(mu) - 1:  # vertex of the parabola through the three points (in log rate)
+        x = np.log(rates[k - 1 : k + 2])
+        a, b, c = np.polyfit(x, mu[k - 1 : k + 2], 2)
+        if a < 0:
+            xv = -b / (2 * a)
+            return float(c - b * b / (4 * a)), float(math.exp(xv))
+    return float(mu[k]), float(rates[k])

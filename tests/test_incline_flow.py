@@ -1,0 +1,96 @@
+"""Flow down an incline: the closed forms of the layer (at rest, local steady flow, the steepest
+steady friction) and the FEM scene (starts on the local steady state, conserves mass, localizes
+as the plane-wave analysis predicts, 1 and 2 ranks agree, the held T_g)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gsh_fem.constants import G
+from gsh_fem.material import closed_forms as cf
+from gsh_fem.material import pointwise
+from tests.test_dynamic_scenes import scene
+
+
+@pytest.mark.parametrize("theta", [0.0, 10.0, 23.0])
+def test_layer_at_rest_carries_the_weight_and_its_shear(mat, theta):
+    u = cf.layer_strain_at_rest(mat, 1450.0, theta, 250.0)
+    s = pointwise.stress_one(u, 1450.0, mat)
+    assert s[1, 1] == pytest.approx(250.0, rel=1e-10)
+    assert -s[0, 1] / s[1, 1] == pytest.approx(math.tan(math.radians(theta)), abs=1e-12)
+    assert u[0, 0] == u[2, 2] == 0.0  # built in one go: no strain along the plane
+
+
+def test_no_layer_at_rest_beyond_the_stability_angle(mat):
+    with pytest.raises(ValueError, match="static yield surface is reached at 23.19"):
+        cf.layer_strain_at_rest(mat, 1450.0, 23.3, 250.0)
+
+
+def test_local_layer_flow_has_friction_tan_theta_and_the_weight_of_its_density(mat):
+    theta, h, N0 = 23.0, 0.01, 12.0
+    f = cf.local_layer_flow(mat, theta, h, N0, n=11)
+    mu = [cf.simple_shear_at_normal_stress(mat, N, r).mu for N, r in zip(f.N, f.shear_rate, strict=True)]
+    assert mu == pytest.approx([math.tan(math.radians(theta))] * len(mu), abs=1e-9)
+    weight = N0 + G * math.cos(math.radians(theta)) * np.trapezoid(f.rho, f.depth)
+    assert f.N[-1] == pytest.approx(weight, rel=1e-12)
+    assert f.velocity[-1] == 0.0 and np.all(np.diff(f.velocity) < 0)  # zero at the base
+    # GSH's rate at a given friction hardly depends on the pressure: no Bagnold profile
+    beta = np.polyfit(np.log(f.N[1:]), np.log(f.shear_rate[1:]), 1)[0]
+    assert 0.0 < beta < 0.15
+
+
+def test_the_steady_friction_at_low_pressure_has_a_maximum(mat):
+    """At 100 Pa the flow dilates with the rate, and the friction passes a maximum (tan 25.2
+    deg, near 90 /s): no steady state on steeper planes at that pressure."""
+    mu_max, rate = cf.largest_steady_friction(mat, 100.0)
+    assert math.degrees(math.atan(mu_max)) == pytest.approx(25.24, abs=0.02)
+    for r in (0.7 * rate, 1.3 * rate):
+        assert cf.simple_shear_at_normal_stress(mat, 100.0, r).mu < mu_max - 1e-3
+
+
+def test_incline_flow_starts_steady_conserves_mass_and_localizes(tmp_path):
+    """22.9 deg, 1 cm: the FEM started on the local rheology's steady state keeps it (surface
+    speed to 1.2% after 0.05 s), conserves mass (ALE normal to the plane), then localizes (the
+    local state is linearly unstable: growth 6 /s at wavelength 2 h); 1 and 2 ranks agree."""
+    args = ("--angles", "22.9", "--ny", "8", "--time", "1")
+    rc1, s1 = scene("incline_flow", 1, tmp_path / "n1", *args)
+    rc2, s2 = scene("incline_flow", 2, tmp_path / "n2", *args)
+    assert rc1 == rc2 == 0
+    r1, r2 = s1["results"]["runs"][0], s2["results"]["runs"][0]
+    assert r1["growth_rate_2h"] == pytest.approx(6.18, abs=0.02)
+    assert abs(r1["mass_change"]) < 1e-5
+    assert r1["localized"] and r1["rate_spread"] > 10
+    for key in ("u_surface", "rate_spread", "density_range", "mass_change"):
+        assert r2[key] == pytest.approx(r1[key], rel=1e-8), key
+    import csv
+
+    rows = list(csv.DictReader(open(tmp_path / "n1" / "incline_flow" / "history.csv")))
+    early = min(rows, key=lambda r: abs(float(r["t"]) - 0.05))
+    # 8 cells and the T_g diffusion (length 2.5 mm, in 1 cm) move the surface speed by 1.2%
+    assert float(early["u_surface"]) == pytest.approx(r1["local_u_surface"], rel=2e-2)
+
+
+def test_a_cold_base_holds_T_g_at_zero(tmp_path):
+    rc, s = scene(
+        "incline_flow", 1, tmp_path, "--angles", "23.0", "--ny", "4", "--time", "0.004", "--base-T", "cold"
+    )
+    assert rc == 0
+    import csv
+
+    prof = list(csv.DictReader(open(tmp_path / "incline_flow" / "profiles.csv")))
+    T = [float(p["T_g"]) for p in prof]
+    assert T[0] < 0.5 * T[-1]  # the bottom row's midpoint lies between the base (0) and the bulk
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (("--angles", "70"), "slope angles must lie in (0, 60) deg, got 70"),
+        (("--temperature", "local"), "incline_flow needs --temperature diffusive"),
+        (("--surface-load", "0"), "--surface-load must be > 0"),
+    ],
+)
+def test_incline_flow_refuses_bad_input(tmp_path, extra, message):
+    rc, s = scene("incline_flow", 1, tmp_path, *extra)
+    assert rc == 2 and message in s["message"]
