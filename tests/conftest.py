@@ -21,6 +21,7 @@ _FAST_MODULES = {
     "test_waves",
     "test_input",
     "test_exports",
+    "test_dense_flow",
 }
 _MPI_MODULES = {"test_mpi", "test_dynamic_scenes"}
 

@@ -27,6 +27,20 @@ def test_no_layer_at_rest_beyond_the_stability_angle(mat):
         cf.layer_strain_at_rest(mat, 1450.0, 23.3, 250.0)
 
 
+def test_a_layer_at_rest_starts_past_its_yield_angle_where_its_friction_peaks(mat):
+    """Along the one-go strain ray the friction -sigma_xy/sigma_yy rises past the yield ray
+    (Y = 1, 23.19 deg) to a maximum (23.83 deg): the layer's elastic state ends there."""
+    gmax = math.sqrt(4 * mat.xi - 4 / 3)
+    g = np.linspace(0.5, 3.0, 5001) * gmax
+    u = np.zeros((len(g), 3, 3))
+    u[:, 0, 1] = u[:, 1, 0] = g / 2
+    u[:, 1, 1] = -1.0
+    s = pointwise.stress(u, 1400.0, mat)
+    brute = math.degrees(math.atan(np.max(-s[:, 0, 1] / s[:, 1, 1])))
+    assert cf.layer_start_deg(mat) == pytest.approx(brute, abs=2e-4)
+    assert cf.layer_start_deg(mat) - cf.incline_stability_deg(mat) == pytest.approx(0.634, abs=0.002)
+
+
 def test_local_layer_flow_has_friction_tan_theta_and_the_weight_of_its_density(mat):
     theta, h, N0 = 23.0, 0.01, 12.0
     f = cf.local_layer_flow(mat, theta, h, N0, n=11)
@@ -60,7 +74,7 @@ def test_incline_flow_starts_steady_conserves_mass_and_localizes(tmp_path):
     r1, r2 = s1["results"]["runs"][0], s2["results"]["runs"][0]
     assert r1["growth_rate_2h"] == pytest.approx(6.18, abs=0.02)
     assert abs(r1["mass_change"]) < 1e-5
-    assert r1["localized"] and r1["rate_spread"] > 10
+    assert r1["outcome"] == "localized" and r1["rate_spread"] > 10
     for key in ("u_surface", "rate_spread", "density_range", "mass_change"):
         assert r2[key] == pytest.approx(r1[key], rel=1e-8), key
     import csv
@@ -69,6 +83,22 @@ def test_incline_flow_starts_steady_conserves_mass_and_localizes(tmp_path):
     early = min(rows, key=lambda r: abs(float(r["t"]) - 0.05))
     # 8 cells and the T_g diffusion (length 2.5 mm, in 1 cm) move the surface speed by 1.2%
     assert float(early["u_surface"]) == pytest.approx(r1["local_u_surface"], rel=2e-2)
+
+
+def test_tilted_layer_starts_at_the_peak_friction_and_a_flow_tilted_back_slows(tmp_path):
+    """Tilted up from rest at 0.5 deg/s (quasi-static), the layer's surface passes 1 mm/s within
+    0.02 deg of closed_forms.layer_start_deg (23.83 deg, 0.63 deg past the yield angle); the
+    flow at 23.1 deg tilted back to 22.5 deg (below the jamming angle 22.71) at 1 deg/s slows
+    to under half its speed within the 2 s held there, its mass kept."""
+    rc, s = scene(
+        "incline_flow", 1, tmp_path, "--mode", "tilt", "--ny", "8", "--tilt-rate", "1", "--hold", "2"
+    )
+    assert rc == 0
+    start, stop = s["results"]["start"], s["results"]["stop"]
+    assert start["started"] and start["start_angle_deg"] == pytest.approx(start["closed_form_deg"], abs=0.02)
+    assert start["start_angle_deg"] > s["results"]["yield_angle_deg"] + 0.5
+    assert stop["half_speed_time"] is not None and stop["half_speed_time"] < 2.6
+    assert abs(stop["mass_change"]) < 1e-5
 
 
 def test_a_cold_base_holds_T_g_at_zero(tmp_path):

@@ -139,8 +139,16 @@ def build_mpc(
             _periodic_rows(c, x, gdofs, n_owned_nodes, comm, rows)
         else:
             _slip_rows(c, V, domain, x, gdofs, n_owned_nodes, rows, fixed_all)
-    # chains (a master that is itself a slave, e.g. a corner periodic in two directions)
-    all_rows = {}
+    resolve_chains(rows, comm)
+    rows = {s: ms for s, ms in rows.items() if s not in fixed_all}
+    return MPC(V, rows)
+
+
+def resolve_chains(rows: dict[int, list[tuple[int, float]]], comm: MPI.Comm) -> None:
+    """Rewrite, in place, every slave's masters that are themselves slaves (on any rank) in
+    terms of final masters: a corner periodic in two directions is tied to the one node that
+    is no slave."""
+    all_rows: dict[int, list[tuple[int, float]]] = {}
     for part in comm.allgather(rows):
         all_rows.update(part)
     for s in list(rows):
@@ -160,8 +168,6 @@ def build_mpc(
         for m, cm in rows[s]:
             merged[m] = merged.get(m, 0.0) + cm
         rows[s] = [(m, cm) for m, cm in merged.items() if m != s]
-    rows = {s: ms for s, ms in rows.items() if s not in fixed_all}
-    return MPC(V, rows)
 
 
 def _periodic_rows(c: Periodic, x, gdofs, n_owned, comm, rows) -> None:
@@ -233,4 +239,5 @@ def periodic_rows_for(
     new: dict[int, list[tuple[int, float]]] = {}
     for c in constraints:
         _periodic_rows(c, x[order], gdofs[order], int(owned.sum()), comm, new)
+    resolve_chains(new, comm)  # corners periodic in two directions
     rows.update({s: m for s, m in new.items() if s not in fixed_all})

@@ -223,6 +223,30 @@ class DynamicProblem:
         self.z_nm1.x.array[:] = self.z.x.array
         self.history.restart(self._accepted())
 
+    def set_profiles(
+        self,
+        axis: int,
+        s: np.ndarray,
+        velocity: np.ndarray | None = None,
+        strain: np.ndarray | None = None,
+        rho: np.ndarray | None = None,
+        T_g: np.ndarray | None = None,
+    ) -> None:
+        """Start from fields that vary along one ``axis`` only, given at the increasing
+        coordinates ``s`` (linear in between): the velocity (n, gdim), the elastic strain
+        (n, 3, 3), the density and T_g (n): a layered body (an inclined layer from a closed
+        form). Only before the first step."""
+        comps = df.COMPONENTS[self.gdim]
+        along = lambda x, f: np.interp(x[axis], s, f)  # noqa: E731
+        if strain is not None:
+            self.set_field(1, lambda x: np.array([along(x, strain[:, i, j]) for i, j in comps]))
+        if rho is not None:
+            self.set_field(2, lambda x: along(x, rho))
+        if T_g is not None:
+            self.set_field(3, lambda x: along(x, T_g))
+        if velocity is not None:
+            self.set_field(0, lambda x: np.array([along(x, velocity[:, c]) for c in range(self.gdim)]))
+
     # --- staged bodies -----------------------------------------------------------------------
     @property
     def staged(self) -> bool:

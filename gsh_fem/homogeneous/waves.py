@@ -130,7 +130,9 @@ def modes(
     if inertia:
         A = np.block([[Fy.astype(complex), A_yv], [M_y / rho, M_v / rho]])
     else:  # q.sigma = 0 with the viscous part dropped (eta s / stiffness ~ 1e-8): the state
-        # stays on ker(M_y) and v follows from d_t (M_y y) = 0 (an index-2 reduction)
+        # stays on ker(M_y) and v follows from d_t (M_y y) = 0 (an index-2 reduction). In rapid
+        # flows the viscous stress carries a fair share of sigma_xy and this limit misjudges
+        # their stability: use inertia there (benchmarks/shear_stability.py compares both)
         v_of_y = -np.linalg.solve(M_y @ A_yv, M_y @ Fy)
         _, sv, Vh = np.linalg.svd(M_y)
         N = Vh[int(np.sum(sv > 1e-12 * sv[0])) :].conj().T  # orthonormal basis of ker(M_y)
@@ -197,3 +199,17 @@ def instability_note(stability: Mapping[str, float | None]) -> str:
         f"waves.modes): a non-uniform mode took over (localisation, which needs a length scale "
         f"this model does not have)"
     )
+
+
+def shear_layer_growth(
+    mat: Material, u: np.ndarray, rho: float, T_g: float, shear_rate: float, wavelength: float
+) -> float:
+    """Largest growth rate (1/s, with inertia) of perturbations normal to a layer in steady
+    simple shear (x along the flow, y across; rate gamma_dot = ``shear_rate``) at the
+    ``wavelength`` (m). Positive: the uniform flow of the layer cannot persist. (The
+    quasi-static variant of ``modes`` drops the viscous stress, which carries a fair share of
+    sigma_xy in rapid flows: benchmarks/shear_stability.py keeps it.)"""
+    v = np.zeros((3, 3))
+    v[0, 1] = v[1, 0] = shear_rate / 2
+    q = np.array([0.0, 2 * math.pi / wavelength, 0.0])
+    return float(modes(mat, u, rho, T_g, q, rate=v)[0].real)

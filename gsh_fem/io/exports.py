@@ -389,6 +389,76 @@ class ShearReadings(History):
         super().__init__(read)
 
 
+class LayerReadings(History):
+    """What an inclined layer shows at each call (a ``History``): the slope ``angle(t)`` (deg),
+    the surface and mean velocity along the slope, the thickness h, the Froude number
+    u_mean / sqrt(g h cos theta), the mean T_g and density, the mass per unit area. The layer
+    is periodic along x (and z in 3D) with period L; y is normal to the plane (the mesh's top
+    is h)."""
+
+    def __init__(self, problem: Any, L: float, angle: Callable[[float], float]):
+        vx = problem.z.sub(0).sub(0)
+        area = L ** (problem.gdim - 1)  # of the plane under the periodic cell
+
+        def read(p: Any) -> dict[str, float]:
+            h = p.comm.allreduce(float(p.domain.mesh.geometry.x[:, 1].max()), op=_mpi_max())
+            u_mean = p.integral(vx) / (area * h)
+            row = {"t": p.t, "theta_deg": angle(p.t), "u_surface": p.boundary_integral(vx, "top") / area}
+            row |= {"u_mean": u_mean, "h": h}
+            row["Fr"] = u_mean / math.sqrt(G * h * math.cos(math.radians(angle(p.t))))
+            return row | {"T_g": p.mean(p.T_ufl), "rho": p.mean(p.rho_ufl), "mass": p.mass() / area}
+
+        super().__init__(read)
+
+
+def _mpi_max() -> Any:
+    from mpi4py import MPI
+
+    return MPI.MAX
+
+
+def layer_profiles(problem: Any, x: float) -> dict[str, np.ndarray]:
+    """v_x, rho, T_g, sigma_xy and sigma_yy across a layer (along y, at x) as it is now, at the
+    middle of each row of cells (off the facets, where DG fields jump: the same values on any
+    number of ranks). The mesh is a layered box whose rows may have moved along y."""
+    from dolfinx import fem
+
+    pb = problem
+    ys = np.sort(np.concatenate(pb.comm.allgather(pb.domain.mesh.geometry.x[:, 1])))
+    levels = ys[np.r_[True, np.diff(ys) > 1e-3 * (ys[-1] - ys[0]) / len(ys)]]  # rows of nodes
+    y = 0.5 * (levels[1:] + levels[:-1])
+    across = Profile(pb.domain.mesh, y, 1, [x])
+    out = {"y": y, "v_x": across(pb.z.sub(0).collapse())[:, 0]}
+    out |= {"rho": across(pb.z.sub(2).collapse()), "T_g": across(pb.z.sub(3).collapse())}
+    Q = fem.functionspace(pb.domain.mesh, ("DG", max(pb.opts.degree - 1, 0)))
+    for name, (i, j) in (("sigma_xy", (0, 1)), ("sigma_yy", (1, 1))):
+        f = fem.Function(Q)
+        f.interpolate(fem.Expression(pb.sigma[i, j], Q.element.interpolation_points))
+        out[name] = across(f)
+    return out
+
+
+def shear_rate_scaling(
+    prof: Mapping[str, np.ndarray], d: float, rho_g: float, trim: float = 0.15
+) -> dict[str, Any]:
+    """Of a layer's profiles (``layer_profiles``), inside it (a fraction ``trim`` of the
+    thickness left out at the base and the surface): the exponent beta of gamma_dot ~ N^beta
+    (Bagnold: 1/2, i.e. u ~ h^1.5 - (h - z)^1.5 in depth), the spread max/min of the shear rate
+    (1 for a uniform rate), and at every depth mu = -sigma_xy/sigma_yy and the inertial number
+    I = gamma_dot d / sqrt(N/rho_g) (GDR MiDi 2004)."""
+    y, v, N = prof["y"], prof["v_x"], prof["sigma_yy"]
+    rate = np.gradient(v, y)
+    h = y[-1] + 0.5 * (y[-1] - y[-2])
+    mid = (y > trim * h) & (y < (1 - trim) * h)
+    fit = mid & (rate > 0) & (N > 0)
+    beta = float(np.polyfit(np.log(N[fit]), np.log(rate[fit]), 1)[0]) if fit.sum() >= 3 else None
+    r_in = rate[mid]
+    spread = float(r_in.max() / max(r_in.min(), 1e-30)) if len(r_in) else None
+    N_pos = np.where(N > 0, N, np.nan)
+    mu, I = -prof["sigma_xy"] / N_pos, rate * d / np.sqrt(N_pos / rho_g)
+    return {"beta": beta, "rate_spread": spread, "mu": mu, "I": I, "rate": rate, "interior": mid}
+
+
 class TriaxialReadings(History):
     """What a triaxial lab measures at each call (a ``History``; ``columns`` gives ``KEYS``): the
     axial stress (top platen force / platen area) against the confining pressure p0, from the

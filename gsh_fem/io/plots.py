@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -222,3 +223,76 @@ def shear_cell_png(
         last = {"lines": [([r["t"] for r in history], T, "-", {})], "scale": "semilogy"}
         last |= {"xlabel": "t (s)", "ylabel": "mean T_g (1/s)"}
     lines_png(path, [stress, across, last | {"grid": True}], title, (13, 4))
+
+
+# Jop, Forterre & Pouliquen, Nature 441, 727 (2006), 0.5 mm glass beads: mu(I) = mu_s +
+# (mu_2 - mu_s)/(I0/I + 1), mu_s = tan 20.9 deg, mu_2 = tan 32.76 deg, I0 = 0.279
+JOP_2006 = (math.tan(math.radians(20.9)), math.tan(math.radians(32.76)), 0.279)
+
+
+def jop_mu(I: np.ndarray) -> np.ndarray:
+    """The measured mu(I) of glass beads (``JOP_2006``)."""
+    mu_s, mu_2, I0 = JOP_2006
+    return mu_s + (mu_2 - mu_s) / (I0 / np.maximum(I, 1e-12) + 1)
+
+
+def incline_flow_png(
+    path: str | Path, runs: Sequence[Mapping[str, Any]], up: Any = None, down: Any = None
+) -> None:
+    """Flow down an incline. Steady mode (``runs``: profile, fit, history, local of each run):
+    the velocity and density across the layer at the end of each run (the local rheology's
+    steady state dashed), the mean velocity against time, and mu = tau/N against I at every
+    depth of every run over Jop et al.'s mu(I). Tilt mode (``up``, ``down``: LayerReadings):
+    the surface speed against the slope angle."""
+    panels: list[dict[str, Any]] = []
+    if up is not None:
+        for hist, what in ((up, "tilted up from rest"), (down, "flowing, tilted back")):
+            c = hist.columns()
+            panel: dict[str, Any] = {
+                "lines": [(c["theta_deg"], np.maximum(c["u_surface"], 1e-12), "-", {})],
+                "scale": "semilogy",
+            }
+            panels.append(
+                panel
+                | {"xlabel": "slope (deg)", "ylabel": "surface speed (m/s)", "title": what, "grid": True}
+            )
+        c = down.columns()
+        panels.append(
+            {
+                "lines": [(c["t"], c["u_surface"], "-", {})],
+                "xlabel": "t (s)",
+                "ylabel": "surface speed (m/s)",
+                "grid": True,
+            }
+        )
+        lines_png(path, panels, "GSH layer on a tilting plane", (13, 4))
+        return
+    pv: list[Any] = []
+    pr: list[Any] = []
+    pu: list[Any] = []
+    pm: list[Any] = []
+    for r in runs:
+        prof, row = r["profile"], r["row"]
+        lab = f"{row['theta_deg']:g} deg, h {row['h'] * 1e3:g} mm"
+        pv.append((prof["v_x"], prof["y"], "-", {"label": lab}))
+        pr.append((prof["rho"], prof["y"], "-", {}))
+        if r["local"] is not None:
+            loc = r["local"]
+            y = loc.depth[-1] - loc.depth
+            pv.append((loc.velocity, y, "k--", {}))
+            pr.append((loc.rho, y, "k--", {}))
+            mu = np.tan(np.radians(row["theta_deg"])) + 0 * loc.I
+            pm.append((loc.I, mu, "k.", {"ms": 3}))
+        h = r["history"].columns()
+        pu.append((h["t"], h["u_mean"], "-", {"label": lab}))
+        pm.append((r["fit"]["I"], r["fit"]["mu"], "o", {"ms": 3, "label": lab}))
+    I = np.logspace(-3, 0, 100)
+    pm.append((I, jop_mu(I), "r-", {"label": "Jop et al. 2006 (glass beads)"}))
+    y = "height above the plane (m)"
+    panels = [
+        {"lines": pv, "xlabel": "v_x (m/s); local rheology dashed", "ylabel": y, "legend": 7},
+        {"lines": pr, "xlabel": "density (kg/m^3)", "ylabel": y},
+        {"lines": pu, "xlabel": "t (s)", "ylabel": "mean velocity (m/s)"},
+        {"lines": pm, "xlabel": "I", "ylabel": "mu = -sigma_xy / sigma_yy", "scale": "semilogx", "legend": 7},
+    ]
+    lines_png(path, panels, "GSH flow down a rough incline", (16, 4.2))

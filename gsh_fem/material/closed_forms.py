@@ -251,6 +251,25 @@ def layer_strain_at_rest(mat: Material, rho: float, theta_deg: float, N: float) 
     return ray(g) * (N / s_unit) ** (2.0 / 3.0)
 
 
+def layer_start_deg(mat: Material, rho: float = 1400.0) -> float:
+    """The slope where a layer built in one go loses its elastic state: the largest friction
+    -sigma_xy/sigma_yy along its strain ray (u_xx = u_zz = 0), reached past the yield ray of
+    ``incline_stability_deg`` (Y = 1), where the energy is no longer convex but the layer's
+    own shear stiffness (at u_xx = u_zz = 0) is still positive. Independent of rho and of the
+    pressure (the stress is homogeneous in u)."""
+    from scipy.optimize import minimize_scalar
+
+    def ratio(g: float) -> float:
+        s = pointwise.stress_one(np.array([[0.0, g / 2, 0.0], [g / 2, -1.0, 0.0], [0.0, 0.0, 0.0]]), rho, mat)
+        return -s[0, 1] / s[1, 1]
+
+    g_max = math.sqrt(4 * mat.xi - 4 / 3)
+    res = minimize_scalar(
+        lambda g: -ratio(g), bounds=(0.5 * g_max, 4 * g_max), method="bounded", options={"xatol": 1e-10}
+    )
+    return math.degrees(math.atan(-float(res.fun)))
+
+
 def simple_shear_at_normal_stress(mat: Material, N: float, gamma_dot: float) -> UniformState:
     """The steady uniform simple shear (the critical state, with the Bagnold terms at high
     rate) whose normal stress sigma_yy is N: the density adjusts. ValueError where no density
