@@ -2,6 +2,7 @@
 steady friction) and the FEM scene (starts on the local steady state, conserves mass, localizes
 as the plane-wave analysis predicts, 1 and 2 ranks agree, the held T_g)."""
 
+import csv
 import math
 
 import numpy as np
@@ -66,23 +67,33 @@ def test_the_steady_friction_at_low_pressure_has_a_maximum(mat):
 def test_incline_flow_starts_steady_conserves_mass_and_localizes(tmp_path):
     """22.9 deg, 1 cm: the FEM started on the local rheology's steady state keeps it (surface
     speed to 1.2% after 0.05 s), conserves mass (ALE normal to the plane), then localizes (the
-    local state is linearly unstable: growth 6 /s at wavelength 2 h); 1 and 2 ranks agree."""
-    args = ("--angles", "22.9", "--ny", "8", "--time", "1")
-    rc1, s1 = scene("incline_flow", 1, tmp_path / "n1", *args)
-    rc2, s2 = scene("incline_flow", 2, tmp_path / "n2", *args)
-    assert rc1 == rc2 == 0
-    r1, r2 = s1["results"]["runs"][0], s2["results"]["runs"][0]
-    assert r1["growth_rate_2h"] == pytest.approx(6.18, abs=0.02)
-    assert abs(r1["mass_change"]) < 1e-5
-    assert r1["outcome"] == "localized" and r1["rate_spread"] > 10
-    for key in ("u_surface", "rate_spread", "density_range", "mass_change"):
-        assert r2[key] == pytest.approx(r1[key], rel=1e-8), key
-    import csv
-
-    rows = list(csv.DictReader(open(tmp_path / "n1" / "incline_flow" / "history.csv")))
-    early = min(rows, key=lambda r: abs(float(r["t"]) - 0.05))
+    local state is linearly unstable: growth 6.2 /s at wavelength 2 h)."""
+    rc, s = scene("incline_flow", 1, tmp_path, "--angles", "22.9", "--ny", "8", "--time", "1")
+    assert rc == 0
+    r = s["results"]["runs"][0]
+    assert r["growth_rate_2h"] == pytest.approx(6.18, abs=0.02)
+    assert abs(r["mass_change"]) < 1e-5
+    assert r["outcome"] == "localized" and r["rate_spread"] > 10
+    rows = list(csv.DictReader(open(tmp_path / "incline_flow" / "history.csv")))
+    early = min(rows, key=lambda row: abs(float(row["t"]) - 0.05))
     # 8 cells and the T_g diffusion (length 2.5 mm, in 1 cm) move the surface speed by 1.2%
-    assert float(early["u_surface"]) == pytest.approx(r1["local_u_surface"], rel=2e-2)
+    assert float(early["u_surface"]) == pytest.approx(r["local_u_surface"], rel=2e-2)
+
+
+def test_incline_flow_on_two_ranks_and_in_3d_agrees(tmp_path):
+    """The same layer on 1 and 2 ranks (to 1e-8) and as a 3D slab periodic across the slope
+    (1.1e-3 at 4 cells: tetrahedra against triangles)."""
+    args = ("--angles", "22.9", "--ny", "4", "--time", "0.3")
+    runs = [
+        scene("incline_flow", n, tmp_path / f"{n}{d}", *args, "--dim", d)
+        for n, d in ((1, "2"), (2, "2"), (1, "3"))
+    ]
+    assert all(rc == 0 for rc, _ in runs)
+    r1, r2, r3 = (s["results"]["runs"][0] for _, s in runs)
+    for key in ("u_surface", "rate_spread", "density_range", "mass_change"):
+        assert r2[key] == pytest.approx(r1[key], rel=1e-8, abs=1e-12), key
+    for key in ("u_surface", "u_mean", "T_g", "rho"):
+        assert r3[key] == pytest.approx(r1[key], rel=2e-3), key
 
 
 def test_tilted_layer_starts_at_the_peak_friction_and_a_flow_tilted_back_slows(tmp_path):
@@ -106,8 +117,6 @@ def test_a_cold_base_holds_T_g_at_zero(tmp_path):
         "incline_flow", 1, tmp_path, "--angles", "23.0", "--ny", "4", "--time", "0.004", "--base-T", "cold"
     )
     assert rc == 0
-    import csv
-
     prof = list(csv.DictReader(open(tmp_path / "incline_flow" / "profiles.csv")))
     T = [float(p["T_g"]) for p in prof]
     assert T[0] < 0.5 * T[-1]  # the bottom row's midpoint lies between the base (0) and the bulk
