@@ -142,7 +142,8 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
     if args.start == "local":  # the steady layer of the local rheology at theta, or at the
         # nearest angle that has one (above the jamming angle, below the surface's mu_max)
         lo = repose_angle_deg(mat) + 0.02
-        hi = math.degrees(math.atan(cf.largest_steady_friction(mat, N_s)[0])) - 0.02
+        N_b = N_s + args.rho0 * G * math.cos(math.radians(theta)) * h
+        hi = cf.steepest_layer_flow_deg(mat, N_s, N_b) - 0.02
         theta0 = min(max(theta, lo), hi)
         local = cf.local_layer_flow(mat, theta0, h, N_s, n=41)
         if theta0 != theta:
@@ -311,7 +312,8 @@ def main(args, petsc, out):
             status = "diverged" if s["status"] == "diverged" else status
     # what the local rheology allows: flow above the jamming angle, below atan(mu_max(N)) at the surface
     N_s = surface_load(mat, args, max(args.angles))
-    results["steepest_steady_surface_deg"] = math.degrees(math.atan(cf.largest_steady_friction(mat, N_s)[0]))
+    N_b = N_s + args.rho0 * G * math.cos(math.radians(max(args.angles))) * max(args.thicknesses)
+    results["steepest_local_flow_deg"] = cf.steepest_layer_flow_deg(mat, N_s, N_b)
     results["runs"] = [r["row"] for r in runs]
     exports.write_table(
         out,

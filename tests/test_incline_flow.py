@@ -64,6 +64,21 @@ def test_the_steady_friction_at_low_pressure_has_a_maximum(mat):
         assert cf.simple_shear_at_normal_stress(mat, 100.0, r).mu < mu_max - 1e-3
 
 
+def test_at_a_few_pascals_the_friction_falls_and_rises_again_before_the_branch_ends(mat):
+    """At 16 Pa mu(rate) has a local maximum (40 /s), a minimum (47 /s: the seed's "Shear
+    Stress Minimum" under pressure control) and rises again to the end of the steady branch
+    (56 /s, the density at rho_bar), which holds the largest friction."""
+    mu = {r: cf.simple_shear_at_normal_stress(mat, 16.1, r).mu for r in (40.0, 47.5, 55.5)}
+    assert mu[40.0] > mu[47.5] + 3e-4 and mu[55.5] > mu[40.0] + 1e-3
+    mu_max, rate = cf.largest_steady_friction(mat, 16.1)
+    assert rate == pytest.approx(56.4, abs=0.3) and mu_max > mu[55.5]
+    with pytest.raises(ValueError, match="no steady simple shear"):
+        cf.simple_shear_at_normal_stress(mat, 16.1, 1.01 * rate)
+    # a friction above the local maximum is reached near the end of the branch
+    s = cf.local_rate_of_friction(mat, 16.1, 0.4320)
+    assert s.mu == pytest.approx(0.4320, abs=1e-12) and 2 * s.v[0, 1] > 50.0
+
+
 def test_incline_flow_starts_steady_conserves_mass_and_localizes(tmp_path):
     """22.9 deg, 1 cm: the FEM started on the local rheology's steady state keeps it (surface
     speed to 1.2% after 0.05 s), conserves mass (ALE normal to the plane), then localizes (the

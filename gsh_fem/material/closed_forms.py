@@ -287,28 +287,62 @@ def simple_shear_at_normal_stress(mat: Material, N: float, gamma_dot: float) -> 
     return critical_state(mat, float(brentq(f, lo, hi, xtol=1e-12 * mat.rho_cp)), v)
 
 
-def local_rate_of_friction(mat: Material, N: float, mu: float) -> UniformState:
-    """The steady simple shear at normal stress N whose friction sigma_xy/sigma_yy is mu:
-    the local rheology inverted. ValueError below the critical friction (no flow) or above
-    the largest mu the densities reach at N."""
-    from scipy.optimize import brentq
+def _branch_end(valid: float, invalid: float, exists) -> float:
+    """The largest log rate with a steady state, between a valid and an invalid one (bisection)."""
+    while invalid - valid > 1e-10:
+        mid = 0.5 * (valid + invalid)
+        valid, invalid = (mid, invalid) if exists(mid) else (valid, mid)
+    return valid
+
+
+def local_rate_of_friction(mat: Material, N: float, mu: float, guess: float = 1e-3) -> UniformState:
+    """The steady simple shear at normal stress N whose friction sigma_xy/sigma_yy is mu, the
+    slowest one (the local rheology inverted). Rates are scanned by factors of sqrt 2 from
+    ``guess`` (down first, to 1e-3 /s at least, the rate-independent range, until mu is not
+    reached), then up until mu is passed or the steady states end; at low pressure mu(rate)
+    can fall and rise again before the density reaches rho_bar, so the end of the branch and
+    the best local maximum are checked before giving up (a bump of mu narrower than the scan's
+    factor can be missed: the rate returned is then a faster one with the same friction).
+    ValueError below the critical friction (no flow) or above the largest friction the
+    densities reach at N."""
+    from scipy.optimize import brentq, minimize_scalar
 
     def f(log_rate: float) -> float:
-        return simple_shear_at_normal_stress(mat, N, math.exp(log_rate)).mu - mu
-
-    lo, hi = math.log(1e-3), math.log(1e6)  # from the rate-independent range
-    if f(lo) >= 0:
-        raise ValueError(f"mu = {mu:.4f} is at or below the critical friction: no steady flow")
-    while True:  # the largest rate with a steady state at N
         try:
-            if f(hi) > 0:
-                break
+            return simple_shear_at_normal_stress(mat, N, math.exp(log_rate)).mu - mu
+        except ValueError:  # no steady state at this rate (the density would pass rho_bar)
+            return -math.inf
+
+    def solution(a: float, b: float) -> UniformState:
+        return simple_shear_at_normal_stress(mat, N, math.exp(brentq(f, a, b, xtol=1e-12)))
+
+    step, floor = 0.5 * math.log(2.0), math.log(1e-3)
+    x = max(math.log(guess), floor)
+    fx = f(x)
+    while fx >= 0 and x > floor:
+        x = max(x - step, floor)
+        fx = f(x)
+    if fx >= 0:
+        raise ValueError(f"mu = {mu:.4f} is at or below the critical friction: no steady flow")
+    xs, fs = [x], [fx]
+    while xs[-1] < math.log(1e7):
+        x = xs[-1] + step
+        fx = f(x)
+        if fx >= 0:
+            return solution(xs[-1], x)
+        if fx == -math.inf:  # the branch ends: its end, then the best local maximum
+            end = _branch_end(xs[-1], x, lambda t: f(t) > -math.inf)
+            if f(end) >= 0:
+                return solution(xs[-1], end)
+            k = int(np.argmax(fs))
+            lo, hi = xs[max(k - 1, 0)], xs[min(k + 1, len(xs) - 1)]
+            res = minimize_scalar(lambda t: -max(f(t), -1.0), bounds=(lo, hi), method="bounded")
+            if -float(res.fun) >= 0:
+                return solution(lo, float(res.x))
             raise ValueError(f"mu = {mu:.4f} is above what steady shear reaches at N = {N:.4g} Pa")
-        except ValueError:
-            hi -= 0.5
-            if hi <= lo:
-                raise
-    return simple_shear_at_normal_stress(mat, N, math.exp(brentq(f, lo, hi, xtol=1e-12)))
+        xs.append(x)
+        fs.append(fx)
+    raise ValueError(f"mu = {mu:.4f} is not reached below 1e7 /s at N = {N:.4g} Pa")
 
 
 @dataclass(frozen=True)
@@ -342,17 +376,18 @@ def local_layer_flow(
     N[0] = overburden
     for k in range(n):  # march down: N from the weight of the flowing layer above (trapezoid,
         # the density at depth k found with N there: a fixed point, a few iterations)
+        guess = 2 * states[-1].v[0, 1] if states else 1e-3
         if k:
             dz, rho_above = depth[k] - depth[k - 1], states[-1].rho
             N[k] = N[k - 1] + g * c * rho_above * dz
             for _ in range(8):
-                s = local_rate_of_friction(mat, N[k], mu)
+                s = local_rate_of_friction(mat, N[k], mu, guess)
                 N_new = N[k - 1] + g * c * 0.5 * (rho_above + s.rho) * dz
-                converged = abs(N_new - N[k]) <= 1e-13 * N_new
+                converged = abs(N_new - N[k]) <= 1e-12 * N_new
                 N[k] = N_new
                 if converged:
                     break
-        states.append(local_rate_of_friction(mat, max(N[k], 1e-3 * g * c * mat.rho_cp * h), mu))
+        states.append(local_rate_of_friction(mat, max(N[k], 1e-3 * g * c * mat.rho_cp * h), mu, guess))
     rate = np.array([2 * s.v[0, 1] for s in states])
     # velocity: zero at the base (depth h), integrated upwards (trapezoid)
     inc = 0.5 * (rate[1:] + rate[:-1]) * np.diff(depth)
@@ -364,24 +399,42 @@ def local_layer_flow(
     return LayerFlow(depth, rate, velocity, rho, T, N, I, np.array([s.u for s in states]))
 
 
-def largest_steady_friction(mat: Material, N: float, n: int = 121) -> tuple[float, float]:
+def largest_steady_friction(mat: Material, N: float, n: int = 61) -> tuple[float, float]:
     """(mu_max, shear rate) of the steady simple shear at normal stress N over the rates 1e-2 ..
-    1e4 /s (log grid of n, refined by a parabola): as the rate grows the flow dilates, and
-    below a few kPa the friction passes a maximum before the density reaches rho_bar. A layer
-    steeper than atan(mu_max(N)) at a depth with normal stress N has no steady local state."""
-    rates = np.logspace(-2, 4, n)
-    mus = []
-    for r in rates:
+    1e4 /s: the best of a log grid of n refined by a bounded search, and the end of the steady
+    branch. As the rate grows the flow dilates and the friction passes a maximum; at low
+    pressure it falls and rises again up to the end of the branch, where the density reaches
+    rho_bar. A layer steeper than atan(mu_max(N)) at a depth with normal stress N has no
+    steady local state."""
+    from scipy.optimize import minimize_scalar
+
+    def mu_of(log_rate: float) -> float | None:
         try:
-            mus.append(simple_shear_at_normal_stress(mat, N, float(r)).mu)
+            return simple_shear_at_normal_stress(mat, N, math.exp(log_rate)).mu
         except ValueError:
-            break
-    mu = np.array(mus)
-    k = int(np.argmax(mu))
-    if 0 < k < len(mu) - 1:  # vertex of the parabola through the three points (in log rate)
-        x = np.log(rates[k - 1 : k + 2])
-        a, b, c = np.polyfit(x, mu[k - 1 : k + 2], 2)
-        if a < 0:
-            xv = -b / (2 * a)
-            return float(c - b * b / (4 * a)), float(math.exp(xv))
-    return float(mu[k]), float(rates[k])
+            return None
+
+    x = np.log(np.logspace(-2, 4, n))
+    mus = [mu_of(float(v)) for v in x]
+    valid = [k for k, m in enumerate(mus) if m is not None]
+    k = max(valid, key=lambda i: mus[i] or 0.0)
+    lo, hi = float(x[max(k - 1, 0)]), float(x[min(k + 1, n - 1)])
+    res = minimize_scalar(
+        lambda t: -(mu_of(t) or 0.0), bounds=(lo, hi), method="bounded", options={"xatol": 1e-12}
+    )
+    best = max((float(mus[k] or 0.0), float(x[k])), (-float(res.fun), float(res.x)))
+    last = valid[-1]
+    if last < n - 1:  # the branch ends inside the grid: its end
+        end = _branch_end(float(x[last]), float(x[last + 1]), lambda t: mu_of(t) is not None)
+        best = max(best, (mu_of(end) or 0.0, end))
+    return best[0], math.exp(best[1])
+
+
+def steepest_layer_flow_deg(mat: Material, N_top: float, N_base: float, n: int = 8) -> float:
+    """The steepest slope (deg) with a steady local layer whose normal stress runs from N_top
+    at its surface to N_base at its base: the smallest atan(mu_max(N)) over n pressures
+    (log-spaced; mu_max is not monotonic in N at a few Pa)."""
+    return min(
+        math.degrees(math.atan(largest_steady_friction(mat, float(N))[0]))
+        for N in np.geomspace(N_top, N_base, n)
+    )
