@@ -10,7 +10,7 @@ tilt`` tilts a layer at rest up (where does it start?) and a flowing one back (w
 stop?). Results: runs.csv, history.csv, profiles.csv, incline_flow.png, fields*.xdmf,
 summary.json. Physics and options: docs/dynamics.md, "Flow down an incline".
 
-    mpirun -n 2 python problems/incline_flow.py [--mode steady|tilt] [--angles 22.9,23.1] [--dim 3]
+    mpirun -n 2 python problems/incline_flow.py [--mode steady|tilt] [--angles 22.9] [--dim 3]
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ def arguments():
     p = scene.dynamic_parser(__doc__.split("\n")[0])
     p.add_argument("--mode", default="steady", choices=("steady", "tilt"))
     p.add_argument("--dim", type=int, default=2, choices=(2, 3))
-    p.add_argument("--angles", type=scene.float_list, default=[22.9, 23.1], help="steady: slopes, deg")
+    p.add_argument("--angles", type=scene.float_list, default=[22.9], help="steady: slopes, deg")
     p.add_argument("--thicknesses", type=scene.float_list, default=[0.01], help="layer thicknesses h, m")
     p.add_argument("--ny", type=int, default=16, help="cells across the layer")
     p.add_argument("--surface-load", type=float, default=2.0, help="weight on the surface, grain diameters")
@@ -143,7 +143,7 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
         # nearest angle that has one (above the jamming angle, below the surface's mu_max)
         lo = repose_angle_deg(mat) + 0.02
         N_b = N_s + args.rho0 * G * math.cos(math.radians(theta)) * h
-        hi = cf.steepest_layer_flow_deg(mat, N_s, N_b) - 0.02
+        hi = cf.steepest_layer_flow_deg(mat, N_s, N_b) - 0.15  # off the branch end (rho_bar)
         theta0 = min(max(theta, lo), hi)
         local = cf.local_layer_flow(mat, theta0, h, N_s, n=41)
         if theta0 != theta:
@@ -168,6 +168,8 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
     fit = exports.shear_rate_scaling(prof, mat.required("d"), mat.rho_g)
     last, first = history.rows[-1], history.rows[0]
     row = {"theta_deg": theta, "h": h, "outcome": outcome(history, fit, args.flowing), "status": res.status}
+    if res.status == "diverged":  # the state the solver stopped in is kept apart
+        row |= {"outcome": "diverged", "state_when_stopped": row["outcome"]}
     row |= {k: last[k] for k in ("t", "u_surface", "u_mean", "Fr", "T_g", "rho")}
     row |= {"thickness_end": last["h"], "mass_change": last["mass"] / first["mass"] - 1}
     row |= {"bagnold_beta": fit["beta"], "rate_spread": fit["rate_spread"]}
@@ -325,7 +327,10 @@ def main(args, petsc, out):
     )
     exports.write_table(out, "profiles.csv", runs[-1]["profile"])
     runs[-1]["history"].write(out, "history.csv")
-    out.png("incline_flow.png", lambda path: incline_flow_png(path, runs))
+    lines = [(results["jamming_angle_deg"], "k", "jamming angle (local)")]
+    lines += [(results["start_angle_closed_form_deg"], "r", "a layer at rest starts")]
+    lines += [(results["steepest_local_flow_deg"], "g", "steepest local steady flow")]
+    out.png("incline_flow.png", lambda path: incline_flow_png(path, runs, phase_lines=lines))
     mesh = {**layer_domain(args.thicknesses[-1], args)[0].describe(), "dofs": runs[-1]["problem"].num_dofs()}
     return status, {"parameters": mat.as_dict(), "mesh": mesh, "results": results}
 

@@ -237,13 +237,18 @@ def jop_mu(I: np.ndarray) -> np.ndarray:
 
 
 def incline_flow_png(
-    path: str | Path, runs: Sequence[Mapping[str, Any]], up: Any = None, down: Any = None
+    path: str | Path,
+    runs: Sequence[Mapping[str, Any]],
+    up: Any = None,
+    down: Any = None,
+    phase_lines: Sequence[tuple[float, str, str]] = (),
 ) -> None:
     """Flow down an incline. Steady mode (``runs``: profile, fit, history, local of each run):
     the velocity and density across the layer at the end of each run (the local rheology's
     steady state dashed), the mean velocity against time, and mu = tau/N against I at every
-    depth of every run over Jop et al.'s mu(I). Tilt mode (``up``, ``down``: LayerReadings):
-    the surface speed against the slope angle."""
+    depth of every run over Jop et al.'s mu(I); with several thicknesses, the outcome of each
+    run in the (theta, h) plane with ``phase_lines`` (angle, colour, label). Tilt mode (``up``,
+    ``down``: LayerReadings): the surface speed against the slope angle."""
     panels: list[dict[str, Any]] = []
     if up is not None:
         for hist, what in ((up, "tilted up from rest"), (down, "flowing, tilted back")):
@@ -290,9 +295,29 @@ def incline_flow_png(
     pm.append((I, jop_mu(I), "r-", {"label": "Jop et al. 2006 (glass beads)"}))
     y = "height above the plane (m)"
     panels = [
-        {"lines": pv, "xlabel": "v_x (m/s); local rheology dashed", "ylabel": y, "legend": 7},
+        {"lines": pv, "xlabel": "v_x (m/s); local rheology dashed", "ylabel": y}
+        | ({"legend": 7} if len(runs) <= 6 else {}),
         {"lines": pr, "xlabel": "density (kg/m^3)", "ylabel": y},
         {"lines": pu, "xlabel": "t (s)", "ylabel": "mean velocity (m/s)"},
-        {"lines": pm, "xlabel": "I", "ylabel": "mu = -sigma_xy / sigma_yy", "scale": "semilogx", "legend": 7},
+        {"lines": pm, "xlabel": "I", "ylabel": "mu = -sigma_xy / sigma_yy", "scale": "semilogx"}
+        | ({"legend": 7} if len(runs) <= 6 else {}),
     ]
-    lines_png(path, panels, "GSH flow down a rough incline", (16, 4.2))
+    if len({r["row"]["h"] for r in runs}) > 1:  # a sweep: the phase diagram
+        marks = {
+            "steady": "go",
+            "localized": "m^",
+            "accelerating": "r>",
+            "decelerating": "b<",
+            "stopped": "ks",
+            "diverged": "kx",
+        }
+        phase: dict[str, Any] = {"lines": [], "xlabel": "slope (deg)", "ylabel": "h (mm)", "legend": 7}
+        for name, fmt in marks.items():
+            sel = [r["row"] for r in runs if r["row"]["outcome"] == name]
+            if sel:
+                phase["lines"].append(
+                    ([q["theta_deg"] for q in sel], [q["h"] * 1e3 for q in sel], fmt, {"label": name})
+                )
+        phase["vlines"] = [(v, {"color": c, "ls": ":", "label": lab}) for v, c, lab in phase_lines]
+        panels.append(phase)
+    lines_png(path, panels, "GSH flow down a rough incline", (4 * len(panels), 4.2))
