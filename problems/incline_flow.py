@@ -38,6 +38,7 @@ from gsh_fem.material import closed_forms as cf
 
 LOCALIZED = 3.0  # largest / smallest shear rate inside a localized layer (the local state: 1.1-1.3)
 WALLS = ("adiabatic", "cold")  # T_g at the base / the surface: no flux, or held at zero
+LOCAL_DEPTHS = 21  # depths of the local rheology's steady layer (linear in between)
 
 
 def arguments():
@@ -134,6 +135,17 @@ def outcome(history, fit, flowing: float) -> str:
     return "accelerating" if now > 1.01 * then else ("decelerating" if now < 0.99 * then else "steady")
 
 
+_STEEPEST: dict[tuple[float, float], float] = {}
+
+
+def steepest(mat, N_top: float, N_base: float) -> float:
+    """closed_forms.steepest_layer_flow_deg, once per pair of pressures in a run."""
+    key = (round(N_top, 9), round(N_base, 9))
+    if key not in _STEEPEST:
+        _STEEPEST[key] = cf.steepest_layer_flow_deg(mat, N_top, N_base)
+    return _STEEPEST[key]
+
+
 def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dict:
     """One angle and thickness: from the local rheology's steady state (or from rest) on."""
     dom, L = layer_domain(h, args)
@@ -143,9 +155,9 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
         # nearest angle that has one (above the jamming angle, below the surface's mu_max)
         lo = repose_angle_deg(mat) + 0.02
         N_b = N_s + args.rho0 * G * math.cos(math.radians(theta)) * h
-        hi = cf.steepest_layer_flow_deg(mat, N_s, N_b) - 0.15  # off the branch end (rho_bar)
+        hi = steepest(mat, N_s, N_b) - 0.15  # off the branch end (rho_bar)
         theta0 = min(max(theta, lo), hi)
-        local = cf.local_layer_flow(mat, theta0, h, N_s, n=41)
+        local = cf.local_layer_flow(mat, theta0, h, N_s, n=LOCAL_DEPTHS)
         if theta0 != theta:
             note = f"no local steady flow at {theta} deg: started from the one at {theta0:.3f} deg"
     pb = layer_problem(dom, L, mat, args, petsc, lambda t: theta, N_s)
@@ -236,7 +248,7 @@ def run_stop(mat, args, petsc, out) -> dict:
     angle = ramp(args.top, args.tilt_from, args.tilt_rate)
     N_s = surface_load(mat, args, args.top)
     pb = layer_problem(dom, L, mat, args, petsc, angle, N_s)
-    start_flowing(pb, cf.local_layer_flow(mat, args.top, h, N_s, n=41))
+    start_flowing(pb, cf.local_layer_flow(mat, args.top, h, N_s, n=LOCAL_DEPTHS))
     history = exports.LayerReadings(pb, L, angle)
     history(pb)
     fields = exports.FieldsOverTime(out, "fields_stop", DynamicFields(pb).update, args.write_every)
@@ -315,7 +327,7 @@ def main(args, petsc, out):
     # what the local rheology allows: flow above the jamming angle, below atan(mu_max(N)) at the surface
     N_s = surface_load(mat, args, max(args.angles))
     N_b = N_s + args.rho0 * G * math.cos(math.radians(max(args.angles))) * max(args.thicknesses)
-    results["steepest_local_flow_deg"] = cf.steepest_layer_flow_deg(mat, N_s, N_b)
+    results["steepest_local_flow_deg"] = steepest(mat, N_s, N_b)
     results["runs"] = [r["row"] for r in runs]
     exports.write_table(
         out,

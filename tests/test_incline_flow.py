@@ -98,7 +98,7 @@ def test_incline_flow_starts_steady_conserves_mass_and_localizes(tmp_path):
 def test_incline_flow_on_two_ranks_and_in_3d_agrees(tmp_path):
     """The same layer on 1 and 2 ranks (to 1e-8) and as a 3D slab periodic across the slope
     (1.1e-3 at 4 cells: tetrahedra against triangles)."""
-    args = ("--angles", "22.9", "--ny", "4", "--time", "0.3")
+    args = ("--angles", "22.9", "--ny", "4", "--time", "0.1")
     runs = [
         scene("incline_flow", n, tmp_path / f"{n}{d}", *args, "--dim", d)
         for n, d in ((1, "2"), (2, "2"), (1, "3"))

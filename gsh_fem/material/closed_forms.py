@@ -383,7 +383,7 @@ def local_layer_flow(
             for _ in range(8):
                 s = local_rate_of_friction(mat, N[k], mu, guess)
                 N_new = N[k - 1] + g * c * 0.5 * (rho_above + s.rho) * dz
-                converged = abs(N_new - N[k]) <= 1e-12 * N_new
+                converged = abs(N_new - N[k]) <= 1e-10 * N_new
                 N[k] = N_new
                 if converged:
                     break
@@ -430,7 +430,7 @@ def largest_steady_friction(mat: Material, N: float, n: int = 61) -> tuple[float
     return best[0], math.exp(best[1])
 
 
-def steepest_layer_flow_deg(mat: Material, N_top: float, N_base: float, n: int = 8) -> float:
+def steepest_layer_flow_deg(mat: Material, N_top: float, N_base: float, n: int = 5) -> float:
     """The steepest slope (deg) with a steady local layer whose normal stress runs from N_top
     at its surface to N_base at its base: the smallest atan(mu_max(N)) over n pressures
     (log-spaced; mu_max is not monotonic in N at a few Pa)."""
