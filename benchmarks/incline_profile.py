@@ -81,7 +81,7 @@ def main() -> None:
         err = float(np.sqrt(np.mean((r["v"] - ref["v"]) ** 2))) / scale
         diff = float(np.sqrt(np.mean((r["v"] - r["v_local"]) ** 2))) / scale
         rows.append(
-            {k: r[k] for k in ("ny", "degree", "rtol", "dofs", "steps", "seconds")}
+            {k: r[k] for k in ("ny", "degree", "rtol", "dofs", "steps", "seconds", "wall")}
             | {"error": err, "vs_local": diff}
         )
     ref_diff = float(np.sqrt(np.mean((ref["v"] - ref["v_local"]) ** 2))) / scale
