@@ -286,3 +286,22 @@ def test_a_misspelt_petsc_option_is_named(tmp_path):
     r = run_scene(["--h", "0.1", "-ksp_tpye", "cg"], tmp_path)
     assert r.returncode == 0, r.stderr
     assert r.stderr.count("PETSc option(s) -ksp_tpye not used by the solver") == 1
+
+
+def test_dynamic_layer_options_are_checked(mat):
+    """An ALE frame needs the Lagrangian frame and an axis; a held T_g needs a continuous T_g;
+    a frame axis outside the mesh is named."""
+    from gsh_fem.conditions.boundary import HeldTemperature
+    from gsh_fem.dynamic.options import DynamicOptions
+    from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
+
+    with pytest.raises(InputError, match=r"frame_axes \(1,\) needs lagrangian = True"):
+        DynamicOptions(lagrangian=False, frame_axes=(1,)).validate()
+    dom = box(MPI.COMM_WORLD, [0.01, 0.01], [2, 2])
+    state = isotropic_state(mat, 1500.0, 1e4)
+    with pytest.raises(InputError, match="held T_g on 'y0' needs temperature = 'diffusive'"):
+        DynamicProblem(
+            dom, mat, state, options=DynamicOptions(temperature="local"), temperatures=[HeldTemperature("y0")]
+        )
+    with pytest.raises(InputError, match=r"frame axes \(2,\) must lie in \[0, 2\)"):
+        DynamicProblem(dom, mat, state, options=DynamicOptions(frame_axes=(2,)))
