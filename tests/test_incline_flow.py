@@ -81,7 +81,7 @@ def test_at_a_few_pascals_the_friction_falls_and_rises_again_before_the_branch_e
 
 def test_incline_flow_starts_steady_conserves_mass_and_localizes(tmp_path):
     """22.9 deg, 1 cm: the FEM started on the local rheology's steady state keeps it (surface
-    speed to 1.2% after 0.05 s), conserves mass (ALE normal to the plane), then localizes (the
+    speed to 1.3% after 0.05 s), conserves mass (ALE normal to the plane), then localizes (the
     local state is linearly unstable: growth 6.2 /s at wavelength 2 h)."""
     rc, s = scene("incline_flow", 1, tmp_path, "--angles", "22.9", "--ny", "8", "--time", "1")
     assert rc == 0
@@ -91,7 +91,7 @@ def test_incline_flow_starts_steady_conserves_mass_and_localizes(tmp_path):
     assert r["outcome"] == "localized" and r["rate_spread"] > 10
     rows = list(csv.DictReader(open(tmp_path / "incline_flow" / "history.csv")))
     early = min(rows, key=lambda row: abs(float(row["t"]) - 0.05))
-    # 8 cells and the T_g diffusion (length 2.5 mm, in 1 cm) move the surface speed by 1.2%
+    # 8 cells and the T_g diffusion (length 2.5 mm, in 1 cm) move the surface speed by 1.3%
     assert float(early["u_surface"]) == pytest.approx(r["local_u_surface"], rel=2e-2)
 
 
