@@ -180,6 +180,48 @@ def test_inertial_short_waves_are_anti_damped_by_temperature_diffusion():
         assert waves.max_growth(mat, s.u, s.rho, s.T_g, v, 1e4, inertia=True)[0] < 0
 
 
+def test_gradient_energy_makes_elastic_waves_dispersive():
+    """T_g = 0 with the gradient energy [GSE3]: w_g = K_g/2 |grad u|^2 with K_g = l_g^2 2 A
+    sqrt(Delta) adds K_g q^2/(2 rho) = c_s^2 l_g^2 q^2 to the c^2 of the shear waves (u_xy =
+    i q v_y/2s) and twice that to the longitudinal one (u_xx = i q v_x/s): omega^2 = omega_0^2 +
+    (1, 1, 2) c_s^2 l_g^2 q^4 about the local law's waves (the longitudinal one with the
+    density's d pi/d rho); at q l_g << 1 the waves of the local law."""
+    mat = MAT.with_(d=5e-4, gradient_length=4.0)
+    c_s = waves.acoustic_speeds(ISO, RHO, mat, [1.0, 0.0, 0.0])[0]
+    for qn in (1.0, 500.0, 2000.0):  # q l_g = 0.002, 1, 4
+        q = [qn, 0.0, 0.0]
+        s0 = waves.modes(mat, ISO, RHO, 0.0, q, temperature="prescribed")
+        s = waves.modes(mat, ISO, RHO, 0.0, q, temperature="prescribed", gradient=True)
+        omega0, omega = (np.sort(np.abs(x.imag))[-6:][::2] for x in (s0, s))  # one of each +- pair
+        expect = np.sqrt(omega0**2 + np.array([1, 1, 2]) * c_s**2 * mat.gradient_length_m**2 * qn**4)
+        np.testing.assert_allclose(omega, expect, rtol=1e-6)
+        assert np.abs(s.real).max() < 1e-6 * omega.max()
+
+
+@pytest.mark.parametrize("rho0", [1578.0, 1598.0])
+def test_gradient_energy_bounds_the_growth_of_ill_posed_states(rho0):
+    """The seed's dense states (drained triaxial at 0.1%, rho0 >= 1578) are ill-posed: with
+    inertia the growth rate rises without bound with |q|. The gradient energy cuts it off: every
+    wave shorter than 2 pi/q_c decays, q_c l_g is a property of the state (the same for l_g =
+    1 and 4 grain diameters, 5.1 at 1578 and 60 at 1598), and the largest growth rate falls
+    roughly as 1/l_g. The regularisation leaves long waves alone (|q| l_g << 1)."""
+    s, v = triaxial_state(MAT, rho0)
+    g5, g6 = (waves.max_growth(MAT, s.u, s.rho, s.T_g, v, q, inertia=True, angles=10)[0] for q in (1e5, 1e6))
+    assert g6 > 3 * g5 > 0  # no bound without a length
+    cut = {}
+    for lg in (1.0, 4.0):
+        mat = MAT.with_(d=5e-4, gradient_length=lg)
+        cut[lg] = waves.gradient_cutoff(mat, s.u, s.rho, s.T_g, v)
+        assert 0 < cut[lg]["q_cutoff_per_m"] < 100 / mat.gradient_length_m
+        g_long = [
+            waves.max_growth(m, s.u, s.rho, s.T_g, v, 1.0, inertia=True, angles=10, gradient=m is mat)[0]
+            for m in (MAT, mat)
+        ]
+        assert g_long[1] == pytest.approx(g_long[0], rel=1e-4)
+    assert cut[4.0]["q_cutoff_times_l_g"] == pytest.approx(cut[1.0]["q_cutoff_times_l_g"], rel=0.02)
+    assert 3.0 < cut[1.0]["max_growth_per_s"] / cut[4.0]["max_growth_per_s"] < 5.0
+
+
 def test_bad_input_is_refused():
     from gsh_fem.errors import InputError
 
@@ -189,3 +231,5 @@ def test_bad_input_is_refused():
         waves.modes(MAT, ISO, RHO, 0.0, Q, temperature="hot")
     with pytest.raises(InputError, match="rho_cp"):
         waves.modes(MAT, ISO, 1650.0, 0.0, Q)
+    with pytest.raises(InputError, match="gradient_length"):
+        waves.modes(MAT, ISO, RHO, 0.0, Q, gradient=True)

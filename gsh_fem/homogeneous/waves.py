@@ -63,12 +63,15 @@ def modes(
     inertia: bool = True,
     temperature: str = "evolving",
     v_T: float = 0.0,
+    gradient: bool = False,
 ) -> np.ndarray:
     """Growth rates s (1/s, complex, sorted by descending real part) of plane-wave perturbations
     with wave vector q (1/m) about the uniform state (u, rho, T_g) shearing at ``rate`` (strain
     rate tensor, default 0). ``temperature``: "evolving" (T_g balance with diffusion) or
     "prescribed" (T_g fixed, as DynamicOptions(temperature="prescribed")); ``v_T`` the ambient
-    agitation."""
+    agitation; ``gradient``: with the strain-gradient energy [GSE3] of the material, whose
+    stress (1 - alpha) K_g lap u adds -(1 - alpha) K_g q^2 delta u (law.gradient_stiffness; its
+    pressure term is quadratic in the perturbation)."""
     q = np.asarray(q, dtype=float)
     if q.shape != (3,) or not np.all(np.isfinite(q)):
         raise InputError(f"modes: q must be a finite 3-vector (1/m), got {q!r}")
@@ -102,6 +105,14 @@ def modes(
         yk = y0.copy()
         yk[k] += h
         Fy[:, k], Sy[:, :, k] = (rhs(yk, V0) - f0) / h, (sig(yk, V0) - s0) / h
+    if gradient:
+        if mat.gradient_length_m <= 0:
+            raise InputError(f"modes: gradient = True needs a material gradient_length > 0 ({mat.name})")
+        Delta = max(-float(np.trace(u)), 0.0)
+        K_g = float(law.gradient_stiffness(Delta, law.B_of_rho(rho, mat), mat, math))
+        soft = 1 - float(law.softening(rho, T_g, mat)[0])
+        for k in range(6):
+            Sy[:, :, k] -= soft * K_g * float(q @ q) * tensor(np.eye(6)[k])
     hv = 1e-6 * max(float(np.abs(V0).max()), 1e-6)  # rhs: quadratic in V (shear heating)
     eta, zeta = law.viscosities(rho, T_g, mat)
     hs = 1e-3 * float(np.abs(s0).max()) / max(float(eta + zeta), 1e-300)  # stress: linear in V
@@ -150,6 +161,7 @@ def max_growth(
     q_norm: float,
     inertia: bool = False,
     angles: int = 19,
+    gradient: bool = False,
 ) -> tuple[float, float]:
     """(largest Re s, its angle in degrees from the x3 axis) over wave vectors of length
     q_norm in the x1-x3 plane (0 to 90 degrees: the base states here are symmetric)."""
@@ -157,7 +169,14 @@ def max_growth(
     for th in np.linspace(0.0, 90.0, angles):
         t = math.radians(th)
         s = modes(
-            mat, u, rho, T_g, q_norm * np.array([math.sin(t), 0.0, math.cos(t)]), rate=rate, inertia=inertia
+            mat,
+            u,
+            rho,
+            T_g,
+            q_norm * np.array([math.sin(t), 0.0, math.cos(t)]),
+            rate=rate,
+            inertia=inertia,
+            gradient=gradient,
         )
         best = max(best, (float(s[0].real), float(th)))
     return best
@@ -213,3 +232,51 @@ def shear_layer_growth(
     v[0, 1] = v[1, 0] = shear_rate / 2
     q = np.array([0.0, 2 * math.pi / wavelength, 0.0])
     return float(modes(mat, u, rho, T_g, q, rate=v)[0].real)
+
+
+def gradient_cutoff(
+    mat: Material,
+    u: np.ndarray,
+    rho: float,
+    T_g: float,
+    rate: np.ndarray,
+    inertia: bool = True,
+    q_range: tuple[float, float] | None = None,
+    points: int = 25,
+    angles: int = 10,
+) -> dict[str, float]:
+    """How the strain-gradient energy [GSE3] regularises a uniform state (``max_growth`` with
+    ``gradient=True``): the largest growth rate over |q| in ``q_range`` (default 1 /m to
+    100/l_g, where round-off of the gradient stiffness sets in) and where, and the cut-off q_c
+    beyond which every plane wave decays (bisected in log q to 1e-3), with the cut-off
+    wavelength 2 pi/q_c and q_c l_g. q_c = 0 when the state is stable at all q; q_c = inf when
+    it is still unstable at the top of the range. Inertial by default: the quasi-static limit
+    has a pole (s -> infinity) where the gradient stiffness balances the softening."""
+    l_g = mat.gradient_length_m
+    if l_g <= 0:
+        raise InputError(f"gradient_cutoff needs a material gradient_length > 0 ({mat.name})")
+    lo_q, hi_q = q_range or (1.0, 100.0 / l_g)
+
+    def growth(q: float) -> float:
+        return max_growth(mat, u, rho, T_g, rate, q, inertia=inertia, angles=angles, gradient=True)[0]
+
+    qs = np.logspace(math.log10(lo_q), math.log10(hi_q), points)
+    g = np.array([growth(q) for q in qs])
+    out = {"max_growth_per_s": float(g.max()), "q_at_max_per_m": float(qs[g.argmax()])}
+    unstable = np.nonzero(g > 0)[0]
+    if not len(unstable):
+        q_c = 0.0
+    elif unstable[-1] == points - 1:
+        q_c = math.inf
+    else:
+        lo, hi = math.log(qs[unstable[-1]]), math.log(qs[unstable[-1] + 1])
+        while hi - lo > 1e-3:
+            mid = (lo + hi) / 2
+            lo, hi = (mid, hi) if growth(math.exp(mid)) > 0 else (lo, mid)
+        q_c = math.exp((lo + hi) / 2)
+    out |= {
+        "q_cutoff_per_m": q_c,
+        "cutoff_wavelength_m": 2 * math.pi / q_c if q_c > 0 else math.inf,
+        "q_cutoff_times_l_g": q_c * l_g,
+    }
+    return out

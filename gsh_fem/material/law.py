@@ -66,6 +66,22 @@ def plastic_energy(Delta: Expr, us: Expr, B: Expr, mat: Any) -> Expr:
     return B * (a * Delta + b * us) ** 2.5
 
 
+# --- Strain-gradient energy [GSE3] ----------------------------------------------------
+
+
+def gradient_stiffness(Delta: Expr, B: Expr, mat: Material, m: Any) -> Expr:
+    """K_g = l_g^2 2 B sqrt(Delta)/xi (Pa m^2), l_g = ``mat.gradient_length_m``: the modulus of
+    the gradient energy w_g = K_g/2 grad_k u_ij grad_k u_ij that the seed adds to w [GSE3].
+
+    2 B sqrt(Delta)/xi is the shear stiffness d^2 w/du_s^2 of [2b-2] at u_s = 0, so w_g is the
+    energy of a strain that changes over l_g, it scales with B(rho) as the rest of w does, and it
+    vanishes with the contacts (Delta -> 0): no gradient stress between grains apart. Its
+    conjugate phi_ijk = K_g grad_k u_ij adds grad_k phi_ijk ~ K_g lap u_ij to the elastic
+    stress, and d K_g/d Delta adds the pressure (K_g'/2)|grad u|^2 ~ 1/l^2 of a band of width l
+    (the seed's P_l). ``Delta`` must be >= 0 (callers pass its smooth positive part)."""
+    return mat.gradient_length_m**2 * 2 * B * m.sqrt(Delta) / mat.xi
+
+
 # --- Granular heat [2b-1, 2b-5] -------------------------------------------------------
 
 

@@ -61,8 +61,10 @@ class Material:
     B(rho) like A does); ``D1, D2, D3`` are the dimensionless cap coefficients of [2b-5a]
     (multiplying B0). ``b0, a`` give ``b = b0 (1 - rho/rho_cp)^a`` [2b-5] (b0 in m^2 with T_g
     in 1/s); they and ``transport`` are needed only where T_g is (dynamics, seismic pressure).
-    ``d`` is the grain diameter (m): GSH itself has no grain size; it enters only where results
-    are compared in grain units (the inertial number I = gamma_dot d / sqrt(P/rho_g)).
+    ``d`` is the grain diameter (m): GSH itself has no grain size; it enters where results
+    are compared in grain units (the inertial number I = gamma_dot d / sqrt(P/rho_g)) and
+    through ``gradient_length``, the length (in grain diameters) of the strain-gradient energy
+    [GSE3] (``law.gradient_stiffness``; 0: none; used only where a problem asks for it).
     """
 
     name: str
@@ -78,6 +80,7 @@ class Material:
     b0: float | None = None
     a: float | None = None
     d: float | None = None
+    gradient_length: float = 0.0
     transport: Transport | None = None
     source: str = field(default="", compare=False)
 
@@ -111,6 +114,11 @@ class Material:
             )
 
     @property
+    def gradient_length_m(self) -> float:
+        """The strain-gradient length l_g = gradient_length * d in metres (0 without one)."""
+        return self.gradient_length * self.d if self.gradient_length > 0 and self.d else 0.0
+
+    @property
     def yield_strain_ratio(self) -> float:
         """Static yield (convexity) bound on u_s/Delta: sqrt(2 xi) [2b-3]."""
         return math.sqrt(2.0 * self.xi)
@@ -128,7 +136,7 @@ class Material:
 
 _POSITIVE = ("rho_g", "B0", "xi", "b0", "a", "d")
 _OPTIONAL = ("b0", "a", "d")
-_NONNEGATIVE = ("C_over_B", "D1", "D2", "D3")
+_NONNEGATIVE = ("C_over_B", "D1", "D2", "D3", "gradient_length")
 
 
 def _finite(name: str, value: Any) -> float:
@@ -163,6 +171,16 @@ def validate(m: Material) -> None:
             f"material parameter 'rho_cp' = {m.rho_cp!r} must be below the grain density "
             f"rho_g = {m.rho_g!r} kg/m^3 (packing fraction < 1)"
         )
+    if m.gradient_length > 0 and m.d is None:
+        raise InputError(
+            f"material parameter 'gradient_length' = {m.gradient_length!r} (grain diameters) needs "
+            "the grain diameter 'd' in [packing]"
+        )
+    if m.gradient_length > 100:
+        raise InputError(
+            f"material parameter 'gradient_length' = {m.gradient_length!r} must lie in [0, 100] "
+            "grain diameters"
+        )
     if m.transport is not None:
         _validate_transport(m.transport, m)
 
@@ -194,7 +212,7 @@ def _validate_transport(t: Transport, m: Material) -> None:
 # TOML layout: section -> keys of Material (transport keys go to Transport)
 SECTIONS: dict[str, tuple[str, ...]] = {
     "packing": ("rho_g", "rho_cp", "rho_lp", "d"),
-    "elasticity": ("B0", "xi", "C_over_B", "D1", "D2", "D3"),
+    "elasticity": ("B0", "xi", "C_over_B", "D1", "D2", "D3", "gradient_length"),
     "granular_temperature": ("b0", "a"),
 }
 _TRANSPORT_KEYS = tuple(f.name for f in fields(Transport))
