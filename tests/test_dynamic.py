@@ -44,14 +44,14 @@ def components(pb):
     return pb.field_array(1).reshape(-1, 4 if pb.gdim == 2 else 6)
 
 
-def fem_vs_element(rho, cells=2):
+def fem_vs_element(rho, cells=2, mat=MAT, **opts):
     """A homogeneous plane-strain sample (Eulerian, backward Euler, 12 fixed steps) and the element
     test's backward-Euler steps under the same mixed control: the largest relative deviations
     over all ranks (strain / Delta0, rho, T_g, the lateral and the platen reaction)."""
     rate, dt = 1e-2, 0.05
-    pb, T0 = drained_box(rho, rate, cells=cells, scheme="be", lagrangian=False)
-    et = ElementTest(MAT, [("stress", P0), ("rate", -rate)] + [("rate", 0.0)] * 4)
-    s = ElementState(isotropic_state(MAT, rho, P0, T0).u, rho, T0)
+    pb, T0 = drained_box(rho, rate, cells=cells, scheme="be", lagrangian=False, mat=mat, **opts)
+    et = ElementTest(mat, [("stress", P0), ("rate", -rate)] + [("rate", 0.0)] * 4)
+    s = ElementState(isotropic_state(mat, rho, P0, T0).u, rho, T0)
     D0 = -np.trace(s.u)
     w = np.zeros(1)
     for n in range(12):

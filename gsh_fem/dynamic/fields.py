@@ -30,8 +30,9 @@ def yield_ratio(problem: DynamicProblem) -> float:
 
 class DynamicFields:
     """Velocity and displacement (P1) and cell values (DG0) of the total stress P = tr(sigma)/3
-    and sigma_s = |dev sigma| [2c-2], Delta, Y (at the cell midpoints: ``yield_ratio``'s
-    definition), rho and T_g; ``update()`` refreshes them."""
+    and sigma_s = |dev sigma| [2c-2] (the local law's: without a gradient energy's stress),
+    Delta, Y (at the cell midpoints: ``yield_ratio``'s definition), rho, T_g and the shear rate
+    v_s = |v*| (a shear band); ``update()`` refreshes them."""
 
     def __init__(self, problem: DynamicProblem):
         self.problem = pb = problem
@@ -46,6 +47,7 @@ class DynamicFields:
             "Delta": -ufl.tr(u),
             "rho": pb.rho_ufl,
             "T_g": pb.T_ufl + zero,
+            "v_s": ufl.sqrt(ufl.inner(ufl.dev(pb.vrate), ufl.dev(pb.vrate))),
         }
         pts = Q.element.interpolation_points
         self._expr = {k: fem.Expression(e, pts) for k, e in exprs.items()}
@@ -58,7 +60,7 @@ class DynamicFields:
         if pb.opts.lagrangian:
             self.functions["displacement"] = fem.Function(V1, name="displacement")
             self._X0 = V1.tabulate_dof_coordinates()[:, : pb.gdim].copy()
-        for k in ("P", "sigma_s", "Delta", "Y", "rho", "T_g"):
+        for k in ("P", "sigma_s", "Delta", "Y", "rho", "T_g", "v_s"):
             self.functions[k] = fem.Function(Q, name=k)
 
     def update(self) -> dict[str, fem.Function]:

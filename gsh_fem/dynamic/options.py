@@ -68,6 +68,8 @@ class DynamicOptions:
     max_newton: int = 15
     newton_tol: float = 1e-9  # scaled residual (relative strain/stress per unit volume)
     contact_strain: float = 0.0  # delta of forms.contact_compression (0 = exact law)
+    strain_gradient: bool = False  # the material's gradient energy [GSE3] (fem/strain_gradient.py)
+    gradient_penalty: float = 10.0  # its interior-penalty beta (benchmarks/gradient_mms.py)
     void_viscosity: float = 1e-6  # staged runs: filler viscosity of unbuilt cells, in p_scale x 1 s
     void_capacity: float = 1e-6  # staged runs: heat capacity share of unbuilt cells (T_g frozen)
     linear_solver: str = "direct"
@@ -96,6 +98,7 @@ class DynamicOptions:
             ("contact_strain", 0.0, 1e-2),
             ("void_viscosity", 1e-14, 1e-2),
             ("void_capacity", 1e-12, 1e-2),
+            ("gradient_penalty", 1.0, 1e4),
         ):
             val = getattr(self, name)
             if not (lo <= val <= hi):
@@ -104,6 +107,11 @@ class DynamicOptions:
             raise InputError(f"need 0 < dt_min <= dt_max, got {self.dt_min}, {self.dt_max}")
         if self.frame_axes is not None and (not self.lagrangian or not self.frame_axes):
             raise InputError(f"frame_axes {self.frame_axes} needs lagrangian = True and one axis or more")
+        if self.strain_gradient and self.degree < 2:
+            raise InputError(
+                f"strain_gradient needs degree >= 2 (an elastic strain in DG1 or higher: its gradient), "
+                f"got degree {self.degree}"
+            )
         if self.max_newton < 1:
             raise InputError(f"max_newton must be >= 1, got {self.max_newton}")
 

@@ -90,6 +90,11 @@ class DynamicProblem:
         self.opts = opts = options or DynamicOptions()
         opts.validate()
         material.require("b0", "a", "transport")
+        if opts.strain_gradient and material.gradient_length_m <= 0:
+            raise InputError(
+                f"strain_gradient: material '{material.name}' has no gradient_length (grain diameters, "
+                "[elasticity]) and grain diameter d ([packing])"
+            )
         msh = domain.mesh
         self.comm, self.gdim = msh.comm, domain.gdim
         if not material.rho_lp < initial.rho < material.rho_cp:
@@ -202,11 +207,11 @@ class DynamicProblem:
         perturbation such as a standing wave. Only before the first step."""
         self.set_field(0, velocity)
 
-    def set_field(self, i: int, values: Callable[[np.ndarray], np.ndarray]) -> None:
+    def set_field(self, i: int, values: Callable[[np.ndarray], np.ndarray] | fem.Function) -> None:
         """Replace the initial sub-field i (0 velocity, 1 elastic strain, 2 density, 3 T_g) by
-        ``values(x)``: a layered start (the strain's values are its components in the order of
-        ``forms.COMPONENTS``, shape (n_components, n)) or perturbations of the uniform state
-        (stability checks). Only before the first step."""
+        ``values(x)`` (or a Function, interpolated): a layered start (the strain's values are
+        its components in the order of ``forms.COMPONENTS``, shape (n_components, n)) or
+        perturbations of the uniform state (stability checks). Only before the first step."""
         if self.steps:
             raise InputError("set_field: the run has started; change the initial state before the first step")
         if i not in (0, 1, 2, 3) or i >= self.n_fields:

@@ -24,6 +24,7 @@ from gsh_fem.dynamic.loading import TimeFunctions, traction_work
 from gsh_fem.dynamic.options import DynamicOptions
 from gsh_fem.dynamic.staging import Stages
 from gsh_fem.fem.domain import Domain
+from gsh_fem.fem.strain_gradient import gradient_work, stiffness_and_slope
 from gsh_fem.material import law
 from gsh_fem.material.parameters import Material
 
@@ -91,6 +92,13 @@ def step_equations(
     mom = (
         -ufl.inner(df.in_plane(body, gdim), ufl.grad(w)) * dx - weight * rho * ufl.dot(clock.gravity, w) * dx
     )
+    if opts.strain_gradient:  # (1 - alpha) pi_g, pi_g = -dW_g/du: its work is dE_h[(1 - alpha) eps(w)]
+        K, dK = stiffness_and_slope(u, rho, mat, opts.contact_strain * sc.Delta)
+        soft = 1 - law.softening(rho, df.positive(T), mat)[0]
+        dS = ufl.dS(domain=msh, metadata={"quadrature_degree": qdeg})
+        mom += gradient_work(
+            u, built * soft * df.forms.strain_tensor(w), K, dK, dx, dS, opts.gradient_penalty
+        )
     if opts.inertia:
         mom += built * rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
     if tractions:

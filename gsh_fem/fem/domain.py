@@ -18,6 +18,7 @@ from typing import Any
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
+from dolfinx import cpp as dcpp
 from dolfinx import mesh as dmesh
 from dolfinx.io import gmsh as dgmsh
 from mpi4py import MPI
@@ -100,10 +101,16 @@ class Domain:
         }
 
 
+def _shared_facets(comm: MPI.Comm) -> Any:
+    """Partition with the cells across each shared facet ghosted (as dolfinx's built-in meshes
+    are): interior-facet integrals (the strain-gradient energy's jumps) need both sides."""
+    return dcpp.mesh.create_cell_partitioner(dmesh.GhostMode.shared_facet, 2) if comm.size > 1 else None
+
+
 def from_gmsh_model(model: Any, comm: MPI.Comm, gdim: int, name: str, rank: int = 0) -> Domain:
     """Distribute a gmsh model (built on ``rank``) and keep its named physical groups."""
     t0 = time.perf_counter()
-    data = dgmsh.model_to_mesh(model, comm, rank, gdim=gdim)
+    data = dgmsh.model_to_mesh(model, comm, rank, gdim=gdim, partitioner=_shared_facets(comm))
     tdim = data.mesh.topology.dim
     names = {k: g.tag for k, g in data.physical_groups.items() if g.dim == tdim - 1}
     data.mesh.topology.create_connectivity(tdim - 1, tdim)
@@ -130,7 +137,7 @@ def read_msh(path: str | Path, comm: MPI.Comm, gdim: int, required: Sequence[str
         raise InputError(f"mesh file '{p}' does not exist")
     t0 = time.perf_counter()
     with python_signal_handlers():
-        data = dgmsh.read_from_msh(str(p), comm, 0, gdim=gdim)
+        data = dgmsh.read_from_msh(str(p), comm, 0, gdim=gdim, partitioner=_shared_facets(comm))
     tdim = data.mesh.topology.dim
     names = {k: g.tag for k, g in data.physical_groups.items() if g.dim == tdim - 1}
     missing = [r for r in required if r not in names]

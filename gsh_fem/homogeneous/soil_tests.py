@@ -401,3 +401,26 @@ def against_element_test(c: Curves, ref: Curves, mat: Material, p0: float) -> di
         "element_test_Y_max": Y_ref,
         "element_test_static_yield_crossed_at_axial_strain": crossed_ref,
     }
+
+
+def band_angles(c: Curves, p0: float) -> dict[str, float]:
+    """Shear-band angles from the vertical (the major compression axis) of a drained biaxial
+    (plane-strain) curve at its peak of q: Coulomb 45 - phi/2, Roscoe 45 - psi/2 and Arthur's
+    mean 45 - (phi + psi)/4, with sin phi = (sigma_1 - sigma_3)/(sigma_1 + sigma_3), sigma_3 =
+    p0, sigma_1 = p0 + q, and sin psi = -d eps_v/(d eps_1 - d eps_3) (eps_2 = 0, so eps_3 =
+    eps_v - eps_1; compression positive: dilation makes psi > 0), from the slope over the 5% of
+    the curve's points around the peak."""
+    e, q, ev = (np.asarray(c[k], dtype=float) for k in ("axial_strain", "q", "volumetric_strain"))
+    k = int(np.argmax(q))
+    span = max(2, len(e) // 40)
+    lo, hi = max(0, k - span), min(len(e) - 1, k + span)
+    dev = (ev[hi] - ev[lo]) / (e[hi] - e[lo])
+    phi = math.degrees(math.asin(q[k] / (q[k] + 2 * p0)))
+    psi = math.degrees(math.asin(max(-1.0, min(1.0, -dev / (2 - dev)))))
+    return {
+        "phi_peak": phi,
+        "psi_peak": psi,
+        "coulomb": 45 - phi / 2,
+        "roscoe": 45 - psi / 2,
+        "arthur": 45 - (phi + psi) / 4,
+    }

@@ -113,6 +113,8 @@ def modes(
         soft = 1 - float(law.softening(rho, T_g, mat)[0])
         for k in range(6):
             Sy[:, :, k] -= soft * K_g * float(q @ q) * tensor(np.eye(6)[k])
+        K_rho = float(law.density_gradient_stiffness(Delta, law.B_of_rho(rho, mat), rho, mat))
+        Sy[:, :, 6] += rho * K_rho * float(q @ q) * np.eye(3)  # Korteweg: -rho K_rho lap rho
     hv = 1e-6 * max(float(np.abs(V0).max()), 1e-6)  # rhs: quadratic in V (shear heating)
     eta, zeta = law.viscosities(rho, T_g, mat)
     hs = 1e-3 * float(np.abs(s0).max()) / max(float(eta + zeta), 1e-300)  # stress: linear in V

@@ -93,6 +93,14 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
     )
     p.add_argument("--linear-solver", default="direct", choices=solvers.LINEAR_SOLVERS)
     p.add_argument(
+        "--strain-gradient",
+        action="store_true",
+        help="the material's strain-gradient energy (needs gradient_length, --degree >= 2)",
+    )
+    p.add_argument(
+        "--gradient-penalty", type=float, default=d.gradient_penalty, help="its interior-penalty beta"
+    )
+    p.add_argument(
         "--checkpoint-every",
         type=int,
         default=0,
@@ -114,6 +122,8 @@ def dynamic_options_from_args(args: argparse.Namespace, petsc: dict, **extra: An
         rtol=args.rtol,
         temperature=args.temperature,
         linear_solver=args.linear_solver,
+        strain_gradient=args.strain_gradient,
+        gradient_penalty=args.gradient_penalty,
         petsc_options=petsc,
         verbose=not args.quiet,
         **extra,

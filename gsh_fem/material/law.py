@@ -82,6 +82,14 @@ def gradient_stiffness(Delta: Expr, B: Expr, mat: Material, m: Any) -> Expr:
     return mat.gradient_length_m**2 * 2 * B * m.sqrt(Delta) / mat.xi
 
 
+def density_gradient_stiffness(Delta: Expr, B: Expr, rho: Expr, mat: Material) -> Expr:
+    """K_rho = c_rho l_g^2 B Delta^1.5/rho^2 (Pa m^8/kg^2), c_rho = ``mat.density_gradient``: the
+    modulus of a density-gradient energy w_rho = K_rho/2 |grad rho|^2 (not the seed's; see
+    docs/theory.md, "Gradient energies"), whose (Korteweg) pressure -rho K_rho lap rho resists
+    short density waves. B Delta^1.5 is the elastic pressure: no contacts, no such energy."""
+    return mat.density_gradient * mat.gradient_length_m**2 * B * Delta**1.5 / rho**2
+
+
 # --- Granular heat [2b-1, 2b-5] -------------------------------------------------------
 
 

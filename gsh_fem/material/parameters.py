@@ -81,6 +81,7 @@ class Material:
     a: float | None = None
     d: float | None = None
     gradient_length: float = 0.0
+    density_gradient: float = 0.0
     transport: Transport | None = None
     source: str = field(default="", compare=False)
 
@@ -136,7 +137,7 @@ class Material:
 
 _POSITIVE = ("rho_g", "B0", "xi", "b0", "a", "d")
 _OPTIONAL = ("b0", "a", "d")
-_NONNEGATIVE = ("C_over_B", "D1", "D2", "D3", "gradient_length")
+_NONNEGATIVE = ("C_over_B", "D1", "D2", "D3", "gradient_length", "density_gradient")
 
 
 def _finite(name: str, value: Any) -> float:
@@ -212,7 +213,7 @@ def _validate_transport(t: Transport, m: Material) -> None:
 # TOML layout: section -> keys of Material (transport keys go to Transport)
 SECTIONS: dict[str, tuple[str, ...]] = {
     "packing": ("rho_g", "rho_cp", "rho_lp", "d"),
-    "elasticity": ("B0", "xi", "C_over_B", "D1", "D2", "D3", "gradient_length"),
+    "elasticity": ("B0", "xi", "C_over_B", "D1", "D2", "D3", "gradient_length", "density_gradient"),
     "granular_temperature": ("b0", "a"),
 }
 _TRANSPORT_KEYS = tuple(f.name for f in fields(Transport))

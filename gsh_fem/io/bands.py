@@ -1,0 +1,85 @@
+"""A shear band read off a field sampled on horizontal rows: where it runs, its angle and width.
+
+Numbers in, numbers out (no mesh): ``values[i, j]`` is a measure of the shearing (the shear rate
+v_s, or T_g) at (x[j], y[i]). In each row the band is the peak, where it stands out (the peak at
+least ``contrast`` times the row's median); its centre is the half-maximum midpoint and its
+width along the row the distance between the half-maximum crossings above the row's median
+(linear interpolation; a crossing beyond the sample's edge ends the row's reading). A straight
+line x = a + b y through the centres gives the angle from the vertical (the major compression
+axis of a biaxial test), atan(b); the width normal to the band is the median row width times
+cos(angle). Coulomb's band makes 45 - phi/2 with the major principal axis, Roscoe's 45 - psi/2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Band:
+    """A straight band: angle from the vertical (deg, positive when it leans to +x going up),
+    width normal to it (m), its centre line x = x0 + slope y, how many rows saw it, the rms
+    distance of the row centres from the line (m), and the peak-to-median contrast."""
+
+    angle_deg: float
+    width: float
+    x0: float
+    slope: float
+    rows: int
+    misfit: float
+    contrast: float
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+def _crossing(x: np.ndarray, v: np.ndarray, k: int, level: float, step: int) -> float | None:
+    """x where v falls through ``level`` walking from the peak k in direction step (None: not
+    before the edge)."""
+    j = k
+    while 0 <= j + step < len(x):
+        if v[j + step] < level:
+            a, b = v[j], v[j + step]
+            return float(x[j] + (x[j + step] - x[j]) * (a - level) / (a - b))
+        j += step
+    return None
+
+
+def row_reading(x: np.ndarray, v: np.ndarray, contrast: float = 3.0) -> tuple[float, float, float] | None:
+    """(centre, width along the row, peak/median) of the peak of one row, None without a band."""
+    k = int(np.argmax(v))
+    base = float(np.median(v))
+    if not v[k] > contrast * max(base, 1e-300):
+        return None
+    level = 0.5 * (v[k] + base)
+    left, right = _crossing(x, v, k, level, -1), _crossing(x, v, k, level, +1)
+    if left is None or right is None:
+        return None
+    return 0.5 * (left + right), right - left, float(v[k] / max(base, 1e-300))
+
+
+def straight_band(x: np.ndarray, y: np.ndarray, values: np.ndarray, contrast: float = 3.0) -> Band | None:
+    """The band through the rows (``values`` of shape (len(y), len(x))), None if fewer than
+    three rows see one."""
+    readings = [(yi, row_reading(x, values[i], contrast)) for i, yi in enumerate(y)]
+    seen = [(yi, r) for yi, r in readings if r is not None]
+    if len(seen) < 3:
+        return None
+    ys = np.array([yi for yi, _ in seen])
+    centres = np.array([r[0] for _, r in seen])
+    widths = np.array([r[1] for _, r in seen])
+    slope, x0 = np.polyfit(ys, centres, 1)
+    misfit = float(np.sqrt(np.mean((centres - (x0 + slope * ys)) ** 2)))
+    angle = math.atan(slope)
+    return Band(
+        angle_deg=math.degrees(angle),
+        width=float(np.median(widths)) * math.cos(angle),
+        x0=float(x0),
+        slope=float(slope),
+        rows=len(seen),
+        misfit=misfit,
+        contrast=float(np.median([r[2] for _, r in seen])),
+    )

@@ -1,0 +1,160 @@
+"""Biaxial (plane-strain) compression of a dense sample with a weak spot: a shear band, by the GSH dynamics.
+
+A W x H specimen between ``--platens`` (smooth: the base holds its middle cell sideways), its
+sides under the confining pressure ``--p0``, shortened at the true axial strain ``--rate`` to
+``--strain``. A smooth weak spot (density ``--imperfection`` lower, at the stress p0) at the left
+side's mid-height seeds the band; ``--strain-gradient`` switches the material's gradient energy
+on (its length: ``gradient_length`` grain diameters). The band is read off the shear rate v_s at
+the end (gsh_fem.io.bands): angle from the vertical against Coulomb (45 - phi/2) and Roscoe
+(45 - psi/2), width in grain diameters. Results: curves.csv, band.csv, biaxial.png, v_s.png,
+fields.xdmf, summary.json. Docs: docs/dynamics.md, "Shear bands (biaxial.py)".
+
+    mpirun -n 2 python problems/biaxial.py --degree 2 [--strain-gradient] [--h 0.001]
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import gsh_fem.dolfinx_env  # noqa: F401
+
+import numpy as np
+from dolfinx import fem
+from mpi4py import MPI
+
+from gsh_fem.conditions.boundary import Support, Traction
+from gsh_fem.dynamic import forms as dforms
+from gsh_fem.dynamic.fields import DynamicFields, yield_ratio
+from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
+from gsh_fem.dynamic.stepping import run
+from gsh_fem.fem.domain import read_msh
+from gsh_fem.homogeneous import soil_tests
+from gsh_fem.io import bands, exports, scene
+from gsh_fem.io.plots import triaxial_png
+from gsh_fem.material import law
+from gsh_fem.meshes.biaxial import BOUNDARIES, biaxial_sample
+
+
+def arguments():
+    p = scene.dynamic_parser(__doc__.split("\n")[0])
+    p.set_defaults(degree=2)
+    p.add_argument("--width", type=scene.positive_float, default=0.016, help="sample width W, m")
+    p.add_argument("--height", type=scene.positive_float, default=0.032, help="sample height H, m")
+    p.add_argument("--h", type=scene.positive_float, default=0.001, help="mesh size, m")
+    p.add_argument("--platens", default="smooth", choices=("smooth", "rough"))
+    p.add_argument("--p0", type=scene.positive_float, default=1e5, help="confining pressure, Pa")
+    p.add_argument("--rate", type=scene.positive_float, default=1e-3, help="axial strain rate, 1/s")
+    p.add_argument("--strain", type=scene.positive_float, default=0.06, help="final axial strain")
+    p.add_argument("--rho0", type=float, default=1570.0, help="initial density, kg/m^3")
+    p.add_argument("--imperfection", type=float, default=0.01, help="density deficit of the weak spot")
+    p.add_argument("--spot-radius", type=scene.positive_float, default=None, help="m (default W/8)")
+    return p
+
+
+def weak_spot(dom, mat, args, T0):
+    """Density and isotropic elastic strain (at the stress p0) of the sample with its weak spot,
+    rho0 (1 - imperfection exp(-r^2/R^2)) with r from the left side's mid-height, constant in
+    each cell (DG0 fields): each cell is then exactly at p0, so the start is in equilibrium."""
+    R = args.spot_radius or args.width / 8
+    n = len(dforms.COMPONENTS[2])
+    rho, strain = (fem.Function(fem.functionspace(dom.mesh, ("DG", 0, s))) for s in ((), (n,)))
+    x = rho.function_space.tabulate_dof_coordinates()
+    r2 = x[:, 0] ** 2 + (x[:, 1] - args.height / 2) ** 2
+    rho.x.array[:] = args.rho0 * (1 - args.imperfection * np.exp(-r2 / R**2))
+    Delta = np.array([law.isotropic_compression(r, args.p0, T0, mat) for r in rho.x.array])
+    strain.x.array[:] = np.outer(-Delta / 3, [1.0, 1.0, 1.0, 0.0][:n]).reshape(-1)
+    return rho, strain
+
+
+def read_band(pb, fields, args, d):
+    """The band in the shear rate v_s on 60 rows of the middle 70% of the current sample."""
+    lo, hi = pb.domain.bounding_box()
+    x = np.linspace(lo[0], hi[0], 241)[1:-1]
+    y = np.linspace(lo[1] + 0.15 * (hi[1] - lo[1]), hi[1] - 0.15 * (hi[1] - lo[1]), 60)
+    f = fields.update()["v_s"]
+    rows = np.array([exports.Profile(pb.domain.mesh, x, 0, [0.0, yi])(f) for yi in y])
+    band = bands.straight_band(x, y, rows)
+    table = {"y": y, "v_s_max": rows.max(axis=1), "v_s_median": np.median(rows, axis=1)}
+    if band is None:
+        return None, table
+    return {**band.as_dict(), "width_d": band.width / d}, table
+
+
+def main(args, petsc, out):
+    mat = scene.material_from_args(args)
+    mat.require("transport", "d")
+    scene.require_density(mat, args.rho0, "--rho0")
+    scene.require(
+        0 <= args.imperfection < 0.1, f"--imperfection must lie in [0, 0.1), got {args.imperfection}"
+    )
+    scene.require(args.strain < 0.5, f"--strain must be < 0.5 (a log strain), got {args.strain}")
+    opts = scene.dynamic_options_from_args(args, petsc, lagrangian=True)
+
+    # geometry: the whole specimen, unstructured
+    W, H = args.width, args.height
+    if args.msh:
+        dom = read_msh(args.msh, MPI.COMM_WORLD, 2, required=BOUNDARIES)
+    else:
+        dom = biaxial_sample(MPI.COMM_WORLD, W, H, args.h)
+
+    # material state: drained plane-strain T_g of the coming rate, the weak spot
+    T0 = soil_tests.triaxial_T_g(mat, args.rho0, args.p0, args.rate, plane_strain=True)
+    rho_of_x, strain_of_x = weak_spot(dom, mat, args, T0)
+
+    # conditions: platens (the top one at constant true strain rate), membrane pressure
+    def v_top(t: float) -> float:
+        return -args.rate * H * math.exp(-args.rate * t)
+
+    if args.platens == "smooth":
+        platens = [Support("bottom", (1,)), Support("pin"), Support("top", (1,), (v_top,))]
+    else:
+        platens = [Support("bottom"), Support("pin"), Support("top", None, (0.0, v_top))]
+    membrane = [Traction("left", pressure=args.p0), Traction("right", pressure=args.p0)]
+    pb = DynamicProblem(
+        dom, mat, isotropic_state(mat, args.rho0, args.p0, T0), platens, membrane, options=opts
+    )
+    pb.set_field(1, strain_of_x)
+    pb.set_field(2, rho_of_x)
+
+    # solve, read as a lab would
+    lab = exports.TriaxialReadings(pb, H, args.p0, yield_ratio)
+    lab(pb)
+    fields = DynamicFields(pb)
+    series = exports.FieldsOverTime(out, "fields", fields.update, args.write_every, pb.t)
+    scene.say(
+        args, f"biaxial sample rho0 = {args.rho0:g} ({pb.num_dofs()} dofs, gradient {opts.strain_gradient})"
+    )
+
+    def on_step(p: DynamicProblem) -> None:
+        lab(p)
+        series(p)
+
+    res = run(pb, args.strain / args.rate, 1e-4 * args.strain / args.rate, on_step=on_step)
+    series.close(pb.t)
+
+    # observe: curves against the element test, the band against Coulomb and Roscoe
+    c = lab.columns()
+    ref = soil_tests.drained_triaxial(mat, args.rho0, args.p0, args.rate, args.strain, plane_strain=True)
+    band, table = read_band(pb, fields, args, mat.d)
+    angles = soil_tests.band_angles(c, args.p0)
+    exports.write_table(out, "curves.csv", c)
+    exports.write_table(out, "band.csv", table)
+    out.png("biaxial.png", lambda path: triaxial_png(path, {"FEM": c, "element test": ref}, "GSH biaxial"))
+    out.field_png("v_s.png", fields.functions["v_s"], "v_s (1/s)")
+    k = int(np.argmax(c["q"]))
+    results = {
+        "peak": {"q_over_p": float(c["q"][k] / c["p"][k]), "axial_strain": float(c["axial_strain"][k])},
+        "band": band,
+        "angles_deg": angles,
+        **exports.run_block(res),
+    }
+    if band is not None:
+        scene.say(args, f"band: {band['angle_deg']:.1f} deg from vertical, width {band['width_d']:.1f} d")
+    status = "ok" if res.status == "ok" else "diverged"
+    mesh = {**dom.describe(), "dofs": pb.num_dofs()}
+    return status, {"message": res.message, "parameters": mat.as_dict(), "mesh": mesh, "results": results}
+
+
+if __name__ == "__main__":
+    sys.exit(scene.run("biaxial", main, arguments()))

@@ -1,0 +1,72 @@
+"""The strain-gradient energy [GSE3] on the FEM side (fem/strain_gradient.py): its interior-
+penalty discretisation against a manufactured solution (orders), its work as the variation of
+its energy, and no change where the strain is uniform."""
+
+import gsh_fem.dolfinx_env  # noqa: F401
+
+import numpy as np
+import pytest
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from gsh_fem.dynamic.forms import strain_from_components
+from gsh_fem.dynamic.problem import DynamicOptions
+from gsh_fem.errors import InputError
+from gsh_fem.fem import gradient_mms
+from gsh_fem.fem.domain import box
+from gsh_fem.fem.strain_gradient import gradient_energy, gradient_work, stiffness_and_slope
+from gsh_fem.material import load_material
+from tests.test_dynamic import MAT, TIGHT, drained_box, fem_vs_element
+
+GRAD = load_material().with_(d=0.1, gradient_length=2.0)  # l_g = 0.2 m on the unit square
+
+
+@pytest.mark.parametrize(("degree", "l2", "h1"), [(1, 2.0, 1.0), (2, 3.0, 2.0)])
+def test_manufactured_solution_converges_at_the_interior_penalty_orders(degree, l2, h1):
+    """k0 u - div(K_g grad u) - K_g'/2 |grad u|^2 I = f on DG_k: L2 error ~ h^(k+1), broken H1
+    ~ h^k (measured from 8 to 16 cells: DG1 1.79 / 0.93, DG2 3.09 / 1.91; 2.0 / 1.0 and
+    3.0 / 2.0 in the limit, benchmarks/gradient_mms.py). Newton converges in 4 iterations."""
+    rows = [gradient_mms.solve(GRAD, n, degree) for n in (4, 8, 16)]
+    assert all(r["converged"] and r["newton"] <= 5 for r in rows)
+    o_l2, o_h1 = gradient_mms.orders(rows, "L2")[-1], gradient_mms.orders(rows, "H1")[-1]
+    assert o_l2 == pytest.approx(l2, abs=0.25), rows
+    assert o_h1 == pytest.approx(h1, abs=0.12), rows
+
+
+def test_work_is_the_variation_of_the_energy():
+    """gradient_work(u; q) = d/du gradient_energy(u)[q], K_g' terms on cells and facets included
+    (a discontinuous, non-uniform DG1 strain on an unstructured-enough mesh)."""
+    dom = box(MPI.COMM_WORLD, (1.0, 1.0), (3, 3))
+    V = fem.functionspace(dom.mesh, ("DG", 1, (4,)))
+    c = fem.Function(V)
+    rng = np.random.default_rng(3)
+    c.x.array[:] = np.tile([-4e-4, -3e-4, -3e-4, 0.0], len(c.x.array) // 4) * (
+        1 + 0.2 * rng.random(len(c.x.array))
+    )
+    u, q = strain_from_components(c, 2), strain_from_components(ufl.TestFunction(V), 2)
+    K, dK = stiffness_and_slope(u, 1550.0, GRAD)
+    dx, dS = ufl.dx(domain=dom.mesh), ufl.dS(domain=dom.mesh)
+    a = fem.assemble_vector(fem.form(gradient_work(u, q, K, dK, dx, dS, 10.0))).array
+    b = fem.assemble_vector(fem.form(ufl.derivative(gradient_energy(u, K, dx, dS, 10.0), c))).array
+    np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * np.abs(b).max())
+
+
+def test_uniform_states_are_unchanged_by_the_gradient_energy():
+    """The gradient stress vanishes on a uniform strain: the homogeneous plane-strain sample with
+    the gradient energy on (P2 velocity, DG1 strain, l_g = 4 d) still follows the element test to
+    Newton tolerance, like the one without."""
+    mat = MAT.with_(d=5e-4, gradient_length=4.0)
+    dev = fem_vs_element(1570.0, mat=mat, degree=2, strain_gradient=True)
+    assert all(dev[k] < TIGHT[k] for k in TIGHT), dev
+
+
+def test_bad_input_is_refused():
+    with pytest.raises(InputError, match="degree >= 2"):
+        DynamicOptions(strain_gradient=True).validate()
+    with pytest.raises(InputError, match="gradient_length"):
+        drained_box(1500.0, 1e-3, degree=2, strain_gradient=True)
+    with pytest.raises(InputError, match="grain diameter"):
+        MAT.with_(gradient_length=2.0)
+    with pytest.raises(InputError, match="gradient_penalty"):
+        DynamicOptions(degree=2, strain_gradient=True, gradient_penalty=0.1).validate()
