@@ -3,7 +3,8 @@ structured mesh's diagonals would steer a shear band).
 
 Physical groups: ``bottom`` (y = 0, both halves of the base platen), ``pin`` (the middle
 ``pin_width`` of the base: held sideways too, so that smooth platens leave no rigid sliding),
-``top`` (y = H), ``left`` (x = 0) and ``right`` (x = W), the membrane sides; cells ``grains``.
+``top`` (y = H), ``left`` (x = 0, with the notch if any) and ``right`` (x = W), the membrane
+sides; cells ``grains``.
 """
 
 from __future__ import annotations
@@ -25,10 +26,15 @@ def biaxial_sample(
     height: float,
     h: float,
     pin_width: float | None = None,
+    notch: float = 0.0,
     msh_file: str | Path | None = None,
 ) -> Domain:
-    """The specimen with mesh size h (the pin: one cell wide unless ``pin_width`` is given)."""
+    """The specimen with mesh size h (the pin: one cell wide unless ``pin_width`` is given) and,
+    for ``notch`` > 0, a semicircular notch of that radius in the left side at mid-height (a
+    weak spot that leaves the isotropic start in equilibrium)."""
     positive(width=width, height=height)
+    if not 0 <= notch < min(width, height) / 4:
+        raise InputError(f"notch radius {notch!r} must lie in [0, min(W, H)/4) m")
     check_h(h, width, height)
     pin = h if pin_width is None else pin_width
     if not 0 < pin < width / 2:
@@ -43,7 +49,9 @@ def biaxial_sample(
         tr, tl = occ.addPoint(width, height, 0), occ.addPoint(0, height, 0)
         pts = [*base, tr, tl]
         lines = [occ.addLine(pts[i], pts[(i + 1) % len(pts)]) for i in range(len(pts))]
-        occ.addPlaneSurface([occ.addCurveLoop(lines)])
+        body = occ.addPlaneSurface([occ.addCurveLoop(lines)])
+        if notch > 0:
+            occ.cut([(2, body)], [(2, occ.addDisk(0, height / 2, 0, notch, notch))])
         occ.synchronize()
         tol = 1e-5 * max(width, height)  # gmsh pads bounding boxes by ~1e-7
 
@@ -61,7 +69,7 @@ def biaxial_sample(
         model.mesh.generate(2)
 
     dom = build(comm, "biaxial", 2, make, msh_file)
-    dom.info.update({"width": width, "height": height, "h": h, "pin_width": pin})
+    dom.info.update({"width": width, "height": height, "h": h, "pin_width": pin, "notch": notch})
     return dom
 
 

@@ -1,10 +1,11 @@
-"""Biaxial (plane-strain) compression of a dense sample with a weak spot: a shear band, by the GSH dynamics.
+"""Biaxial (plane-strain) compression of a dense notched sample: a shear band, by the GSH dynamics.
 
 A W x H specimen between ``--platens`` (smooth: the base holds its middle cell sideways), its
 sides under the confining pressure ``--p0``, shortened at the true axial strain ``--rate`` to
-``--strain``. A smooth weak spot (density ``--imperfection`` lower, at the stress p0) at the left
-side's mid-height seeds the band; ``--strain-gradient`` switches the material's gradient energy
-on (its length: ``gradient_length`` grain diameters). The band is read off the shear rate v_s at
+``--strain``. A small semicircular notch (radius ``--notch``) in the left side at mid-height
+seeds the band (the isotropic start at p0 is in equilibrium on any shape);
+``--strain-gradient`` switches the material's gradient energy on (its length:
+``gradient_length`` grain diameters). The band is read off the shear rate v_s at
 the end (gsh_fem.io.bands): angle from the vertical against Coulomb (45 - phi/2) and Roscoe
 (45 - psi/2), width in grain diameters. Results: curves.csv, band.csv, biaxial.png, v_s.png,
 fields.xdmf, summary.json. Docs: docs/dynamics.md, "Shear bands (biaxial.py)".
@@ -20,11 +21,9 @@ import sys
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
-from dolfinx import fem
 from mpi4py import MPI
 
 from gsh_fem.conditions.boundary import Support, Traction
-from gsh_fem.dynamic import forms as dforms
 from gsh_fem.dynamic.fields import DynamicFields, yield_ratio
 from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
 from gsh_fem.dynamic.stepping import run
@@ -32,7 +31,6 @@ from gsh_fem.fem.domain import read_msh
 from gsh_fem.homogeneous import soil_tests
 from gsh_fem.io import bands, exports, scene
 from gsh_fem.io.plots import triaxial_png
-from gsh_fem.material import law
 from gsh_fem.meshes.biaxial import BOUNDARIES, biaxial_sample
 
 
@@ -47,24 +45,11 @@ def arguments():
     p.add_argument("--rate", type=scene.positive_float, default=1e-3, help="axial strain rate, 1/s")
     p.add_argument("--strain", type=scene.positive_float, default=0.06, help="final axial strain")
     p.add_argument("--rho0", type=float, default=1570.0, help="initial density, kg/m^3")
-    p.add_argument("--imperfection", type=float, default=0.01, help="density deficit of the weak spot")
-    p.add_argument("--spot-radius", type=scene.positive_float, default=None, help="m (default W/8)")
+    p.add_argument(
+        "--quasi-static", action="store_true", help="no inertia (the band's onset then has no time scale)"
+    )
+    p.add_argument("--notch", type=float, default=0.001, help="notch radius, m (0: none)")
     return p
-
-
-def weak_spot(dom, mat, args, T0):
-    """Density and isotropic elastic strain (at the stress p0) of the sample with its weak spot,
-    rho0 (1 - imperfection exp(-r^2/R^2)) with r from the left side's mid-height, constant in
-    each cell (DG0 fields): each cell is then exactly at p0, so the start is in equilibrium."""
-    R = args.spot_radius or args.width / 8
-    n = len(dforms.COMPONENTS[2])
-    rho, strain = (fem.Function(fem.functionspace(dom.mesh, ("DG", 0, s))) for s in ((), (n,)))
-    x = rho.function_space.tabulate_dof_coordinates()
-    r2 = x[:, 0] ** 2 + (x[:, 1] - args.height / 2) ** 2
-    rho.x.array[:] = args.rho0 * (1 - args.imperfection * np.exp(-r2 / R**2))
-    Delta = np.array([law.isotropic_compression(r, args.p0, T0, mat) for r in rho.x.array])
-    strain.x.array[:] = np.outer(-Delta / 3, [1.0, 1.0, 1.0, 0.0][:n]).reshape(-1)
-    return rho, strain
 
 
 def read_band(pb, fields, args, d):
@@ -86,25 +71,33 @@ def main(args, petsc, out):
     mat.require("transport", "d")
     scene.require_density(mat, args.rho0, "--rho0")
     scene.require(
-        0 <= args.imperfection < 0.1, f"--imperfection must lie in [0, 0.1), got {args.imperfection}"
+        0 <= args.notch < min(args.width, args.height) / 4, f"--notch must lie in [0, W/4), got {args.notch}"
     )
     scene.require(args.strain < 0.5, f"--strain must be < 0.5 (a log strain), got {args.strain}")
-    opts = scene.dynamic_options_from_args(args, petsc, lagrangian=True)
+    # inertia gives the band's onset its time scale; the velocity's step error is measured
+    # against 10 x the platen speed, so that elastic waves need not be followed
+    v_floor = 10 * args.rate * args.height
+    opts = scene.dynamic_options_from_args(
+        args, petsc, lagrangian=True, inertia=not args.quasi_static, v_floor=v_floor
+    )
 
     # geometry: the whole specimen, unstructured
     W, H = args.width, args.height
     if args.msh:
         dom = read_msh(args.msh, MPI.COMM_WORLD, 2, required=BOUNDARIES)
     else:
-        dom = biaxial_sample(MPI.COMM_WORLD, W, H, args.h)
+        dom = biaxial_sample(MPI.COMM_WORLD, W, H, args.h, notch=args.notch)
 
-    # material state: drained plane-strain T_g of the coming rate, the weak spot
+    # material state: isotropic at p0, with the drained plane-strain T_g of the coming rate
     T0 = soil_tests.triaxial_T_g(mat, args.rho0, args.p0, args.rate, plane_strain=True)
-    rho_of_x, strain_of_x = weak_spot(dom, mat, args, T0)
 
-    # conditions: platens (the top one at constant true strain rate), membrane pressure
+    # conditions: platens (the top one at constant true strain rate, reached smoothly over the
+    # first 0.2% of strain: with inertia a sudden speed is a jump), membrane pressure
+    ramp = 2e-3 / args.rate
+
     def v_top(t: float) -> float:
-        return -args.rate * H * math.exp(-args.rate * t)
+        start = math.sin(0.5 * math.pi * min(t / ramp, 1.0)) ** 2
+        return -args.rate * H * math.exp(-args.rate * t) * start
 
     if args.platens == "smooth":
         platens = [Support("bottom", (1,)), Support("pin"), Support("top", (1,), (v_top,))]
@@ -114,8 +107,6 @@ def main(args, petsc, out):
     pb = DynamicProblem(
         dom, mat, isotropic_state(mat, args.rho0, args.p0, T0), platens, membrane, options=opts
     )
-    pb.set_field(1, strain_of_x)
-    pb.set_field(2, rho_of_x)
 
     # solve, read as a lab would
     lab = exports.TriaxialReadings(pb, H, args.p0, yield_ratio)
@@ -146,6 +137,7 @@ def main(args, petsc, out):
     results = {
         "peak": {"q_over_p": float(c["q"][k] / c["p"][k]), "axial_strain": float(c["axial_strain"][k])},
         "band": band,
+        "Y_max_end": exports.where_max(fields.functions["Y"]),
         "angles_deg": angles,
         **exports.run_block(res),
     }

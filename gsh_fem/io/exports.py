@@ -183,6 +183,16 @@ class Reaction:
         return float(force)
 
 
+def where_max(f: Any) -> dict[str, Any]:
+    """The largest value of a cell field (DG0) over all ranks and its cell's midpoint."""
+    V = f.function_space
+    n = V.dofmap.index_map.size_local
+    x = V.tabulate_dof_coordinates()[:n]
+    local = (float(f.x.array[:n].max()), x[int(np.argmax(f.x.array[:n]))].tolist()) if n else (-math.inf, [])
+    value, at = max(V.mesh.comm.allgather(local), key=lambda t: t[0])
+    return {"value": value, "at": at[: V.mesh.geometry.dim]}
+
+
 def run_block(run: Any) -> dict[str, Any]:
     """The counts of a time-stepped run (``dynamic.stepping.RunResult``) for a summary: accepted
     and rejected steps, Newton and linear iterations, seconds."""

@@ -50,6 +50,8 @@ class StaticOptions:
     # the P1 start always 1): fewer factorisations for a few more, cheaper iterations
     jacobian_lag: int = 1
     linesearch: str = "cp"
+    strain_gradient: bool = False  # the material's gradient energy [GSE3] (fem/strain_gradient.py)
+    gradient_penalty: float = 10.0  # its interior-penalty beta
     petsc_options: dict[str, Any] = field(default_factory=dict)
     verbose: bool = True
 
@@ -78,6 +80,10 @@ class StaticOptions:
             "None or in (0, 0.1)",
         )
         need(self.max_newton >= 1, "max_newton", ">= 1")
+        need(
+            not self.strain_gradient or self.degree >= 2, "degree", ">= 2 with strain_gradient (a DG1 strain)"
+        )
+        need(1 <= self.gradient_penalty <= 1e4, "gradient_penalty", "in [1, 1e4]")
         need(1 <= self.jacobian_lag <= 10, "jacobian_lag", "an integer in [1, 10]")
         need(0 < self.min_step <= self.first_step <= 1, "first_step", "in [min_step, 1]")
         need(self.growth >= 1, "growth", ">= 1")

@@ -43,6 +43,7 @@ from gsh_fem.fem.assembly import TransformedSystem, constrained_linear_solve, di
 from gsh_fem.fem.domain import Domain
 from gsh_fem.fem.pointfields import QuadratureProbe, yield_and_tension
 from gsh_fem.fem.probe import Probe
+from gsh_fem.fem.strain_gradient import gradient_energy, stiffness_and_slope
 from gsh_fem.material import law
 from gsh_fem.material import ufl_law as forms
 from gsh_fem.material.parameters import Material
@@ -182,6 +183,14 @@ class StaticProblem:
                 vec = vec + ufl.as_vector(t.vector)
             work += self.load * ufl.dot(vec, self.disp) * ds(domain.tag(t.boundary))
         self.energy_ufl = w * dxq
+        if self.opts.strain_gradient:  # [GSE3], interior penalty on the broken strain eps(d)
+            if material.gradient_length_m <= 0:
+                raise InputError(
+                    f"strain_gradient: material '{material.name}' has no gradient_length and grain diameter d"
+                )
+            K, _ = stiffness_and_slope(self.strain, self.rho, material, delta)
+            dS = ufl.dS(domain=msh, metadata={"quadrature_degree": self.opts.qdeg})
+            self.energy_ufl += gradient_energy(self.strain, active * K, dxq, dS, self.opts.gradient_penalty)
         self.work_ufl = work
         Pi = self.energy_ufl - work
         self.ds = ds
