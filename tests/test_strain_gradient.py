@@ -34,6 +34,37 @@ def test_manufactured_solution_converges_at_the_interior_penalty_orders(degree, 
     assert o_h1 == pytest.approx(h1, abs=0.12), rows
 
 
+def test_manufactured_solution_agrees_on_two_ranks():
+    """The interior-facet terms across the ranks' boundary (ghosted shared facets): the DG1
+    manufactured solution on 8 x 8 cells has the same errors and Newton count on 1 and 2 ranks."""
+    import json
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+    from tests.test_mpi import mpirun
+
+    code = (
+        "import json; from mpi4py import MPI; from gsh_fem.fem import gradient_mms; "
+        "from gsh_fem.material import load_material; "
+        "r = gradient_mms.solve(load_material().with_(d=0.1, gradient_length=2.0), 8, 1); "
+        "MPI.COMM_WORLD.rank == 0 and print(json.dumps(r))"
+    )
+    out = subprocess.run(
+        [mpirun(), "-n", "2", sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    two = json.loads(out.stdout.strip().splitlines()[-1])
+    one = gradient_mms.solve(GRAD, 8, 1, comm=MPI.COMM_SELF)
+    assert two["newton"] == one["newton"] and two["dofs"] == one["dofs"]
+    assert two["L2"] == pytest.approx(one["L2"], rel=1e-9)
+    assert two["H1"] == pytest.approx(one["H1"], rel=1e-9)
+
+
 def test_work_is_the_variation_of_the_energy():
     """gradient_work(u; q) = d/du gradient_energy(u)[q], K_g' terms on cells and facets included
     (a discontinuous, non-uniform DG1 strain on an unstructured-enough mesh)."""
