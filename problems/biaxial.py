@@ -1,8 +1,8 @@
-"""Biaxial (plane-strain) compression of a dense notched sample: a shear band, by the GSH dynamics.
+"""Biaxial (plane-strain) compression of a dense sample with a dented side: a shear band, by the GSH dynamics.
 
 A W x H specimen between ``--platens`` (smooth: the base holds its middle cell sideways), its
 sides under the confining pressure ``--p0``, shortened at the true axial strain ``--rate`` to
-``--strain``. A small semicircular notch (radius ``--notch``) in the left side at mid-height
+``--strain``. A smooth dent (depth ``--dent``, half-width W/8) in the left side at mid-height
 seeds the band (the isotropic start at p0 is in equilibrium on any shape);
 ``--strain-gradient`` switches the material's gradient energy on (its length:
 ``gradient_length`` grain diameters). The band is read off the shear rate v_s at
@@ -48,7 +48,7 @@ def arguments():
     p.add_argument(
         "--quasi-static", action="store_true", help="no inertia (the band's onset then has no time scale)"
     )
-    p.add_argument("--notch", type=float, default=0.001, help="notch radius, m (0: none)")
+    p.add_argument("--dent", type=float, default=2e-4, help="depth of the dent, m (0: none)")
     return p
 
 
@@ -70,9 +70,7 @@ def main(args, petsc, out):
     mat = scene.material_from_args(args)
     mat.require("transport", "d")
     scene.require_density(mat, args.rho0, "--rho0")
-    scene.require(
-        0 <= args.notch < min(args.width, args.height) / 4, f"--notch must lie in [0, W/4), got {args.notch}"
-    )
+    scene.require(0 <= args.dent < args.width / 10, f"--dent must lie in [0, W/10), got {args.dent}")
     scene.require(args.strain < 0.5, f"--strain must be < 0.5 (a log strain), got {args.strain}")
     # inertia gives the band's onset its time scale; the velocity's step error is measured
     # against 10 x the platen speed, so that elastic waves need not be followed
@@ -86,7 +84,7 @@ def main(args, petsc, out):
     if args.msh:
         dom = read_msh(args.msh, MPI.COMM_WORLD, 2, required=BOUNDARIES)
     else:
-        dom = biaxial_sample(MPI.COMM_WORLD, W, H, args.h, notch=args.notch)
+        dom = biaxial_sample(MPI.COMM_WORLD, W, H, args.h, dent=args.dent)
 
     # material state: isotropic at p0, with the drained plane-strain T_g of the coming rate
     T0 = soil_tests.triaxial_T_g(mat, args.rho0, args.p0, args.rate, plane_strain=True)

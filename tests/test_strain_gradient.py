@@ -15,7 +15,7 @@ from gsh_fem.dynamic.problem import DynamicOptions
 from gsh_fem.errors import InputError
 from gsh_fem.fem import gradient_mms
 from gsh_fem.fem.domain import box
-from gsh_fem.fem.strain_gradient import gradient_energy, gradient_work, stiffness_and_slope
+from gsh_fem.fem.strain_gradient import gradient_energy, gradient_work, stiffness_and_slope, strain_direction
 from gsh_fem.material import load_material
 from tests.test_dynamic import MAT, TIGHT, drained_box, fem_vs_element
 
@@ -78,16 +78,16 @@ def test_work_is_the_variation_of_the_energy():
     u, q = strain_from_components(c, 2), strain_from_components(ufl.TestFunction(V), 2)
     K, dK = stiffness_and_slope(u, 1550.0, GRAD)
     dx, dS = ufl.dx(domain=dom.mesh), ufl.dS(domain=dom.mesh)
-    a = fem.assemble_vector(fem.form(gradient_work(u, q, K, dK, dx, dS, 10.0))).array
+    a = fem.assemble_vector(fem.form(gradient_work(u, q, K, strain_direction(dK, q), dx, dS, 10.0))).array
     b = fem.assemble_vector(fem.form(ufl.derivative(gradient_energy(u, K, dx, dS, 10.0), c))).array
     np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12 * np.abs(b).max())
 
 
 def test_uniform_states_are_unchanged_by_the_gradient_energy():
-    """The gradient stress vanishes on a uniform strain: the homogeneous plane-strain sample with
-    the gradient energy on (P2 velocity, DG1 strain, l_g = 4 d) still follows the element test to
-    Newton tolerance, like the one without."""
-    mat = MAT.with_(d=5e-4, gradient_length=4.0)
+    """The gradient stresses vanish on a uniform state: the homogeneous plane-strain sample with
+    the gradient energies on (P2 velocity, DG1 strain and density, l_g = 4 d, c_rho = 10) still
+    follows the element test to Newton tolerance, like the one without."""
+    mat = MAT.with_(d=5e-4, gradient_length=4.0, density_gradient=10.0)
     dev = fem_vs_element(1570.0, mat=mat, degree=2, strain_gradient=True)
     assert all(dev[k] < TIGHT[k] for k in TIGHT), dev
 

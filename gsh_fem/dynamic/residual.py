@@ -23,8 +23,8 @@ from gsh_fem.dynamic import forms as df
 from gsh_fem.dynamic.loading import TimeFunctions, traction_work
 from gsh_fem.dynamic.options import DynamicOptions
 from gsh_fem.dynamic.staging import Stages
+from gsh_fem.fem import strain_gradient as sg
 from gsh_fem.fem.domain import Domain
-from gsh_fem.fem.strain_gradient import gradient_work, stiffness_and_slope
 from gsh_fem.material import law
 from gsh_fem.material.parameters import Material
 
@@ -92,13 +92,20 @@ def step_equations(
     mom = (
         -ufl.inner(df.in_plane(body, gdim), ufl.grad(w)) * dx - weight * rho * ufl.dot(clock.gravity, w) * dx
     )
-    if opts.strain_gradient:  # (1 - alpha) pi_g, pi_g = -dW_g/du: its work is dE_h[(1 - alpha) eps(w)]
-        K, dK = stiffness_and_slope(u, rho, mat, opts.contact_strain * sc.Delta)
-        soft = 1 - law.softening(rho, df.positive(T), mat)[0]
+    if opts.strain_gradient:
+        # the gradient energies' work in a virtual displacement w, whose strain is eps(w) and
+        # whose density change is -rho div w: the strain energy [GSE3] through (1 - alpha)
+        # pi_g (softened as pi is), the density energy (if the material has one) unsoftened
+        delta = opts.contact_strain * sc.Delta
         dS = ufl.dS(domain=msh, metadata={"quadrature_degree": qdeg})
-        mom += gradient_work(
-            u, built * soft * df.forms.strain_tensor(w), K, dK, dx, dS, opts.gradient_penalty
-        )
+        penalty = opts.gradient_penalty
+        K, dK = sg.stiffness_and_slope(u, rho, mat, delta)
+        q_u = built * (1 - law.softening(rho, df.positive(T), mat)[0]) * df.forms.strain_tensor(w)
+        mom += sg.gradient_work(u, q_u, K, sg.strain_direction(dK, q_u), dx, dS, penalty)
+        if mat.density_gradient > 0:
+            K_r, dK_r = sg.density_stiffness_and_slope(u, rho, mat, delta)
+            q_r = -built * rho * ufl.tr(df.forms.strain_tensor(w))
+            mom += sg.gradient_work(rho, q_r, K_r, dK_r * q_r, dx, dS, penalty)
     if opts.inertia:
         mom += built * rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
     if tractions:

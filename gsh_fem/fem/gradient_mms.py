@@ -29,7 +29,7 @@ from mpi4py import MPI
 
 from gsh_fem.dynamic.forms import COMPONENTS, strain_from_components
 from gsh_fem.fem.domain import box
-from gsh_fem.fem.strain_gradient import gradient_work, stiffness_and_slope
+from gsh_fem.fem.strain_gradient import gradient_work, stiffness_and_slope, strain_direction
 from gsh_fem.material import law
 from gsh_fem.material.parameters import Material
 
@@ -75,7 +75,7 @@ def solve(
     Ge = ufl.grad(u_e)
     f = k0 * u_e - ufl.div(Ke * Ge) - 0.5 * dKe * ufl.inner(Ge, Ge) * ufl.Identity(3)
     n_out = ufl.FacetNormal(msh)
-    F = k0 * ufl.inner(u, q) * dx + gradient_work(u, q, K, dK, dx, dS, penalty)
+    F = k0 * ufl.inner(u, q) * dx + gradient_work(u, q, K, strain_direction(dK, q), dx, dS, penalty)
     F -= ufl.inner(f, q) * dx + ufl.inner(ufl.dot(Ke * Ge, n_out), q) * ds
     scale = 1.0 / (k0 * Delta0)  # a dimensionless residual
     c.interpolate(

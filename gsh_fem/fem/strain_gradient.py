@@ -37,6 +37,22 @@ from gsh_fem.material import law
 from gsh_fem.material.parameters import Material
 
 
+def strain_direction(dK: Any, q: Any) -> Any:
+    """dK_g[q] = -dK_g/dDelta tr q, the variation of K_g in the strain direction q."""
+    return -dK * ufl.tr(q)
+
+
+def density_stiffness_and_slope(u: Any, rho: Any, mat: Material, delta: Any = 0.0) -> tuple[Any, Any]:
+    """(K_rho, dK_rho/drho) of ``law.density_gradient_stiffness`` (its dependence on the strain
+    is not varied: the density energy does no work on u)."""
+    D = -ufl.tr(u)
+    exact = isinstance(delta, (int, float)) and delta == 0
+    pos = ufl.max_value(D, 1e-30) if exact else (D + ufl.sqrt(D**2 + delta**2)) / 2
+    r = ufl.variable(rho)
+    K = law.density_gradient_stiffness(pos, law.B_of_rho(r, mat), r, mat)
+    return K, ufl.diff(K, r)
+
+
 def stiffness_and_slope(u: Any, rho: Any, mat: Material, delta: Any = 0.0) -> tuple[Any, Any]:
     """(K_g, dK_g/dDelta) at the elastic strain u (3x3) and density rho, Delta taken as its
     smooth positive part (Delta + sqrt(Delta^2 + delta^2))/2, or max(Delta, 0) for delta = 0
@@ -62,15 +78,15 @@ def gradient_energy(u: Any, K: Any, dx: Any, dS: Any, penalty: float) -> Any:
     )
 
 
-def gradient_work(u: Any, q: Any, K: Any, dK: Any, dx: Any, dS: Any, penalty: float) -> Any:
-    """dE_h(u)[q], the variation of ``gradient_energy`` in the direction q (both 3x3 UFL tensors
-    on broken spaces; q may be any expression, e.g. (1 - alpha) eps(w)): the work of the
-    gradient stress. ``K``, ``dK`` from ``stiffness_and_slope``, ``dS`` the interior facets."""
+def gradient_work(u: Any, q: Any, K: Any, dKq: Any, dx: Any, dS: Any, penalty: float) -> Any:
+    """dE_h(u)[q], the variation of ``gradient_energy`` in the direction q (UFL fields on broken
+    spaces, 3x3 tensors or scalars; q may be any expression, e.g. (1 - alpha) eps(w)): the work
+    of the gradient stress. ``K`` the modulus, ``dKq`` its variation in the direction q (for the
+    strain: -dK/dDelta tr q, ``stiffness_and_slope``), ``dS`` the interior facets."""
     msh = dx.ufl_domain()
     n = ufl.FacetNormal(msh)("+")
     h = ufl.avg(ufl.CellDiameter(msh))
     Gu, Gq = ufl.grad(u), ufl.grad(q)
-    dKq = -dK * ufl.tr(q)  # dK_g[q]: Delta = -tr u
     cells = (K * ufl.inner(Gu, Gq) + 0.5 * dKq * ufl.inner(Gu, Gu)) * dx
     ju, jq = ufl.jump(u), ufl.jump(q)
     facets = (
