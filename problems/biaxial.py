@@ -48,6 +48,12 @@ def arguments():
     p.add_argument(
         "--quasi-static", action="store_true", help="no inertia (the band's onset then has no time scale)"
     )
+    p.add_argument(
+        "--yield-treatment",
+        default="none",
+        choices=("none", "plastic"),
+        help="beyond Y = 1 (see DynamicOptions)",
+    )
     p.add_argument("--dent", type=float, default=2e-4, help="depth of the dent, m (0: none)")
     return p
 
@@ -76,7 +82,12 @@ def main(args, petsc, out):
     # against 10 x the platen speed, so that elastic waves need not be followed
     v_floor = 10 * args.rate * args.height
     opts = scene.dynamic_options_from_args(
-        args, petsc, lagrangian=True, inertia=not args.quasi_static, v_floor=v_floor
+        args,
+        petsc,
+        lagrangian=True,
+        inertia=not args.quasi_static,
+        v_floor=v_floor,
+        yield_treatment=args.yield_treatment,
     )
 
     # geometry: the whole specimen, unstructured
@@ -136,6 +147,7 @@ def main(args, petsc, out):
         "peak": {"q_over_p": float(c["q"][k] / c["p"][k]), "axial_strain": float(c["axial_strain"][k])},
         "band": band,
         "Y_max_end": exports.where_max(fields.functions["Y"]),
+        "v_s_share_of_top_20pc_area": exports.concentration(fields.functions["v_s"]),
         "angles_deg": angles,
         **exports.run_block(res),
     }

@@ -72,6 +72,7 @@ def _signature(problem: DynamicProblem) -> str:
     return (
         f"cells={problem.domain.num_cells()} dofs={problem.num_dofs()} degree={o.degree} "
         f"temperature={o.temperature} lagrangian={o.lagrangian} frame_axes={o.frame_axes} scheme={o.scheme}"
+        + (" yield=plastic" if o.yield_treatment == "plastic" else "")
         + (
             f" strain_gradient={problem.mat.gradient_length}d beta={o.gradient_penalty}"
             if o.strain_gradient

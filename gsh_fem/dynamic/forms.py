@@ -80,11 +80,14 @@ def positive(T: Any) -> Any:
     return ufl.max_value(T, 0)
 
 
-def total_stress(u: Any, rho: Any, T: Any, vrate: Any, mat: Material, delta: Any = 0.0) -> Any:
+def total_stress(
+    u: Any, rho: Any, T: Any, vrate: Any, mat: Material, delta: Any = 0.0, plastic: bool = False
+) -> Any:
     """sigma = (1 - alpha) pi + P_T I - zeta_g v_ll I - alpha1 P_Delta u* - eta_g v*  [2c-2]
-    (compression positive, 3x3)."""
+    (compression positive, 3x3); ``plastic``: pi beyond the static yield ray from the static
+    solver's convex continuation (``law.plastic_energy``)."""
     Tp = positive(T)
-    pi = forms.elastic_stress(u, law.B_of_rho(rho, mat), mat, delta)
+    pi = forms.elastic_stress(u, law.B_of_rho(rho, mat), mat, delta, plastic)
     P_D = ufl.tr(pi) / 3
     a, a1 = law.softening(rho, Tp, mat)
     eta, zeta = law.viscosities(rho, Tp, mat)

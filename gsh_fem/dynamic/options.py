@@ -68,6 +68,10 @@ class DynamicOptions:
     max_newton: int = 15
     newton_tol: float = 1e-9  # scaled residual (relative strain/stress per unit volume)
     contact_strain: float = 0.0  # delta of forms.contact_compression (0 = exact law)
+    # "plastic": beyond the static yield ray the elastic energy is continued convexly (Hencky
+    # perfect plasticity at the yield surface, the static solver's option): no loss of
+    # convexity where a stress concentration pushes the elastic strain past Y = 1
+    yield_treatment: str = "none"
     strain_gradient: bool = False  # the material's gradient energy [GSE3] (fem/strain_gradient.py)
     gradient_penalty: float = 10.0  # its interior-penalty beta (benchmarks/gradient_mms.py)
     void_viscosity: float = 1e-6  # staged runs: filler viscosity of unbuilt cells, in p_scale x 1 s
@@ -107,6 +111,8 @@ class DynamicOptions:
             raise InputError(f"need 0 < dt_min <= dt_max, got {self.dt_min}, {self.dt_max}")
         if self.frame_axes is not None and (not self.lagrangian or not self.frame_axes):
             raise InputError(f"frame_axes {self.frame_axes} needs lagrangian = True and one axis or more")
+        if self.yield_treatment not in ("none", "plastic"):
+            raise InputError(f"yield_treatment '{self.yield_treatment}' must be 'none' or 'plastic'")
         if self.strain_gradient and self.degree < 2:
             raise InputError(
                 f"strain_gradient needs degree >= 2 (an elastic strain in DG1 or higher: its gradient), "

@@ -79,7 +79,8 @@ def step_equations(
     ds = ufl.Measure("ds", domain=msh, subdomain_data=domain.facet_tags)
     Dt = bdf.Dt
     vrate = df.forms.strain_tensor(v)
-    sigma = df.total_stress(u, rho, T, vrate, mat, opts.contact_strain * sc.Delta)
+    plastic = opts.yield_treatment == "plastic"
+    sigma = df.total_stress(u, rho, T, vrate, mat, opts.contact_strain * sc.Delta, plastic)
 
     # a confining pressure p_c on the body's whole boundary, written by the divergence
     # theorem as the volume term p_c div w: it then follows a staged body's changing free

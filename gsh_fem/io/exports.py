@@ -193,6 +193,24 @@ def where_max(f: Any) -> dict[str, Any]:
     return {"value": value, "at": at[: V.mesh.geometry.dim]}
 
 
+def concentration(f: Any, share: float = 0.2) -> float:
+    """Share of int f dA carried by the ``share`` of the area where the cell field f (DG0, >= 0)
+    is largest: ``share`` for a uniform field, towards 1 for a localised one (a band)."""
+    import ufl
+    from dolfinx import fem
+
+    V = f.function_space
+    n = V.dofmap.index_map.size_local
+    area = fem.Function(V)
+    area.interpolate(fem.Expression(ufl.CellVolume(V.mesh), V.element.interpolation_points))
+    parts = V.mesh.comm.allgather((f.x.array[:n].copy(), area.x.array[:n].copy()))
+    v, a = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+    order = np.argsort(-v)
+    cum = np.cumsum(a[order]) / a.sum()
+    top = order[: int(np.searchsorted(cum, share)) + 1]
+    return float((v[top] * a[top]).sum() / max((v * a).sum(), 1e-300))
+
+
 def run_block(run: Any) -> dict[str, Any]:
     """The counts of a time-stepped run (``dynamic.stepping.RunResult``) for a summary: accepted
     and rejected steps, Newton and linear iterations, seconds."""
