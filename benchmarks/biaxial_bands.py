@@ -2,8 +2,9 @@
 
 Default material, rho0 1570, 100 kPa, 1e-3 /s, 16 x 32 mm with a 0.2 mm dent, P2 / DG1, to 8%
 axial strain. Variants: ``local`` (no length; beyond the yield ray as the law has it),
-``regularised`` (the strain-gradient energy, l_g = 4 d = 2 mm, the density-gradient energy with
-c_rho = 10, the plastic continuation beyond Y = 1). For each mesh size h (default 2, 1.33, 1 mm:
+``plastic`` (no length, the plastic continuation beyond Y = 1), ``strain_gradient`` (the seed's
+energy alone, l_g = 4 d = 2 mm), ``regularised`` (it, the density-gradient energy with c_rho =
+10 and the plastic continuation). For each mesh size h (default 2, 1.33, 1 mm:
 l_g to l_g/2): the status, the strain reached, the peak (q/p, strain), q/p at 4, 6 and 8%, the
 share of int v_s dA in the 20% of the area that shears most at the end, the band (if the band
 reader finds one), steps and wall time. Each run is one scene call (a subprocess).
@@ -29,6 +30,8 @@ from benchmarks.common import RESULTS
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = {
     "local": [],
+    "plastic": ["--yield-treatment", "plastic"],
+    "strain_gradient": ["--strain-gradient", "--set", "gradient_length=4", "--set", "density_gradient=0"],
     "regularised": [
         "--strain-gradient",
         "--yield-treatment",
@@ -78,7 +81,7 @@ def one(h: float, variant: str, strain: float, out: Path) -> dict:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--h", type=float, nargs="+", default=[0.002, 0.00133, 0.001])
-    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    p.add_argument("--variants", nargs="+", default=["local", "regularised"], choices=list(VARIANTS))
     p.add_argument("--strain", type=float, default=0.08)
     p.add_argument("--out", type=Path, default=RESULTS / "biaxial_bands")
     args = p.parse_args()
