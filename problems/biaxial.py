@@ -10,7 +10,7 @@ the end (gsh_fem.io.bands): angle from the vertical against Coulomb (45 - phi/2)
 (45 - psi/2), width in grain diameters. Results: curves.csv, band.csv, biaxial.png, v_s.png,
 fields.xdmf, summary.json. Docs: docs/dynamics.md, "Shear bands (biaxial.py)".
 
-    mpirun -n 2 python problems/biaxial.py --degree 2 [--strain-gradient] [--h 0.001]
+    mpirun -n 2 python problems/biaxial.py --strain-gradient --yield-treatment plastic [--h 0.001]
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ def arguments():
     p.set_defaults(degree=2)
     p.add_argument("--width", type=scene.positive_float, default=0.016, help="sample width W, m")
     p.add_argument("--height", type=scene.positive_float, default=0.032, help="sample height H, m")
-    p.add_argument("--h", type=scene.positive_float, default=0.001, help="mesh size, m")
+    p.add_argument("--h", type=scene.positive_float, default=0.002, help="mesh size, m (l_g = 4 d = 2 mm)")
     p.add_argument("--platens", default="smooth", choices=("smooth", "rough"))
     p.add_argument("--p0", type=scene.positive_float, default=1e5, help="confining pressure, Pa")
     p.add_argument("--rate", type=scene.positive_float, default=1e-3, help="axial strain rate, 1/s")

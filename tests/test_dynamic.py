@@ -415,3 +415,21 @@ def test_yield_ratio_is_the_static_one_with_caps():
     Delta = -np.trace(u, axis1=1, axis2=2)
     us = np.linalg.norm(u + Delta[:, None, None] / 3 * np.eye(3), axis=(1, 2))
     assert np.all(Y < us / Delta / mat.yield_strain_ratio)  # below the Drucker-Prager value
+
+
+def test_creep_tail_decays_over_the_closed_form_length():
+    """[creep motion] A layer held below its critical stress, its T_g held at the top plate: T_g
+    decays into it exponentially. The decay length grows with u_s/u_c as the closed form's
+    B ~ 1/sqrt(1 - u_s^2/u_c^2) does (the ratio between tau/N = 0.15 and 0.35 to 3%); it is the
+    sqrt(2) B of the code's flux div(kappa1 T grad T) to 20% (11-15% measured at 10 s, the tail
+    still spreading), not the seed's linearised B (50% shorter)."""
+    from benchmarks.creep_tail import creep_tail
+
+    mat = load_material()
+    lo, hi = (creep_tail(mat, r, ny=40) for r in (0.15, 0.35))
+    assert lo["status"] == hi["status"] == "ok"
+    assert hi["us_over_uc"] > 2 * lo["us_over_uc"]
+    assert hi["B_fem"] / lo["B_fem"] == pytest.approx(hi["B_flux"] / lo["B_flux"], rel=0.03)
+    for r in (lo, hi):
+        assert 1.0 < r["fem_over_B_flux"] < 1.2
+        assert r["B_fem"] > 1.35 * r["B_seed"]
