@@ -16,7 +16,8 @@ The seed linearises the flux (its T_g gradient "small") to kappa1 T_g lap T_g an
 T_g ~ exp(-x/B) with B^-2 = (gamma1/kappa1) h^2 (1 - u_s^2/u_c^2) [creep motion]. With the flux
 as the code has it, T_g T_g'' + T_g'^2 = 2 T_g^2/B'^2 for an exponential: the decay length is
 B' = sqrt(2) B. Both are printed against the FEM's, fitted to ln T_g where T_g has fallen by
-e^1 to e^3 below the plate, with u_s/u_c, h and the coefficients taken at that depth's state.
+e^1 to e^3 below the plate at t = 10 s (later the creep has compacted the layer away from its
+critical density), with u_s/u_c, h and the coefficients taken at that depth's state.
 (The seed writes B ~ 1/sqrt(1 - sigma_s/sigma_c); its equation has u_s^2/u_c^2, which is
 (sigma_s/sigma_c)^2 at fixed Delta: the closed form here uses the equation.)
 

@@ -6,7 +6,7 @@ Euler steps of 0.1 s, with and without the gradient energy (l_g = 4 d): the same
 gradient adds interior-facet integrals to the residual and the Jacobian. Reported per step:
 wall time (median of the steps), Newton iterations, and the ratio with / without.
 
-    python -m benchmarks.gradient_cost [--cells 8 16 32]   -> results/benchmarks/gradient_cost.csv
+    python -m benchmarks.gradient_cost [--cells 8 16]   -> results/benchmarks/gradient_cost.csv
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ def per_step(n: int, gradient: bool) -> dict:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--cells", type=int, nargs="+", default=[8, 16, 32])
+    p.add_argument("--cells", type=int, nargs="+", default=[8, 16])
     args = p.parse_args()
     rows = []
     for n in args.cells:
