@@ -48,12 +48,6 @@ def arguments():
     p.add_argument(
         "--quasi-static", action="store_true", help="no inertia (the band's onset then has no time scale)"
     )
-    p.add_argument(
-        "--yield-treatment",
-        default="none",
-        choices=("none", "plastic"),
-        help="beyond Y = 1 (see DynamicOptions)",
-    )
     p.add_argument("--dent", type=float, default=2e-4, help="depth of the dent, m (0: none)")
     return p
 
@@ -87,7 +81,6 @@ def main(args, petsc, out):
         lagrangian=True,
         inertia=not args.quasi_static,
         v_floor=v_floor,
-        yield_treatment=args.yield_treatment,
     )
 
     # geometry: the whole specimen, unstructured

@@ -98,6 +98,12 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
         help="the material's strain-gradient energy (needs gradient_length, --degree >= 2)",
     )
     p.add_argument(
+        "--yield-treatment",
+        default=d.yield_treatment,
+        choices=("none", "plastic"),
+        help="beyond the static yield ray: the law as it is, or its convex (plastic) continuation",
+    )
+    p.add_argument(
         "--gradient-penalty", type=float, default=d.gradient_penalty, help="its interior-penalty beta"
     )
     p.add_argument(
@@ -124,6 +130,7 @@ def dynamic_options_from_args(args: argparse.Namespace, petsc: dict, **extra: An
         linear_solver=args.linear_solver,
         strain_gradient=args.strain_gradient,
         gradient_penalty=args.gradient_penalty,
+        yield_treatment=args.yield_treatment,
         petsc_options=petsc,
         verbose=not args.quiet,
         **extra,
