@@ -24,7 +24,7 @@ from gsh_fem.dynamic.fields import DynamicFields
 from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
 from gsh_fem.dynamic.stepping import run
 from gsh_fem.fem.domain import box
-from gsh_fem.io import exports, scene
+from gsh_fem.io import bands, exports, scene
 from gsh_fem.io.plots import shear_cell_png
 from gsh_fem.material import law
 
@@ -37,6 +37,12 @@ def arguments():
     p.add_argument("--normal-stress", type=float, default=1e5, help="pressure on the top plate, Pa")
     p.add_argument("--constant-volume", action="store_true", help="rate mode: plates at fixed gap")
     p.add_argument("--rho0", type=float, default=1500.0, help="initial density, kg/m^3")
+    p.add_argument(
+        "--hot-layer",
+        type=float,
+        default=0.0,
+        help="relative excess of the initial T_g in a layer at mid-height (H/10 wide): a band's seed",
+    )
     p.add_argument("--v-T", type=float, default=0.0, help="ambient agitation as a shear rate, 1/s")
     p.add_argument("--strain", type=float, default=2.0, help="rate mode: total shear strain")
     p.add_argument("--time", type=float, default=1.0, help="stress mode: duration, s")
@@ -67,7 +73,35 @@ def layer_problem(dom, mat, args, petsc, rate: float) -> DynamicProblem:
         loads.append(Traction("top", (lambda t: args.tau * min(1.0, t / ramp), 0.0), pressure=p))
     opts = scene.dynamic_options_from_args(args, petsc, lagrangian=False)
     state, extra = isotropic_state(mat, args.rho0, p, T0), {"v_T": args.v_T, "options": opts}
-    return DynamicProblem(dom, mat, state, supports, loads, constraints=[periodic], **extra)
+    pb = DynamicProblem(dom, mat, state, supports, loads, constraints=[periodic], **extra)
+    if args.hot_layer > 0:  # T_g barely enters the stress at rest (P_T ~ T_g^2): still at rest
+        y = np.linspace(0.0, H, 8 * args.ny + 1)
+        pb.set_profiles(1, y, T_g=T0 * (1 + args.hot_layer * np.exp(-(((y - H / 2) / (0.05 * H)) ** 2))))
+    return pb
+
+
+def band_across(pb, args, mat) -> dict | None:
+    """The shear band in the rate dv_x/dy across the layer (gsh_fem.io.bands: half-maximum
+    width above the median; None without one), its density against the outside's and the
+    seed's rho_F = rho_cp/(1 + a) [5-8]."""
+    y = np.linspace(0, args.height, 16 * args.ny + 1)
+    across = exports.Profile(pb.domain.mesh, y, 1, [args.length / 2])
+    rate = np.gradient(across(pb.z.sub(0).collapse())[:, 0], y)
+    found = bands.row_reading(y, np.abs(rate))
+    if found is None:
+        return None
+    centre, width, contrast = found
+    rho = across(pb.z.sub(2).collapse())
+    outside = np.abs(y - centre) > width
+    return {
+        "centre_m": centre,
+        "width_m": width,
+        "width_d": width / mat.required("d"),
+        "contrast": contrast,
+        "rho_band": float(np.interp(centre, y, rho)),
+        "rho_outside": float(np.median(rho[outside])) if outside.any() else float("nan"),
+        "rho_F_seed_5_8": mat.rho_cp / (1 + mat.required("a")),
+    }
 
 
 def shear_once(dom, mat, args, petsc, out, rate: float, label: str):
@@ -96,6 +130,7 @@ def main(args, petsc, out):
     mat = scene.material_from_args(args)
     mat.require("transport")
     scene.require_density(mat, args.rho0, "--rho0")
+    scene.require(0 <= args.hot_layer <= 10, f"--hot-layer must lie in [0, 10], got {args.hot_layer}")
     scene.require_positive(args, "normal_stress", "height", "length", "strain", "time", "ramp_time")
     rates = args.rates or [args.shear_rate]
     scene.require(args.ny >= 1, f"--ny must be >= 1, got {args.ny}")
@@ -112,7 +147,7 @@ def main(args, petsc, out):
         pb, history, res = shear_once(dom, mat, args, petsc, out, rate, "" if len(rates) == 1 else f"_{k}")
         end = {key: history.rows[-1][key] for key in ("tau", "mu", "T_g", "rho")}
         sweep.append({"shear_rate": rate, **end, "steps": res.steps, "seconds": res.seconds})
-        sweep[-1] |= {"status": res.status, "message": res.message}
+        sweep[-1] |= {"status": res.status, "message": res.message, "band": band_across(pb, args, mat)}
         status = "diverged" if res.status == "diverged" else status
         s = sweep[-1]
         scene.say(
