@@ -202,3 +202,21 @@ def test_biaxial_scene_peak_on_one_and_two_ranks_and_the_local_stall(tmp_path):
     assert local["results"]["peak"]["axial_strain"] < 0.01
     for f in ("biaxial.png", "v_s.png", "curves.csv", "band.csv", "fields.xdmf"):
         assert (tmp_path / "n2" / "biaxial" / f).stat().st_size > 0
+
+
+def test_shear_cell_band_has_the_gradient_length_width(tmp_path):
+    """A dense layer (1570) sheared at 1 /s under 100 kPa, seeded by a warmer layer at mid-height:
+    with the lengths one band forms there, 8.3 d wide at half maximum (8.33 / 8.26 / 8.21 d on
+    16 / 32 / 64 cells, benchmarks/shear_band.py; measured bands 5-10 d, Fenistein & van Hecke
+    2003), looser than the solid outside (rho_F < rho_S [92]); without them the run is lost
+    within 0.02 s (the velocity profile oscillates across the layer)."""
+    layer = ("--degree", "2", "--ny", "16", "--height", "0.02", "--length", "0.00125", "--rho0", "1570")
+    layer += ("--hot-layer", "1", "--strain", "2", "--shear-rate", "1")
+    rc, s = scene("shear_cell", 1, tmp_path / "lengths", *layer, *REGULARISED)
+    assert rc == 0 and s["status"] == "ok", s.get("message")
+    band = s["results"]["runs"][0]["band"]
+    assert band["width_d"] == pytest.approx(8.33, rel=0.03)
+    assert band["centre_m"] == pytest.approx(0.01, abs=5e-4)
+    assert band["rho_band"] < band["rho_outside"] - 15
+    rc, local = scene("shear_cell", 1, tmp_path / "local", *layer)
+    assert rc != 0 and local["status"] == "diverged"
