@@ -13,7 +13,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-
 from mpi4py import MPI
 
 from gsh_fem.errors import InputError
@@ -81,7 +80,7 @@ def biaxial_sample(
         model.mesh.generate(2)
 
     dom = build(comm, "biaxial", 2, make, msh_file)
-    dom.info.update({"width": width, "height": height, "h": h, "pin_width": pin, "dent": dent, "dent_width": R})
+    dom.info.update(
+        {"width": width, "height": height, "h": h, "pin_width": pin, "dent": dent, "dent_width": R}
+    )
     return dom
-
-
