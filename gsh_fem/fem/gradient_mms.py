@@ -93,7 +93,7 @@ def solve(
     problem.solve()
     seconds = time.perf_counter() - t0
     its = problem.solver.getIterationNumber()
-    reason = problem.solver.getConvergedReason()
+    reason: int = problem.solver.getConvergedReason()  # type: ignore[assignment]
     e = u - u_e
 
     def norm(expr: Any) -> float:
@@ -105,7 +105,7 @@ def solve(
         "penalty": penalty,
         "dofs": V.dofmap.index_map.size_global * V.dofmap.index_map_bs,
         "newton": its,
-        "converged": int(reason) > 0,
+        "converged": reason > 0,
         "L2": norm(ufl.inner(e, e)) / norm(ufl.inner(u_e, u_e)),
         "H1": norm(ufl.inner(ufl.grad(e), ufl.grad(e))) / norm(ufl.inner(Ge, Ge)),
         "seconds": seconds,
