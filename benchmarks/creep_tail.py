@@ -28,13 +28,12 @@ critical density), with u_s/u_c, h and the coefficients taken at that depth's st
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 
 import numpy as np
 from mpi4py import MPI
 
-from benchmarks.common import RESULTS
+from benchmarks.common import RESULTS, write_csv
 from gsh_fem.conditions.boundary import HeldTemperature, Support, Traction
 from gsh_fem.conditions.constraints import Periodic
 from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, isotropic_state
@@ -123,11 +122,7 @@ def main() -> None:
             f"{row['fem_over_B_flux']:.3f}), {row['status']}",
             flush=True,
         )
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    with open(RESULTS / "creep_tail.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(RESULTS / "creep_tail.csv", rows)
 
 
 if __name__ == "__main__":

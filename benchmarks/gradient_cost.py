@@ -12,13 +12,12 @@ wall time (median of the steps), Newton iterations, and the ratio with / without
 from __future__ import annotations
 
 import argparse
-import csv
 import statistics
 import time
 
 from mpi4py import MPI
 
-from benchmarks.common import RESULTS
+from benchmarks.common import RESULTS, write_csv
 from gsh_fem.conditions.boundary import Support, Traction
 from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, isotropic_state
 from gsh_fem.fem.domain import box
@@ -69,11 +68,7 @@ def main() -> None:
             f"({b['newton_per_step']:.1f} Newton) with the gradient: x{ratio:.2f}",
             flush=True,
         )
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    with open(RESULTS / "gradient_cost.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(RESULTS / "gradient_cost.csv", rows)
 
 
 if __name__ == "__main__":

@@ -7,9 +7,7 @@ the penalty's effect on the error).
 
 from __future__ import annotations
 
-import csv
-
-from benchmarks.common import RESULTS
+from benchmarks.common import RESULTS, write_csv
 from gsh_fem.fem import gradient_mms
 from gsh_fem.material import load_material
 
@@ -33,11 +31,7 @@ def main() -> None:
                 f"{o[0]:.2f}), H1 {r['H1']:.3e} ({o[1]:.2f}), Newton {r['newton']}, {r['seconds']:.3f} s",
                 flush=True,
             )
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    with open(RESULTS / "gradient_mms.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(RESULTS / "gradient_mms.csv", rows)
 
 
 if __name__ == "__main__":

@@ -15,12 +15,11 @@ with it plus the density-gradient energy (c_rho = 10, law.density_gradient_stiff
 
 from __future__ import annotations
 
-import csv
 import time
 
 import numpy as np
 
-from benchmarks.common import RESULTS
+from benchmarks.common import RESULTS, write_csv
 from gsh_fem.homogeneous import waves
 from gsh_fem.homogeneous.soil_tests import drained_triaxial
 from gsh_fem.material import closed_forms as cf
@@ -69,11 +68,7 @@ def main() -> None:
             ]
             print(f"{label:28s} {variant:26s} " + " ".join(f"{x:+.2g}" for x in g), flush=True)
     print(f"{len(rows)} growth rates in {time.perf_counter() - t0:.1f} s")
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    with open(RESULTS / "gradient_regularisation.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(RESULTS / "gradient_regularisation.csv", rows)
     import matplotlib
 
     matplotlib.use("Agg")

@@ -16,14 +16,13 @@ rho_cp/(1 + a) [5-8], the plate's shear stress, steps and wall time; (1) against
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from benchmarks.common import RESULTS
+from benchmarks.common import RESULTS, write_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYER = ["--degree", "2", "--height", "0.02", "--length", "0.00125", "--normal-stress", "1e5"]
@@ -73,11 +72,7 @@ def main() -> None:
     for ny in (16, 32, 64):
         rows += sweep(ny, [1.0], True, args.out)
     rows += sweep(32, args.rates, True, args.out)
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    with open(RESULTS / "shear_band.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(RESULTS / "shear_band.csv", rows)
 
 
 if __name__ == "__main__":
