@@ -79,7 +79,7 @@ def biaxial_sample(
         gmsh.option.setNumber("Mesh.Algorithm", 6)  # frontal-Delaunay: near-equilateral triangles
         model.mesh.generate(2)
 
-    dom = build(comm, "biaxial", 2, make, msh_file)
+    dom = build(comm, "biaxial", 2, make, msh_file, shared_facets=True)  # for the gradient energies
     dom.info.update(
         {"width": width, "height": height, "h": h, "pin_width": pin, "dent": dent, "dent_width": R}
     )

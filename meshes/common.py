@@ -62,6 +62,7 @@ def build(
     make: Callable,
     msh_file: str | Path | None = None,
     verbose: bool = False,
+    shared_facets: bool = False,
 ) -> Domain:
     """Run ``make(model)`` on rank 0 (geometry, physical groups, mesh generation), optionally
     save the .msh, and distribute the mesh to all ranks."""
@@ -73,7 +74,7 @@ def build(
             if msh_file is not None:
                 Path(msh_file).parent.mkdir(parents=True, exist_ok=True)
                 gmsh.write(str(msh_file))
-        dom = from_gmsh_model(model, comm, gdim, name)
+        dom = from_gmsh_model(model, comm, gdim, name, shared_facets=shared_facets)
     return dom
 
 

@@ -86,7 +86,7 @@ def main(args, petsc, out):
     # geometry: the whole specimen, unstructured
     W, H = args.width, args.height
     if args.msh:
-        dom = read_msh(args.msh, MPI.COMM_WORLD, 2, required=BOUNDARIES)
+        dom = read_msh(args.msh, MPI.COMM_WORLD, 2, required=BOUNDARIES, shared_facets=True)
     else:
         dom = biaxial_sample(MPI.COMM_WORLD, W, H, args.h, dent=args.dent)
 

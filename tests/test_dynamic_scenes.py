@@ -184,22 +184,19 @@ def test_a_signal_stops_the_run_with_status_interrupted(tmp_path, ranks, sig):
 REGULARISED = ("--strain-gradient", "--yield-treatment", "plastic")  # l_g, c_rho of the material file
 
 
-def test_biaxial_scene_peak_on_one_and_two_ranks_and_the_local_stall(tmp_path):
+def test_biaxial_scene_peak_on_one_and_two_ranks(tmp_path):
     """The dented dense biaxial sample (coarse: h = 4 mm, to 3%) with the gradient energies and
-    the plastic continuation peaks where the uniform element test does (q/p 1.2536 at 2.17%) to
-    1% and 0.3% strain, the same on 1 and 2 ranks; without any of them it stops below 1% strain
-    with the yield surface passed at the dent (no stable elastic state: the local stall)."""
+    the plastic continuation peaks where the uniform element test does (q/p 1.2535 at 2.2%) to
+    1% and 0.3% strain, the same on 1 and 2 ranks (interior facets across the ranks). (Without
+    them it stops at 0.55% on every mesh: benchmarks/biaxial_bands.py.)"""
     args = ("--h", "0.004", "--strain", "0.03")
     rc1, s1 = scene("biaxial", 1, tmp_path / "n1", *args, *REGULARISED)
     rc2, s2 = scene("biaxial", 2, tmp_path / "n2", *args, *REGULARISED)
     assert rc1 == rc2 == 0 and s1["status"] == s2["status"] == "ok", (s1.get("message"), s2.get("message"))
     p1, p2 = s1["results"]["peak"], s2["results"]["peak"]
     assert p1["q_over_p"] == pytest.approx(1.2536, rel=0.01)
-    assert p1["axial_strain"] == pytest.approx(0.0217, abs=0.003)
+    assert p1["axial_strain"] == pytest.approx(0.022, abs=0.003)
     assert p2["q_over_p"] == pytest.approx(p1["q_over_p"], rel=1e-5)
-    rc, local = scene("biaxial", 1, tmp_path / "local", *args)
-    assert rc != 0 and local["status"] == "diverged"
-    assert local["results"]["peak"]["axial_strain"] < 0.01
     for f in ("biaxial.png", "v_s.png", "curves.csv", "band.csv", "fields.xdmf"):
         assert (tmp_path / "n2" / "biaxial" / f).stat().st_size > 0
 

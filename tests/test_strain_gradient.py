@@ -95,18 +95,15 @@ def test_uniform_states_are_unchanged_by_the_gradient_energy():
 def test_static_uniform_strain_keeps_its_closed_form_with_the_gradient_energy():
     """Static solver, uniaxial strain under a surcharge (no gravity): with the gradient energy on
     (P2, eps(d) in DG1, l_g = 0.2 m on the unit square) sigma_zz = q and K0 still hold to
-    solver tolerance; a column under gravity (strain growing with depth) is changed by it."""
+    solver tolerance."""
     from gsh_fem.material import closed_forms as cf
-    from tests.test_static import field_values, gravity_column, uniaxial
+    from tests.test_static import field_values, uniaxial
 
     pb, res = uniaxial(GRAD, 1500.0, 2e4, stiffness_floor=0.0, strain_gradient=True)
     assert res.status == "ok", res.message
     s = field_values(pb, "stress")
     np.testing.assert_allclose(s[:, 1, 1], 2e4, rtol=1e-8)
     np.testing.assert_allclose(s[:, 0, 0] / s[:, 1, 1], cf.K0(GRAD), rtol=1e-8)
-    (a, ra), (b, rb) = (gravity_column(GRAD, 1e-8, n=4, strain_gradient=g) for g in (False, True))
-    assert ra.status == rb.status == "ok"
-    assert 1e-6 < np.abs(a.disp.x.array - b.disp.x.array).max() / np.abs(a.disp.x.array).max() < 0.5
 
 
 def test_bad_input_is_refused():

@@ -101,16 +101,22 @@ class Domain:
         }
 
 
-def _shared_facets(comm: MPI.Comm) -> Any:
-    """Partition with the cells across each shared facet ghosted (as dolfinx's built-in meshes
-    are): interior-facet integrals (the strain-gradient energy's jumps) need both sides."""
-    return dcpp.mesh.create_cell_partitioner(dmesh.GhostMode.shared_facet, 2) if comm.size > 1 else None
+def _partitioner(comm: MPI.Comm, shared_facets: bool) -> Any:
+    """With ``shared_facets``, the cells across each shared facet are ghosted (as dolfinx's
+    built-in meshes are): interior-facet integrals (the gradient energies' jumps) need both
+    sides on every rank. Otherwise dolfinx's default for gmsh meshes (no ghosts)."""
+    if comm.size == 1 or not shared_facets:
+        return None
+    return dcpp.mesh.create_cell_partitioner(dmesh.GhostMode.shared_facet, 2)
 
 
-def from_gmsh_model(model: Any, comm: MPI.Comm, gdim: int, name: str, rank: int = 0) -> Domain:
-    """Distribute a gmsh model (built on ``rank``) and keep its named physical groups."""
+def from_gmsh_model(
+    model: Any, comm: MPI.Comm, gdim: int, name: str, rank: int = 0, shared_facets: bool = False
+) -> Domain:
+    """Distribute a gmsh model (built on ``rank``) and keep its named physical groups
+    (``shared_facets``: see ``_partitioner``)."""
     t0 = time.perf_counter()
-    data = dgmsh.model_to_mesh(model, comm, rank, gdim=gdim, partitioner=_shared_facets(comm))
+    data = dgmsh.model_to_mesh(model, comm, rank, gdim=gdim, partitioner=_partitioner(comm, shared_facets))
     tdim = data.mesh.topology.dim
     names = {k: g.tag for k, g in data.physical_groups.items() if g.dim == tdim - 1}
     data.mesh.topology.create_connectivity(tdim - 1, tdim)
@@ -130,14 +136,17 @@ def python_signal_handlers() -> Iterator[None]:
                 signal.signal(sig, handler)
 
 
-def read_msh(path: str | Path, comm: MPI.Comm, gdim: int, required: Sequence[str] = ()) -> Domain:
-    """Read a user's gmsh file; refuse it early if a needed boundary name is missing."""
+def read_msh(
+    path: str | Path, comm: MPI.Comm, gdim: int, required: Sequence[str] = (), shared_facets: bool = False
+) -> Domain:
+    """Read a user's gmsh file; refuse it early if a needed boundary name is missing
+    (``shared_facets``: see ``_partitioner``)."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"mesh file '{p}' does not exist")
     t0 = time.perf_counter()
     with python_signal_handlers():
-        data = dgmsh.read_from_msh(str(p), comm, 0, gdim=gdim, partitioner=_shared_facets(comm))
+        data = dgmsh.read_from_msh(str(p), comm, 0, gdim=gdim, partitioner=_partitioner(comm, shared_facets))
     tdim = data.mesh.topology.dim
     names = {k: g.tag for k, g in data.physical_groups.items() if g.dim == tdim - 1}
     missing = [r for r in required if r not in names]
