@@ -111,7 +111,7 @@ case "$cmd" in
         ruff format --check -q . || { say "ruff format --check failed (fix: ruff format .)"; exit 1; }
         # type check of the library modules listed in pyproject.toml [tool.mypy] files
         mypy || { say "mypy failed on the typed library modules (pyproject.toml [tool.mypy])"; exit 1; }
-        python -m pytest -q "$@"
+        python -m pytest -q --durations=15 "$@"
         ;;
     run) setup; env_on; "$@" ;;
     *) say "unknown command '$cmd' (demo | test | setup | run CMD...)"; exit 2 ;;
