@@ -34,6 +34,7 @@ from typing import Any
 import ufl
 
 from gsh_fem.material import law
+from gsh_fem.material import ufl_law as forms
 from gsh_fem.material.parameters import Material
 
 
@@ -42,25 +43,27 @@ def strain_direction(dK: Any, q: Any) -> Any:
     return -dK * ufl.tr(q)
 
 
+def _in_contact(Delta: Any, delta: Any) -> Any:
+    """The compression the gradient moduli see: ``ufl_law.contact_compression`` (its smooth
+    positive part), or max(Delta, 0) for delta = 0 (no stiffness, no gradient stress in tension)."""
+    exact = isinstance(delta, (int, float)) and delta == 0
+    return ufl.max_value(Delta, 1e-30) if exact else forms.contact_compression(Delta, delta)
+
+
 def density_stiffness_and_slope(u: Any, rho: Any, mat: Material, delta: Any = 0.0) -> tuple[Any, Any]:
     """(K_rho, dK_rho/drho) of ``law.density_gradient_stiffness`` (its dependence on the strain
     is not varied: the density energy does no work on u)."""
-    D = -ufl.tr(u)
-    exact = isinstance(delta, (int, float)) and delta == 0
-    pos = ufl.max_value(D, 1e-30) if exact else (D + ufl.sqrt(D**2 + delta**2)) / 2
+    pos = _in_contact(-ufl.tr(u), delta)
     r = ufl.variable(rho)
     K = law.density_gradient_stiffness(pos, law.B_of_rho(r, mat), r, mat)
     return K, ufl.diff(K, r)
 
 
 def stiffness_and_slope(u: Any, rho: Any, mat: Material, delta: Any = 0.0) -> tuple[Any, Any]:
-    """(K_g, dK_g/dDelta) at the elastic strain u (3x3) and density rho, Delta taken as its
-    smooth positive part (Delta + sqrt(Delta^2 + delta^2))/2, or max(Delta, 0) for delta = 0
-    (no stiffness, no gradient stress in tension)."""
+    """(K_g, dK_g/dDelta) at the elastic strain u (3x3) and density rho, Delta in contact
+    (``_in_contact``)."""
     D = ufl.variable(-ufl.tr(u))
-    exact = isinstance(delta, (int, float)) and delta == 0
-    pos = ufl.max_value(D, 1e-30) if exact else (D + ufl.sqrt(D**2 + delta**2)) / 2
-    K = law.gradient_stiffness(pos, law.B_of_rho(rho, mat), mat, ufl)
+    K = law.gradient_stiffness(_in_contact(D, delta), law.B_of_rho(rho, mat), mat, ufl)
     return K, ufl.diff(K, D)
 
 
