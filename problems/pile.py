@@ -25,7 +25,7 @@ from gsh_fem.fem.domain import read_msh
 from gsh_fem.fem.search import build_in_stages
 from gsh_fem.io import scene
 from gsh_fem.io.exports import BasePressure, Profile
-from gsh_fem.io.output import write_end_state
+from gsh_fem.io.field_files import write_end_state
 from gsh_fem.material import closed_forms
 from gsh_fem.meshes.pile import layer_cells, pile
 from gsh_fem.static.problem import StaticProblem, Support, roller

@@ -92,6 +92,9 @@ def main(args, petsc, out):
     rows, curves, status = [], [], "ok"
     for h in hs:
         row, curve, B, rb = one_sheet(args, petsc, mat, h)
+        fields = B.fields()  # each thickness is its own mesh: its own field file
+        row["fields"] = f"sheet_h{h:g}.xdmf"
+        scene.write_fields(out, f"sheet_h{h:g}", fields)
         rows.append(row)
         curves.append(curve)
         if row["status"] != ["ok", "ok"]:
@@ -101,9 +104,7 @@ def main(args, petsc, out):
             f"  h = {h}: HWHM/h = {row['hwhm_over_h']:.3f} (linear {row['hwhm_linear'] / h:.3f}), "
             f"integral/F = {row['response_integral'] / row['force']:.4f}",
         )
-    fields = B.fields()
-    scene.write_fields(out, "sheet", fields)
-    out.field_png("P.png", fields["P"], "P (Pa)")
+    out.field_png("P.png", fields["P"], f"P (Pa), thickness h = {hs[-1]:g} m, with the patch load")
     responses = {"xlim": (-3, 3), "xlabel": "x / h", "ylabel": "extra base stress x h / F", "legend": 7}
     responses["lines"] = []
     for k, (h, (x, rg, rl), row) in enumerate(zip(hs, curves, rows, strict=True)):

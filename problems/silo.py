@@ -26,7 +26,7 @@ from gsh_fem.constants import G
 from gsh_fem.dynamic.filling import fill
 from gsh_fem.fem.domain import read_msh
 from gsh_fem.io import exports, scene
-from gsh_fem.io.output import write_end_state
+from gsh_fem.io.field_files import write_end_state
 from gsh_fem.io.plots import silo_png
 from gsh_fem.meshes.silo import silo, wall_normal
 from gsh_fem.static.problem import StaticProblem, fixed, pressure, roller

@@ -68,27 +68,31 @@ def test_one(dom, mat, rho0, args, petsc, out):
     pb = DynamicProblem(dom, mat, state, platens + symmetry, membrane, options=opts)
 
     # solve, reading it off as a lab would at each step
-    label, comm = f"{rho0:.0f}", dom.comm
+    label = f"{rho0:.0f}"
     lab = exports.TriaxialReadings(pb, args.height, args.p0, yield_ratio)
     ck = out.dir / f"checkpoint_{label}.npz"
     context = scene.run_context(args, material=mat.as_dict(), rho0=rho0, petsc=petsc)
+    counts, resume = None, None
     if args.restart and ck.is_file():  # (a sample not begun before the stop has none)
-        checkpoint.load(pb, ck, context)
-        lab.load(ck.with_suffix(".json"))
+        counts, saved = checkpoint.load(pb, ck, context)
+        lab.rows, resume = saved["readings"], out.dir / saved["fields"]
         scene.say(args, f"  restarted from {ck} at t = {pb.t:.6g} s")
     else:
         lab(pb)
-    fields = exports.FieldsOverTime(out, f"fields_{label}", DynamicFields(pb).update, args.write_every, pb.t)
+    update, every = DynamicFields(pb).update, args.write_every
+    fields = exports.FieldsOverTime(out, f"fields_{label}", update, every, pb.t, resume=resume)
 
     def on_step(p: DynamicProblem) -> None:
         lab(p)
         fields(p)
-        if args.checkpoint_every and p.steps % args.checkpoint_every == 0 and comm.rank == 0:
-            lab.save(ck.with_suffix(".json"))
+
+    def on_checkpoint(p: DynamicProblem) -> dict:  # saved with the state: the readings, the fields
+        return {"readings": lab.rows, "fields": fields.save(out.dir / f"checkpoint_{label}_fields").name}
 
     scene.say(args, f"sample rho0 = {label} kg/m^3 ({pb.num_dofs()} dofs, {args.platens} platens)")
     t_end, every = args.strain / args.rate, args.checkpoint_every
     restart = {"checkpoint": ck if every else None, "checkpoint_every": every, "checkpoint_context": context}
+    restart |= {"on_checkpoint": on_checkpoint, "counts": counts}
     res = run(pb, t_end, 1e-4 * args.strain / args.rate, on_step=on_step, **restart)
     fields.close(pb.t)
     return res, lab.columns(), pb

@@ -225,17 +225,57 @@ def test_time_scheme_orders():
 
 def test_checkpoint_restart_reproduces_the_run(tmp_path):
     """Stop, write a checkpoint, build a new problem, load it: the continued run ends where the
-    uninterrupted one does, to the last digit."""
+    uninterrupted one does, to the last digit, and reports the same totals (the counts and the
+    scene's records travel in the checkpoint)."""
     ck = tmp_path / "state.npz"
     full, _ = drained_box(1570.0, 1e-3, cells=2)
-    run(full, 8.0, 0.1, checkpoint=ck, checkpoint_every=11)
+    whole = run(
+        full, 8.0, 0.1, checkpoint=ck, checkpoint_every=11, on_checkpoint=lambda p: {"steps": p.steps}
+    )
     fresh, _ = drained_box(1570.0, 1e-3, cells=2)
-    checkpoint.load(fresh, ck)
+    counts, extras = checkpoint.load(fresh, ck)
     steps_at_ck = fresh.steps
-    assert 0 < steps_at_ck < full.steps
-    run(fresh, 8.0, 0.1)
+    assert 0 < steps_at_ck < full.steps and extras == {"steps": steps_at_ck}
+    assert 0 < counts.newton < whole.newton
+    rest = run(fresh, 8.0, 0.1, counts=counts)
     assert fresh.steps == full.steps and fresh.t == full.t
     np.testing.assert_array_equal(fresh.z.x.array, full.z.x.array)
+    assert (rest.newton, rest.linear, rest.rejected) == (whole.newton, whole.linear, whole.rejected)
+
+
+def test_a_checkpoint_write_failing_half_way_keeps_the_previous_one(tmp_path, monkeypatch):
+    """A write that fails half-way (a full disk, simulated: the archive is cut after part of
+    its data) leaves the previous checkpoint whole and no temporary file behind."""
+    ck = tmp_path / "state.npz"
+    pb, _ = drained_box(1570.0, 1e-3, cells=2)
+    run(pb, 1.0, 0.1, checkpoint=ck, checkpoint_every=3)
+    before = ck.read_bytes()
+    real_savez = np.savez
+
+    def failing_savez(fh, **data):
+        real_savez(fh, **data)
+        fh.truncate(len(before) // 2)
+        raise OSError(28, "No space left on device (simulated)")
+
+    monkeypatch.setattr(checkpoint.np, "savez", failing_savez)
+    with pytest.raises(OSError, match="No space left"):
+        run(pb, 2.0, 0.1, checkpoint=ck, checkpoint_every=1)
+    assert ck.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["state.npz"]
+    monkeypatch.undo()
+    fresh, _ = drained_box(1570.0, 1e-3, cells=2)
+    checkpoint.load(fresh, ck)  # still readable
+    assert 0 < fresh.t <= 1.0
+
+
+def test_a_non_finite_state_fails_the_step_with_a_reason():
+    """A NaN reaching the solver (here in the state, as a bad initial field from a script
+    would) ends the run at once with status diverged and names it, instead of shrinking the
+    step down to dt_min."""
+    pb, _ = drained_box(1500.0, 1e-3)
+    pb.set_field(3, lambda x: np.where(x[0] > 0.5, np.nan, 1.0))
+    r = run(pb, 1.0, 0.1)
+    assert r.status == "diverged" and "not finite in T_g" in r.message, r.message
+    assert r.steps == r.rejected == 0
 
 
 def test_bad_input_is_refused_early():

@@ -3,7 +3,9 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tests.conftest import ROOT
@@ -150,35 +152,108 @@ def test_element_tests_scene_runs_every_program(tmp_path):
     assert rate_end < 0.5 * rate_mid  # decelerating creep
 
 
-@pytest.mark.parametrize("ranks,sig", [(1, "SIGTERM"), (2, "SIGINT")])
-def test_a_signal_stops_the_run_with_status_interrupted(tmp_path, ranks, sig):
-    """SIGTERM (a batch system's stop) or Ctrl-C (SIGINT to mpirun) in the middle of stepping:
-    every rank stops, exit code 130, summary.json says 'interrupted', no .partial-* folder
-    (PETSc used to turn the signal into a failed step that the stepper retried)."""
-    import signal
+CUT = ("--dim", "2", "--h", "0.025", "--strain", "0.03", "--densities", "1560")
+CUT_CHECKPOINTS = ("--checkpoint-every", "15", "--write-every", "5")
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """The run the interrupted ones must reproduce (1 rank, checkpointed as they are)."""
+    out = tmp_path_factory.mktemp("uninterrupted")
+    rc, s = scene("triaxial", 1, out, *CUT, *CUT_CHECKPOINTS)
+    assert rc == 0 and s["status"] == "ok"
+    return out / "triaxial", s["results"]["1560"]
+
+
+def _start_and_stop(out, ranks, stop):
+    """Start the checkpointed triaxial run, wait until step 20 is reported, then ``stop(proc)``."""
     import time
 
     cmd = [
         sys.executable,
         str(ROOT / "problems" / "triaxial.py"),
-        "--rtol",
-        "1e-9",
+        *CUT,
+        *CUT_CHECKPOINTS,
         "--results",
-        str(tmp_path),
+        str(out),
     ]
     if ranks > 1:
         cmd = [mpirun(), "-n", str(ranks), *cmd]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.time()
-    for line in proc.stdout:  # wait until it is stepping
-        if "step" in line and "t =" in line or time.time() - t0 > 120:
+    for line in proc.stdout:  # wait until it is stepping, past the first periodic checkpoint
+        if "step    20" in line or time.time() - t0 > 120:
             break
-    proc.send_signal(getattr(signal, sig))
-    proc.communicate(timeout=120)
-    assert proc.returncode == 130
-    s = json.loads((tmp_path / "triaxial" / "summary.json").read_text())
+    stop(proc)
+    _, err = proc.communicate(timeout=120)
+    return proc.returncode, err
+
+
+def _same_run(folder, reference):
+    """The restarted run's results, counts and field file equal the uninterrupted run's."""
+    ref_dir, ref = reference
+    s = json.loads((folder / "summary.json").read_text())
+    r = s["results"]["1560"]
+    assert s["status"] == "ok"
+    for key in ("rho_end", "q_over_p_end", "volumetric_strain_end"):
+        assert r[key] == pytest.approx(ref[key], rel=1e-9), key
+    for key in ("steps", "rejected_steps", "newton_iterations", "linear_iterations"):
+        assert r[key] == ref[key], key
+    steps = [
+        (folder / "fields_1560.xdmf").read_text().count("<Time "),
+        (ref_dir / "fields_1560.xdmf").read_text().count("<Time "),
+    ]
+    assert steps[0] == steps[1] > 10
+    assert not list(folder.glob(".partial-*"))
+
+
+@pytest.mark.parametrize("ranks,sig", [(1, "SIGTERM"), (2, "SIGINT")])
+def test_a_signal_stops_the_run_at_a_step_and_the_restart_continues_it(tmp_path, uninterrupted, ranks, sig):
+    """SIGTERM (a batch system's stop) or Ctrl-C (SIGINT to mpirun) in the middle of stepping:
+    the step in progress is finished, every rank stops there (a checkpoint written at that
+    step, not only at the periodic ones), exit code 130, summary.json says 'interrupted', no
+    .partial-* folder; --restart then gives the uninterrupted run's results, counts and field
+    file (PETSc used to turn the signal into a failed step that the stepper retried)."""
+    import signal
+
+    rc, err = _start_and_stop(tmp_path, ranks, lambda p: p.send_signal(getattr(signal, sig)))
+    folder = tmp_path / "triaxial"
+    assert rc == 130, err[-2000:]
+    s = json.loads((folder / "summary.json").read_text())
     assert s["status"] == "interrupted"
-    assert not list((tmp_path / "triaxial").glob(".partial-*"))
+    assert not list(folder.glob(".partial-*"))
+    ck = np.load(folder / "checkpoint_1560.npz")
+    assert int(ck["scalars"][1]) >= 20 and int(ck["scalars"][1]) % 15 != 0  # written at the stop
+    rc, _ = scene("triaxial", ranks, tmp_path, *CUT, *CUT_CHECKPOINTS, "--restart")
+    assert rc == 0
+    _same_run(folder, uninterrupted)
+
+
+def test_a_killed_rank_loses_only_the_steps_after_the_last_checkpoint(tmp_path, uninterrupted):
+    """SIGKILL of one rank mid-step (a node lost): mpirun ends the job, nothing half-written
+    is published (the private folder stays behind); --restart removes that folder and, from
+    the last periodic checkpoint, gives the uninterrupted run's results."""
+    import os
+    import signal
+
+    def kill_a_rank(proc):  # the scene's python processes (mpirun's grandchildren)
+        found = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
+        ranks = [
+            int(q)
+            for q in found
+            if Path(f"/proc/{q}/cmdline").read_bytes().startswith(sys.executable.encode())
+        ]
+        assert len(ranks) == 2, found
+        os.kill(ranks[-1], signal.SIGKILL)
+
+    rc, _ = _start_and_stop(tmp_path, 2, kill_a_rank)
+    folder = tmp_path / "triaxial"
+    assert rc != 0 and not (folder / "summary.json").exists()
+    assert not list(folder.glob("fields_*")) and not list(folder.glob("curves_*"))
+    assert list(folder.glob(".partial-*"))  # the killed run's private folder
+    rc, _ = scene("triaxial", 2, tmp_path, *CUT, *CUT_CHECKPOINTS, "--restart")
+    assert rc == 0
+    _same_run(folder, uninterrupted)
 
 
 REGULARISED = ("--strain-gradient", "--yield-treatment", "plastic")  # l_g, c_rho of the material file

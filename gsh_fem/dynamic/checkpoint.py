@@ -6,6 +6,11 @@ configuration. A restart on any partition of the same mesh puts every value back
 so a restarted run continues exactly as the uninterrupted one. Rank 0 writes one ``.npz``
 (atomically: a crash never leaves a half-written file); every rank reads it.
 
+The run's counts so far (``stepping.RunCounts``: rejected steps, Newton and linear iterations,
+seconds) and the scene's ``extras`` (JSON: what it has recorded, the name of its field file's
+copy) go into the same file as the state, so they can never belong to another step; ``load``
+returns both (the counts for ``stepping.run(counts=...)``).
+
 ``context``: what else decides the run (material, loads, the scene's options), a JSON-able
 mapping saved with the state; a restart with a different context is refused, naming the keys
 that changed, so a restart never mixes two runs.
@@ -19,12 +24,15 @@ import tempfile
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from gsh_fem.dynamic.history import Accepted
 from gsh_fem.dynamic.problem import DynamicProblem
+
+if TYPE_CHECKING:
+    from gsh_fem.dynamic.stepping import RunCounts
 from gsh_fem.errors import InputError
 
 
@@ -36,8 +44,15 @@ def _cells(problem: DynamicProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return orig, problem.W.dofmap.list[:n], msh.geometry.dofmaps[0][:n]
 
 
-def save(problem: DynamicProblem, path: str | Path, context: Mapping[str, Any] | None = None) -> Path:
-    """Write the accepted state (and the step history BDF2 needs) to ``path``."""
+def save(
+    problem: DynamicProblem,
+    path: str | Path,
+    context: Mapping[str, Any] | None = None,
+    counts: RunCounts | None = None,
+    extras: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write the accepted state (and the step history BDF2 needs) to ``path``; a failed write
+    leaves the previous checkpoint as it was."""
     if problem.staged:
         raise InputError("checkpoints of staged problems are not implemented (cell stages are not saved)")
     comm = problem.comm
@@ -58,11 +73,18 @@ def save(problem: DynamicProblem, path: str | Path, context: Mapping[str, Any] |
         data["scalars"] = np.array([problem.t, problem.steps, np.nan if dt_next is None else dt_next])
         data["signature"] = np.array(_signature(problem))
         data["context"] = np.array(_context_text(context))
+        data["extras"] = np.array(_context_text(extras))
+        if counts is not None:
+            data["counts"] = np.array([counts.rejected, counts.newton, counts.linear, counts.seconds])
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".ckpt-", suffix=".npz")
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **data)  # type: ignore[arg-type]  # numpy stubs type **kwds as allow_pickle
-        os.replace(tmp, path)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, **data)  # type: ignore[arg-type]  # numpy stubs type **kwds as allow_pickle
+            os.replace(tmp, path)
+        except BaseException:  # a full disk, a signal: no half-written file, the old one kept
+            Path(tmp).unlink(missing_ok=True)
+            raise
     comm.barrier()
     return path
 
@@ -87,8 +109,13 @@ def _context_text(context: Mapping[str, Any] | None) -> str:
     return json.dumps(jsonable(dict(context or {})), sort_keys=True)
 
 
-def load(problem: DynamicProblem, path: str | Path, context: Mapping[str, Any] | None = None) -> None:
-    """Put a checkpoint's state into a freshly built problem of the same mesh and options."""
+def load(
+    problem: DynamicProblem, path: str | Path, context: Mapping[str, Any] | None = None
+) -> tuple[RunCounts, dict[str, Any]]:
+    """Put a checkpoint's state into a freshly built problem of the same mesh and options;
+    return the counts of the run up to it and the scene's extras saved with it."""
+    from gsh_fem.dynamic.stepping import RunCounts
+
     path = Path(path)
     if not path.is_file():
         raise InputError(f"checkpoint '{path}' does not exist")
@@ -131,3 +158,8 @@ def load(problem: DynamicProblem, path: str | Path, context: Mapping[str, Any] |
     problem.history.replace(past, None if np.isnan(dt_next) else float(dt_next))
     problem.t, problem.steps = float(t), int(steps)
     problem.restore()
+    extras = json.loads(str(data["extras"])) if "extras" in data else {}
+    if "counts" not in data:
+        return RunCounts(), extras
+    rejected, newton, linear, seconds = data["counts"]
+    return RunCounts(int(rejected), int(newton), int(linear), float(seconds)), extras

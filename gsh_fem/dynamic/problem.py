@@ -291,6 +291,13 @@ class DynamicProblem:
         m = self._maps[i]
         return (self.z if z is None else z).x.array[m[m < self.n_owned]]
 
+    def non_finite_fields(self) -> list[str]:
+        """Names of the sub-fields holding NaN or inf on any rank (collective)."""
+        names = ("velocity", "elastic strain", "density", "T_g")
+        bits = sum(1 << i for i in range(self.n_fields) if not np.all(np.isfinite(self.field_array(i))))
+        bits = self.comm.allreduce(bits, op=MPI.BOR)
+        return [names[i] for i in range(self.n_fields) if bits >> i & 1]
+
     @property
     def unused_petsc_options(self) -> list[str]:
         """The user's PETSc options no solver read (known after the first step)."""

@@ -139,12 +139,15 @@ def python_signal_handlers() -> Iterator[None]:
 def read_msh(
     path: str | Path, comm: MPI.Comm, gdim: int, required: Sequence[str] = (), shared_facets: bool = False
 ) -> Domain:
-    """Read a user's gmsh file; refuse it early if a needed boundary name is missing
+    """Read a user's gmsh file, or an Abaqus / MED / VTK file with named sets (converted on
+    rank 0 by ``fem.user_mesh``); refuse it early if a needed boundary name is missing
     (``shared_facets``: see ``_partitioner``)."""
     p = Path(path)
     if not p.is_file():
         raise InputError(f"mesh file '{p}' does not exist")
     t0 = time.perf_counter()
+    if p.suffix.lower() != ".msh":
+        return _read_converted(p, comm, gdim, required, shared_facets)
     with python_signal_handlers():
         data = dgmsh.read_from_msh(str(p), comm, 0, gdim=gdim, partitioner=_partitioner(comm, shared_facets))
     tdim = data.mesh.topology.dim
@@ -157,6 +160,32 @@ def read_msh(
         )
     data.mesh.topology.create_connectivity(tdim - 1, tdim)
     return Domain(data.mesh, data.facet_tags, names, name=p.stem, build_seconds=time.perf_counter() - t0)
+
+
+def _read_converted(
+    p: Path, comm: MPI.Comm, gdim: int, required: Sequence[str], shared_facets: bool
+) -> Domain:
+    import shutil
+    import tempfile
+
+    from gsh_fem.fem.user_mesh import convert
+
+    where, failure = None, None
+    if comm.rank == 0:
+        try:
+            where = tempfile.mkdtemp(prefix="gsh-mesh-")
+            convert(p, Path(where) / f"{p.stem}.msh", gdim)
+        except InputError as exc:
+            failure = str(exc)
+    where, failure = comm.bcast((where, failure), root=0)
+    try:
+        if failure is not None:
+            raise InputError(failure)
+        return read_msh(Path(where) / f"{p.stem}.msh", comm, gdim, required, shared_facets)
+    finally:
+        comm.Barrier()
+        if comm.rank == 0 and where is not None:
+            shutil.rmtree(where, ignore_errors=True)
 
 
 def tag_boundaries(

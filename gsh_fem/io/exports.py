@@ -537,7 +537,8 @@ class FieldsOverTime:
     """Fields over time into ``name``.xdmf of a scene's result folder: ``update()`` refreshes and
     returns the functions (e.g. ``DynamicFields(problem).update``). Written at creation (at time
     ``t0``, unless None), when called with a problem every ``every`` of its steps (never if 0),
-    and by ``close`` (the end state; the file is then published)."""
+    and by ``close`` (the end state; the file is then published). ``save(prefix)`` next to a
+    checkpoint and ``resume=prefix`` at the restart keep every step in the file."""
 
     def __init__(
         self,
@@ -546,11 +547,12 @@ class FieldsOverTime:
         update: Callable[[], Mapping[str, Any]],
         every: int,
         t0: float | None = None,
+        resume: Path | None = None,
     ):
-        from gsh_fem.io.output import FieldSeries
+        from gsh_fem.io.field_files import FieldSeries
 
         self.update, self.every = update, every
-        self.series = FieldSeries(out, name, list(update().values()))
+        self.series = FieldSeries(out, name, list(update().values()), resume=resume)
         if t0 is not None:
             self.series.write(t0)
 
@@ -558,6 +560,10 @@ class FieldsOverTime:
         if self.every and problem.steps % self.every == 0:
             self.update()
             self.series.write(problem.t)
+
+    def save(self, prefix: Path) -> Path:
+        """A copy of the file so far next to a checkpoint (``FieldSeries.save``): its name."""
+        return self.series.save(prefix)
 
     def close(self, t: float) -> None:
         self.update()

@@ -22,6 +22,7 @@ import gsh_fem.dolfinx_env  # noqa: F401
 
 from mpi4py import MPI
 
+from gsh_fem import interrupt
 from gsh_fem.errors import InputError
 from gsh_fem.fem import solvers
 from gsh_fem.io.cli_types import SceneParser, float_list, positive_float  # noqa: F401  (the scenes' types)
@@ -410,25 +411,6 @@ def provenance(comm: MPI.Comm) -> dict[str, Any]:
 EXIT_OK, EXIT_FAILED, EXIT_INPUT, EXIT_CRASH, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
-def _interrupt_with_keyboard_interrupt() -> None:
-    """SIGINT and SIGTERM raise KeyboardInterrupt in Python (PETSc's own handler, which turns
-    them into a solver error the stepper would retry, is removed)."""
-    import signal
-
-    from petsc4py import PETSc
-
-    try:
-        PETSc.Sys.popSignalHandler()
-    except Exception:  # no handler pushed (e.g. -no_signal_handler): nothing to remove
-        pass
-
-    def stop(signum, frame):
-        raise KeyboardInterrupt(f"signal {signum}")
-
-    signal.signal(signal.SIGINT, stop)
-    signal.signal(signal.SIGTERM, stop)
-
-
 def run(
     name: str,
     main: Callable[[argparse.Namespace, dict, SceneOutput], tuple[str, dict]],
@@ -452,7 +434,7 @@ def run(
         "provenance": provenance(comm),
         "units": UNITS,
     }
-    _interrupt_with_keyboard_interrupt()
+    interrupt.install()  # SIGINT/SIGTERM: KeyboardInterrupt (after the step in a time-stepped run)
     try:
         status, body = main(args, petsc, out)
         summary.update(body)
