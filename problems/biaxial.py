@@ -114,7 +114,7 @@ def main(args, petsc, out):
     lab = exports.TriaxialReadings(pb, H, args.p0, yield_ratio)
     lab(pb)
     fields = DynamicFields(pb)
-    series = exports.FieldsOverTime(out, "fields", fields.update, args.write_every, pb.t)
+    series = exports.FieldsOverTime(out, "fields", fields.update, args.write_every, pb.t, picture="v_s")
     scene.say(
         args, f"biaxial sample rho0 = {args.rho0:g} ({pb.num_dofs()} dofs, gradient {opts.strain_gradient})"
     )

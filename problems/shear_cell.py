@@ -113,7 +113,8 @@ def shear_once(dom, mat, args, petsc, out, rate: float, label: str):
     else:
         history = exports.ShearReadings(pb, L, H, p, tau=args.tau, ramp_time=args.ramp_time)
     history(pb)
-    fields = exports.FieldsOverTime(out, f"fields{label}", DynamicFields(pb).update, args.write_every)
+    update = DynamicFields(pb).update
+    fields = exports.FieldsOverTime(out, f"fields{label}", update, args.write_every, picture="v_s")
 
     def on_step(p):
         row = history(p)

@@ -13,9 +13,8 @@ from gsh_fem.io.field_files import FieldSeries, vtx_ready, xdmf_times
 from gsh_fem.io.output import SceneOutput
 from gsh_fem.io.pictures import colour_limits
 
-pytestmark = pytest.mark.fast
 
-
+@pytest.mark.fast
 def test_colour_limits_clip_a_few_outlying_cells_only():
     """One cell at 11 among values 0.2-0.4 (the silo's corner) no longer sets the range; a
     smooth field keeps its whole range; clipping at both ends is reported."""
@@ -43,6 +42,7 @@ def _fields(n=4):
     return msh, u, s, P
 
 
+@pytest.mark.fast
 def test_vtx_keeps_every_field_exactly():
     """A P2 displacement next to a DG1 stress: both go to DG2, which holds them exactly; the
     DG0 field stays as it is; fields that share an element are left alone."""
@@ -58,6 +58,7 @@ def test_vtx_keeps_every_field_exactly():
     assert same[0] is u and same[1] is P
 
 
+@pytest.mark.fast
 def test_field_files_open_as_one_grid_per_step(tmp_path):
     """The XDMF a scene writes opens in VTK's XDMF reader (ParaView's) as one grid holding every
     field, at each of the series' times; the nodal values are the displacement's vertex values;
@@ -94,3 +95,43 @@ def test_field_files_open_as_one_grid_per_step(tmp_path):
     g = reader.read()
     assert isinstance(g, pv.UnstructuredGrid) and np.allclose(g.cell_data["P"], 0.5)
     out.close()
+
+
+def _pvpython() -> list[str] | None:
+    import shutil
+
+    pv = shutil.which("pvpython") or shutil.which("pvbatch")
+    if pv is None:
+        return None
+    return ["xvfb-run", "-a", pv] if shutil.which("xvfb-run") else [pv, "--force-offscreen-rendering"]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(_pvpython() is None, reason="ParaView's pvpython is not installed")
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_paraview_script_draws_the_picture(tmp_path, dim):
+    """The script written next to a field file runs in ParaView's own Python: it opens the
+    XDMF as one grid, colours by P with the PNGs' clipped range (one outlying cell) and writes
+    the picture."""
+    import re
+    import subprocess
+
+    if dim == 2:
+        msh = mesh.create_unit_square(MPI.COMM_WORLD, 8, 8)
+    else:
+        msh = mesh.create_unit_cube(MPI.COMM_WORLD, 4, 4, 4)
+    u = fem.Function(fem.functionspace(msh, ("Lagrange", 1, (dim,))), name="displacement")
+    u.interpolate(lambda x: np.vstack([0.01 * x[0]] + [0 * x[0]] * (dim - 1)))
+    P = fem.Function(fem.functionspace(msh, ("DG", 0)), name="P")
+    P.interpolate(lambda x: 1 + x[0])
+    P.x.array[0] = 40.0  # one cell far out
+    out = SceneOutput("pv", MPI.COMM_WORLD, tmp_path)
+    out.write_fields("state", [u, P])
+    out.close()
+    script = out.dir / "state_paraview.py"
+    r = subprocess.run([*_pvpython(), str(script)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    low, high = (float(v) for v in re.search(r"colours (\S+) to (\S+)", r.stdout).groups())
+    want = colour_limits(P.x.array)
+    assert (low, high) == pytest.approx(want[:2], rel=1e-3) and want[2] == "max"
+    assert (out.dir / "state_paraview.png").stat().st_size > 10_000

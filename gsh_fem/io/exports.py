@@ -538,7 +538,8 @@ class FieldsOverTime:
     returns the functions (e.g. ``DynamicFields(problem).update``). Written at creation (at time
     ``t0``, unless None), when called with a problem every ``every`` of its steps (never if 0),
     and by ``close`` (the end state; the file is then published). ``save(prefix)`` next to a
-    checkpoint and ``resume=prefix`` at the restart keep every step in the file."""
+    checkpoint and ``resume=prefix`` at the restart keep every step in the file; ``picture``:
+    the field its ParaView script draws."""
 
     def __init__(
         self,
@@ -548,11 +549,12 @@ class FieldsOverTime:
         every: int,
         t0: float | None = None,
         resume: Path | None = None,
+        picture: str = "P",
     ):
         from gsh_fem.io.field_files import FieldSeries
 
         self.update, self.every = update, every
-        self.series = FieldSeries(out, name, list(update().values()), resume=resume)
+        self.series = FieldSeries(out, name, list(update().values()), resume=resume, picture=picture)
         if t0 is not None:
             self.series.write(t0)
 

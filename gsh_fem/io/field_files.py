@@ -28,6 +28,7 @@ import gsh_fem.dolfinx_env  # noqa: F401
 from dolfinx import fem, io
 
 from gsh_fem.errors import InputError
+from gsh_fem.io.paraview_script import write_paraview_script
 
 if TYPE_CHECKING:
     from gsh_fem.io.output import SceneOutput
@@ -126,6 +127,8 @@ def write_fields(out: SceneOutput, name: str, functions: Sequence[fem.Function],
         vtx.write(t)
     names = [f"{name}.xdmf", f"{name}.h5", f"{name}.bp"]
     out.publish(names)
+    if "P" in {f.name for f in functions}:
+        names.append(write_paraview_script(out, name, "P"))
     return names
 
 
@@ -156,8 +159,9 @@ class FieldSeries:
         name: str,
         functions: Sequence[fem.Function],
         resume: Path | None = None,
+        picture: str | None = "P",
     ):
-        self.out, self.name = out, name
+        self.out, self.name, self.picture = out, name, picture
         self.functions = list(functions)
         self.raw = out.tmp / f"{name}.raw.xdmf"
         self.last: float | None = None
@@ -212,9 +216,12 @@ class FieldSeries:
         return copy
 
     def close(self) -> None:
+        """Publish the series (and, with ``picture``, its ParaView script)."""
         self.xdmf.close()
         _finish_xdmf(self.out, self.raw, self.name)
         self.out.publish([f"{self.name}.xdmf", f"{self.name}.h5"])
+        if self.picture in {f.name for f in self.functions}:
+            write_paraview_script(self.out, self.name, self.picture)
 
 
 def write_end_state(out: SceneOutput, name: str, fields: dict[str, fem.Function], t: float) -> None:
