@@ -127,7 +127,8 @@ def main(args, petsc, out):
             (paper, {"color": "r", "ls": "--", "label": f"paper estimate [sb12] {paper:.2f} deg"}),
         ],
         "xlabel": "slope angle (deg)",
-        "ylabel": "max Y",
+        "ylabel": "max Y (log scale)",
+        "scale": "semilogy",
         "legend": None,
         "title": f"inclined layer {d}D: stability angle {lo:.3f} deg",
     }

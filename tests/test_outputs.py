@@ -89,6 +89,7 @@ def test_field_files_open_as_one_grid_per_step(tmp_path):
         resumed.write(t)
     resumed.close()
     assert xdmf_times(out.dir / "series.xdmf") == [0.0, 0.5, 1.0, 1.5, 2.0]
+    assert (out.dir / "series_end.bp" / "md.idx").is_file() and (out.dir / "series_paraview.py").is_file()
     reader = pv.get_reader(out.dir / "series.xdmf")
     assert reader.time_values == [0.0, 0.5, 1.0, 1.5, 2.0]
     reader.set_active_time_value(0.5)

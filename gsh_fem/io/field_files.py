@@ -7,8 +7,9 @@
 - ``name.bp`` (VTX, ADIOS2; ParaView's ADIOS2VTXReader): the fields at their own degree; when
   they differ (a P2 displacement next to a DG1 stress) all go exactly into the broken space
   of the highest degree, DG0 fields stay cell values. Written for single states (the static
-  scenes, end states); the time-stepped series are P1/DG0 fields already and go to XDMF only
-  (an XDMF series can be resumed after a restart, a VTX file cannot be appended to).
+  scenes; ``name``_end.bp: a series' last state); the time-stepped series are P1/DG0 fields
+  already and go to XDMF (an XDMF series can be resumed after a restart, a VTX file cannot be
+  appended to).
 
 dolfinx writes each function as its own temporal collection; ``one_grid_per_step`` rewrites
 that XML (the h5 data stay as they are). Files are written into the result folder's private
@@ -216,10 +217,14 @@ class FieldSeries:
         return copy
 
     def close(self) -> None:
-        """Publish the series (and, with ``picture``, its ParaView script)."""
+        """Publish the series, its last state as VTX (``name``_end.bp) and, with ``picture``, its
+        ParaView script."""
         self.xdmf.close()
         _finish_xdmf(self.out, self.raw, self.name)
-        self.out.publish([f"{self.name}.xdmf", f"{self.name}.h5"])
+        end = f"{self.name}_end.bp"
+        with io.VTXWriter(self.out.comm, str(self.out.tmp / end), vtx_ready(self.functions)) as vtx:
+            vtx.write(self.last if self.last is not None else 0.0)
+        self.out.publish([f"{self.name}.xdmf", f"{self.name}.h5", end])
         if self.picture in {f.name for f in self.functions}:
             write_paraview_script(self.out, self.name, self.picture)
 

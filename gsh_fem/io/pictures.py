@@ -86,7 +86,7 @@ def gather_cell_grid(
 def _caption(title: str, vals: np.ndarray, extend: str) -> str:
     if extend == "neither":
         return title
-    return f"{title}   (colours clipped; values {np.nanmin(vals):.3g} to {np.nanmax(vals):.3g})"
+    return f"{title}\n(colours clipped; values {np.nanmin(vals):.3g} to {np.nanmax(vals):.3g})"
 
 
 def draw_cells(
@@ -120,8 +120,12 @@ def _draw_2d(path, topo, types, x, vals, label, title, clim, extend) -> None:
     cells = topo.reshape(len(types), -1)[:, 1:]
     polys = x[cells][:, :, :2]
     span = np.ptp(x[:, :2], axis=0)
-    aspect = float(np.clip(span[1] / max(span[0], 1e-300), 0.3, 3.0))
-    fig, ax = plt.subplots(figsize=(7.5, float(np.clip(1.2 + 5.0 * aspect, 3.0, 10.0))))
+    aspect = span[1] / max(span[0], 1e-300)  # height / width of the body
+    if aspect > 1:  # tall (a silo, a column): the figure's width follows the body
+        size = (float(np.clip(8.0 / aspect + 2.8, 4.0, 10.0)), 8.0)
+    else:
+        size = (9.0, float(np.clip(7.0 * aspect + 1.5, 3.0, 8.0)))
+    fig, ax = plt.subplots(figsize=size)
     coll = PolyCollection(polys, array=vals, cmap="viridis", edgecolors="face", linewidths=0.2)
     coll.set_clim(*clim)
     ax.add_collection(coll)
