@@ -54,36 +54,6 @@ def test_triaxial_scene_equals_element_test_on_one_and_two_ranks(tmp_path, dim):
         assert (tmp_path / "n2" / "triaxial" / f).stat().st_size > 0
 
 
-def test_triaxial_checkpoint_restart_on_two_ranks(tmp_path):
-    """A run checkpointed on 1 rank and restarted on 2 ends where the uninterrupted run ends."""
-    args = ("--dim", "2", "--h", "0.025", "--strain", "0.03", "--densities", "1560")
-    _, full = scene("triaxial", 1, tmp_path, *args, "--checkpoint-every", "15")
-    assert full["status"] == "ok"
-    (tmp_path / "triaxial" / "summary.json").unlink()
-    rc, again = scene("triaxial", 2, tmp_path, *args, "--restart")
-    assert rc == 0 and again["status"] == "ok"
-    a, b = full["results"]["1560"], again["results"]["1560"]
-    for key in ("rho_end", "q_over_p_end", "volumetric_strain_end"):
-        assert b[key] == pytest.approx(a[key], rel=1e-9), key
-    assert b["steps"] == a["steps"]
-    # a restart never mixes two runs: changed physics, options or no checkpoint are refused
-    for change, named in (
-        (("--p0", "9e4"), "p0"),
-        (("--set", "B0=9e9"), "material"),
-        (("--rtol", "3e-5"), "rtol"),
-    ):
-        rc, bad = scene("triaxial", 2, tmp_path, *args, *change, "--restart")
-        assert rc == 2 and "belongs to another run" in bad["message"] and named in bad["message"], bad[
-            "message"
-        ]
-    rc, none = scene("triaxial", 1, tmp_path / "fresh", *args, "--restart")
-    assert rc == 2 and "no checkpoint" in none["message"]
-    ck = tmp_path / "triaxial" / "checkpoint_1560.npz"
-    ck.write_bytes(ck.read_bytes()[:100])  # truncated
-    rc, broken = scene("triaxial", 1, tmp_path, *args, "--restart")
-    assert rc == 2 and "cannot be read" in broken["message"] and str(ck) in broken["message"]
-
-
 def test_shear_cell_bagnold_scaling(tmp_path):
     """Rate-controlled simple shear at constant normal stress: rate independent at low rate,
     tau - tau_c ~ rate^2 at high rate [3b-17]; T_g = v_s in the hypoplastic regime [TgVs]."""
@@ -207,13 +177,16 @@ def _same_run(folder, reference):
     assert not list(folder.glob(".partial-*"))
 
 
-@pytest.mark.parametrize("ranks,sig", [(1, "SIGTERM"), (2, "SIGINT")])
-def test_a_signal_stops_the_run_at_a_step_and_the_restart_continues_it(tmp_path, uninterrupted, ranks, sig):
+@pytest.mark.parametrize("ranks,sig,again", [(1, "SIGTERM", 2), (2, "SIGINT", 1)])
+def test_a_signal_stops_the_run_at_a_step_and_the_restart_continues_it(
+    tmp_path, uninterrupted, ranks, sig, again
+):
     """SIGTERM (a batch system's stop) or Ctrl-C (SIGINT to mpirun) in the middle of stepping:
     the step in progress is finished, every rank stops there (a checkpoint written at that
     step, not only at the periodic ones), exit code 130, summary.json says 'interrupted', no
-    .partial-* folder; --restart then gives the uninterrupted run's results, counts and field
-    file (PETSc used to turn the signal into a failed step that the stepper retried)."""
+    .partial-* folder; --restart, on another number of ranks, then gives the uninterrupted
+    run's results, counts and field file (PETSc used to turn the signal into a failed step that
+    the stepper retried)."""
     import signal
 
     rc, err = _start_and_stop(tmp_path, ranks, lambda p: p.send_signal(getattr(signal, sig)))
@@ -224,9 +197,33 @@ def test_a_signal_stops_the_run_at_a_step_and_the_restart_continues_it(tmp_path,
     assert not list(folder.glob(".partial-*"))
     ck = np.load(folder / "checkpoint_1560.npz")
     assert int(ck["scalars"][1]) >= 20 and int(ck["scalars"][1]) % 15 != 0  # written at the stop
-    rc, _ = scene("triaxial", ranks, tmp_path, *CUT, *CUT_CHECKPOINTS, "--restart")
+    rc, _ = scene("triaxial", again, tmp_path, *CUT, *CUT_CHECKPOINTS, "--restart")
     assert rc == 0
     _same_run(folder, uninterrupted)
+
+
+def test_a_restart_never_mixes_two_runs(tmp_path, uninterrupted):
+    """A restart with changed physics, loads or options, without a checkpoint, or from a
+    truncated one is refused with exit code 2, naming what changed or the file."""
+    import shutil
+
+    shutil.copytree(uninterrupted[0], tmp_path / "triaxial")
+    (tmp_path / "triaxial" / "summary.json").unlink()
+    for change, named in (
+        (("--p0", "9e4"), "p0"),
+        (("--set", "B0=9e9"), "material"),
+        (("--rtol", "3e-5"), "rtol"),
+    ):
+        rc, bad = scene("triaxial", 2, tmp_path, *CUT, *change, "--restart")
+        assert rc == 2 and "belongs to another run" in bad["message"] and named in bad["message"], bad[
+            "message"
+        ]
+    rc, none = scene("triaxial", 1, tmp_path / "fresh", *CUT, "--restart")
+    assert rc == 2 and "no checkpoint" in none["message"]
+    ck = tmp_path / "triaxial" / "checkpoint_1560.npz"
+    ck.write_bytes(ck.read_bytes()[:100])  # truncated
+    rc, broken = scene("triaxial", 1, tmp_path, *CUT, "--restart")
+    assert rc == 2 and "cannot be read" in broken["message"] and str(ck) in broken["message"]
 
 
 def test_a_killed_rank_loses_only_the_steps_after_the_last_checkpoint(tmp_path, uninterrupted):

@@ -74,26 +74,22 @@ def _column(msh, out):
     return s["results"]
 
 
-@pytest.fixture(scope="module")
-def on_gmsh_file(column_mesh, tmp_path_factory):
-    """The column scene on the gmsh file itself."""
-    return _column(column_mesh[0] / "column.msh", tmp_path_factory.mktemp("gmsh_run"))
-
-
 @pytest.mark.parametrize("fmt", [".inp", ".med", ".vtu"])
-def test_a_user_mesh_becomes_the_scene_boundaries(tmp_path, column_mesh, on_gmsh_file, fmt):
+def test_a_user_mesh_becomes_the_scene_boundaries(tmp_path, column_mesh, fmt):
     """Abaqus (element sets + a node set), MED (groups) and VTU (tags + names): the named sets
-    are the rectangle's sides, with the right lengths; the scene solved on the file (VTU: on
-    its conversion, VTK carries no names) is the one solved on the gmsh file it came from, to
-    rounding, and gives K0 of the closed form on the axis to the mesh's discretisation error."""
+    are the rectangle's sides, with the right lengths, in the mesh the scenes read (``--msh``:
+    Abaqus and MED directly, VTU through ``gsh-fem convert``, as VTK carries no names)."""
+    import gsh_fem.dolfinx_env  # noqa: F401
+
+    import ufl
+    from dolfinx import fem
+    from mpi4py import MPI
+
+    from gsh_fem.fem.domain import read_msh
+
     folder, points, triangles, lines, tags = column_mesh
     src = _write(tmp_path, fmt, points, triangles, lines, tags)
-    names = SIDES if fmt == ".vtu" else None
-    mesh = read_user_mesh(src, 2, names=names)
-    for name, length in (("base", W), ("top", W), ("walls_x", 2 * H)):
-        f = mesh.boundaries[name]
-        seg = np.linalg.norm(mesh.points[f[:, 1]] - mesh.points[f[:, 0]], axis=1)
-        assert seg.sum() == pytest.approx(length, rel=1e-12), name
+    mesh = read_user_mesh(src, 2, names=SIDES if fmt == ".vtu" else None)
     if fmt == ".med":
         assert len(mesh.regions["sand"]) == len(triangles)
     if fmt == ".vtu":  # by the command a user would type
@@ -102,9 +98,24 @@ def test_a_user_mesh_becomes_the_scene_boundaries(tmp_path, column_mesh, on_gmsh
         r = subprocess.run([*cmd, "--dim", "2", "--names", pairs], capture_output=True, text=True)
         assert r.returncode == 0 and "walls_x (40 facets)" in r.stdout, r.stderr
         src = tmp_path / "column.msh"
-    res = _column(src, tmp_path)
+    dom = read_msh(src, MPI.COMM_WORLD, 2, required=tuple(SIDES))
+    ds = ufl.Measure("ds", domain=dom.mesh, subdomain_data=dom.facet_tags)
+    for name, length in (("base", W), ("top", W), ("walls_x", 2 * H)):
+        got = fem.assemble_scalar(fem.form(1.0 * ds(dom.tag(name))))
+        assert got == pytest.approx(length, rel=1e-12), name
+    area = fem.assemble_scalar(fem.form(1.0 * ufl.dx(domain=dom.mesh)))
+    assert area == pytest.approx(W * H, rel=1e-12) and dom.num_cells() == len(triangles)
+
+
+def test_the_column_on_an_abaqus_mesh_is_the_column_on_its_gmsh_file(tmp_path, column_mesh):
+    """The column scene on the Abaqus file (boundaries from element and node sets) solves the
+    same problem as on the gmsh file it came from: the same numbers to rounding, K0 of the
+    closed form on the axis to the mesh's discretisation error."""
+    folder, points, triangles, lines, tags = column_mesh
+    src = _write(tmp_path, ".inp", points, triangles, lines, tags)
+    res, ref = _column(src, tmp_path / "inp"), _column(folder / "column.msh", tmp_path / "msh")
     for key in ("K_axis_mean", "top_settlement", "base_sigma_zz_axis"):
-        assert res[key] == pytest.approx(on_gmsh_file[key], rel=1e-9), key
+        assert res[key] == pytest.approx(ref[key], rel=1e-9), key
     assert res["K_axis_mean"] == pytest.approx(res["K0_closed_form"], rel=1e-4)
 
 
