@@ -7,15 +7,20 @@ so the start is in equilibrium). With the lengths (``--strain-gradient``: l_g = 
 10, and the plastic continuation) and without. Reported: the band's half-maximum width in the
 shear rate (grain diameters), its density against the outside's and the seed's rho_F =
 rho_cp/(1 + a) [5-8], the plate's shear stress, steps and wall time; (1) against the mesh (16,
-32, 64 cells across at 1 /s), (2) against the plate speed (0.1 to 1000 /s on 32 cells).
+32, 64 cells across at 1 /s), (2) against the plate speed (0.1 to 1000 /s on 32 cells);
+``--lengths-scan``: (3) against the gradient length l_g = 2, 4, 8 d (c_rho = 10; 64, 32, 32
+cells: h <= l_g / 3) and the density-gradient coefficient c_rho = 5, 10, 20 (l_g = 4 d, 32 cells)
+at 1 /s.
 
     python -m benchmarks.shear_band [--rates 0.1 1 10 100 300 1000]
         -> results/benchmarks/shear_band.csv
+    python -m benchmarks.shear_band --lengths-scan -> results/benchmarks/shear_band_lengths.csv
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import subprocess
 import sys
@@ -30,15 +35,37 @@ LAYER += ["--rho0", "1570", "--hot-layer", "1", "--strain", "2"]
 LENGTHS = ["--strain-gradient", "--yield-treatment", "plastic"]
 
 
-def sweep(ny: int, rates: list[float], lengths: bool, out: Path) -> list[dict]:
-    folder = out / f"ny{ny}_{'lengths' if lengths else 'local'}_{len(rates)}rates"
+D_GRAIN = 5e-4  # m, the default material's d
+
+
+def profile_width(folder: Path) -> tuple[float, float]:
+    """(half-maximum width of the shear rate dv_x/dy across the layer in grain diameters, peak
+    over minimum rate) from the scene's last profiles.csv: a second reading of the band that
+    also sees wide, weak bands, which the band reader (contrast >= 3 to the median) skips."""
+    import numpy as np
+
+    rows = list(csv.DictReader((folder / "shear_cell" / "profiles.csv").open()))
+    y = np.array([float(r["y"]) for r in rows])
+    rate = np.gradient(np.array([float(r["v_x"]) for r in rows]), y)
+    above = y[rate >= 0.5 * rate.max()]
+    return float(np.ptp(above)) / D_GRAIN, float(rate.max() / max(rate.min(), 1e-300))
+
+
+def sweep(
+    ny: int, rates: list[float], lengths: bool, out: Path, l_g: float = 4.0, c_rho: float = 10.0
+) -> list[dict]:
+    tag = "" if (l_g, c_rho) == (4.0, 10.0) else f"_lg{l_g:g}_crho{c_rho:g}"
+    folder = out / f"ny{ny}_{'lengths' if lengths else 'local'}_{len(rates)}rates{tag}"
     cmd = [sys.executable, str(ROOT / "problems" / "shear_cell.py"), *LAYER, "--ny", str(ny)]
     cmd += ["--rates", ",".join(f"{r:g}" for r in rates), "--results", str(folder), "--quiet"]
     cmd += LENGTHS if lengths else []
+    if tag:
+        cmd += ["--set", f"gradient_length={l_g:g}", "--set", f"density_gradient={c_rho:g}"]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=False)
     wall = time.perf_counter() - t0
     s = json.loads((folder / "shear_cell" / "summary.json").read_text())
+    rate_width, rate_contrast = profile_width(folder) if len(rates) == 1 else (None, None)
     rows = []
     for r in s["results"]["runs"]:
         b = r.get("band") or {}
@@ -46,6 +73,8 @@ def sweep(ny: int, rates: list[float], lengths: bool, out: Path) -> list[dict]:
             {
                 "ny": ny,
                 "lengths": lengths,
+                "gradient_length_d": l_g if lengths else 0.0,
+                "density_gradient": c_rho if lengths else 0.0,
                 "shear_rate": r["shear_rate"],
                 "status": r["status"],
                 "tau": r["tau"],
@@ -54,6 +83,8 @@ def sweep(ny: int, rates: list[float], lengths: bool, out: Path) -> list[dict]:
                 "rho_band": b.get("rho_band"),
                 "rho_outside": b.get("rho_outside"),
                 "rho_F_seed": b.get("rho_F_seed_5_8"),
+                "rate_hm_width_d": rate_width,
+                "rate_max_over_min": rate_contrast,
                 "steps": r["steps"],
                 "seconds": r["seconds"],
                 "sweep_wall_s": wall,
@@ -67,7 +98,20 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--rates", type=float, nargs="+", default=[0.1, 1, 10, 100, 300, 1000])
     p.add_argument("--out", type=Path, default=RESULTS / "shear_band")
+    p.add_argument("--lengths-scan", action="store_true", help="(3): width against l_g and c_rho")
     args = p.parse_args()
+    if args.lengths_scan:
+        rows = []
+        for ny, l_g, c_rho in (
+            (64, 2.0, 10.0),
+            (32, 4.0, 10.0),
+            (32, 8.0, 10.0),
+            (32, 4.0, 5.0),
+            (32, 4.0, 20.0),
+        ):
+            rows += sweep(ny, [1.0], True, args.out, l_g, c_rho)
+        write_csv(RESULTS / "shear_band_lengths.csv", rows)
+        return
     rows = sweep(16, [1.0], False, args.out)
     for ny in (16, 32, 64):
         rows += sweep(ny, [1.0], True, args.out)

@@ -10,6 +10,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
+# scenes run by the tests draw no PNGs (about 1 s each) unless a test asks (``pictures``)
+os.environ["GSH_PICTURES"] = "0"
+
+
+@pytest.fixture
+def pictures(monkeypatch):
+    """The scenes this test runs draw their PNG pictures."""
+    monkeypatch.setenv("GSH_PICTURES", "1")
 
 
 # Markers (pyproject.toml): fast (mesh-free or tiny, the whole set in well under a minute),

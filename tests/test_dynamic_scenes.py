@@ -33,7 +33,7 @@ TRIAXIAL = ("--h", "0.025", "--strain", "0.06", "--densities", "1440,1560", "--r
 
 
 @pytest.mark.parametrize("dim", ["3", "2"])
-def test_triaxial_scene_equals_element_test_on_one_and_two_ranks(tmp_path, dim):
+def test_triaxial_scene_equals_element_test_on_one_and_two_ranks(tmp_path, dim, pictures):
     """Smooth platens keep the sample homogeneous: the lab readings (platen force / area,
     platen travel, volume) equal the element test; 1 and 2 ranks agree; the loose sample
     contracts, the dense one is stiffer and (3D) peaks and dilates."""
@@ -256,7 +256,7 @@ def test_a_killed_rank_loses_only_the_steps_after_the_last_checkpoint(tmp_path, 
 REGULARISED = ("--strain-gradient", "--yield-treatment", "plastic")  # l_g, c_rho of the material file
 
 
-def test_biaxial_scene_peaks_with_the_element_test(tmp_path):
+def test_biaxial_scene_peaks_with_the_element_test(tmp_path, pictures):
     """The dented dense biaxial sample (coarse: h = 4 mm, to 3%) with the gradient energies and
     the plastic continuation peaks at the uniform element test's q/p (1.2535) to 1%, a little
     earlier (1.89% here, 1.97-2.01% on finer meshes, 2.2% uniform: the dent's region softens

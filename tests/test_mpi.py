@@ -42,7 +42,7 @@ def run(ranks, out, extra):
         ["--h", "0.05", "--linear-solver", "iterative"],
     ],
 )
-def test_column_one_vs_two_ranks(tmp_path, extra):
+def test_column_one_vs_two_ranks(tmp_path, extra, pictures):
     s1 = run(1, tmp_path / "n1", extra)
     s2 = run(2, tmp_path / "n2", extra)
     assert s1["ranks"] == 1 and s2["ranks"] == 2

@@ -63,8 +63,8 @@ def _remove_abandoned(folder: Path) -> None:
 class SceneOutput:
     """The result folder of one scene run (``results/<scene>`` unless told otherwise)."""
 
-    def __init__(self, scene: str, comm: MPI.Comm, root: str | Path | None = None):
-        self.scene, self.comm = scene, comm
+    def __init__(self, scene: str, comm: MPI.Comm, root: str | Path | None = None, pictures: bool = True):
+        self.scene, self.comm, self.pictures = scene, comm, pictures
         base = Path(root) if root is not None else Path(os.environ.get("GSH_RESULTS", "results"))
         self.dir = base / scene
         tmp, failure = None, None
@@ -103,8 +103,11 @@ class SceneOutput:
         write_fields(self, name, functions, t)
         return self.dir / f"{name}.xdmf"
 
-    def png(self, name: str, draw: Callable[[Path], object]) -> Path:
-        """Rank 0 calls ``draw(path)`` (matplotlib or pyvista); published when it returns."""
+    def png(self, name: str, draw: Callable[[Path], object]) -> Path | None:
+        """Rank 0 calls ``draw(path)`` (matplotlib or pyvista); published when it returns
+        (nothing drawn, None, when the run has ``pictures`` off)."""
+        if not self.pictures:
+            return None
         if self.comm.rank == 0:
             draw(self.tmp / name)
         self.publish([name])
@@ -112,11 +115,13 @@ class SceneOutput:
 
     def field_png(
         self, name: str, f: fem.Function, title: str, warp: fem.Function | None = None, scale: float = 0.0
-    ) -> Path:
+    ) -> Path | None:
         """Picture of a cell field (DG0) on the whole (gathered) mesh, with axes, optionally
         deformed (``io.pictures``: the colour range clipped when a few cells stretch it)."""
         from gsh_fem.io.pictures import draw_cells, gather_cell_grid
 
+        if not self.pictures:
+            return None
         grid = gather_cell_grid(f, warp)
 
         def draw(path: Path) -> None:

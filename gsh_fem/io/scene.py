@@ -48,6 +48,11 @@ def _output_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--results", default=None, help="results root folder (default ./results)")
     p.add_argument("--msh", default=None, help="use this gmsh .msh file instead of building one")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument(
+        "--no-pictures",
+        action="store_true",
+        help="no PNG pictures, as GSH_PICTURES=0 (numbers, field files and summary.json unchanged)",
+    )
 
 
 def parser(description: str) -> argparse.ArgumentParser:
@@ -422,7 +427,8 @@ def run(
     args, petsc = parse(p, argv)
     t0 = time.perf_counter()
     try:
-        out = SceneOutput(name, comm, args.results)
+        pictures = not getattr(args, "no_pictures", False) and os.environ.get("GSH_PICTURES", "1") != "0"
+        out = SceneOutput(name, comm, args.results, pictures=pictures)
     except InputError as exc:  # every rank raises it (the result folder cannot be written)
         if comm.rank == 0:
             print(f"error: {exc}", file=sys.stderr, flush=True)
