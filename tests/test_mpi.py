@@ -1,7 +1,9 @@
 """The same scene on 1 and 2 MPI ranks gives the same answer to solver tolerance."""
 
 import json
+import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -63,3 +65,20 @@ def test_column_one_vs_two_ranks(tmp_path, extra, pictures):
         assert key in s2["timings"]
     for key in ("load_steps", "newton_iterations", "linear_iterations"):
         assert key in s2["snes"]
+
+
+def test_dropped_solvers_survive_a_collection_on_one_rank():
+    """A garbage collection on rank 0 alone (as when it draws a picture) frees no dropped
+    solver: freeing MUMPS is collective, and rank 1 waits in a barrier meanwhile (a hang on
+    Debian's petsc4py, which shows the solvers' reference cycles to the collector)."""
+    cmd = [mpirun(), "-n", "2", sys.executable, str(ROOT / "tests" / "solver_lifetime_mpi.py")]
+    p = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        out, err = p.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)  # mpirun and both ranks (they spin in MPI)
+        p.communicate()
+        pytest.fail("hung: a solver was freed by the garbage collector on rank 0 alone")
+    assert p.returncode == 0 and out.strip().endswith("ok"), out + err

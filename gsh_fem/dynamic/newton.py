@@ -85,6 +85,7 @@ class NewtonSolver:
         self.unused_petsc_options: list[str] = []
         self.snes = self.problem.solver
         self._set_convergence_test(inverse_scale, opts.max_newton)
+        solvers.keep_until_exit(self.problem)  # freed collectively at exit, never by the GC
         self.mpc: MPC | None = None
         self.system: TransformedSystem | None = None
         if constraints:
@@ -108,10 +109,9 @@ class NewtonSolver:
     def _set_convergence_test(self, inv: np.ndarray, max_it: int) -> None:
         self._inv, self._max_it = inv, max_it
         self._atol = self.snes.getTolerances()[1]
-        # The SNES holds this bound method, so the solver lives as long as the program: PETSc
-        # keeps the reference out of the garbage collector's sight. That is deliberate: freeing
-        # the MUMPS factorisation is collective, and a problem dropped on one rank while another
-        # rank still holds it (a reference kept on rank 0 only, e.g. by a picture) would hang.
+        # The SNES holds this bound method: a reference cycle, which some petsc4py builds show
+        # to the garbage collector. Freeing the MUMPS factorisation is collective, so the solver
+        # is kept until exit (solvers.keep_until_exit), never freed by the collector on one rank.
         self.snes.setConvergenceTest(self._converged)
 
     def _converged(self, snes: PETSc.SNES, it: int, norms: tuple[float, float, float]) -> Any:

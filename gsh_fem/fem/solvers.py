@@ -1,14 +1,17 @@
-"""PETSc settings shared by all problems: linear-solver presets, command-line pass-through and
-the rigid-body near-nullspace that GAMG needs for elasticity."""
+"""PETSc settings shared by all problems: linear-solver presets, command-line pass-through,
+the rigid-body near-nullspace that GAMG needs for elasticity, and the lifetime of the solvers
+(``keep_until_exit``)."""
 
 from __future__ import annotations
 
+import atexit
 import sys
 from collections.abc import Mapping, Sequence
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import dolfinx
+from dolfinx.fem.petsc import NonlinearProblem
 from petsc4py import PETSc
 
 from gsh_fem.errors import InputError
@@ -86,6 +89,38 @@ def unique_prefix(name: str) -> str:
     so that one problem's options never leak into the next one's solver."""
     _COUNTER[0] += 1
     return f"{name}{_COUNTER[0]}_"
+
+
+_KEPT: list[NonlinearProblem] = []  # the parallel solvers, in the order they were made
+
+
+def keep_until_exit(problem: NonlinearProblem) -> None:
+    """Keep a parallel solver alive until the program ends, then free its factorisation at
+    exit, every rank in the same order (an exit handler, before Python's own clean-up).
+
+    Freeing a MUMPS factorisation is collective (MUMPS duplicates and frees communicators):
+    all ranks must do it, for the same solver at the same point. Our solvers hold their own
+    callbacks (a convergence test, the assembly closures), so each one is a reference cycle,
+    and Python frees a cycle whenever its garbage collector happens to run, which is not at
+    the same moment on every rank (rank 0 allocates more: it draws the pictures). Where
+    petsc4py shows the SNES's callbacks to the collector (Debian's build does, the PyPI wheel's
+    does not), rank 0 then waits in MUMPS inside a plot while rank 1 waits in a barrier,
+    forever; at exit the leftover cycles are freed in an order that can differ between ranks.
+    Kept here, a solver is never freed by the collector on one rank alone. On one rank nothing
+    is collective: the solver is left to Python."""
+    if problem.solver.getComm().getSize() == 1:
+        return
+    if not _KEPT:
+        atexit.register(_free_factorisations)
+    _KEPT.append(problem)
+
+
+def _free_factorisations() -> None:
+    """At exit: reset each kept solver's KSP (frees its factorisation), in the order made."""
+    for problem in _KEPT:
+        snes = problem.solver
+        if snes.handle:  # not destroyed already
+            snes.getKSP().reset()
 
 
 _WARNED: set[str] = set()  # user options already reported unused in this process

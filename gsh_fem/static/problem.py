@@ -388,6 +388,8 @@ class StaticProblem:
 
         snes.setFunction(residual, self.nonlinear.b)
         snes.setJacobian(jacobian, matrix, None)
+        # the closures hold self: a cycle; freed collectively at exit, never by the GC
+        solvers.keep_until_exit(self.nonlinear)
 
     # --- the state the continuation drives --------------------------------------------
 
