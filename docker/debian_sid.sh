@@ -65,8 +65,8 @@ COMMIT=$(git -C "$REPO" rev-parse HEAD)
 # The packages: Debian's dolfinx (it brings PETSc, MUMPS, OpenMPI, mpi4py, ffcx, python3-dev),
 # venv (with pip's wheel) for .venv/, gcc for the forms dolfinx compiles, git (the scenes
 # record the commit), and the X/GL client libraries that the gmsh and VTK (pyvista) wheels load
-# even off-screen.
-PACKAGES=(python3-dolfinx python3-venv gcc git ca-certificates
+# even off-screen; passwd (useradd) for the non-root user.
+PACKAGES=(python3-dolfinx python3-venv gcc git ca-certificates passwd
           libglu1-mesa libxcursor1 libxft2 libxinerama1 libgl1 libegl1 libxrender1)
 # A frozen mirror's sid Release file can be past its Valid-Until date: apt must not refuse it
 # (mmdebstrap also writes this into the root fs's apt configuration).
@@ -198,7 +198,7 @@ mount_all
 # packages a reused root fs lacks (a fresh one has them all)
 missing=()
 for p in "${PACKAGES[@]}"; do
-    chroot "$ROOTFS" dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'ok installed' || missing+=("$p")
+    chroot "$ROOTFS" /usr/bin/dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'ok installed' || missing+=("$p")
 done
 if [ ${#missing[@]} -gt 0 ]; then
     say "installing ${missing[*]}"
@@ -210,20 +210,23 @@ in_root root 'python3 -c "import dolfinx; print(\"[debian_sid] dolfinx\", dolfin
 
 # --- 2. a clean clone of the repository ----------------------------------------------------
 # root's copy in /gsh-fem; the non-root user's own copy in its home (each builds its .venv/)
-clone_into() {  # clone_into DIR OWNER
+ids_of() {  # ids_of USER: uid:gid as the root fs knows them (the host may have no such user)
+    echo "$(chroot "$ROOTFS" /usr/bin/id -u "$1"):$(chroot "$ROOTFS" /usr/bin/id -g "$1")"
+}
+clone_into() {  # clone_into DIR USER
     rm -rf --one-file-system "$1"
     git clone -q --no-hardlinks "$REPO" "$1"
     git -C "$1" -c advice.detachedHead=false checkout -q "$COMMIT"
-    chown -R "$2:$2" "$1"
+    chown -R "$(ids_of "$2")" "$1"
 }
 if [ "$AS_ROOT" = 1 ]; then
     clone_into "$ROOTFS/gsh-fem" root
 fi
 if [ "$AS_USER" = 1 ]; then
-    chroot "$ROOTFS" id gsh >/dev/null 2>&1 || chroot "$ROOTFS" useradd -m -s /bin/bash gsh
+    chroot "$ROOTFS" /usr/bin/id gsh >/dev/null 2>&1 || chroot "$ROOTFS" /usr/sbin/useradd -m -s /bin/bash gsh
     mkdir -p "$ROOTFS/home/gsh/.config/pip"
     [ -f "$HOME/.config/pip/pip.conf" ] && cp "$HOME/.config/pip/pip.conf" "$ROOTFS/home/gsh/.config/pip/"
-    chown -R gsh:gsh "$ROOTFS/home/gsh/.config"
+    chown -R "$(ids_of gsh)" "$ROOTFS/home/gsh/.config"
     clone_into "$ROOTFS/home/gsh/gsh-fem" gsh
 fi
 say "commit $(git -C "$REPO" log -1 --format='%h %s' "$COMMIT")"
