@@ -1,6 +1,8 @@
 """Time-stepped scenes: triaxial FEM = element test (1 and 2 ranks), shear-cell physics."""
 
 import json
+import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -135,6 +137,20 @@ def uninterrupted(tmp_path_factory):
     return out / "triaxial", s["results"]["1560"]
 
 
+def _ranks_of(out):
+    """The scene's python processes writing into ``out`` (mpirun's children or grandchildren)."""
+    found = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout.split()
+    exe = sys.executable.encode()
+    ranks = sorted(int(q) for q in found if Path(f"/proc/{q}/cmdline").read_bytes().startswith(exe))
+    assert ranks, found
+    return ranks
+
+
+def _open_mpi():
+    version = subprocess.run([mpirun(), "--version"], capture_output=True, text=True)
+    return "Open MPI" in version.stdout + version.stderr
+
+
 def _start_and_stop(out, ranks, stop):
     """Start the checkpointed triaxial run, wait until step 20 is reported, then ``stop(proc)``."""
     import time
@@ -187,9 +203,17 @@ def test_a_signal_stops_the_run_at_a_step_and_the_restart_continues_it(
     .partial-* folder; --restart, on another number of ranks, then gives the uninterrupted
     run's results, counts and field file (PETSc used to turn the signal into a failed step that
     the stepper retried)."""
-    import signal
 
-    rc, err = _start_and_stop(tmp_path, ranks, lambda p: p.send_signal(getattr(signal, sig)))
+    def stop(proc):
+        if (
+            ranks > 1 and _open_mpi()
+        ):  # its mpirun kills the ranks itself: signal them, as a batch system does
+            for pid in _ranks_of(tmp_path):
+                os.kill(pid, getattr(signal, sig))
+        else:  # MPICH's mpirun passes the signal on to every rank
+            proc.send_signal(getattr(signal, sig))
+
+    rc, err = _start_and_stop(tmp_path, ranks, stop)
     folder = tmp_path / "triaxial"
     assert rc == 130, err[-2000:]
     s = json.loads((folder / "summary.json").read_text())
@@ -230,18 +254,9 @@ def test_a_killed_rank_loses_only_the_steps_after_the_last_checkpoint(tmp_path, 
     """SIGKILL of one rank mid-step (a node lost): mpirun ends the job, nothing half-written
     is published (the private folder stays behind); --restart removes that folder and, from
     the last periodic checkpoint, gives the uninterrupted run's results."""
-    import os
-    import signal
 
-    def kill_a_rank(proc):  # the scene's python processes (mpirun's grandchildren)
-        found = subprocess.run(["pgrep", "-f", str(tmp_path)], capture_output=True, text=True).stdout.split()
-        ranks = [
-            int(q)
-            for q in found
-            if Path(f"/proc/{q}/cmdline").read_bytes().startswith(sys.executable.encode())
-        ]
-        assert len(ranks) == 2, found
-        os.kill(ranks[-1], signal.SIGKILL)
+    def kill_a_rank(proc):
+        os.kill(_ranks_of(tmp_path)[-1], signal.SIGKILL)
 
     rc, _ = _start_and_stop(tmp_path, 2, kill_a_rank)
     folder = tmp_path / "triaxial"

@@ -272,11 +272,12 @@ def test_prescribed_density_field(mat):
     assert 1 / math.sqrt(3 * mat.xi) < res.diagnostics["max_Y"] < 1.1 / math.sqrt(3 * mat.xi)  # the free top
 
 
-@pytest.mark.parametrize("ordering", [0, 2, 5])
+@pytest.mark.parametrize("ordering", [0, 2, 4])
 def test_a_mumps_option_reaches_the_factorisation(mat, ordering):
     """Options read when the factorisation is first set up (here MUMPS's ordering, ICNTL(7):
-    0 AMD, 2 AMF, 5 METIS) reach it: MUMPS reports the ordering it used (INFOG(7)), and the
-    option is not named as unused. They used to be removed before the first solve read them."""
+    0 AMD, 2 AMF, 4 PORD, built into every MUMPS, unlike METIS) reach it: MUMPS reports the
+    ordering it used (INFOG(7)), and the option is not named as unused. They used to be
+    removed before the first solve read them."""
     pb = StaticProblem(
         box(MPI.COMM_WORLD, [0.2, 1.0], [4, 20]),
         mat,
