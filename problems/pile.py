@@ -1,9 +1,10 @@
 """Sand pile on a rigid base: base pressure profile and the stress dip under the apex.
 
-Half a 2D wedge or a quarter cone (3D) of slope ``--slope`` on a ``--base`` (static: also
-Coulomb, sinking or elastic), built in one go or in ``--layers`` (``--construction``), by the
-GSH dynamics (``--method dynamic``, the default) or elastic solves. Results: the base pressure
-and its ``dip_ratio`` (under the apex / maximum). Docs: docs/static_scenes.md, "The sand pile".
+Half a 2D wedge, a quarter cone (3D) or the cone's (r, z) section (``--dim axi``) of slope
+``--slope`` on a ``--base`` (static: also Coulomb, sinking or elastic), built in one go or in
+``--layers`` (``--construction``), by the GSH dynamics (``--method dynamic``, the default) or
+elastic solves. Results: the base pressure and its ``dip_ratio`` (under the apex / maximum).
+Docs: docs/static_scenes.md, "The sand pile".
 
     mpirun -n 2 python problems/pile.py [--slope 20] [--construction surface]
     mpirun -n 2 python problems/pile.py --method static --slope 8
@@ -21,7 +22,7 @@ from mpi4py import MPI
 
 from gsh_fem.constants import G
 from gsh_fem.dynamic.filling import fill
-from gsh_fem.fem.domain import read_msh
+from gsh_fem.fem.domain import axisymmetric, read_msh
 from gsh_fem.fem.search import build_in_stages
 from gsh_fem.io import scene
 from gsh_fem.io.exports import BasePressure, Profile
@@ -33,10 +34,14 @@ from gsh_fem.static.problem import StaticProblem, Support, roller
 
 def cli():
     p = scene.parser(__doc__.split("\n")[0])
-    p.add_argument("--dim", type=int, default=2, choices=(2, 3))
+    p.add_argument(
+        "--dim", type=scene.dimension, default=2, choices=(2, 3, "axi"), help="axi: a cone's (r, z) section"
+    )
     p.add_argument("--radius", type=float, default=1.0, help="base radius R, m")
     p.add_argument("--slope", type=float, default=20.0, help="slope angle theta, degrees")
-    p.add_argument("--h", type=scene.positive_float, help="mesh size, m (default R/30 in 2D, R/8 in 3D)")
+    p.add_argument(
+        "--h", type=scene.positive_float, help="mesh size, m (default R/30 in 2D and axi, R/8 in 3D)"
+    )
     p.add_argument("--density", type=float, default=1500.0, help="kg/m^3")
     scene.base_arguments(p)
     p.add_argument("--construction", default="one-go", choices=("one-go", "horizontal", "surface"))
@@ -59,7 +64,7 @@ def solve_static(domain, mat, args, petsc, out):
     stages = layer_cells(domain, R, args.slope, args.construction, args.layers, args.core)
     conditions["gravity"] = [0.0] * up + [-G]
     problem = StaticProblem(domain, mat, args.density, options=opts, staged=stages is not None, **conditions)
-    scene.say(args, f"pile {d}D: {problem.num_dofs()} dofs, {args.construction}")
+    scene.say(args, f"pile {domain.kind}: {problem.num_dofs()} dofs, {args.construction}")
     result, statuses = build_in_stages(problem, stages, lambda message: scene.say(args, message))
     fields = problem.fields()
     scene.write_fields(out, "pile", fields, pictures=True)
@@ -80,7 +85,7 @@ def build_dynamically(domain, mat, args, petsc, out):
     up = domain.gdim - 1
     floor = Support("base") if args.base == "rough" else Support("base", (up,))
     supports = [floor, Support("axis", (0,))] + ([Support("axis_y", (1,))] if up == 2 else [])
-    scene.say(args, f"pile {up + 1}D, GSH building: {domain.num_cells()} cells, base {args.base}")
+    scene.say(args, f"pile {domain.kind}, GSH building: {domain.num_cells()} cells, base {args.base}")
     stages = layer_cells(domain, args.radius, args.slope, args.construction, args.layers, args.core)
     how = scene.filling_from_args(args, petsc, args.surface_pressure)
     f = fill(domain, mat, args.density, supports, "surface", up, how, stages)
@@ -92,23 +97,28 @@ def build_dynamically(domain, mat, args, petsc, out):
 def main(args, petsc, out):
     mat = scene.material_from_args(args)
     check(args, petsc)
-    d, R, up, H = args.dim, args.radius, args.dim - 1, args.radius * math.tan(math.radians(args.slope))
+    axi, d, R = args.dim == "axi", scene.mesh_dim(args.dim), args.radius
+    up, H = d - 1, R * math.tan(math.radians(args.slope))
 
-    # geometry: the half wedge or quarter cone, conforming to the layers of a staged construction
-    h = args.h or (R / 30 if d == 2 else R / 8)
+    # geometry: half wedge, quarter cone or cone section, conforming to a staged construction's layers
+    h = args.h or (R / 8 if d == 3 else R / 30)
     staged = (args.construction, args.layers, args.core) if args.construction != "one-go" else None
     if args.msh:
         domain = read_msh(args.msh, MPI.COMM_WORLD, d, ("base", "axis", "surface"))
     else:
         domain = pile(MPI.COMM_WORLD, R, args.slope, h, d, layers=staged)
+    domain = axisymmetric(domain) if axi else domain
 
     # conditions and solve: by the dynamics, or elastic solve(s)
     solve = build_dynamically if args.method == "dynamic" else solve_static
     problem, stress, status, diagnostics, common, extra, mass = solve(domain, mat, args, petsc, out)
 
     # observe: the pressure on the base against the radius
-    base_pressure = BasePressure(domain.mesh, R, d, above=1e-6 * H, p_scale=args.density * G * H)
-    projected = R if d == 2 else math.pi * R**2 / 4  # the slope's horizontal projection
+    base_pressure = BasePressure(domain.mesh, R, d, 1e-6 * H, args.density * G * H, axisymmetric=axi)
+    # the slope's horizontal projection and the exact shape's volume: of the half wedge (per unit
+    # length), of the quarter cone (3D) or of the whole cone (axisymmetric)
+    projected = {"plane strain": R, "3D": math.pi * R**2 / 4, "axisymmetric": math.pi * R**2}[domain.kind]
+    shape = {"plane strain": R * H / 2, "3D": math.pi * R**2 * H / 12, "axisymmetric": math.pi * R**2 * H / 3}
     results = {
         "method": args.method,
         "base": args.base,
@@ -117,7 +127,7 @@ def main(args, petsc, out):
         "slope_deg": args.slope,
         "height": H,
         "weight": G * mass,
-        "weight_exact_shape": args.density * G * (R * H / 2 if d == 2 else math.pi * R**2 * H / 12),
+        "weight_exact_shape": args.density * G * shape[domain.kind],
         "surface_load": args.surface_pressure * projected if args.method == "dynamic" else 0.0,
         "base_force": float(problem.reaction("base")[up]),
         **base_pressure(stress),
@@ -127,7 +137,9 @@ def main(args, petsc, out):
         "profile": base_pressure.profile,
     }
     label = f"Coulomb mu = {args.base_mu}" if args.base_mu else args.base
-    title = f"GSH pile {d}D, slope {args.slope} deg, base {label}, {args.method}, {args.construction}"
+    title = (
+        f"GSH pile ({domain.kind}), slope {args.slope} deg, base {label}, {args.method}, {args.construction}"
+    )
     base_pressure.png(out, "base_pressure.png", f"{title}: dip ratio {results['dip_ratio']:.3f}")
     return status, {**common, "results": results}
 

@@ -1,11 +1,12 @@
 """Silo: grains filled under gravity between vertical walls on a rigid rough base (Janssen).
 
-A slab (2D) or a cylinder (3D) of width D; walls ``--walls`` frictionless, coulomb (friction
-``--mu-w``), rough (the grains slip once those next to the wall reach ``--grain-yield``) or
-no-slip. Janssen's law is fitted to the section mean of sigma_zz. ``--method dynamic`` fills
-the silo by the GSH dynamics instead. Physics and options: docs/static_scenes.md, "The silo".
+A slab (2D), a cylinder (3D), or the cylinder's (r, z) section (``--dim axi``) of width D; walls
+``--walls`` frictionless, coulomb (friction ``--mu-w``), rough (the grains slip once those next
+to the wall reach ``--grain-yield``) or no-slip. Janssen's law is fitted to the section mean of
+sigma_zz. ``--method dynamic`` fills the silo by the GSH dynamics instead. Physics and options:
+docs/static_scenes.md, "The silo".
 
-    mpirun -n 2 python problems/silo.py [--walls coulomb] [--mu-w 0.4] [--dim 3] [--overload 2000]
+    mpirun -n 2 python problems/silo.py [--walls coulomb] [--mu-w 0.4] [--dim 3|axi] [--overload 2000]
     mpirun -n 2 python problems/silo.py --method dynamic --walls rough --overload 3000
 """
 
@@ -24,7 +25,7 @@ from gsh_fem.conditions.constraints import Slip
 from gsh_fem.conditions.contact import CoulombWall
 from gsh_fem.constants import G
 from gsh_fem.dynamic.filling import fill
-from gsh_fem.fem.domain import read_msh
+from gsh_fem.fem.domain import axisymmetric, read_msh
 from gsh_fem.io import exports, scene
 from gsh_fem.io.field_files import write_end_state
 from gsh_fem.io.plots import silo_png
@@ -34,10 +35,14 @@ from gsh_fem.static.problem import StaticProblem, fixed, pressure, roller
 
 def cli():
     p = scene.parser(__doc__.split("\n")[0])
-    p.add_argument("--dim", type=int, default=2, choices=(2, 3))
+    p.add_argument(
+        "--dim", type=scene.dimension, default=2, choices=(2, 3, "axi"), help="axi: (r, z) section"
+    )
     p.add_argument("--diameter", type=float, default=0.2, help="D, m")
-    p.add_argument("--height", type=float, default=None, help="H, m (default 10 D in 2D, 5 D in 3D)")
-    p.add_argument("--h", type=scene.positive_float, help="mesh size, m (default D/10 in 2D, D/5 in 3D)")
+    p.add_argument("--height", type=float, default=None, help="H, m (default 10 D in 2D, 5 D in 3D and axi)")
+    p.add_argument(
+        "--h", type=scene.positive_float, help="mesh size, m (default D/10 in 2D and axi, D/5 in 3D)"
+    )
     p.add_argument("--density", type=float, default=1500.0, help="kg/m^3")
     p.add_argument("--walls", default="coulomb", choices=("frictionless", "coulomb", "rough", "no-slip"))
     p.add_argument("--mu-w", type=float, default=0.4, help="wall friction coefficient")
@@ -52,7 +57,7 @@ def cli():
 def solve_static(domain, mat, args, petsc, out):
     """One elastic solve: (problem, stress, status, yield block, summary common part, extra)."""
     d, up = domain.gdim, domain.gdim - 1
-    normal = wall_normal(d, args.diameter)
+    normal = wall_normal(d, args.diameter, domain.axisymmetric)
     conditions = {"gravity": [0.0] * up + [-G], "supports": [fixed("base"), fixed("wall")]}
     conditions |= {"constraints": [], "walls": []}
     conditions["tractions"] = [pressure("top", args.overload)] if args.overload else []
@@ -65,7 +70,9 @@ def solve_static(domain, mat, args, petsc, out):
     opts = scene.options_from_args(args, petsc)
     opts.yield_treatment = args.yield_treatment
     problem = StaticProblem(domain, mat, args.density, options=opts, **conditions)
-    scene.say(args, f"silo {d}D: {domain.num_cells()} cells, {problem.num_dofs()} dofs, walls {args.walls}")
+    scene.say(
+        args, f"silo {domain.kind}: {domain.num_cells()} cells, {problem.num_dofs()} dofs, walls {args.walls}"
+    )
     result = problem.solve()
     fields = problem.fields()
     scene.write_fields(out, "silo", fields, pictures=True)
@@ -84,7 +91,7 @@ def fill_dynamically(domain, mat, args, petsc, out):
     scene.require(args.overload > 0, "--method dynamic needs --overload > 0 Pa (e.g. 3000) to keep Delta > 0")
     wall = Support("wall") if args.walls in ("rough", "no-slip") else Support("wall", (0,))
     how = scene.filling_from_args(args, petsc, args.overload)
-    scene.say(args, f"silo {domain.gdim}D, GSH filling: {domain.num_cells()} cells, walls {args.walls}")
+    scene.say(args, f"silo {domain.kind}, GSH filling: {domain.num_cells()} cells, walls {args.walls}")
     f = fill(domain, mat, args.density, [Support("base"), wall], "top", domain.gdim - 1, how)
     write_end_state(out, "silo", f.fields, f.problem.t)
     status, block, common = f.report(mat, domain)
@@ -93,17 +100,21 @@ def fill_dynamically(domain, mat, args, petsc, out):
 
 
 def main(args, petsc, out):
-    d, D = args.dim, args.diameter
+    axi, d, D = args.dim == "axi", scene.mesh_dim(args.dim), args.diameter
     up, rho, q = d - 1, args.density, args.overload
     scene.require(
         0.0 < args.grain_yield <= 1.0, f"--grain-yield is a yield ratio in (0, 1]; got {args.grain_yield}"
     )
 
     # geometry: the slab or the cylinder, or the user's mesh
-    H = args.height or (10 * D if d == 2 else 5 * D)
-    h = args.h or (D / 10 if d == 2 else D / 5)
+    H = args.height or (10 * D if args.dim == 2 else 5 * D)
+    h = args.h or (D / 5 if args.dim == 3 else D / 10)
     comm = MPI.COMM_WORLD
-    domain = read_msh(args.msh, comm, d, ("base", "wall", "top")) if args.msh else silo(comm, D, H, h, d)
+    if args.msh:
+        domain = read_msh(args.msh, comm, d, ("base", "wall", "top"))
+        domain = axisymmetric(domain) if axi else domain
+    else:
+        domain = silo(comm, D, H, h, d, axisymmetric=axi)
 
     # material; conditions and solve: one elastic solve, or filled by the dynamics
     mat = scene.material_from_args(args)
@@ -127,19 +138,19 @@ def main(args, petsc, out):
     }
     results["base_fraction_of_weight"] = results["base_force"] / results["weight"]
     depth = np.linspace(0.0, H, 61)[1:-1]
-    prof = exports.SiloProfiles(domain.mesh, depth, H, D, d)(stress)
+    prof = exports.SiloProfiles(domain.mesh, depth, H, D, d, axisymmetric=axi)(stress)
     fit = (depth > 0.05 * H) & (depth < 0.9 * H)
     if args.walls != "frictionless":
         mu = args.mu_w if args.walls == "coulomb" else None
         if args.walls == "rough" and "wall_contact" in extra:  # the friction the grains mobilise
             mu = exports.mobilised_wall_mu(extra["wall_contact"], H, up, (depth[fit][0], depth[fit][-1]))
             results["mobilised_mu_fit_range"] = mu
-        janssen = exports.JanssenFit(depth, fit, rho, q, D, d)
+        janssen = exports.JanssenFit(depth, fit, rho, q, D, d, axisymmetric=axi)
         results.update(janssen(prof["sigma_zz_mean"], prof["sigma_n_wall"], mu))
     else:
         results.update(exports.uniaxial_silo_check(prof, fit, rho, q))
     results["profile"] = {k: v for k, v in prof.items() if k != "sigma_xx_axis"}
-    title = f"GSH silo {d}D, walls {args.walls}, {args.method}, status {status}"
+    title = f"GSH silo ({domain.kind}), walls {args.walls}, {args.method}, status {status}"
     out.png("profiles.png", lambda path: silo_png(path, prof, rho, q, title, results.get("lambda_fit")))
     return status, {**common, "results": results}
 

@@ -1,12 +1,12 @@
 """Drained triaxial compression of loose and dense glass-bead samples, by the GSH dynamics (FEM).
 
-A cylinder (``--dim 3``) or a plane-strain specimen between rigid ``--platens``, confined by
-``--p0``, compressed at the axial strain ``--rate`` to ``--strain``, one sample per
-``--densities``, read off as a lab would and compared with the element test. Results:
-curves_<rho>.csv, triaxial.png, fields_<rho>.xdmf, summary.json. Docs: docs/dynamics.md, "The
-triaxial test (triaxial.py)".
+A cylinder (``--dim 3``: a quarter; ``--dim axi``: its (r, z) section) or a plane-strain
+specimen between rigid ``--platens``, confined by ``--p0``, compressed at the axial strain
+``--rate`` to ``--strain``, one sample per ``--densities``, read off as a lab would and compared
+with the element test. Results: curves_<rho>.csv, triaxial.png, fields_<rho>.xdmf, summary.json.
+Docs: docs/dynamics.md, "The triaxial test (triaxial.py)".
 
-    mpirun -n 2 python problems/triaxial.py [--dim 3] [--platens smooth|rough] [--densities 1420,1570]
+    mpirun -n 2 python problems/triaxial.py [--dim 3|axi|2] [--platens smooth|rough] [--densities 1420,1570]
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from gsh_fem.dynamic import checkpoint
 from gsh_fem.dynamic.fields import DynamicFields, yield_ratio
 from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
 from gsh_fem.dynamic.stepping import run
-from gsh_fem.fem.domain import read_msh
+from gsh_fem.fem.domain import axisymmetric, read_msh
 from gsh_fem.homogeneous import soil_tests, waves
 from gsh_fem.io import exports, scene
 from gsh_fem.io.plots import triaxial_png
@@ -32,7 +32,13 @@ from gsh_fem.meshes.triaxial import triaxial_sample
 
 def arguments():
     p = scene.dynamic_parser(__doc__.split("\n")[0])
-    p.add_argument("--dim", type=int, default=3, choices=(2, 3), help="3: cylinder, 2: plane strain")
+    p.add_argument(
+        "--dim",
+        type=scene.dimension,
+        default=3,
+        choices=(2, 3, "axi"),
+        help="3: cylinder, axi: its section, 2: plane strain",
+    )
     p.add_argument("--diameter", type=float, default=0.05, help="sample diameter / width, m")
     p.add_argument("--height", type=float, default=0.1, help="sample height, m")
     p.add_argument("--h", type=scene.positive_float, default=0.0125, help="mesh size, m")
@@ -62,7 +68,7 @@ def test_one(dom, mat, rho0, args, petsc, out):
     else:
         platens = [Support("bottom"), Support("top", None, (0.0,) * up + (v_top,))]
     symmetry = [Support("sym_x", (0,))] + ([Support("sym_y", (1,))] if gdim == 3 else [])
-    T0 = soil_tests.triaxial_T_g(mat, rho0, args.p0, args.rate, plane_strain=gdim == 2)
+    T0 = soil_tests.triaxial_T_g(mat, rho0, args.p0, args.rate, plane_strain=args.dim == 2)
     opts = scene.dynamic_options_from_args(args, petsc, lagrangian=True)
     state, membrane = isotropic_state(mat, rho0, args.p0, T0), [Traction("side", pressure=args.p0)]
     pb = DynamicProblem(dom, mat, state, platens + symmetry, membrane, options=opts)
@@ -108,12 +114,14 @@ def main(args, petsc, out):
     scene.require_positive(args, "rate", "strain", "p0")
     scene.require(args.strain < 1, f"--strain must be < 1 (a log strain), got {args.strain}")
 
-    # geometry: the sample (a quarter cylinder, or half the plane-strain specimen)
+    # geometry: the sample (a quarter cylinder, its (r, z) section, or half the plane-strain specimen)
+    gdim = scene.mesh_dim(args.dim)
     if args.msh:
-        dom = read_msh(args.msh, MPI.COMM_WORLD, args.dim, required=("bottom", "top", "side", "sym_x"))
+        dom = read_msh(args.msh, MPI.COMM_WORLD, gdim, required=("bottom", "top", "side", "sym_x"))
     else:
         layered = args.mesh == "layered"
-        dom = triaxial_sample(MPI.COMM_WORLD, args.diameter, args.height, args.h, args.dim, layered=layered)
+        dom = triaxial_sample(MPI.COMM_WORLD, args.diameter, args.height, args.h, gdim, layered=layered)
+    dom = axisymmetric(dom) if args.dim == "axi" else dom  # sym_x is then the axis
 
     # solve each sample, from the undeformed mesh; observe its curves against the element test's
     curves, results, status, messages, p0 = {}, {}, "ok", [], args.p0
@@ -134,7 +142,7 @@ def main(args, petsc, out):
         exports.write_table(out, f"curves_{r:.0f}.csv", c)
         peak = f"peak {v['q_over_p_peak']:.3f} at {v['peak_axial_strain']:.3f}, Y_max {v['Y_max']:.2f}"
         scene.say(args, f"rho0 = {r:.0f}: end rho {v['rho_end']:.1f}, q/p {v['q_over_p_end']:.3f}, {peak}")
-    sample = f"FEM, {'3D' if args.dim == 3 else 'plane strain'}, {args.platens} platens"
+    sample = f"FEM, {dom.kind}, {args.platens} platens"
     title = f"GSH drained triaxial compression ({sample}), p0 = {args.p0 / 1e3:g} kPa, rate {args.rate:g}/s"
     out.png("triaxial.png", lambda path: triaxial_png(path, curves, title))
     options = ("dim", "platens", "p0", "rate", "strain", "degree", "scheme", "rtol", "temperature")

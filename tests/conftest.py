@@ -8,6 +8,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+import gsh_fem.dolfinx_env  # noqa: E402, F401  (the MPI library dolfinx needs, before any test imports it)
+
 os.environ.setdefault("MPLBACKEND", "Agg")
 os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
 # scenes run by the tests draw no PNGs (about 1 s each) unless a test asks (``pictures``)

@@ -34,11 +34,11 @@ def scene(name, ranks, out, *extra):
 TRIAXIAL = ("--h", "0.025", "--strain", "0.06", "--densities", "1440,1560", "--rtol", "1e-5")
 
 
-@pytest.mark.parametrize("dim", ["3", "2"])
+@pytest.mark.parametrize("dim", ["3", "2", "axi"])
 def test_triaxial_scene_equals_element_test_on_one_and_two_ranks(tmp_path, dim, pictures):
     """Smooth platens keep the sample homogeneous: the lab readings (platen force / area,
     platen travel, volume) equal the element test; 1 and 2 ranks agree; the loose sample
-    contracts, the dense one is stiffer and (3D) peaks and dilates."""
+    contracts, the dense one is stiffer and (3D, axisymmetric) peaks and dilates."""
     rc1, s1 = scene("triaxial", 1, tmp_path / "n1", "--dim", dim, *TRIAXIAL)
     rc2, s2 = scene("triaxial", 2, tmp_path / "n2", "--dim", dim, *TRIAXIAL)
     assert rc1 == rc2 == 0 and s1["status"] == s2["status"] == "ok", (s1.get("message"), s2.get("message"))
@@ -49,7 +49,7 @@ def test_triaxial_scene_equals_element_test_on_one_and_two_ranks(tmp_path, dim, 
             assert r2[key] == pytest.approx(r1[key], rel=1e-6), key
     loose, dense = s1["results"]["1440"], s1["results"]["1560"]
     assert loose["volumetric_strain_end"] > 0 and not loose["dilates_after_compaction"]
-    if dim == "3":  # in plane strain the dense sample still compacts at 6% (peak later)
+    if dim != "2":  # in plane strain the dense sample still compacts at 6% (peak later)
         assert dense["dilates_after_compaction"] and dense["q_over_p_peak"] > dense["q_over_p_end"] + 0.05
     assert dense["q_over_p_peak"] > loose["q_over_p_peak"] + 0.3
     for f in ("triaxial.png", "curves_1440.csv", "fields_1560.xdmf", "fields_1560.h5"):

@@ -128,10 +128,3 @@ def entropy_rhs(rho: Any, T: Any, vrate: Any, v_T: Any, mat: Material) -> Any:
         - law.temperature_relaxation(rho, Tp, mat) * Tp
         - entropy(rho, T, mat) * vll
     )
-
-
-def in_plane(sigma: Any, gdim: int) -> Any:
-    """The gdim x gdim block of a 3x3 stress (plane strain: the 33 entry does no work)."""
-    if gdim == 3:
-        return sigma
-    return ufl.as_tensor([[sigma[i, j] for j in range(gdim)] for i in range(gdim)])

@@ -20,6 +20,7 @@ from dolfinx.mesh import Mesh
 from gsh_fem.conditions.boundary import HeldTemperature, Support, Traction, check_dynamic
 from gsh_fem.dynamic.options import Value, value_at
 from gsh_fem.errors import InputError
+from gsh_fem.fem import geometry
 from gsh_fem.fem.domain import Domain
 
 
@@ -38,6 +39,8 @@ def check(domain: Domain, supports: Sequence[Support], tractions: Sequence[Tract
         domain.tag(t.boundary)
         if t.vector is not None and len(t.vector) != gdim:
             raise InputError(f"traction on '{t.boundary}' needs {gdim} vector components")
+    if domain.axisymmetric:
+        geometry.check_axisymmetric_loads(None, tractions)
 
 
 class TimeFunctions:
@@ -84,6 +87,9 @@ def velocity_bcs(
             const = clock.constant(val)
             dofs = fem.locate_dofs_topological(V.sub(c), fdim, facets)
             bcs.append(fem.dirichletbc(const, dofs, V.sub(c)))
+    if domain.axisymmetric:  # v_r = 0 on the axis (geometry.axis_facets)
+        dofs = fem.locate_dofs_topological(V.sub(0), fdim, geometry.axis_facets(domain.mesh))
+        bcs.append(fem.dirichletbc(clock.constant(0.0), dofs, V.sub(0)))
     return bcs
 
 

@@ -60,7 +60,7 @@ class Observables:
         return float(self.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM))
 
     def _ds(self) -> Any:
-        return ufl.Measure("ds", domain=self.domain.mesh, subdomain_data=self.domain.facet_tags)
+        return self.domain.ds()
 
     def integral(self, expr: Any) -> float:
         """Integral over the current configuration (the compiled form is cached per expression

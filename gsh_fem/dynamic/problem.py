@@ -54,6 +54,7 @@ from gsh_fem.dynamic.observables import Observables
 from gsh_fem.dynamic.options import DynamicOptions, StepReport, UniformState, Value, isotropic_state  # noqa: F401
 from gsh_fem.dynamic.residual import step_equations
 from gsh_fem.errors import InputError
+from gsh_fem.fem import geometry
 from gsh_fem.fem.domain import Domain
 from gsh_fem.material import law
 from gsh_fem.material.parameters import Material
@@ -104,6 +105,10 @@ class DynamicProblem:
         g = tuple(gravity) if gravity is not None else (0.0,) * self.gdim
         if len(g) != self.gdim:
             raise InputError(f"gravity needs {self.gdim} components, got {gravity!r}")
+        if domain.axisymmetric:
+            geometry.check_axisymmetric_loads(g)
+            if opts.strain_gradient:
+                raise InputError("strain_gradient is not implemented for axisymmetric domains (use 2D or 3D)")
         loading.check(domain, supports, tractions)
         if temperatures and opts.temperature != "diffusive":
             raise InputError(

@@ -74,11 +74,10 @@ def step_equations(
     v_m, _, c_m, rho_m, T_m = split(z_nm1, gdim, clock.T_prescribed)
     tests = ufl.TestFunctions(z.function_space)
     w, q, r = tests[0], tests[1], tests[2]
-    qdeg = opts.quadrature_degree or max(2 * opts.degree, 2)
-    dx = ufl.dx(domain=msh, metadata={"quadrature_degree": qdeg})
-    ds = ufl.Measure("ds", domain=msh, subdomain_data=domain.facet_tags)
+    qdeg = opts.quadrature_degree or max(2 * opts.degree, 2) + int(domain.axisymmetric)  # + the weight r
+    dx, ds = domain.dx(qdeg), domain.ds()  # weighted by 2 pi r when axisymmetric
     Dt = bdf.Dt
-    vrate = df.forms.strain_tensor(v)
+    vrate = domain.strain(v)
     plastic = opts.yield_treatment == "plastic"
     sigma = df.total_stress(u, rho, T, vrate, mat, opts.contact_strain * sc.Delta, plastic)
 
@@ -90,9 +89,7 @@ def step_equations(
     built, weight = (stages.active, stages.weight) if stages is not None else (1.0, 1.0)
     if stages is not None:
         body = built * body - (1 - built) * stages.void_eta * vrate
-    mom = (
-        -ufl.inner(df.in_plane(body, gdim), ufl.grad(w)) * dx - weight * rho * ufl.dot(clock.gravity, w) * dx
-    )
+    mom = -domain.virtual_work(body, w) * dx - weight * rho * ufl.dot(clock.gravity, w) * dx
     if opts.strain_gradient:
         # the gradient energies' work in a virtual displacement w, whose strain is eps(w) and
         # whose density change is -rho div w: the strain energy [GSE3] through (1 - alpha)

@@ -11,7 +11,7 @@ import contextlib
 import signal
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -24,11 +24,13 @@ from dolfinx.io import gmsh as dgmsh
 from mpi4py import MPI
 
 from gsh_fem.errors import InputError
+from gsh_fem.fem import geometry
 
 
 @dataclass
 class Domain:
-    """Mesh, facet tags and the map boundary name -> tag."""
+    """Mesh, facet tags and the map boundary name -> tag; ``axisymmetric``: the 2D mesh is the
+    (r, z) section of a body of revolution (``fem.geometry``; made by ``axisymmetric``)."""
 
     mesh: dmesh.Mesh
     facet_tags: dmesh.MeshTags | None
@@ -36,6 +38,30 @@ class Domain:
     name: str = "domain"
     build_seconds: float = 0.0
     info: dict = field(default_factory=dict)
+    axisymmetric: bool = False
+
+    def dx(self, quadrature_degree: int | None = None) -> Any:
+        """The volume measure (weighted by 2 pi r when axisymmetric)."""
+        meta = {"quadrature_degree": quadrature_degree} if quadrature_degree is not None else {}
+        return geometry.measure(self.mesh, "dx", self.axisymmetric, metadata=meta)
+
+    def ds(self) -> Any:
+        """The boundary measure with the facet tags (weighted by 2 pi r when axisymmetric)."""
+        return geometry.measure(self.mesh, "ds", self.axisymmetric, subdomain_data=self.facet_tags)
+
+    def strain(self, vec: Any, nodal: bool = False) -> Any:
+        """3x3 small strain of a vector field on this domain (``geometry.strain``; ``nodal``
+        for values at points that may lie on the axis)."""
+        return geometry.strain(vec, self.axisymmetric, nodal, self.mesh)
+
+    def virtual_work(self, stress: Any, test: Any) -> Any:
+        """sigma : grad w per unit volume (``geometry.virtual_work``)."""
+        return geometry.virtual_work(stress, test, self.axisymmetric, self.mesh)
+
+    @property
+    def kind(self) -> str:
+        """'axisymmetric', 'plane strain' (2D) or '3D'."""
+        return "axisymmetric" if self.axisymmetric else ("plane strain" if self.gdim == 2 else "3D")
 
     @property
     def comm(self) -> MPI.Comm:
@@ -82,11 +108,11 @@ class Domain:
         return lo, hi
 
     def volume(self) -> float:
-        """Volume (area in 2D) of the mesh."""
-        import ufl
+        """Volume of the mesh (area in plane strain; of the body of revolution when
+        axisymmetric)."""
         from dolfinx import fem
 
-        return self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ufl.dx(domain=self.mesh))))
+        return self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * self.dx())))
 
     def describe(self) -> dict:
         """Mesh facts for summary.json."""
@@ -95,10 +121,18 @@ class Domain:
             "name": self.name,
             "cells": self.num_cells(),
             "gdim": self.gdim,
+            "geometry": self.kind,
             "h_min": hmin,
             "h_max": hmax,
             **self.info,
         }
+
+
+def axisymmetric(domain: Domain) -> Domain:
+    """The same mesh as the (r, z) section of a body of revolution about x = 0 (refused unless
+    2D and in x >= 0)."""
+    geometry.check_half_plane(domain.mesh, domain.name)
+    return replace(domain, axisymmetric=True)
 
 
 def _partitioner(comm: MPI.Comm, shared_facets: bool) -> Any:

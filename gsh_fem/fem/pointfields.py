@@ -24,7 +24,8 @@ from gsh_fem.material.parameters import Material
 
 @dataclass
 class QuadratureSample:
-    """Strain, density, volume weight and coordinates at owned quadrature points."""
+    """Strain, density, volume weight (of the body of revolution when axisymmetric) and
+    coordinates at owned quadrature points."""
 
     strain: np.ndarray  # (ncells, nq, 3, 3)
     rho: np.ndarray  # (ncells, nq)
@@ -35,8 +36,9 @@ class QuadratureSample:
 class QuadratureProbe:
     """Compiled expressions for the strain (and density) at the points of a quadrature rule."""
 
-    def __init__(self, msh: Any, strain: Any, rho: Any, degree: int):
+    def __init__(self, msh: Any, strain: Any, rho: Any, degree: int, axisymmetric: bool = False):
         cell = msh.basix_cell()
+        self.axisymmetric = axisymmetric  # volume weights 2 pi r dA
         # basix annotates the points and weights as ArrayLike; they are arrays
         pts, wts = cast(tuple[np.ndarray, np.ndarray], basix.make_quadrature(cell, max(degree, 1)))
         self.msh, self.weights = msh, wts
@@ -57,6 +59,8 @@ class QuadratureProbe:
         x = np.zeros((len(c), nq, 3))
         xv = self._x.eval(msh, c).reshape(len(c), nq, msh.geometry.dim)  # (a rank may own no cell)
         x[..., : xv.shape[-1]] = xv
+        if self.axisymmetric:
+            dV = dV * 2 * np.pi * x[..., 0]
         if self._rho is None:
             rho = np.full((len(c), nq), self._rho_value)
         else:

@@ -28,6 +28,21 @@ def positive_float(text: str) -> float:
     return value
 
 
+def dimension(text: str) -> int | str:
+    """A scene's ``--dim``: 2 (plane strain), 3, or axi (the (r, z) section of a body of
+    revolution, a 2D mesh)."""
+    if text.strip().lower() in ("axi", "axisymmetric"):
+        return "axi"
+    if text.strip() in ("2", "3"):
+        return int(text)
+    raise argparse.ArgumentTypeError(f"'{text}' is not a dimension: 2, 3 or axi")
+
+
+def mesh_dim(dim: int | str) -> int:
+    """The mesh's dimension of a ``--dim`` value (axi: 2)."""
+    return 2 if dim == "axi" else int(dim)
+
+
 class SceneParser(argparse.ArgumentParser):
     """ArgumentParser whose ``--help`` shows every option's default (options without one, or
     whose help already states it, are left as they are)."""

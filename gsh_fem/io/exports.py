@@ -70,9 +70,15 @@ class SectionAverage:
         return np.einsum("ij,j->i", s[:, :, component[0], component[1]], self.weights)
 
 
-def section_points(dim: int, D: float, n: int = 9) -> tuple[np.ndarray, np.ndarray]:
+def section_points(
+    dim: int, D: float, n: int = 9, axisymmetric: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """Sample points of a horizontal section and their area weights: a slab of width D (2D,
-    x in (0, D)) or a disc of diameter D centred on the axis (3D), n points across."""
+    x in (0, D)), a disc of diameter D centred on the axis (3D), or the radius r = x in
+    (0, D/2) of an axisymmetric section (weights 2 pi r dr), n points across."""
+    if axisymmetric:
+        r = (np.arange(n) + 0.5) / n * D / 2
+        return r[:, None], r / r.sum()
     if dim == 2:
         x = (np.arange(n) + 0.5) / n * D
         return x[:, None], np.full(n, 1.0 / n)
@@ -85,13 +91,20 @@ def section_points(dim: int, D: float, n: int = 9) -> tuple[np.ndarray, np.ndarr
 
 class SiloProfiles:
     """Stresses against ``depth`` below the top (height ``top``) of a silo of width or diameter D
-    (``dim`` 2: a slab, x in (0, D); 3: a cylinder about the vertical axis): the section mean of
-    sigma_zz, sigma_zz and sigma_xx on the axis, sigma_zz and the normal stress at the wall."""
+    (``dim`` 2: a slab, x in (0, D); 3: a cylinder about the vertical axis; ``axisymmetric``:
+    the cylinder's (r, z) section, r = x in (0, D/2)): the section mean of sigma_zz, sigma_zz
+    and sigma_xx on the axis, sigma_zz and the normal stress at the wall."""
 
-    def __init__(self, mesh: Any, depth: np.ndarray, top: float, D: float, dim: int):
+    def __init__(
+        self, mesh: Any, depth: np.ndarray, top: float, D: float, dim: int, axisymmetric: bool = False
+    ):
         self.depth, self.up = depth, dim - 1
         z = top - depth
-        self.mean = SectionAverage(mesh, z, self.up, *section_points(dim, D))
+        self.mean = SectionAverage(mesh, z, self.up, *section_points(dim, D, axisymmetric=axisymmetric))
+        if axisymmetric:
+            self.axis = Profile(mesh, z, self.up, [0.0])
+            self.wall = Profile(mesh, z, self.up, [D / 2 * (1 - 1e-6)])
+            return
         self.axis = Profile(mesh, z, self.up, [D / 2] if dim == 2 else [0.0, 0.0])
         self.wall = Profile(mesh, z, self.up, [1e-6 * D] if dim == 2 else [D / 2 * (1 - 1e-6), 0.0])
 
@@ -111,12 +124,23 @@ class SiloProfiles:
 class BasePressure:
     """The pressure sigma_zz just above a base z = 0 along a radius r in [0, R) (n points at the
     centres of equal intervals; ``dim`` 2: plane strain, per unit length, 3: a quarter of an
-    axisymmetric body). Called with the stress: the integral over the base (the force it
-    carries: int p dr in 2D, int p r pi/2 dr on the quarter disc in 3D), the dip ratio p(0)/max p,
+    axisymmetric body; ``axisymmetric``: the (r, z) section of the whole body). Called with the
+    stress: the integral over the base (the force it carries: int p dr in plane strain, int p r
+    pi/2 dr on the quarter disc in 3D, int p 2 pi r dr axisymmetric), the dip ratio p(0)/max p,
     the radius of the maximum and p(0)/``p_scale``; ``profile`` holds r and p, ``png`` draws p."""
 
-    def __init__(self, mesh: Any, R: float, dim: int, above: float, p_scale: float, n: int = 120):
+    def __init__(
+        self,
+        mesh: Any,
+        R: float,
+        dim: int,
+        above: float,
+        p_scale: float,
+        n: int = 120,
+        axisymmetric: bool = False,
+    ):
         self.R, self.dim, self.up, self.p_scale = R, dim, dim - 1, p_scale
+        self.ring = 2 * math.pi if axisymmetric else (math.pi / 2 if dim == 3 else 0.0)
         self.r = np.linspace(0.0, R, n + 1)[:-1] + R / (2 * n)
         self.probe = Profile(mesh, self.r, 0, [0.0] * self.up + [above])
         self.profile: dict[str, np.ndarray] = {}
@@ -125,7 +149,7 @@ class BasePressure:
         r, p = self.r, self.probe(stress)[:, self.up, self.up]
         self.profile = {"r": r, "p_base": p}
         i_max = int(np.nanargmax(p))
-        integral = np.trapezoid(p, r) if self.dim == 2 else np.trapezoid(p * r * math.pi / 2, r)
+        integral = np.trapezoid(p * r * self.ring, r) if self.ring else np.trapezoid(p, r)
         return {
             "base_pressure_integral": float(integral),
             "dip_ratio": float(p[0] / p[i_max]),
@@ -255,9 +279,18 @@ class JanssenFit:
     wall stress ratio sigma_n,wall / mean sigma_zz (mean below z = lambda) and the saturation
     sigma_zz(bottom) / (rho g lambda)."""
 
-    def __init__(self, depth: np.ndarray, fit: np.ndarray, rho: float, q: float, D: float, dim: int):
+    def __init__(
+        self,
+        depth: np.ndarray,
+        fit: np.ndarray,
+        rho: float,
+        q: float,
+        D: float,
+        dim: int,
+        axisymmetric: bool = False,
+    ):
         self.depth, self.fit, self.rho, self.q, self.D = depth, fit, rho, q, D
-        self.per_width = 2.0 if dim == 2 else 4.0
+        self.per_width = 2.0 if dim == 2 and not axisymmetric else 4.0
 
     def __call__(self, sigma_mean: np.ndarray, sigma_wall_n: np.ndarray, mu: float | None) -> dict[str, Any]:
         """The fit's summary block (lambda_fit, janssen_fit_rel_rms, K_janssen, K_wall_mean,

@@ -25,7 +25,7 @@ from mpi4py import MPI
 from gsh_fem import interrupt
 from gsh_fem.errors import InputError
 from gsh_fem.fem import solvers
-from gsh_fem.io.cli_types import SceneParser, float_list, positive_float  # noqa: F401  (the scenes' types)
+from gsh_fem.io.cli_types import SceneParser, dimension, float_list, mesh_dim, positive_float  # noqa: F401  (the scenes' types)
 from gsh_fem.io.output import SceneOutput
 from gsh_fem.material.parameters import Material, load_material
 from gsh_fem.static.problem import StaticOptions

@@ -18,7 +18,6 @@ from petsc4py import PETSc
 
 from gsh_fem.conditions.boundary import Traction
 from gsh_fem.fem import solvers
-from gsh_fem.material import ufl_law as forms
 
 if TYPE_CHECKING:
     from gsh_fem.static.problem import StaticProblem
@@ -74,13 +73,13 @@ def output_fields(problem: StaticProblem) -> dict[str, fem.Function]:
     DG(k-1) (exact for the strain, nodal for the stress); Y and min Delta per cell (DG0,
     from the quadrature points, so they match the reported yield/tension)."""
     msh, k = problem.domain.mesh, max(problem.opts.degree - 1, 0)
-    pi = problem.stress()
+    pi = problem.stress(nodal=True)
     P = ufl.tr(pi) / 3
     exprs = {
         "stress": pi,
         "P": P,
         "pi_s": ufl.sqrt(ufl.inner(ufl.dev(pi), ufl.dev(pi))),
-        "Delta": -ufl.tr(problem.strain),
+        "Delta": -ufl.tr(problem.nodal_strain),
     }
     out = {"displacement": problem.disp}
     for name, e in exprs.items():
@@ -111,10 +110,11 @@ def tangent_linear_response(
     D0 = ufl.max_value(-ufl.tr(problem.strain), 0.0)
     K, Gm = 1.5 * problem.B * ufl.sqrt(D0), problem.B / mat.xi * ufl.sqrt(D0)
     du, v = ufl.TrialFunction(V), ufl.TestFunction(V)
-    e_du, e_v = forms.strain_tensor(du), forms.strain_tensor(v)
-    a = (K * ufl.tr(e_du) * ufl.tr(e_v) + 2 * Gm * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * ufl.dx(
-        metadata={"quadrature_degree": o.qdeg}
-    ) + o.stiffness_floor * (problem.K_ref * ufl.tr(e_du) * ufl.tr(e_v)) * ufl.dx
+    dom = problem.domain
+    e_du, e_v = dom.strain(du), dom.strain(v)
+    a = (K * ufl.tr(e_du) * ufl.tr(e_v) + 2 * Gm * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * dom.dx(
+        o.qdeg
+    ) + o.stiffness_floor * (problem.K_ref * ufl.tr(e_du) * ufl.tr(e_v)) * dom.dx()
     n = ufl.FacetNormal(V.mesh)
     L = None
     for t in tractions:
@@ -143,7 +143,7 @@ def tangent_linear_response(
     solvers.clear_options(prefix, opts)
     W = fem.functionspace(V.mesh, ("DG", max(o.degree - 1, 0), (3, 3)))
     sigma = fem.Function(W, name="linear_response_stress")
-    e = forms.strain_tensor(u)
+    e = dom.strain(u, nodal=True)
     sig = -(K * ufl.tr(e) * ufl.Identity(3) + 2 * Gm * ufl.dev(e))  # compression positive
     sigma.interpolate(fem.Expression(sig, W.element.interpolation_points))
     return u, sigma

@@ -38,7 +38,7 @@ from gsh_fem.conditions.boundary import Spring, Support, Traction, fixed, pressu
 from gsh_fem.conditions.constraints import Periodic, Slip, build_mpc
 from gsh_fem.conditions.contact import CoulombWall, FrictionNodes
 from gsh_fem.errors import InputError
-from gsh_fem.fem import solvers
+from gsh_fem.fem import geometry, solvers
 from gsh_fem.fem.assembly import TransformedSystem, constrained_linear_solve, dirichlet_dofs
 from gsh_fem.fem.domain import Domain
 from gsh_fem.fem.pointfields import QuadratureProbe, yield_and_tension
@@ -108,6 +108,10 @@ class StaticProblem:
         self.domain, self.mat = domain, material
         self.opts = options or StaticOptions()
         self.opts.validate()
+        if domain.axisymmetric and self.opts.quadrature_degree is None:
+            # the weight 2 pi r raises the integrands' degree by one: without it the column's K
+            # on the axis is 1.1e-3 off at 3 cells across (1.9e-5 with it; tests/test_axisymmetric.py)
+            self.opts = replace(self.opts, quadrature_degree=self.opts.qdeg + 1)
         self.spec = StaticSpec(
             density,
             None if gravity is None else tuple(gravity),
@@ -157,7 +161,8 @@ class StaticProblem:
         delta = self.delta if self.opts.contact_strain > 0 else 0.0
         self._delta_ufl = delta
 
-        self.strain = forms.strain_tensor(self.disp)
+        self.strain = domain.strain(self.disp)
+        self.nodal_strain = domain.strain(self.disp, nodal=True)  # for output fields (on the axis)
         active: Any = 1.0
         if staged:  # construction in stages: cells join stress-free on the deformed body
             self.active = fem.Function(fem.functionspace(msh, ("DG", 0)), name="active")
@@ -165,16 +170,16 @@ class StaticProblem:
             k0 = max(self.opts.degree - 1, 0)
             self.eps0 = fem.Function(fem.functionspace(msh, ("DG", k0, (3, 3))), name="strain_at_birth")
             self.strain = self.strain - self.eps0  # elastic strain of each cell since it joined
+            self.nodal_strain = self.nodal_strain - self.eps0
             active = self.active
-        dxq = ufl.dx(domain=msh, metadata={"quadrature_degree": self.opts.qdeg})
-        ds = ufl.Measure("ds", domain=msh, subdomain_data=domain.facet_tags)
+        dxq, ds = domain.dx(self.opts.qdeg), domain.ds()  # weighted by 2 pi r when axisymmetric
         self.plastic = self.opts.yield_treatment == "plastic"
         w = active * forms.elastic_energy(
             self.strain, B, material, delta, self.plastic
         ) + self.floor * forms.linear_energy(self.strain, K_ref, G_ref)
-        work = self.load * active * self.rho * ufl.dot(self.gravity, self.disp) * ufl.dx
+        work = self.load * active * self.rho * ufl.dot(self.gravity, self.disp) * domain.dx()
         if body_force is not None:  # a UFL expression of x, e.g. a manufactured solution's
-            dxf = ufl.dx(domain=msh, metadata={"quadrature_degree": 2 * self.opts.degree + 2})
+            dxf = domain.dx(2 * self.opts.degree + 2)
             work += self.load * ufl.dot(body_force(ufl.SpatialCoordinate(msh)), self.disp) * dxf
         n = ufl.FacetNormal(msh)
         for t in self.tractions:
@@ -184,6 +189,8 @@ class StaticProblem:
             work += self.load * ufl.dot(vec, self.disp) * ds(domain.tag(t.boundary))
         self.energy_ufl = w * dxq
         if self.opts.strain_gradient:  # [GSE3], interior penalty on the broken strain eps(d)
+            if domain.axisymmetric:
+                raise InputError("strain_gradient is not implemented for axisymmetric domains (use 2D or 3D)")
             if material.gradient_length_m <= 0:
                 raise InputError(
                     f"strain_gradient: material '{material.name}' has no gradient_length and grain diameter d"
@@ -210,7 +217,7 @@ class StaticProblem:
         self._work = fem.form(work)
         self._load_vector = fem.form(ufl.derivative(work, self.disp, v))
         self._build_snes(F, J, constraints, walls)
-        self.probe = QuadratureProbe(msh, self.strain, self.rho, self.opts.qdeg)
+        self.probe = QuadratureProbe(msh, self.strain, self.rho, self.opts.qdeg, domain.axisymmetric)
 
     @classmethod
     def from_spec(
@@ -263,8 +270,8 @@ class StaticProblem:
     def _mean(self, rho: Any) -> float:
         if isinstance(rho, float):
             return rho
-        vol = self.comm.allreduce(fem.assemble_scalar(fem.form(1.0 * ufl.dx(domain=self.domain.mesh))))
-        return self.comm.allreduce(fem.assemble_scalar(fem.form(rho * ufl.dx))) / vol
+        vol = self.domain.volume()
+        return self.comm.allreduce(fem.assemble_scalar(fem.form(rho * self.domain.dx()))) / vol
 
     def _make_bcs(self) -> tuple[list[fem.DirichletBC], list[tuple[Any, Any]]]:
         """Dirichlet conditions and, for load scaling, (Constant or Function, full-load value)."""
@@ -289,6 +296,9 @@ class StaticProblem:
                 const = fem.Constant(self.domain.mesh, _SCALAR(val))
                 bcs.append(fem.dirichletbc(const, dofs, Vc))
                 values.append((const, float(cast(float, val))))
+        if self.domain.axisymmetric:  # u_r = 0 on the axis (geometry.axis_facets)
+            dofs = fem.locate_dofs_topological(self.V.sub(0), fdim, geometry.axis_facets(self.domain.mesh))
+            bcs.append(fem.dirichletbc(fem.Constant(self.domain.mesh, _SCALAR(0.0)), dofs, self.V.sub(0)))
         return bcs, values
 
     def _max_prescribed(self) -> float:
@@ -451,10 +461,10 @@ class StaticProblem:
         Pi(c d) (exact for homogeneous data: c^1.5 = work / (2.5 elastic energy))."""
         t0 = time.perf_counter()
         du, v = ufl.TrialFunction(self.V), ufl.TestFunction(self.V)
-        e_du, e_v = forms.strain_tensor(du), forms.strain_tensor(v)
+        e_du, e_v = self.domain.strain(du), self.domain.strain(v)
         a = (
             self.K_ref * ufl.tr(e_du) * ufl.tr(e_v) + 2 * self.G_ref * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))
-        ) * ufl.dx
+        ) * self.domain.dx()
         if self.spring_energy_ufl is not None:
             a += ufl.derivative(ufl.derivative(self.spring_energy_ufl, self.disp, v), self.disp, du)
         L = ufl.derivative(self.work_ufl, self.disp, v)
@@ -586,9 +596,10 @@ class StaticProblem:
 
     # --- derived fields -------------------------------------------------------------------
 
-    def stress(self) -> Any:
-        """UFL elastic stress pi (compression positive), including the floor's part."""
-        e = self.strain
+    def stress(self, nodal: bool = False) -> Any:
+        """UFL elastic stress pi (compression positive), including the floor's part
+        (``nodal``: of ``nodal_strain``, for values at points that may lie on the axis)."""
+        e = self.nodal_strain if nodal else self.strain
         floor = self.K_ref * ufl.tr(e) * ufl.Identity(3) + 2 * self.G_ref * ufl.dev(e)
         return forms.elastic_stress(e, self.B, self.mat, self._delta_ufl, self.plastic) - self.floor * floor
 
@@ -610,7 +621,7 @@ class StaticProblem:
         if not hasattr(self, "_wall_sigma"):
             msh, k = self.domain.mesh, max(self.opts.degree - 1, 0)
             f = fem.Function(fem.functionspace(msh, ("DG", k, (3, 3))))
-            expr = fem.Expression(self.stress(), f.function_space.element.interpolation_points)
+            expr = fem.Expression(self.stress(nodal=True), f.function_space.element.interpolation_points)
             lo, hi = self.domain.bounding_box()
             d = 1e-6 * float(np.max(hi - lo))
             pts = fr.x[:, : self.domain.gdim] - d * fr.normal
@@ -628,7 +639,7 @@ class StaticProblem:
         """Staged construction: the given local cells (owned and ghost) join the body now,
         stress-free in the current deformed state (their strain so far is frozen as eps0)."""
         new = cells[self.active.x.array[cells] == 0]
-        e = forms.strain_tensor(self.disp)
+        e = self.domain.strain(self.disp, nodal=True)
         self.eps0.interpolate(
             fem.Expression(e, self.eps0.function_space.element.interpolation_points),
             cells0=new.astype(np.int32),

@@ -19,6 +19,7 @@ from gsh_fem.conditions.constraints import Periodic, Slip
 from gsh_fem.conditions.contact import CoulombWall
 from gsh_fem.constants import G
 from gsh_fem.errors import InputError
+from gsh_fem.fem import geometry
 from gsh_fem.fem.domain import Domain
 from gsh_fem.material.parameters import Material
 
@@ -87,6 +88,8 @@ def check_spec(spec: StaticSpec, domain: Domain, material: Material) -> tuple[fl
                 f"traction on '{t.boundary}': a static traction is its value at full load (numbers), "
                 "not a function of time"
             )
+    if domain.axisymmetric:
+        geometry.check_axisymmetric_loads(g, spec.tractions)
     if not spec.supports:
         raise InputError("a static problem needs at least one support (rigid-body motion)")
     if any(w.limited_by_grains for w in spec.walls) and not (

@@ -1,0 +1,133 @@
+"""Plane and axisymmetric geometry: a Domain's kinematics and volume measure.
+
+Plane: 2D meshes are plane strain (the 3x3 tensors keep their 33 entries, which do not vary
+along the mesh), 3D meshes are the bodies themselves.
+
+Axisymmetric (r, z): a 2D mesh in the half-plane r = x >= 0 (z = y, the vertical) stands for
+the body of revolution about the axis r = 0, without swirl (u_theta = 0, nothing depends on
+theta). The 3x3 tensors keep the plane-strain layout with the hoop direction as the third axis:
+
+    eps(u) = [[d_r u_r,                (d_z u_r + d_r u_z)/2,  0      ],
+              [(d_z u_r + d_r u_z)/2,   d_z u_z,               0      ],
+              [0,                       0,                     u_r / r]]
+
+(u_r / r is d_r u_r at points on the axis, where u_r = 0: ``strain(..., nodal=True)``).
+
+so the law, the elastic strain's components (u_33 is u_theta_theta) and the stress are those of
+plane strain with the hoop strain in the 33 entry. The virtual work of a stress in a virtual
+displacement w is sigma : eps(w) (sigma is symmetric), the divergence of a vector is
+tr eps, and the gradient of a scalar has no hoop component. Integrals carry the weight 2 pi r:
+volumes, masses, energies and forces are those of the whole body of revolution (a 3D quarter
+model carries a quarter of each). On the axis u_r = 0 (``axis_facets``); the problems hold it
+themselves.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gsh_fem.dolfinx_env  # noqa: F401
+
+import numpy as np
+import ufl
+from dolfinx import mesh as dmesh
+from mpi4py import MPI
+
+from gsh_fem.errors import InputError
+from gsh_fem.material import ufl_law
+
+
+class WeightedMeasure:
+    """A UFL measure whose integrands are multiplied by ``weight``: ``f * dxw`` is
+    ``(weight f) * dx``; calling it (``dxw(tag)``, ``dxw(metadata=...)``) calls the measure."""
+
+    def __init__(self, measure: ufl.Measure, weight: Any):
+        self.measure, self.weight = measure, weight
+
+    def __call__(self, *args: Any, **kwargs: Any) -> WeightedMeasure:
+        return WeightedMeasure(self.measure(*args, **kwargs), self.weight)
+
+    def __rmul__(self, integrand: Any) -> ufl.Form:
+        return (self.weight * integrand) * self.measure
+
+
+def revolution_weight(msh: dmesh.Mesh) -> Any:
+    """2 pi r, r = x[0]: the volume of a ring per unit area of the (r, z) section."""
+    return 2 * math.pi * ufl.SpatialCoordinate(msh)[0]
+
+
+def measure(msh: dmesh.Mesh, kind: str, axisymmetric: bool, **kwargs: Any) -> Any:
+    """``ufl.Measure(kind, domain=msh, **kwargs)``, weighted by 2 pi r when axisymmetric."""
+    m = ufl.Measure(kind, domain=msh, **kwargs)
+    return WeightedMeasure(m, revolution_weight(msh)) if axisymmetric else m
+
+
+def strain(vec: Any, axisymmetric: bool, nodal: bool = False, msh: dmesh.Mesh | None = None) -> Any:
+    """3x3 small strain of a vector field (tension positive): sym(grad vec), plane strain in
+    2D; with the hoop strain vec_r / r in the 33 entry when axisymmetric. ``nodal``: for
+    values at points that may lie on the axis (output fields), where vec_r / r is replaced by
+    its limit d_r vec_r; not for forms (FFCx cannot factor a conditional of test functions).
+    ``msh``: the mesh, when vec is not a Function or Argument (a part of a mixed function)."""
+    if not axisymmetric:
+        return ufl_law.strain_tensor(vec)
+    if msh is None:
+        msh = vec.ufl_function_space().mesh
+    r = ufl.SpatialCoordinate(msh)[0]
+    g = ufl.grad(vec)
+    exy = 0.5 * (g[0, 1] + g[1, 0])
+    hoop = vec[0] / r
+    if nodal:
+        hoop = ufl.conditional(ufl.gt(r, axis_tolerance(msh)), hoop, g[0, 0])
+    return ufl.as_tensor([[g[0, 0], exy, 0], [exy, g[1, 1], 0], [0, 0, hoop]])
+
+
+def virtual_work(stress: Any, test: Any, axisymmetric: bool, msh: dmesh.Mesh | None = None) -> Any:
+    """sigma : grad w per unit volume for a symmetric 3x3 stress and a test vector w (plane:
+    the in-plane block against grad w, as before; axisymmetric: sigma : eps(w), the hoop
+    stress working on w_r / r)."""
+    if axisymmetric:
+        return ufl.inner(stress, strain(test, True, msh=msh))
+    gdim = test.ufl_shape[0]
+    block = stress if gdim == 3 else ufl.as_tensor([[stress[i, j] for j in range(gdim)] for i in range(gdim)])
+    return ufl.inner(block, ufl.grad(test))
+
+
+def axis_tolerance(msh: dmesh.Mesh) -> float:
+    """Distance from r = 0 within which a vertex is on the axis (1e-8 of the mesh's extent)."""
+    x = msh.geometry.x[:, :2]
+    local = float(np.ptp(x, axis=0).max()) if len(x) else 0.0
+    return 1e-8 * max(msh.comm.allreduce(local, op=MPI.MAX), 1e-300)
+
+
+def check_half_plane(msh: dmesh.Mesh, name: str) -> None:
+    """An axisymmetric mesh is 2D and lies in r = x >= 0: one clear error otherwise."""
+    if msh.geometry.dim != 2:
+        raise InputError(f"axisymmetric mesh '{name}' must be 2D (r, z); it is {msh.geometry.dim}D")
+    x = msh.geometry.x[:, 0]
+    r_min = msh.comm.allreduce(float(x.min()) if len(x) else math.inf, op=MPI.MIN)
+    if r_min < -axis_tolerance(msh):
+        raise InputError(
+            f"axisymmetric mesh '{name}' crosses the axis: r = x reaches {r_min:.6g} m "
+            "(the (r, z) section must lie in x >= 0, the axis at x = 0)"
+        )
+
+
+def axis_facets(msh: dmesh.Mesh) -> np.ndarray:
+    """Local boundary facets on the axis r = 0 (every vertex within ``axis_tolerance``)."""
+    tol = axis_tolerance(msh)
+    tdim = msh.topology.dim
+    msh.topology.create_connectivity(tdim - 1, tdim)
+    return dmesh.locate_entities_boundary(msh, tdim - 1, lambda x: np.abs(x[0]) <= tol)
+
+
+def check_axisymmetric_loads(gravity: Any, tractions: Any = ()) -> None:
+    """Loads of a body of revolution without swirl: gravity along the axis (g_r = 0), traction
+    vectors with no hoop part (2 components)."""
+    if gravity is not None and not callable(gravity[0]) and float(gravity[0]) != 0.0:
+        raise InputError(
+            f"axisymmetric: gravity must be along the axis (g_r = 0, g = (0, g_z)); got {tuple(gravity)}"
+        )
+    for t in tractions:
+        if t.vector is not None and len(t.vector) != 2:
+            raise InputError(f"axisymmetric traction on '{t.boundary}' needs 2 components (r, z)")

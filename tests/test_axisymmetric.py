@@ -1,0 +1,161 @@
+"""Axisymmetric (r, z) domains: closed forms, the 2 pi r weights, the axis, against 3D, bad input."""
+
+import math
+
+import numpy as np
+import pytest
+from dolfinx import fem
+from mpi4py import MPI
+
+from gsh_fem.dynamic.options import DynamicOptions
+from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
+from gsh_fem.errors import InputError
+from gsh_fem.fem import geometry
+from gsh_fem.fem.domain import axisymmetric, box, tag_boundaries
+from gsh_fem.material import closed_forms, load_material
+from gsh_fem.meshes.triaxial import triaxial_sample
+from gsh_fem.static.options import StaticOptions
+from gsh_fem.static.problem import StaticProblem, fixed, pressure, roller
+
+COMM = MPI.COMM_WORLD
+MAT = load_material()
+R, H = 0.05, 0.1
+
+
+def boundary_integral(dom, expr, name):
+    return COMM.allreduce(fem.assemble_scalar(fem.form(expr * dom.ds()(dom.tag(name)))))
+
+
+def test_axisymmetric_weights_give_the_volumes_and_areas_of_the_cylinder():
+    dom = axisymmetric(box(COMM, [R, H], [4, 8]))
+    one = fem.Constant(dom.mesh, 1.0)
+    assert dom.volume() == pytest.approx(math.pi * R**2 * H, rel=1e-13)
+    assert boundary_integral(dom, one, "x1") == pytest.approx(2 * math.pi * R * H, rel=1e-13)  # mantle
+    assert boundary_integral(dom, one, "y1") == pytest.approx(math.pi * R**2, rel=1e-13)  # top disc
+    assert boundary_integral(dom, one, "x0") == pytest.approx(0.0, abs=1e-15)  # the axis has no area
+    assert dom.describe()["geometry"] == "axisymmetric" and box(COMM, [R, H], [1, 1]).kind == "plane strain"
+
+
+def test_isotropic_compression_of_a_cylinder_is_uniform_with_the_hoop_stress():
+    """Pressure p on the mantle and the top, a roller base: pi = p I everywhere, including the
+    hoop stress (u_r / r) and the nodes on the axis; the base carries p pi R^2."""
+    p = 1e5
+    dom = axisymmetric(box(COMM, [R, H], [6, 12]))
+    pb = StaticProblem(
+        dom,
+        MAT,
+        1500.0,
+        gravity=[0.0, 0.0],
+        supports=[roller("y0", 1)],
+        tractions=[pressure("x1", p), pressure("y1", p)],
+    )
+    assert pb.solve().status == "ok"
+    s = pb.fields()["stress"].x.array.reshape(-1, 3, 3)
+    assert np.abs(s - p * np.eye(3)).max() < 1e-8 * p
+    assert pb.reaction("y0")[1] == pytest.approx(p * math.pi * R**2, rel=1e-10)
+    assert pb.solve().status == "ok"
+
+
+def test_column_between_frictionless_walls_is_uniaxial_with_k0_and_its_weight_on_the_base():
+    dom = axisymmetric(box(COMM, [R, 1.0], [3, 30]))
+    rho = 1500.0
+    pb = StaticProblem(dom, MAT, rho, supports=[roller("y0", 1), roller("x1", 0)])
+    assert pb.solve().status == "ok"
+    weight = rho * 9.81 * math.pi * R**2 * 1.0
+    assert pb.reaction("y0")[1] == pytest.approx(weight, rel=1e-10)
+    # at mid-height on the axis and at the wall: sigma_rr = sigma_tt = K0 sigma_zz
+    from gsh_fem.io.exports import Profile
+
+    s = Profile(dom.mesh, [0.5], 1, [0.0])(pb.fields()["stress"])[0]
+    s_wall = Profile(dom.mesh, [0.5], 1, [R * (1 - 1e-9)])(pb.fields()["stress"])[0]
+    K0 = closed_forms.K0(MAT)
+    for t in (s, s_wall):  # the axis: 1.1e-3 off with the plane rule's quadrature degree
+        assert t[0, 0] / t[1, 1] == pytest.approx(K0, rel=5e-5)
+        assert t[2, 2] / t[1, 1] == pytest.approx(K0, rel=5e-5)
+
+
+def _rough_based_cylinder(dim, h):
+    """A cylinder (D = 2R, height H) on a rough base under p on the top and p/2 on the mantle,
+    no gravity: the mean settlement of its top."""
+    dom = triaxial_sample(COMM, 2 * R, H, h, 2 if dim == "axi" else 3)
+    dom = axisymmetric(dom) if dim == "axi" else dom
+    d = dom.gdim
+    sup = [fixed("bottom"), roller("sym_x", 0)] + ([roller("sym_y", 1)] if d == 3 else [])
+    loads = [pressure("top", 1e5), pressure("side", 0.5e5)]
+    pb = StaticProblem(dom, MAT, 1500.0, gravity=[0.0] * d, supports=sup, tractions=loads)
+    assert pb.solve().status == "ok"
+    one = fem.Constant(dom.mesh, 1.0)
+    return boundary_integral(dom, pb.disp[d - 1], "top") / boundary_integral(dom, one, "top")
+
+
+def test_rough_based_cylinder_converges_to_the_same_settlement_as_its_3d_quarter():
+    """Not uniform (the rough base holds the radial contraction): the axisymmetric settlement
+    converges under refinement (order ~1.2: the base's edge), and the 3D quarter cylinder's
+    approaches it (measured 0.20% at h = D/4, 0.07% at D/8)."""
+    axi = [_rough_based_cylinder("axi", h) for h in (0.0125, 0.00625, 0.003125)]
+    steps = np.abs(np.diff(axi))
+    assert steps[1] < 0.6 * steps[0]
+    reference = axi[-1] + (axi[-1] - axi[-2]) * steps[1] / (steps[0] - steps[1])  # geometric tail
+    err3d = [abs(_rough_based_cylinder("3", h) / reference - 1) for h in (0.025, 0.0125)]
+    assert err3d[1] < 0.5 * err3d[0] and err3d[1] < 1e-3
+    assert abs(axi[-1] / reference - 1) < 2e-4
+
+
+def test_the_axis_is_held_without_a_support_on_it():
+    """No support on x = 0: the problem holds u_r = 0 there itself (the same state as with a
+    roller on the axis)."""
+    dom = axisymmetric(box(COMM, [R, H], [4, 8]))
+    loads = [pressure("x1", 1e5), pressure("y1", 2e5)]
+    a = StaticProblem(dom, MAT, 1500.0, gravity=[0.0, 0.0], supports=[fixed("y0")], tractions=loads)
+    b = StaticProblem(
+        dom, MAT, 1500.0, gravity=[0.0, 0.0], supports=[fixed("y0"), roller("x0", 0)], tractions=loads
+    )
+    assert a.solve().status == b.solve().status == "ok"
+    assert np.abs(a.disp.x.array - b.disp.x.array).max() < 1e-12 + 1e-8 * np.abs(b.disp.x.array).max()
+    dofs = fem.locate_dofs_topological(a.V.sub(0), 1, geometry.axis_facets(dom.mesh))
+    assert len(dofs) > 0 and np.abs(a.disp.x.array[dofs]).max() == 0.0
+
+
+def test_dynamic_uniform_triaxial_on_the_section_keeps_the_hoop_stress_equal_to_the_radial():
+    """Isotropic start, smooth platens, the membrane pressure p0: drained compression of the
+    (r, z) section stays uniform (the hoop strain rate v_r / r equals d_r v_r), so sigma_rr =
+    sigma_tt = p0 everywhere while sigma_zz rises, and the platen's force over its area (both
+    weighted by 2 pi r) is the mean sigma_zz."""
+    from gsh_fem.conditions.boundary import Support, Traction
+    from gsh_fem.homogeneous import soil_tests
+
+    p0, rate = 1e5, 1e-3
+    dom = axisymmetric(triaxial_sample(COMM, 2 * R, H, 0.025, 2))
+    T0 = soil_tests.triaxial_T_g(MAT, 1500.0, p0, rate)
+    platens = [Support("bottom", (1,)), Support("top", (1,), (-rate * H,))]
+    opts = DynamicOptions(lagrangian=True)
+    state = isotropic_state(MAT, 1500.0, p0, T0)
+    pb = DynamicProblem(dom, MAT, state, platens, [Traction("side", pressure=p0)], options=opts)
+    for _ in range(4):
+        assert pb.advance(2.0).converged
+        pb.accept()
+    obs, sig = pb.observe, pb.sigma
+    assert pb.spread(2) < 1e-10  # the density stays uniform
+    szz = obs.mean(sig[1, 1])
+    assert szz > p0 * (1 + 1e-3)
+    assert obs.mean(sig[0, 0]) == pytest.approx(p0, rel=1e-7)
+    assert obs.mean(sig[2, 2]) == pytest.approx(p0, rel=1e-7)
+    assert obs.integral((sig[2, 2] - sig[0, 0]) ** 2) < (1e-7 * p0) ** 2 * obs.volume()
+    force = -obs.reaction("top")[1]
+    assert force / obs.boundary_measure("top") == pytest.approx(szz, rel=1e-7)
+
+
+def test_axisymmetric_input_is_refused_with_one_clear_message():
+    crossing = tag_boundaries(
+        box(COMM, [2 * R, H], [2, 2]).mesh, {"x0": lambda x: np.isclose(x[0], 0.0)}, name="crossing"
+    )
+    crossing.mesh.geometry.x[:, 0] -= R
+    with pytest.raises(InputError, match="crosses the axis: r = x reaches -0.05"):
+        axisymmetric(crossing)
+    dom = axisymmetric(box(COMM, [R, H], [2, 2]))
+    with pytest.raises(InputError, match="gravity must be along the axis"):
+        StaticProblem(dom, MAT, 1500.0, gravity=[1.0, -9.81], supports=[fixed("y0")])
+    with pytest.raises(InputError, match="strain_gradient is not implemented for axisymmetric"):
+        StaticProblem(
+            dom, MAT, 1500.0, supports=[fixed("y0")], options=StaticOptions(degree=2, strain_gradient=True)
+        )
