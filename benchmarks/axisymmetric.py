@@ -141,7 +141,8 @@ def markdown(rows: list[dict], profiles: dict) -> str:
             vals = " | ".join(f"{r[k]:.5g}" for k in keys)
             row = f"| {r['dim']} | {r['h']:.4g} | {r['dofs']} | {r['status']} | {vals} | {r['solve_s']:.3g} |"
             lines.append(row + f" {r['wall_s']:.3g} |")
-        finest = [r for r in group if r["dim"] == "axi"][-1]
+        axi = [r for r in group if r["dim"] == "axi"]
+        finest = ([r for r in axi if r["status"] == "ok"] or axi)[-1]  # the finest that solved
         for r in group:
             if r["dim"] != "axi":
                 diffs = ", ".join(f"{k} {r[k] / finest[k] - 1:+.2%}" for k in keys if finest[k])

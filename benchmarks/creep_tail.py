@@ -40,25 +40,11 @@ from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, isotropic_st
 from gsh_fem.dynamic.stepping import run
 from gsh_fem.fem.domain import box
 from gsh_fem.io.exports import Profile
-from gsh_fem.material import law, load_material
+from gsh_fem.material import closed_forms, load_material
 from gsh_fem.material.parameters import Material
 
 VERBOSE = False
 N, H, RHO0, T_B, T0 = 1e5, 0.02, 1550.0, 0.05, 1e-3  # T0: the start, raised to T_B over 1 s
-
-
-def closed_form_lengths(mat: Material, u: np.ndarray, rho: float, T: float) -> dict[str, float]:
-    """B of the seed's linearised balance and sqrt(2) B of the code's flux, with u_s/u_c at the
-    elastic strain u (3x3), density rho and T_g."""
-    us = float(np.linalg.norm(u - np.trace(u) / 3 * np.eye(3)))
-    a, _ = law.softening(rho, T, mat)
-    Lam, _ = law.hypoplastic_Lambdas(rho, T, mat)
-    u_c = (1 - a) / Lam
-    _, gamma1 = law.eta1_gamma1(rho, mat)
-    h = law.h_factor(rho, T, mat)
-    kappa1 = mat.require_transport().kappa1
-    B = math.sqrt(kappa1 / (gamma1 * h * h * (1 - (us / u_c) ** 2)))
-    return {"us_over_uc": us / u_c, "B_seed": B, "B_flux": math.sqrt(2) * B, "h": h}
 
 
 def creep_tail(mat: Material, ratio: float, ny: int = 80, t_end: float = 10.0) -> dict[str, float]:
@@ -94,7 +80,7 @@ def creep_tail(mat: Material, ratio: float, ny: int = 80, t_end: float = 10.0) -
     u3 = np.zeros((3, 3))
     for (i, j), c in comps.items():
         u3[i, j] = c
-    cf = closed_form_lengths(mat, u3, rho, float(T[mid]))
+    cf = closed_forms.creep_decay_lengths(mat, u3, rho, float(T[mid]))
     return {
         "tau_over_N": ratio,
         "status": res.status,

@@ -159,3 +159,63 @@ def test_axisymmetric_input_is_refused_with_one_clear_message():
         StaticProblem(
             dom, MAT, 1500.0, supports=[fixed("y0")], options=StaticOptions(degree=2, strain_gradient=True)
         )
+
+
+def _annular_section(nr=20):
+    import importlib.util
+
+    from tests.conftest import ROOT
+
+    spec = importlib.util.spec_from_file_location("annular_shear", ROOT / "problems" / "annular_shear.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    from types import SimpleNamespace
+
+    return module, module.section(SimpleNamespace(inner_radius=0.06, gap=0.02, height=0.002, nr=nr))
+
+
+def test_swirl_the_elastic_couette_profile_and_the_torque_balance():
+    """The first, elastic response of the gap to the turning inner cylinder: v_theta = a r + b/r
+    (the elastic Couette closed form, no shear strain rate in a rigid rotation), the inner
+    wall's torque equal to the outer's, no radial or vertical flow."""
+    from gsh_fem.conditions.boundary import Support, Traction
+    from gsh_fem.io.exports import Profile
+
+    _, dom = _annular_section()
+    Ri, Ro, omega = 0.06, 0.08, 0.1
+    walls = [Support("inner", (0, 2), (0.0, omega * Ri)), Support("outer", (0, 2)), Support("bottom", (1,))]
+    opts = DynamicOptions(lagrangian=False, swirl=True, verbose=False)
+    state = isotropic_state(MAT, 1550.0, 1e4, 1e-6)
+    pb = DynamicProblem(dom, MAT, state, walls, [Traction("top", pressure=1e4)], options=opts)
+    assert pb.advance(1e-4).converged
+    pb.accept()
+    r = np.linspace(Ri, Ro, 11)
+    v = Profile(dom.mesh, r, 0, [0.001])(pb.z.sub(0).collapse())
+    a, b = np.linalg.solve([[Ri, 1 / Ri], [Ro, 1 / Ro]], [omega * Ri, 0.0])
+    assert np.abs(v[:, 2] - (a * r + b / r)).max() < 1e-3 * omega * Ri
+    assert np.abs(v[:, :2]).max() < 1e-3 * omega * Ri
+    inner, outer = pb.reaction("inner")[2] * Ri, pb.reaction("outer")[2] * Ro
+    assert inner > 0 and outer == pytest.approx(-inner, rel=1e-10)
+    with pytest.raises(InputError, match="swirl .* needs an axisymmetric domain"):
+        DynamicProblem(box(COMM, [R, H], [2, 2]), MAT, state, options=opts)
+
+
+def test_annular_shear_scene_band_at_the_inner_wall_and_the_creep_tail(tmp_path):
+    """The default cell on a coarse mesh: the grains shear next to the turning cylinder and
+    creep beyond it; T_g decays into the creeping grains over the closed form's length
+    (sqrt 2 B of "Creep Motion" at the tail's state: 4% at nr 20, 1.4% at nr 40, measured);
+    the torque is carried at a wall stress ratio near the critical one. A rate of zero is
+    refused before any mesh is built."""
+    from tests.test_dynamic_scenes import scene
+
+    rc, s = scene("annular_shear", 1, tmp_path, "--nr", "20", "--turns", "0.03")
+    assert rc == 0 and s["status"] == "ok", s.get("message")
+    run = s["results"]["runs"][0]
+    band = run["band"]
+    v = np.asarray(s["results"]["profile"]["v_theta"]) / run["wall_speed"]
+    assert v[len(v) // 2] < 0.05 and band["half_speed_width_m"] < 0.002  # a band at the wall
+    assert band["tail_points"] >= 10
+    assert band["T_decay_length_m"] == pytest.approx(band["B_flux_closed_form_m"], rel=0.1)
+    assert 0.3 < run["mu_wall"] < 0.45  # critical tau/N of the default material: 0.418
+    rc, s = scene("annular_shear", 1, tmp_path / "zero", "--rotation-rate", "0")
+    assert rc == 2 and "a rate of zero" in s["message"]

@@ -38,7 +38,7 @@ class DynamicFields:
         self.problem = pb = problem
         msh = pb.domain.mesh
         Q = fem.functionspace(msh, ("DG", 0))
-        V1 = fem.functionspace(msh, ("Lagrange", 1, (pb.gdim,)))
+        V1 = fem.functionspace(msh, ("Lagrange", 1, (pb.vdim,)))
         sig, u = pb.sigma, pb.u_ufl
         zero = 0 * pb.rho_ufl
         exprs = {
@@ -68,7 +68,9 @@ class DynamicFields:
         f["velocity"].interpolate(pb.z.sub(0).collapse())
         if "displacement" in f:
             x = f["displacement"].function_space.tabulate_dof_coordinates()[:, : pb.gdim]
-            f["displacement"].x.array[:] = (x - self._X0).reshape(-1)
+            disp = np.zeros((len(x), pb.vdim))  # (no hoop displacement is tracked)
+            disp[:, : pb.gdim] = x - self._X0
+            f["displacement"].x.array[:] = disp.reshape(-1)
         for k, e in self._expr.items():
             f[k].interpolate(e)
         msh, (e_u, e_rho) = pb.domain.mesh, self._strain

@@ -29,14 +29,17 @@ class LagrangianFrame:
     ``length`` is the mesh's size (m), for the check that geometry nodes are P1 dofs; ``axes``
     the axes along which the vertices follow the grains (None: all)."""
 
-    def __init__(self, mesh: Mesh, gdim: int, length: float, axes: Sequence[int] | None = None):
+    def __init__(
+        self, mesh: Mesh, gdim: int, length: float, axes: Sequence[int] | None = None, vdim: int | None = None
+    ):
         if mesh.geometry.cmaps[0].degree != 1:
             raise InputError("the Lagrangian frame needs an affine (degree-1) mesh geometry")
         self.mesh, self.gdim = mesh, gdim
         if axes is not None and not all(0 <= a < gdim for a in axes):
             raise InputError(f"frame axes {tuple(axes)} must lie in [0, {gdim})")
         self.axes = tuple(range(gdim)) if axes is None else tuple(axes)
-        self._vg = fem.Function(fem.functionspace(mesh, ("Lagrange", 1, (gdim,))))
+        self.vdim = vdim or gdim  # velocity components (3 with swirl: the hoop one moves nothing)
+        self._vg = fem.Function(fem.functionspace(mesh, ("Lagrange", 1, (self.vdim,))))
         V = self._vg.function_space
         g2v = np.empty(len(mesh.geometry.x), dtype=np.int64)
         g2v[mesh.geometry.dofmaps[0].reshape(-1)] = V.dofmap.list.reshape(-1)
@@ -57,7 +60,7 @@ class LagrangianFrame:
         """The velocity at the geometry nodes, shaped like geometry.x (3 columns)."""
         self._vg.interpolate(velocity)
         self._vg.x.scatter_forward()
-        vv = self._vg.x.array.reshape(-1, self.gdim)[self._g2v]
+        vv = self._vg.x.array.reshape(-1, self.vdim)[self._g2v]
         out = np.zeros_like(self.mesh.geometry.x)
         out[:, self.axes] = vv[:, self.axes]
         return out

@@ -24,23 +24,26 @@ from gsh_fem.fem import geometry
 from gsh_fem.fem.domain import Domain
 
 
-def check(domain: Domain, supports: Sequence[Support], tractions: Sequence[Traction]) -> None:
-    """InputError naming the boundary of a support or traction a dynamic problem cannot take."""
-    gdim = domain.gdim
+def check(
+    domain: Domain, supports: Sequence[Support], tractions: Sequence[Traction], swirl: bool = False
+) -> None:
+    """InputError naming the boundary of a support or traction a dynamic problem cannot take
+    (``swirl``: the velocity has a third, hoop component)."""
+    vdim = domain.gdim + int(swirl)
     check_dynamic(supports)
     for s in supports:
         domain.tag(s.boundary)
-        comps = s.components if s.components is not None else tuple(range(gdim))
-        if not all(0 <= c < gdim for c in comps):
-            raise InputError(f"velocity on '{s.boundary}': components must be in [0, {gdim})")
+        comps = s.components if s.components is not None else tuple(range(vdim))
+        if not all(0 <= c < vdim for c in comps):
+            raise InputError(f"velocity on '{s.boundary}': components must be in [0, {vdim})")
         if isinstance(s.value, tuple) and len(s.value) != len(comps):
             raise InputError(f"velocity on '{s.boundary}': one value per component needed")
     for t in tractions:
         domain.tag(t.boundary)
-        if t.vector is not None and len(t.vector) != gdim:
-            raise InputError(f"traction on '{t.boundary}' needs {gdim} vector components")
+        if t.vector is not None and len(t.vector) != vdim:
+            raise InputError(f"traction on '{t.boundary}' needs {vdim} vector components")
     if domain.axisymmetric:
-        geometry.check_axisymmetric_loads(None, tractions)
+        geometry.check_axisymmetric_loads(None, tractions, swirl)
 
 
 class TimeFunctions:
@@ -80,7 +83,7 @@ def velocity_bcs(
     fdim = domain.mesh.topology.dim - 1
     bcs = []
     for s in supports:
-        comps = s.components if s.components is not None else tuple(range(domain.gdim))
+        comps = s.components if s.components is not None else tuple(range(V.num_sub_spaces))
         vals = s.value if isinstance(s.value, tuple) else (0.0,) * len(comps)
         facets = domain.facets(s.boundary)
         for c, val in zip(comps, vals, strict=True):
@@ -112,6 +115,8 @@ def traction_work(
     """sum over the tractions of the integral of t . w on their boundaries (t = -p n + vector),
     or 0 without tractions."""
     n = ufl.FacetNormal(domain.mesh)
+    if w.ufl_shape[0] == 3 and domain.gdim == 2:  # swirl: the normal has no hoop component
+        n = ufl.as_vector([n[0], n[1], 0])
     work: Any = 0
     for tr in tractions:
         tvec = -clock.constant(tr.pressure) * n

@@ -46,6 +46,7 @@ class Observables:
         residual: fem.Form,
     ):
         self.domain, self.comm, self.gdim = domain, domain.mesh.comm, domain.gdim
+        self.vdim = velocity.num_sub_spaces  # gdim, or 3 with swirl (the hoop component)
         self.one = fem.Constant(domain.mesh, default_scalar_type(1.0))
         self.dx, self.momentum_scale = equations.dx, equations.momentum_scale
         self.body = self.one if body is None else body  # integrates to the body's volume
@@ -105,7 +106,7 @@ class Observables:
         b = assemble_vector(self.residual)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)  # type: ignore[arg-type]
         arr = b.getArray(readonly=True)
-        out = np.zeros(self.gdim)
+        out = np.zeros(self.vdim)
         for c, dofs in self.held_dofs(self.domain.tag(boundary)):
             out[c] += arr[dofs].sum()
         b.destroy()
@@ -117,7 +118,7 @@ class Observables:
         work): the supports' true force is the residual's plus -p_c times the built part of the
         boundary's outward normal."""
         if self.confinement.value == 0.0:
-            return np.zeros(self.gdim)
+            return np.zeros(self.vdim)
         tag = self.domain.tag(boundary)
         key = ("confinement", tag)
         if key not in self._forms:
@@ -126,7 +127,7 @@ class Observables:
                 None,
                 [fem.form(-self.confinement * self.body * n[i] * ds(tag)) for i in range(self.gdim)],
             )
-        return np.array([self._sum(f) for f in self._forms[key][1]])
+        return np.array([self._sum(f) for f in self._forms[key][1]] + [0.0] * (self.vdim - self.gdim))
 
     def held_dofs(self, tag: int) -> list[tuple[int, np.ndarray]]:
         """(component, owned velocity dofs) the supports on boundary ``tag`` hold (a dof held
@@ -136,7 +137,7 @@ class Observables:
             claimed: set[int] = set()
             held = []
             for s in self.supports:
-                comps = s.components if s.components is not None else tuple(range(self.gdim))
+                comps = s.components if s.components is not None else tuple(range(self.vdim))
                 for c in comps:
                     d = fem.locate_dofs_topological(
                         self.velocity.sub(c), fdim, self.domain.facets(s.boundary)

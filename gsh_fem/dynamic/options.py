@@ -59,6 +59,9 @@ class DynamicOptions:
     T_prescribed: Value = 0.0  # T_g (1/s) when temperature = "prescribed"
     lagrangian: bool = True
     frame_axes: tuple[int, ...] | None = None  # Lagrangian: axes the mesh follows (None: all)
+    # axisymmetric domains: a hoop velocity v_theta as third velocity component (swirl; six
+    # elastic strain components), for flows around the axis (the annular shear cell)
+    swirl: bool = False
     rtol: float = 1e-5  # local error per step, relative to the state scales
     T_floor: float = 1e-6  # 1/s: T_g below this counts as zero in the error norm
     v_floor: float = 1e-6  # m/s: so do velocities below this (inertial runs)

@@ -52,7 +52,7 @@ from gsh_fem.dynamic.history import Accepted, StepHistory
 from gsh_fem.dynamic.newton import NewtonSolver
 from gsh_fem.dynamic.observables import Observables
 from gsh_fem.dynamic.options import DynamicOptions, StepReport, UniformState, Value, isotropic_state  # noqa: F401
-from gsh_fem.dynamic.residual import step_equations
+from gsh_fem.dynamic.residual import step_equations, strain_key
 from gsh_fem.errors import InputError
 from gsh_fem.fem import geometry
 from gsh_fem.fem.domain import Domain
@@ -98,6 +98,10 @@ class DynamicProblem:
             )
         msh = domain.mesh
         self.comm, self.gdim = msh.comm, domain.gdim
+        if opts.swirl and not domain.axisymmetric:
+            raise InputError("swirl (a hoop velocity) needs an axisymmetric domain (--dim axi)")
+        self.vdim = self.gdim + int(opts.swirl)  # velocity components
+        self.strain_key = strain_key(domain, opts)  # which elastic strain components (forms.COMPONENTS)
         if not material.rho_lp < initial.rho < material.rho_cp:
             raise InputError(f"initial density {initial.rho} must lie in (rho_lp, rho_cp)")
         if initial.T_g < 0:
@@ -109,7 +113,7 @@ class DynamicProblem:
             geometry.check_axisymmetric_loads(g)
             if opts.strain_gradient:
                 raise InputError("strain_gradient is not implemented for axisymmetric domains (use 2D or 3D)")
-        loading.check(domain, supports, tractions)
+        loading.check(domain, supports, tractions, opts.swirl)
         if temperatures and opts.temperature != "diffusive":
             raise InputError(
                 f"a held T_g on '{temperatures[0].boundary}' needs temperature = 'diffusive' "
@@ -128,7 +132,8 @@ class DynamicProblem:
         lo, hi = domain.bounding_box()
         self.scales = sc = df.Scales.of(initial.u, initial.rho, initial.T_g, material, float(np.max(hi - lo)))
         self.volume0 = domain.volume()
-        self.frame = LagrangianFrame(msh, self.gdim, sc.length, opts.frame_axes) if opts.lagrangian else None
+        frame = (msh, self.gdim, sc.length, opts.frame_axes, self.vdim)
+        self.frame = LagrangianFrame(*frame) if opts.lagrangian else None
 
         # --- time and what depends on it --------------------------------------------------
         self.t, self.steps = 0.0, 0
@@ -160,12 +165,12 @@ class DynamicProblem:
 
     # --- set-up ------------------------------------------------------------------------------
     def _make_spaces(self) -> None:
-        msh, opts, gdim = self.domain.mesh, self.opts, self.gdim
+        msh, opts = self.domain.mesh, self.opts
         cell, k = msh.basix_cell(), opts.degree
         m = k - 1
-        nc = len(df.COMPONENTS[gdim])
+        nc = len(df.COMPONENTS[self.strain_key])
         elements = [
-            basix.ufl.element("Lagrange", cell, k, shape=(gdim,)),
+            basix.ufl.element("Lagrange", cell, k, shape=(self.vdim,)),
             basix.ufl.element("DG", cell, m, shape=(nc,)),
             basix.ufl.element("Lagrange", cell, 1)
             if opts.density == "continuous"
@@ -195,7 +200,7 @@ class DynamicProblem:
         return inv
 
     def _set_initial(self, s: UniformState) -> None:
-        comps = df.COMPONENTS[self.gdim]
+        comps = df.COMPONENTS[self.strain_key]
         arr = self.z.x.array
         arr[self._maps[0]] = 0.0
         for k, (i, j) in enumerate(comps):
@@ -208,7 +213,7 @@ class DynamicProblem:
         self.z_nm1.x.array[:] = arr
 
     def set_velocity(self, velocity: Callable[[np.ndarray], np.ndarray]) -> None:
-        """Start from the velocity field ``velocity(x)`` (shape (gdim, n)) instead of rest: a
+        """Start from the velocity field ``velocity(x)`` (shape (vdim, n)) instead of rest: a
         perturbation such as a standing wave. Only before the first step."""
         self.set_field(0, velocity)
 
@@ -243,10 +248,10 @@ class DynamicProblem:
         T_g: np.ndarray | None = None,
     ) -> None:
         """Start from fields that vary along one ``axis`` only, given at the increasing
-        coordinates ``s`` (linear in between): the velocity (n, gdim), the elastic strain
+        coordinates ``s`` (linear in between): the velocity (n, vdim), the elastic strain
         (n, 3, 3), the density and T_g (n): a layered body (an inclined layer from a closed
         form). Only before the first step."""
-        comps = df.COMPONENTS[self.gdim]
+        comps = df.COMPONENTS[self.strain_key]
         along = lambda x, f: np.interp(x[axis], s, f)  # noqa: E731
         if strain is not None:
             self.set_field(1, lambda x: np.array([along(x, strain[:, i, j]) for i, j in comps]))
@@ -255,7 +260,7 @@ class DynamicProblem:
         if T_g is not None:
             self.set_field(3, lambda x: along(x, T_g))
         if velocity is not None:
-            self.set_field(0, lambda x: np.array([along(x, velocity[:, c]) for c in range(self.gdim)]))
+            self.set_field(0, lambda x: np.array([along(x, velocity[:, c]) for c in range(self.vdim)]))
 
     # --- staged bodies -----------------------------------------------------------------------
     @property

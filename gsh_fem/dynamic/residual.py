@@ -45,13 +45,26 @@ class StepEquations:
     momentum_scale: float  # factor of the momentum rows (length / p_scale)
 
 
-def split(z: fem.Function, gdim: int, T_prescribed: Any) -> tuple[Any, Any, Any, Any, Any]:
-    """(v, u (3x3), strain components, rho, T_g) of a mixed state; T_g is ``T_prescribed``
-    when the space has no T_g field."""
+def split(z: fem.Function, key: int, T_prescribed: Any) -> tuple[Any, Any, Any, Any, Any]:
+    """(v, u (3x3), strain components, rho, T_g) of a mixed state (strain components
+    ``forms.COMPONENTS[key]``); T_g is ``T_prescribed`` when the space has no T_g field."""
     parts = ufl.split(z)
     v, c, rho = parts[0], parts[1], parts[2]
     T = parts[3] if len(parts) == 4 else T_prescribed
-    return v, df.strain_from_components(c, gdim), c, rho, T
+    return v, df.strain_from_components(c, key), c, rho, T
+
+
+def strain_key(domain: Domain, opts: DynamicOptions) -> int:
+    """Which strain components a problem carries (``forms.COMPONENTS``): 3 (all six) in 3D and
+    with swirl, 2 (plane strain and axisymmetric: u_33 is the hoop strain) otherwise."""
+    return 3 if opts.swirl else domain.gdim
+
+
+def padded(vec: Any, n: int) -> Any:
+    """A UFL vector with zeros appended up to n components (gravity or a normal against a
+    velocity with a hoop component)."""
+    m = vec.ufl_shape[0]
+    return vec if m == n else ufl.as_vector([vec[i] for i in range(m)] + [0] * (n - m))
 
 
 def step_equations(
@@ -68,10 +81,11 @@ def step_equations(
     """The residual of a step from z_n (and z_nm1) to z, ``states`` = (z, z_n, z_nm1), for
     the BDF coefficients ``bdf`` (see the module docstring)."""
     z, z_n, z_nm1 = states
-    msh, sc, gdim = domain.mesh, scales, domain.gdim
-    v, u, c, rho, T = split(z, gdim, clock.T_prescribed)
-    v_n, _, c_n, rho_n, T_n = split(z_n, gdim, clock.T_prescribed)
-    v_m, _, c_m, rho_m, T_m = split(z_nm1, gdim, clock.T_prescribed)
+    msh, sc, key = domain.mesh, scales, strain_key(domain, opts)
+    v, u, c, rho, T = split(z, key, clock.T_prescribed)
+    v_n, _, c_n, rho_n, T_n = split(z_n, key, clock.T_prescribed)
+    v_m, _, c_m, rho_m, T_m = split(z_nm1, key, clock.T_prescribed)
+    gravity = padded(clock.gravity, v.ufl_shape[0])
     tests = ufl.TestFunctions(z.function_space)
     w, q, r = tests[0], tests[1], tests[2]
     qdeg = opts.quadrature_degree or max(2 * opts.degree, 2) + int(domain.axisymmetric)  # + the weight r
@@ -89,7 +103,7 @@ def step_equations(
     built, weight = (stages.active, stages.weight) if stages is not None else (1.0, 1.0)
     if stages is not None:
         body = built * body - (1 - built) * stages.void_eta * vrate
-    mom = -domain.virtual_work(body, w) * dx - weight * rho * ufl.dot(clock.gravity, w) * dx
+    mom = -domain.virtual_work(body, w) * dx - weight * rho * ufl.dot(gravity, w) * dx
     if opts.strain_gradient:
         # the gradient energies' work in a virtual displacement w, whose strain is eps(w) and
         # whose density change is -rho div w: the strain energy [GSE3] through (1 - alpha)
@@ -111,7 +125,7 @@ def step_equations(
     momentum_scale = sc.length / sc.p
     F = momentum_scale * mom
     rhs = built * df.strain_rate_rhs(u, rho, T, vrate, mat)
-    comps = df.COMPONENTS[gdim]
+    comps = df.COMPONENTS[key]
     F += sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k] for k, (i, j) in enumerate(comps)) / sc.Delta * dx
     F += (Dt(rho, rho_n, rho_m) + built * rho * ufl.tr(vrate)) * r / sc.rho * dx
     if len(tests) == 4:

@@ -91,7 +91,7 @@ def join_unloaded(pb: DynamicProblem, cells: np.ndarray) -> None:
     if np.any(PT / vol >= p_c):
         raise InputError(f"cells joining with P_T >= the confinement p_c = {p_c} Pa: raise p_c")
     Delta = ((p_c - PT / vol) / (k / vol)) ** (2.0 / 3.0)
-    comps = df.COMPONENTS[pb.gdim]
+    comps = df.COMPONENTS[pb.strain_key]
     blocks = strain_cells[cells] * len(comps)  # (cells, dofs per cell)
     for m, (i, j) in enumerate(comps):
         pb.z.x.array[strain_dofs[blocks + m]] = (-Delta / 3)[:, None] if i == j else 0.0

@@ -12,6 +12,10 @@ theta). The 3x3 tensors keep the plane-strain layout with the hoop direction as 
               [0,                       0,                     u_r / r]]
 
 (u_r / r is d_r u_r at points on the axis, where u_r = 0: ``strain(..., nodal=True)``).
+With swirl (a hoop velocity v_theta: the annular shear cell) the strain rate also has
+v_rt = (d_r v_t - v_t / r)/2 and v_zt = d_z v_t / 2 (``swirl_strain``); the tensors' cylindrical
+components are advanced by their partial time derivative, which follows the basis as it turns
+about the axis with the grains (no change under a rigid rotation).
 
 so the law, the elastic strain's components (u_33 is u_theta_theta) and the stress are those of
 plane strain with the hoop strain in the 33 entry. The virtual work of a stress in a virtual
@@ -68,9 +72,13 @@ def strain(vec: Any, axisymmetric: bool, nodal: bool = False, msh: dmesh.Mesh | 
     2D; with the hoop strain vec_r / r in the 33 entry when axisymmetric. ``nodal``: for
     values at points that may lie on the axis (output fields), where vec_r / r is replaced by
     its limit d_r vec_r; not for forms (FFCx cannot factor a conditional of test functions).
-    ``msh``: the mesh, when vec is not a Function or Argument (a part of a mixed function)."""
+    ``msh``: the mesh, when vec is not a Function or Argument (a part of a mixed function).
+    An axisymmetric vector with three components (r, z, theta) has swirl: eps_rt =
+    (d_r vec_t - vec_t / r)/2, eps_zt = d_z vec_t / 2 (``swirl_strain``)."""
     if not axisymmetric:
         return ufl_law.strain_tensor(vec)
+    if vec.ufl_shape[0] == 3:
+        return swirl_strain(vec, msh)
     if msh is None:
         msh = vec.ufl_function_space().mesh
     r = ufl.SpatialCoordinate(msh)[0]
@@ -82,11 +90,25 @@ def strain(vec: Any, axisymmetric: bool, nodal: bool = False, msh: dmesh.Mesh | 
     return ufl.as_tensor([[g[0, 0], exy, 0], [exy, g[1, 1], 0], [0, 0, hoop]])
 
 
+def swirl_strain(vec: Any, msh: dmesh.Mesh | None = None) -> Any:
+    """3x3 strain of an axisymmetric vector (v_r, v_z, v_theta) with swirl, in the (r, z, theta)
+    layout: the no-swirl strain of (v_r, v_z) plus the hoop shears (d_r v_t - v_t / r)/2 and
+    d_z v_t / 2. A rigid rotation v_t = omega r has none."""
+    if msh is None:
+        msh = vec.ufl_function_space().mesh
+    r = ufl.SpatialCoordinate(msh)[0]
+    g = ufl.grad(vec)  # (3, 2): d/dr, d/dz of each component
+    exy = 0.5 * (g[0, 1] + g[1, 0])
+    ert = 0.5 * (g[2, 0] - vec[2] / r)
+    ezt = 0.5 * g[2, 1]
+    return ufl.as_tensor([[g[0, 0], exy, ert], [exy, g[1, 1], ezt], [ert, ezt, vec[0] / r]])
+
+
 def virtual_work(stress: Any, test: Any, axisymmetric: bool, msh: dmesh.Mesh | None = None) -> Any:
     """sigma : grad w per unit volume for a symmetric 3x3 stress and a test vector w (plane:
     the in-plane block against grad w, as before; axisymmetric: sigma : eps(w), the hoop
     stress working on w_r / r)."""
-    if axisymmetric:
+    if axisymmetric:  # (with swirl: the hoop shears working on the hoop velocity)
         return ufl.inner(stress, strain(test, True, msh=msh))
     gdim = test.ufl_shape[0]
     block = stress if gdim == 3 else ufl.as_tensor([[stress[i, j] for j in range(gdim)] for i in range(gdim)])
@@ -121,13 +143,14 @@ def axis_facets(msh: dmesh.Mesh) -> np.ndarray:
     return dmesh.locate_entities_boundary(msh, tdim - 1, lambda x: np.abs(x[0]) <= tol)
 
 
-def check_axisymmetric_loads(gravity: Any, tractions: Any = ()) -> None:
-    """Loads of a body of revolution without swirl: gravity along the axis (g_r = 0), traction
-    vectors with no hoop part (2 components)."""
+def check_axisymmetric_loads(gravity: Any, tractions: Any = (), swirl: bool = False) -> None:
+    """Loads of a body of revolution: gravity along the axis (g_r = 0); traction vectors with
+    (r, z) components, and a hoop one (3 components) only with swirl."""
     if gravity is not None and not callable(gravity[0]) and float(gravity[0]) != 0.0:
         raise InputError(
             f"axisymmetric: gravity must be along the axis (g_r = 0, g = (0, g_z)); got {tuple(gravity)}"
         )
     for t in tractions:
-        if t.vector is not None and len(t.vector) != 2:
-            raise InputError(f"axisymmetric traction on '{t.boundary}' needs 2 components (r, z)")
+        if t.vector is not None and len(t.vector) != 2 + int(swirl):
+            comps = "3 components (r, z, theta)" if swirl else "2 components (r, z)"
+            raise InputError(f"axisymmetric traction on '{t.boundary}' needs {comps}")

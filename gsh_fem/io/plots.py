@@ -321,3 +321,45 @@ def incline_flow_png(
         phase["vlines"] = [(v, {"color": c, "ls": ":", "label": lab}) for v, c, lab in phase_lines]
         panels.append(phase)
     lines_png(path, panels, "GSH flow down a rough incline", (4 * len(panels), 4.2))
+
+
+def annular_png(
+    path: str | Path, prof: Mapping[str, Any], sweep: Sequence[Mapping[str, Any]], title: str
+) -> None:
+    """Annular shear cell: v_theta / wall speed and T_g / T_g at the wall against the distance
+    from the inner wall (log scale: the creep tail is a straight line), sigma_rt r^2 (the torque
+    balance: flat), and the torque against the rotation rate when there are several runs."""
+    r = np.asarray(prof["r"])
+    x = (r - r[0]) * 1e3
+    v = np.asarray(prof["v_theta"]) / sweep[-1]["wall_speed"]
+    T = np.asarray(prof["T_g"]) / np.asarray(prof["T_g"])[0]
+    panels: list[dict[str, Any]] = [
+        {
+            "lines": [
+                (x, np.abs(v), "-", {"label": "v_theta / wall speed"}),
+                (x, T, "--", {"label": "T_g / T_g(wall)"}),
+            ],
+            "scale": "semilogy",
+            "xlabel": "distance from the inner wall (mm)",
+            "legend": 8,
+            "grid": True,
+        },
+        {
+            "lines": [(x, np.asarray(prof["sigma_rt"]) * r**2, "-", {})],
+            "xlabel": "distance from the inner wall (mm)",
+            "ylabel": "sigma_rt r^2 (N)",
+            "grid": True,
+        },
+    ]
+    if len(sweep) > 1:
+        w = [s["rotation_rate"] for s in sweep]
+        panels.append(
+            {
+                "lines": [(w, [s["torque"] for s in sweep], "o-", {})],
+                "scale": "semilogx",
+                "xlabel": "rotation rate (rad/s)",
+                "ylabel": "torque (N m)",
+                "grid": True,
+            }
+        )
+    lines_png(path, panels, title, figsize=(5 * len(panels), 4.5))

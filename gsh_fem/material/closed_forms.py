@@ -438,3 +438,24 @@ def steepest_layer_flow_deg(mat: Material, N_top: float, N_base: float, n: int =
         math.degrees(math.atan(largest_steady_friction(mat, float(N))[0]))
         for N in np.geomspace(N_top, N_base, n)
     )
+
+
+def creep_decay_lengths(mat: Material, u: np.ndarray, rho: float, T: float) -> dict[str, float]:
+    """Decay length of T_g (and of the creep rate) into a solid held below its critical stress
+    next to a shear band ("Creep Motion"): the stationary balance div(kappa1 T grad T) =
+    gamma1 h^2 (1 - u_s^2/u_c^2) T^2 at the elastic strain u (3x3), density rho and T_g T.
+    ``B_seed`` is the seed's linearised B = sqrt(kappa1 / (gamma1 h^2 (1 - u_s^2/u_c^2)));
+    with the flux as the code has it, an exponential decays over ``B_flux`` = sqrt(2) B.
+    (The seed writes B ~ 1/sqrt(1 - sigma_s/sigma_c); its equation has u_s^2/u_c^2.)"""
+    us = float(np.linalg.norm(u - np.trace(u) / 3 * np.eye(3)))
+    a, _ = law.softening(rho, T, mat)
+    Lam, _ = law.hypoplastic_Lambdas(rho, T, mat)
+    u_c = float((1 - a) / Lam)
+    _, gamma1 = law.eta1_gamma1(rho, mat)
+    h = float(law.h_factor(rho, T, mat))
+    kappa1 = mat.require_transport().kappa1
+    ratio = us / u_c
+    if not ratio < 1:
+        return {"us_over_uc": ratio, "B_seed": math.inf, "B_flux": math.inf, "h": h}
+    B = math.sqrt(kappa1 / (float(gamma1) * h * h * (1 - ratio**2)))
+    return {"us_over_uc": ratio, "B_seed": B, "B_flux": math.sqrt(2) * B, "h": h}

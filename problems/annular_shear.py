@@ -1,0 +1,233 @@
+"""Annular (Couette) shear cell: grains between a turning inner cylinder and a fixed outer one.
+
+The (r, z) section of the gap, axisymmetric with swirl (a hoop velocity v_theta; GSH dynamics).
+The inner cylinder (radius ``--inner-radius``) turns at ``--rotation-rate``, the outer one
+(``--gap`` further out) is fixed; both are rough for the hoop velocity (the grains turn with
+them) and smooth along the axis; a frictionless lid carries ``--normal-stress`` on a smooth
+base, so nothing varies with z. The torque balance makes the shear stress fall as 1/r^2 across
+the gap (sigma_rt r^2 = torque / (2 pi H)): the grains shear in a band at the inner wall and
+creep beyond it, the creep rate and T_g decaying as exp(-x/B) ("Creep Motion"). ``--rates``
+sweeps rotation rates (torque against rate: rate independence, then Bagnold). Defaults:
+Henann & Kamrin's (2013) radii (60 mm, gap 20 mm). Results: history.csv, profiles.csv,
+annular_shear.png, fields.xdmf, summary.json. Docs: docs/dynamics.md, "The annular shear cell".
+
+    mpirun -n 2 python problems/annular_shear.py [--rotation-rate 0.1] [--rates 0.01,0.1,1]
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import gsh_fem.dolfinx_env  # noqa: F401
+
+import numpy as np
+from dolfinx import mesh as dmesh
+from mpi4py import MPI
+
+from gsh_fem.conditions.boundary import Support, Traction
+from gsh_fem.dynamic.fields import DynamicFields
+from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
+from gsh_fem.dynamic.stepping import run
+from gsh_fem.fem.domain import axisymmetric, tag_boundaries
+from gsh_fem.io import exports, scene
+from gsh_fem.io.plots import annular_png
+from gsh_fem.material import closed_forms, law
+
+
+def arguments():
+    p = scene.dynamic_parser(__doc__.split("\n")[0])
+    p.add_argument("--inner-radius", type=scene.positive_float, default=0.06, help="R_i, m")
+    p.add_argument("--gap", type=scene.positive_float, default=0.02, help="R_o - R_i, m")
+    p.add_argument("--height", type=scene.positive_float, default=0.002, help="H of the section, m")
+    p.add_argument("--rotation-rate", type=float, default=0.1, help="omega of the inner cylinder, rad/s")
+    p.add_argument("--rates", type=scene.float_list, default=None, help="a sweep of rotation rates, rad/s")
+    p.add_argument("--normal-stress", type=scene.positive_float, default=1e5, help="on the lid, Pa")
+    p.add_argument("--rho0", type=float, default=1500.0, help="initial density, kg/m^3")
+    p.add_argument("--turns", type=scene.positive_float, default=0.05, help="rotation of each run, turns")
+    p.add_argument("--nr", type=int, default=40, help="cells across the gap")
+    p.add_argument(
+        "--start-band", type=scene.positive_float, default=10.0, help="T_g's start, see cell_problem"
+    )
+    return p
+
+
+def section(args):
+    """The gap's (r, z) section, axisymmetric: boundaries inner, outer, bottom, top."""
+    Ri, Ro, H = args.inner_radius, args.inner_radius + args.gap, args.height
+    nz = max(1, round(args.nr * H / args.gap))
+    msh = dmesh.create_rectangle(MPI.COMM_WORLD, [[Ri, 0.0], [Ro, H]], [args.nr, nz])
+    tol = 1e-9 * Ro
+    where = {
+        "inner": lambda x: np.abs(x[0] - Ri) < tol,
+        "outer": lambda x: np.abs(x[0] - Ro) < tol,
+        "bottom": lambda x: np.abs(x[1]) < tol,
+        "top": lambda x: np.abs(x[1] - H) < tol,
+    }
+    return axisymmetric(tag_boundaries(msh, where, name="annular_shear"))
+
+
+def cell_problem(dom, mat, args, petsc, omega: float) -> DynamicProblem:
+    """The grains at rest under p, T_g at its stationary value for the shear rate of a band
+    ``--start-band`` grain diameters wide at the inner wall; the wall turning at omega from the
+    start."""
+    Ri, p = args.inner_radius, args.normal_stress
+    rate = abs(omega) * Ri / (args.start_band * mat.required("d"))
+    T0 = float(law.stationary_T_g(args.rho0, rate / math.sqrt(2), 0.0, mat))
+    walls = [Support("inner", (0, 2), (0.0, omega * Ri)), Support("outer", (0, 2))]
+    supports = [*walls, Support("bottom", (1,))]  # a smooth base: v_z = 0
+    opts = scene.dynamic_options_from_args(args, petsc, lagrangian=False, swirl=True)
+    state = isotropic_state(mat, args.rho0, p, T0)
+    return DynamicProblem(dom, mat, state, supports, [Traction("top", pressure=p)], options=opts)
+
+
+def readings(pb: DynamicProblem, args, omega: float) -> exports.History:
+    """Torque on the inner cylinder, its wall shear stress, the mean T_g and rho, at each call."""
+    Ri, H = args.inner_radius, args.height
+
+    def read(p: DynamicProblem) -> dict[str, float]:
+        torque = p.reaction("inner")[2] * Ri  # what turns the inner cylinder (on the grains), N m
+        tau_w = torque / (2 * math.pi * Ri**2 * H)
+        return {"t": p.t, "turns": omega * p.t / (2 * math.pi), "torque": torque, "tau_wall": tau_w}
+
+    return exports.History(read)
+
+
+def across_the_gap(pb: DynamicProblem, args, mat) -> dict[str, np.ndarray]:
+    """Fields against r at mid-height: v_theta, T_g, rho, sigma_rt, P, the local decay length
+    -1/(d ln T_g/dr) and the creep closed form's B_flux at each r's state."""
+    Ri, gap = args.inner_radius, args.gap
+    r = Ri + gap * (np.arange(8 * args.nr) + 0.5) / (8 * args.nr)
+    line = exports.Profile(pb.domain.mesh, r, 0, [args.height / 2])
+    v = line(pb.z.sub(0).collapse())[:, 2]
+    T = line(pb.z.sub(3).collapse()) if pb.n_fields == 4 else np.full(len(r), np.nan)
+    rho = line(pb.z.sub(2).collapse())
+    sig = line(stress_tensor(pb))
+    u = line(strain_tensor(pb))
+    B = [
+        closed_forms.creep_decay_lengths(mat, u[k], rho[k], max(T[k], 1e-12))["B_flux"] for k in range(len(r))
+    ]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        decay = -1.0 / np.gradient(np.log(np.maximum(T, 1e-300)), r)
+    return {
+        "r": r,
+        "v_theta": v,
+        "T_g": T,
+        "rho": rho,
+        "sigma_rt": sig[:, 0, 2],
+        "P": np.trace(sig, axis1=1, axis2=2) / 3,
+        "decay_length_T": decay,
+        "B_flux_closed_form": np.array(B),
+    }
+
+
+def stress_tensor(pb: DynamicProblem):
+    """The total stress (3x3, DG0) as a Function, for point reads."""
+    from dolfinx import fem
+
+    W = fem.functionspace(pb.domain.mesh, ("DG", 0, (3, 3)))
+    f = fem.Function(W)
+    f.interpolate(fem.Expression(pb.sigma, W.element.interpolation_points))
+    return f
+
+
+def strain_tensor(pb: DynamicProblem):
+    """The elastic strain (3x3, DG0) as a Function, for point reads."""
+    from dolfinx import fem
+
+    W = fem.functionspace(pb.domain.mesh, ("DG", 0, (3, 3)))
+    f = fem.Function(W)
+    f.interpolate(fem.Expression(pb.u_ufl, W.element.interpolation_points))
+    return f
+
+
+def band(prof: dict[str, np.ndarray], v_wall: float, d: float) -> dict[str, float]:
+    """The shear band at the inner wall: where v_theta has fallen to half the wall's speed, and
+    the decay lengths of v_theta and T_g fitted to their logarithms where v_theta has fallen
+    from e^-1 to e^-4 of the wall's speed (the creep tail)."""
+    r, v, T = prof["r"], prof["v_theta"] / v_wall, prof["T_g"]
+    x = r - r[0] + (r[1] - r[0]) / 2  # from the wall
+    below = np.nonzero(v < 0.5)[0]
+    half = float(x[below[0]]) if len(below) else math.nan
+    tail = (v < math.exp(-1)) & (v > math.exp(-4))
+    out = {"half_speed_width_m": half, "half_speed_width_d": half / d, "tail_points": int(tail.sum())}
+    if tail.sum() >= 4:
+        out["v_decay_length_m"] = float(-1 / np.polyfit(x[tail], np.log(v[tail]), 1)[0])
+        out["T_decay_length_m"] = float(-1 / np.polyfit(x[tail], np.log(T[tail]), 1)[0])
+        mid = np.nonzero(tail)[0][tail.sum() // 2]
+        out["B_flux_closed_form_m"] = float(prof["B_flux_closed_form"][mid])
+        out["stress_ratio_in_tail"] = float(prof["sigma_rt"][mid] / prof["P"][mid])
+    return out
+
+
+def torque_balance(prof: dict[str, np.ndarray], torque: float, H: float) -> float:
+    """Largest deviation of sigma_rt r^2 from torque / (2 pi H) across the gap, relative."""
+    c = prof["sigma_rt"] * prof["r"] ** 2
+    return float(np.max(np.abs(c / (torque / (2 * math.pi * H)) - 1)))
+
+
+def main(args, petsc, out):
+    mat = scene.material_from_args(args)
+    mat.require("transport")
+    scene.require_density(mat, args.rho0, "--rho0")
+    rates = args.rates or [args.rotation_rate]
+    scene.require(all(w != 0 for w in rates), "--rotation-rate / --rates: a rate of zero shears nothing")
+    scene.require(args.nr >= 4, f"--nr must be >= 4 (cells across the gap), got {args.nr}")
+
+    # geometry: the gap's (r, z) section
+    dom = section(args)
+    d, H = mat.required("d"), args.height
+
+    # solve: one run per rotation rate; observe each run's end state across the gap
+    sweep, status = [], "ok"
+    for k, omega in enumerate(rates):
+        pb = cell_problem(dom, mat, args, petsc, omega)
+        history = readings(pb, args, omega)
+        history(pb)
+        label = "" if len(rates) == 1 else f"_{k}"
+        fields = exports.FieldsOverTime(out, f"fields{label}", DynamicFields(pb).update, args.write_every)
+        t_end = args.turns * 2 * math.pi / abs(omega)
+
+        def on_step(p: DynamicProblem, history=history, fields=fields) -> None:
+            history(p)
+            fields(p)
+
+        res = run(pb, t_end, 1e-5 * t_end, on_step=on_step)
+        fields.close(pb.t)
+        prof = across_the_gap(pb, args, mat)
+        end = history.rows[-1]
+        v_wall = omega * args.inner_radius
+        sweep.append(
+            {
+                "rotation_rate": omega,
+                "wall_speed": v_wall,
+                "torque": end["torque"],
+                "tau_wall": end["tau_wall"],
+                "mu_wall": end["tau_wall"] / args.normal_stress,
+                "torque_balance_deviation": torque_balance(prof, end["torque"], H),
+                "band": band(prof, v_wall, d),
+                "centripetal_over_g": v_wall**2 / args.inner_radius / 9.81,
+                **exports.run_block(res),
+                "message": res.message,
+            }
+        )
+        status = "diverged" if res.status != "ok" else status
+        b = sweep[-1]["band"]
+        scene.say(
+            args,
+            f"omega {omega:g} rad/s: torque {end['torque']:.5g} N m, "
+            f"mu at the wall {sweep[-1]['mu_wall']:.4f}, "
+            f"half-speed width {b['half_speed_width_d']:.2f} d",
+        )
+        history.write(out, f"history{label}.csv")
+        exports.write_table(out, f"profiles{label}.csv", prof)
+    results = {"runs": sweep, "profile": {k: v.tolist() for k, v in prof.items()}}
+    title = f"GSH annular shear, R_i = {args.inner_radius * 1e3:g} mm, gap {args.gap * 1e3:g} mm, "
+    title += f"lid {args.normal_stress / 1e3:g} kPa"
+    out.png("annular_shear.png", lambda path: annular_png(path, prof, sweep, title))
+    mesh = {**dom.describe(), "dofs": pb.num_dofs()}
+    return status, {"parameters": mat.as_dict(), "mesh": mesh, "results": results}
+
+
+if __name__ == "__main__":
+    sys.exit(scene.run("annular_shear", main, arguments()))
