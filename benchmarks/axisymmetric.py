@@ -147,7 +147,7 @@ def markdown(rows: list[dict], profiles: dict) -> str:
             if r["dim"] != "axi":
                 diffs = ", ".join(f"{k} {r[k] / finest[k] - 1:+.2%}" for k in keys if finest[k])
                 lines.append(f"\n3D h = {r['h']:.4g} against axi h = {finest['h']:.4g}: {diffs}")
-        if name == "pile":
+        if name == "pile" and ("axi", finest["h"]) in profiles:
             ref = profiles[("axi", finest["h"])]
             for (dim, h), p in profiles.items():
                 if dim != "axi":
@@ -159,11 +159,27 @@ def markdown(rows: list[dict], profiles: dict) -> str:
     return "\n".join(lines)
 
 
+def _number(text: str):
+    """A CSV cell back to a number where it is one."""
+    try:
+        return int(text) if text.isdigit() else float(text)
+    except ValueError:
+        return text
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--quick", action="store_true", help="fewer meshes (a few minutes)")
     p.add_argument("--ranks", type=int, default=2)
+    p.add_argument("--table", action="store_true", help="only redraw the table from the CSV of a run")
     a = p.parse_args()
+    if a.table:  # (the pile's profiles are not in the CSV: their distances are left out)
+        with open(OUT / "axisymmetric.csv") as f:
+            rows = [{k: _number(v) for k, v in r.items() if v != ""} for r in csv.DictReader(f)]
+        text = markdown(rows, {})
+        (OUT / "axisymmetric.md").write_text(text)
+        print(text)
+        return
     rows = silo_rows(a.ranks, a.quick)
     prow, profiles = pile_rows(a.ranks, a.quick)
     rows += prow + triaxial_rows(a.ranks, a.quick)

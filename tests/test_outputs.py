@@ -98,6 +98,37 @@ def test_field_files_open_as_one_grid_per_step(tmp_path):
     out.close()
 
 
+@pytest.mark.fast
+def test_a_restarted_series_holds_the_uninterrupted_runs_steps_only(tmp_path):
+    """Fields every 5 steps: a run stopped at step 22 (off the schedule) and restarted from its
+    checkpoint writes the same times as the run that was never stopped (no frame at the stop)."""
+    from types import SimpleNamespace
+
+    from gsh_fem.io.exports import FieldsOverTime
+
+    msh, u, s, P = _fields(2)
+
+    def steps(fields, first, last):
+        for k in range(first, last + 1):
+            fields(SimpleNamespace(steps=k, t=0.1 * k))
+
+    whole = SceneOutput("whole", MPI.COMM_WORLD, tmp_path)
+    f = FieldsOverTime(whole, "series", lambda: {"P": P}, 5, 0.0)
+    steps(f, 1, 30)
+    f.close(3.0)
+    parted = SceneOutput("parted", MPI.COMM_WORLD, tmp_path)
+    f = FieldsOverTime(parted, "series", lambda: {"P": P}, 5, 0.0)
+    steps(f, 1, 22)
+    copy = f.save(parted.dir / "checkpoint_fields")  # the stop at step 22
+    f = FieldsOverTime(parted, "series", lambda: {"P": P}, 5, 2.2, resume=copy)
+    steps(f, 23, 30)
+    f.close(3.0)
+    expected = xdmf_times(whole.dir / "series.xdmf")
+    assert len(expected) == 7 and xdmf_times(parted.dir / "series.xdmf") == expected
+    whole.close()
+    parted.close()
+
+
 def _pvpython() -> list[str] | None:
     import shutil
 

@@ -569,10 +569,11 @@ class TriaxialReadings(History):
 class FieldsOverTime:
     """Fields over time into ``name``.xdmf of a scene's result folder: ``update()`` refreshes and
     returns the functions (e.g. ``DynamicFields(problem).update``). Written at creation (at time
-    ``t0``, unless None), when called with a problem every ``every`` of its steps (never if 0),
-    and by ``close`` (the end state; the file is then published). ``save(prefix)`` next to a
-    checkpoint and ``resume=prefix`` at the restart keep every step in the file; ``picture``:
-    the field its ParaView script draws."""
+    ``t0``, unless None or resumed), when called with a problem every ``every`` of its steps
+    (never if 0), and by ``close`` (the end state; the file is then published). ``save(prefix)``
+    next to a checkpoint and ``resume=prefix`` at the restart keep every step in the file, and
+    only those an uninterrupted run writes (the restart's start is a checkpoint, not a step on
+    the schedule); ``picture``: the field its ParaView script draws."""
 
     def __init__(
         self,
@@ -588,7 +589,7 @@ class FieldsOverTime:
 
         self.update, self.every = update, every
         self.series = FieldSeries(out, name, list(update().values()), resume=resume, picture=picture)
-        if t0 is not None:
+        if t0 is not None and resume is None:
             self.series.write(t0)
 
     def __call__(self, problem: Any) -> None:
