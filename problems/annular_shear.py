@@ -22,17 +22,16 @@ import sys
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
-from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
 from gsh_fem.conditions.boundary import Support, Traction
 from gsh_fem.dynamic.fields import DynamicFields
 from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
 from gsh_fem.dynamic.stepping import run
-from gsh_fem.fem.domain import axisymmetric, tag_boundaries
 from gsh_fem.io import exports, scene
 from gsh_fem.io.plots import annular_png
 from gsh_fem.material import closed_forms, law
+from gsh_fem.meshes.annulus import annulus
 
 
 def arguments():
@@ -53,18 +52,8 @@ def arguments():
 
 
 def section(args):
-    """The gap's (r, z) section, axisymmetric: boundaries inner, outer, bottom, top."""
-    Ri, Ro, H = args.inner_radius, args.inner_radius + args.gap, args.height
-    nz = max(1, round(args.nr * H / args.gap))
-    msh = dmesh.create_rectangle(MPI.COMM_WORLD, [[Ri, 0.0], [Ro, H]], [args.nr, nz])
-    tol = 1e-9 * Ro
-    where = {
-        "inner": lambda x: np.abs(x[0] - Ri) < tol,
-        "outer": lambda x: np.abs(x[0] - Ro) < tol,
-        "bottom": lambda x: np.abs(x[1]) < tol,
-        "top": lambda x: np.abs(x[1] - H) < tol,
-    }
-    return axisymmetric(tag_boundaries(msh, where, name="annular_shear"))
+    """The gap's (r, z) section (meshes/annulus.py)."""
+    return annulus(MPI.COMM_WORLD, args.inner_radius, args.gap, args.height, args.nr)
 
 
 def cell_problem(dom, mat, args, petsc, omega: float) -> DynamicProblem:
@@ -172,7 +161,6 @@ def main(args, petsc, out):
     scene.require_density(mat, args.rho0, "--rho0")
     rates = args.rates or [args.rotation_rate]
     scene.require(all(w != 0 for w in rates), "--rotation-rate / --rates: a rate of zero shears nothing")
-    scene.require(args.nr >= 4, f"--nr must be >= 4 (cells across the gap), got {args.nr}")
 
     # geometry: the gap's (r, z) section
     dom = section(args)

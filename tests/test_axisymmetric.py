@@ -219,3 +219,43 @@ def test_annular_shear_scene_band_at_the_inner_wall_and_the_creep_tail(tmp_path)
     assert 0.3 < run["mu_wall"] < 0.45  # critical tau/N of the default material: 0.418
     rc, s = scene("annular_shear", 1, tmp_path / "zero", "--rotation-rate", "0")
     assert rc == 2 and "a rate of zero" in s["message"]
+
+
+@pytest.mark.mpi
+def test_axisymmetric_scenes_agree_on_one_and_two_ranks(tmp_path):
+    """The static silo section (Janssen fit) and the annular cell (torque, creep length) give
+    the same numbers on 1 and 2 ranks."""
+    from tests.test_dynamic_scenes import scene
+
+    silo = ("--dim", "axi", "--h", "0.04")
+    (rc1, s1), (rc2, s2) = (scene("silo", n, tmp_path / f"silo{n}", *silo) for n in (1, 2))
+    assert rc1 == rc2 == 0
+    for key in ("lambda_fit", "K_janssen", "base_force"):
+        assert s2["results"][key] == pytest.approx(s1["results"][key], rel=1e-8), key
+    cell = ("--nr", "16", "--turns", "0.02")
+    (rc1, a1), (rc2, a2) = (scene("annular_shear", n, tmp_path / f"cell{n}", *cell) for n in (1, 2))
+    assert rc1 == rc2 == 0
+    r1, r2 = a1["results"]["runs"][0], a2["results"]["runs"][0]
+    assert r2["torque"] == pytest.approx(r1["torque"], rel=1e-6)
+    assert r2["band"]["T_decay_length_m"] == pytest.approx(r1["band"]["T_decay_length_m"], rel=1e-5)
+
+
+def test_heavy_intruder_held_at_rest_sinks_with_the_remote_band_in_proportion_to_its_rate(tmp_path):
+    """Nonlocal fluidization (intruder.py, a coarse cell): without rotation the heavy ring is
+    held by the elastic stress (its excess speed < 1e-9 m/s); with the inner cylinder turning
+    it sinks, at a speed proportional to the rotation rate (T_g at the intruder too: the seed's
+    viscosity of order 1/T_g). An intruder reaching out of the section is refused."""
+    from tests.test_dynamic_scenes import scene
+
+    args = ("--nr", "10", "--rates", "0,0.1,0.2", "--turns", "0.004", "--time-at-rest", "0.2")
+    rc, s = scene("intruder", 1, tmp_path, *args)
+    assert rc == 0 and s["status"] == "ok", s.get("message")
+    rest, slow, fast = s["results"]["runs"]
+    assert abs(rest["excess_sinking_speed_late"]) < 1e-9
+    assert slow["excess_sinking_speed_late"] > 100 * abs(rest["excess_sinking_speed_late"])
+    assert fast["excess_sinking_speed_late"] / slow["excess_sinking_speed_late"] == pytest.approx(
+        2.0, rel=0.02
+    )
+    assert fast["T_g_intruder_end"] / slow["T_g_intruder_end"] == pytest.approx(2.0, rel=0.02)
+    rc, s = scene("intruder", 1, tmp_path / "outside", "--intruder-r", "0.0605")
+    assert rc == 2 and "must lie inside the section" in s["message"]

@@ -70,7 +70,9 @@ class DynamicProblem:
     checkpoints and progress output. ``confinement``: a pressure p_c on the body's whole free
     boundary; ``staged``: the body is built cell group by cell group (``deactivate_all_but``,
     ``activate``), p_c acting on the boundary of what is built. ``observe`` measures the body
-    (its methods are also the problem's: ``mass()``, ``reaction(boundary)``, ...)."""
+    (its methods are also the problem's: ``mass()``, ``reaction(boundary)``, ...).
+    ``weight``: the grains' weight relative to rho g as a function of x (1 by default; above 1
+    in an intruder of heavier grains at the same packing), cell by cell."""
 
     def __init__(
         self,
@@ -86,6 +88,7 @@ class DynamicProblem:
         staged: bool = False,
         confinement: Value = 0.0,
         temperatures: Sequence[HeldTemperature] = (),
+        weight: Callable[[np.ndarray], np.ndarray] | None = None,
     ):
         self.domain, self.mat = domain, material
         self.opts = opts = options or DynamicOptions()
@@ -148,7 +151,19 @@ class DynamicProblem:
             self.bcs += loading.temperature_bcs(self.W.sub(3), domain, temperatures, self.clock)
 
         states = (self.z, self.z_n, self.z_nm1)
-        eq = step_equations(states, domain, material, sc, opts, self.bdf, clock, self.tractions, self.stages)
+        self.weight_factor = self._weight_factor(weight)
+        eq = step_equations(
+            states,
+            domain,
+            material,
+            sc,
+            opts,
+            self.bdf,
+            clock,
+            self.tractions,
+            self.stages,
+            self.weight_factor,
+        )
         self.F_ufl, self.J_ufl, self.dx = eq.F, eq.J, eq.dx
         self.sigma, self.vrate, self.u_ufl, self.rho_ufl, self.T_ufl = eq.sigma, eq.vrate, eq.u, eq.rho, eq.T
         self._set_initial(initial)
@@ -186,6 +201,18 @@ class DynamicProblem:
         self.z_n, self.z_nm1 = fem.Function(self.W), fem.Function(self.W)  # the past states
         self._maps = [np.asarray(self.W.sub(i).collapse()[1]).reshape(-1) for i in range(self.n_fields)]
         self.n_owned = self.W.dofmap.index_map.size_local
+
+    def _weight_factor(self, weight: Callable[[np.ndarray], np.ndarray] | None) -> Any:
+        """1.0, or the DG0 Function of ``weight`` at the cell midpoints (checked: finite, >= 0)."""
+        if weight is None:
+            return 1.0
+        f = fem.Function(fem.functionspace(self.domain.mesh, ("DG", 0)), name="weight_factor")
+        f.interpolate(weight)
+        values = f.x.array
+        bad = self.comm.allreduce(int(np.sum(~np.isfinite(values) | (values < 0))))
+        if bad:
+            raise InputError(f"weight: {bad} cells with a weight factor that is negative or not finite")
+        return f
 
     def _inverse_scales(self) -> np.ndarray:
         """1/scale of each owned dof for Newton's state-update test (elastic strain, density,

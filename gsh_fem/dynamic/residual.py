@@ -77,9 +77,11 @@ def step_equations(
     clock: TimeFunctions,
     tractions: Sequence[Traction],
     stages: Stages | None,
+    weight_factor: Any = 1.0,
 ) -> StepEquations:
     """The residual of a step from z_n (and z_nm1) to z, ``states`` = (z, z_n, z_nm1), for
-    the BDF coefficients ``bdf`` (see the module docstring)."""
+    the BDF coefficients ``bdf`` (see the module docstring); ``weight_factor`` multiplies the
+    grains' weight rho g (a heavier or lighter intruder)."""
     z, z_n, z_nm1 = states
     msh, sc, key = domain.mesh, scales, strain_key(domain, opts)
     v, u, c, rho, T = split(z, key, clock.T_prescribed)
@@ -100,7 +102,9 @@ def step_equations(
     # surface (where supports hold the normal velocity it does no work)
     body = sigma - clock.confinement * ufl.Identity(3)
     # staged: cells not yet built have a frozen state, a faint viscous filler and no mass
-    built, weight = (stages.active, stages.weight) if stages is not None else (1.0, 1.0)
+    built, weight = (
+        (stages.active, stages.weight * weight_factor) if stages is not None else (1.0, weight_factor)
+    )
     if stages is not None:
         body = built * body - (1 - built) * stages.void_eta * vrate
     mom = -domain.virtual_work(body, w) * dx - weight * rho * ufl.dot(gravity, w) * dx
