@@ -212,7 +212,7 @@ def main(args, petsc, out):
     results = {"runs": sweep, "profile": {k: v.tolist() for k, v in prof.items()}}
     title = f"GSH annular shear, R_i = {args.inner_radius * 1e3:g} mm, gap {args.gap * 1e3:g} mm, "
     title += f"lid {args.normal_stress / 1e3:g} kPa"
-    out.png("annular_shear.png", lambda path: annular_png(path, prof, sweep, title))
+    out.png("annular_shear.png", lambda path: annular_png(path, prof, sweep, H, title))
     mesh = {**dom.describe(), "dofs": pb.num_dofs()}
     return status, {"parameters": mat.as_dict(), "mesh": mesh, "results": results}
 

@@ -191,13 +191,8 @@ def main(args, petsc, out):
         )
 
     def picture(path):
-        lines = [(t, np.abs(v) + 1e-30, "-", {"label": f"omega {w:g} rad/s"}) for w, t, v in curves]
-        panel = {
-            "lines": lines,
-            "scale": "semilogy",
-            "xlabel": "t (s)",
-            "ylabel": "|excess sinking speed| (m/s)",
-        }
+        lines = [(t, v, "-", {"label": f"omega {w:g} rad/s"}) for w, t, v in curves]
+        panel = {"lines": lines, "xlabel": "t (s)", "ylabel": "sinking speed from the excess weight (m/s)"}
         lines_png(path, [panel | {"legend": 8, "grid": True}], "GSH intruder in the annular cell", (6.5, 4.5))
 
     out.png("intruder.png", picture)

@@ -324,11 +324,12 @@ def incline_flow_png(
 
 
 def annular_png(
-    path: str | Path, prof: Mapping[str, Any], sweep: Sequence[Mapping[str, Any]], title: str
+    path: str | Path, prof: Mapping[str, Any], sweep: Sequence[Mapping[str, Any]], height: float, title: str
 ) -> None:
     """Annular shear cell: v_theta / wall speed and T_g / T_g at the wall against the distance
-    from the inner wall (log scale: the creep tail is a straight line), sigma_rt r^2 (the torque
-    balance: flat), and the torque against the rotation rate when there are several runs."""
+    from the inner wall (log scale: the creep tail is a straight line), the cell values of
+    sigma_rt r^2 against torque / (2 pi ``height``) (the torque balance), and the torque
+    against the rotation rate when there are several runs."""
     r = np.asarray(prof["r"])
     x = (r - r[0]) * 1e3
     v = np.asarray(prof["v_theta"]) / sweep[-1]["wall_speed"]
@@ -345,9 +346,10 @@ def annular_png(
             "grid": True,
         },
         {
-            "lines": [(x, np.asarray(prof["sigma_rt"]) * r**2, "-", {})],
+            "lines": [(x, np.asarray(prof["sigma_rt"]) * r**2, "-", {"label": "cell values"})],
+            "hlines": [(sweep[-1]["torque"] / (2 * np.pi * height), {"ls": "--", "color": "k"})],
             "xlabel": "distance from the inner wall (mm)",
-            "ylabel": "sigma_rt r^2 (N)",
+            "ylabel": "sigma_rt r^2 (N); dashed: torque / (2 pi H)",
             "grid": True,
         },
     ]
