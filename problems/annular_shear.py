@@ -22,6 +22,7 @@ import sys
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
+import ufl
 from mpi4py import MPI
 
 from gsh_fem.conditions.boundary import Support, Traction
@@ -149,10 +150,26 @@ def band(prof: dict[str, np.ndarray], v_wall: float, d: float) -> dict[str, floa
     return out
 
 
-def torque_balance(prof: dict[str, np.ndarray], torque: float, H: float) -> float:
-    """Largest deviation of sigma_rt r^2 from torque / (2 pi H) across the gap, relative."""
-    c = prof["sigma_rt"] * prof["r"] ** 2
-    return float(np.max(np.abs(c / (torque / (2 * math.pi * H)) - 1)))
+def torque_balance(pb: DynamicProblem, args, torque: float) -> float:
+    """Largest deviation of sigma_rt r^2 from torque / (2 pi H), relative, over ``nr`` strips
+    of the gap (each the mean over its cells: the cell values themselves oscillate from
+    triangle to triangle, by up to 15% along a line through the band)."""
+    from dolfinx import fem
+
+    msh, Ri, gap = pb.domain.mesh, args.inner_radius, args.gap
+    Q = fem.functionspace(msh, ("DG", 0))
+    centre, strip = fem.Function(Q), fem.Function(Q)
+    centre.interpolate(lambda x: x[0])
+    r = ufl.SpatialCoordinate(msh)[0]
+    c = pb.sigma[0, 2] * r**2 * strip
+    num, den = fem.form(c * pb.domain.dx()), fem.form(strip * pb.domain.dx())
+    edges = Ri + gap * np.arange(args.nr + 1) / args.nr
+    worst = 0.0
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        strip.x.array[:] = ((centre.x.array >= lo) & (centre.x.array < hi)).astype(float)
+        mean = pb.comm.allreduce(fem.assemble_scalar(num)) / pb.comm.allreduce(fem.assemble_scalar(den))
+        worst = max(worst, abs(mean * 2 * math.pi * args.height / torque - 1))
+    return worst
 
 
 def main(args, petsc, out):
@@ -192,7 +209,7 @@ def main(args, petsc, out):
                 "torque": end["torque"],
                 "tau_wall": end["tau_wall"],
                 "mu_wall": end["tau_wall"] / args.normal_stress,
-                "torque_balance_deviation": torque_balance(prof, end["torque"], H),
+                "torque_balance_deviation": torque_balance(pb, args, end["torque"]),
                 "band": band(prof, v_wall, d),
                 "centripetal_over_g": v_wall**2 / args.inner_radius / 9.81,
                 **exports.run_block(res),

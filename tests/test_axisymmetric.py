@@ -204,8 +204,9 @@ def test_annular_shear_scene_band_at_the_inner_wall_and_the_creep_tail(tmp_path)
     """The default cell on a coarse mesh: the grains shear next to the turning cylinder and
     creep beyond it; T_g decays into the creeping grains over the closed form's length
     (sqrt 2 B of "Creep Motion" at the tail's state: 4% at nr 20, 1.4% at nr 40, measured);
-    the torque is carried at a wall stress ratio near the critical one. A rate of zero is
-    refused before any mesh is built."""
+    the torque is carried at a wall stress ratio near the critical one, and sigma_rt r^2 is the
+    torque over 2 pi H across the gap (strip means: 8e-4). A rate of zero is refused before any
+    mesh is built."""
     from tests.test_dynamic_scenes import scene
 
     rc, s = scene("annular_shear", 1, tmp_path, "--nr", "20", "--turns", "0.03")
@@ -217,6 +218,7 @@ def test_annular_shear_scene_band_at_the_inner_wall_and_the_creep_tail(tmp_path)
     assert band["tail_points"] >= 10
     assert band["T_decay_length_m"] == pytest.approx(band["B_flux_closed_form_m"], rel=0.1)
     assert 0.3 < run["mu_wall"] < 0.45  # critical tau/N of the default material: 0.418
+    assert run["torque_balance_deviation"] < 2e-3  # sigma_rt r^2 = torque / (2 pi H), strip by strip
     rc, s = scene("annular_shear", 1, tmp_path / "zero", "--rotation-rate", "0")
     assert rc == 2 and "a rate of zero" in s["message"]
 
