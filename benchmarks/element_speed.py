@@ -21,7 +21,7 @@ def main() -> None:
     drained_triaxial(mat, 1500.0, 1e5, 1e-3, 0.01)
     print(f"warm-up (compiling the law): {time.perf_counter() - t0:.2f} s")
     rows = []
-    for rho in (1420.0, 1570.0):
+    for rho in (1440.0, 1560.0):  # the triaxial scene's loose and dense samples
         for rtol in (1e-4, 1e-6):
             best = float("inf")
             for _ in range(5):

@@ -1,5 +1,6 @@
-"""Nonlocal fluidization: a heavy intruder in the annular cell, held by the elastic stress at
-rest, sinking once a remote shear band agitates the grains.
+"""Nonlocal fluidization: a heavy intruder in the annular cell sinks once a remote band agitates.
+
+Held by the elastic stress at rest, it sinks once a remote shear band agitates the grains.
 
 The annular cell of annular_shear.py (axisymmetric with swirl, a lid under ``--normal-stress``)
 under gravity along the axis, with an intruder: a ring of grains whose weight is
