@@ -111,7 +111,10 @@ case "$cmd" in
         ruff format --check -q . || { say "ruff format --check failed (fix: ruff format .)"; exit 1; }
         # type check of the library modules listed in pyproject.toml [tool.mypy] files
         mypy || { say "mypy failed on the typed library modules (pyproject.toml [tool.mypy])"; exit 1; }
-        python -m pytest -q --durations=15 "$@"
+        # two pytest workers, each test file on one (the JIT compilation of the forms dominates a
+        # cold run: 719 s serial, 433 s on two workers; warm 289 s, 213 s); GSH_TEST_WORKERS=0:
+        # one process
+        python -m pytest -q -n "${GSH_TEST_WORKERS:-2}" --dist loadfile --durations=15 "$@"
         ;;
     run) setup; env_on; "$@" ;;
     *) say "unknown command '$cmd' (demo | test | setup | run CMD...)"; exit 2 ;;
