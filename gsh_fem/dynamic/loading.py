@@ -114,9 +114,7 @@ def traction_work(
 ) -> Any:
     """sum over the tractions of the integral of t . w on their boundaries (t = -p n + vector),
     or 0 without tractions."""
-    n = ufl.FacetNormal(domain.mesh)
-    if w.ufl_shape[0] == 3 and domain.gdim == 2:  # swirl: the normal has no hoop component
-        n = ufl.as_vector([n[0], n[1], 0])
+    n = geometry.padded(ufl.FacetNormal(domain.mesh), w.ufl_shape[0])  # swirl: no hoop normal
     work: Any = 0
     for tr in tractions:
         tvec = -clock.constant(tr.pressure) * n

@@ -23,6 +23,7 @@ from gsh_fem.dynamic import forms as df
 from gsh_fem.dynamic.loading import TimeFunctions, traction_work
 from gsh_fem.dynamic.options import DynamicOptions
 from gsh_fem.dynamic.staging import Stages
+from gsh_fem.fem import geometry
 from gsh_fem.fem import strain_gradient as sg
 from gsh_fem.fem.domain import Domain
 from gsh_fem.material import law
@@ -60,13 +61,6 @@ def strain_key(domain: Domain, opts: DynamicOptions) -> int:
     return 3 if opts.swirl else domain.gdim
 
 
-def padded(vec: Any, n: int) -> Any:
-    """A UFL vector with zeros appended up to n components (gravity or a normal against a
-    velocity with a hoop component)."""
-    m = vec.ufl_shape[0]
-    return vec if m == n else ufl.as_vector([vec[i] for i in range(m)] + [0] * (n - m))
-
-
 def step_equations(
     states: tuple[fem.Function, fem.Function, fem.Function],
     domain: Domain,
@@ -87,7 +81,7 @@ def step_equations(
     v, u, c, rho, T = split(z, key, clock.T_prescribed)
     v_n, _, c_n, rho_n, T_n = split(z_n, key, clock.T_prescribed)
     v_m, _, c_m, rho_m, T_m = split(z_nm1, key, clock.T_prescribed)
-    gravity = padded(clock.gravity, v.ufl_shape[0])
+    gravity = geometry.padded(clock.gravity, v.ufl_shape[0])
     tests = ufl.TestFunctions(z.function_space)
     w, q, r = tests[0], tests[1], tests[2]
     qdeg = opts.quadrature_degree or max(2 * opts.degree, 2) + int(domain.axisymmetric)  # + the weight r

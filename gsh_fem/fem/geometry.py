@@ -154,3 +154,10 @@ def check_axisymmetric_loads(gravity: Any, tractions: Any = (), swirl: bool = Fa
         if t.vector is not None and len(t.vector) != 2 + int(swirl):
             comps = "3 components (r, z, theta)" if swirl else "2 components (r, z)"
             raise InputError(f"axisymmetric traction on '{t.boundary}' needs {comps}")
+
+
+def padded(vec: Any, n: int) -> Any:
+    """A UFL vector with zeros appended up to n components (gravity or a facet normal against a
+    velocity with a hoop component, swirl)."""
+    m = vec.ufl_shape[0]
+    return vec if m == n else ufl.as_vector([vec[i] for i in range(m)] + [0] * (n - m))
