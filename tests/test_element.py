@@ -328,15 +328,20 @@ def test_dense_drained_extension_loses_control_and_says_so():
         drained_triaxial(MAT, 1570.0, p0, rate, 0.05, extension=True)
     assert 0.01 < rate * lost.value.t < 0.016
     c = drained_triaxial(MAT, 1570.0, p0, rate, 0.05, extension=True, allow_loss=True)
-    s0 = ElementState(c["u"][-1], c["rho"][-1], c["T_g"][-1])
+    # the run ends in a runaway (the lateral rate grows without bound at t -> lost_at): probe
+    # where it has reached 100 times the axial rate (where the run ends along it varies)
+    i = int(np.argmax(np.abs(c["rate"][:, 0, 0]) > 100 * rate))
+    assert i > 0 and c["t"][i] > 0.999 * lost.value.t
+    s0 = ElementState(c["u"][i], c["rho"][i], c["T_g"][i])
     controls = [("stress", p0), ("stress", p0), ("rate", rate)] + [("rate", 0.0)] * 3
     probe = ElementTest(MAT, controls)
     lateral = []
     for wk in np.linspace(-5e-3, 3e-3, 17):
         try:
-            lateral.append(probe.probe(s0, np.array([wk, wk]), c["t"][-1], 1e-4)[0, 0] - p0)
+            lateral.append(probe.probe(s0, np.array([wk, wk]), c["t"][i], 1e-4)[0, 0] - p0)
         except RuntimeError:  # no state at all after the step with this rate
             pass
+    assert len(lateral) >= 15
     assert all(x < 0 for x in lateral)  # no lateral rate brings it back to p0 (or none has a state)
 
 

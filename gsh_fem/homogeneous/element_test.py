@@ -13,21 +13,27 @@ given (rate control) or free, fixed by a condition on the same component of the 
     sigma = (1 - alpha) pi + P_T I - zeta_g v_ll I - alpha1 P_Delta u* - eta_g v*     [2c-2]
 
 Time stepping: variable-step BDF2 (started by backward Euler; both stable for relaxation rates
-lambda T_g dt >> 1) solved by Newton with a finite-difference Jacobian on the state and the
-free rates together; the local error is estimated from the predictor-corrector difference as
-in the FEM stepper (stepping.py).
+lambda T_g dt >> 1) solved by Newton on the state and the free rates together; the local error
+is estimated from the predictor-corrector difference as in the FEM stepper (stepping.py).
+The law is evaluated by the compiled kernel (``material/uniform_kernel.py``: values and exact
+Jacobian in one C call, a fresh Jacobian at every iteration) where a C compiler is found, else
+(or with ``kernel="python"``) by NumPy with finite-difference Jacobians reused while Newton
+converges fast; both give the same curves to the integration tolerance.
 """
 
 from __future__ import annotations
 
+import ctypes
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from gsh_fem import bdf
 from gsh_fem.errors import InputError
-from gsh_fem.material import law, pointwise
+from gsh_fem.material import law, pointwise, uniform_kernel
 from gsh_fem.material.parameters import Material
 
 VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
@@ -40,11 +46,30 @@ _ROWS, _COLS = (np.array(ix) for ix in zip(*VOIGT, strict=True))
 
 
 def tensor(c: np.ndarray) -> np.ndarray:
-    return np.asarray(c, dtype=float)[_TO_TENSOR].reshape(3, 3)
+    """Symmetric tensors (..., 3, 3) from their Voigt components (..., 6)."""
+    a = np.asarray(c, dtype=float)
+    return a[..., _TO_TENSOR].reshape(a.shape[:-1] + (3, 3))
 
 
 def voigt(t: np.ndarray) -> np.ndarray:
     return t[_ROWS, _COLS]
+
+
+RUN_C = Path(__file__).with_name("element_run.c")
+_CONTROLS = ctypes.CFUNCTYPE(None, ctypes.c_double, ctypes.POINTER(ctypes.c_double))
+
+
+def _c_runner(law_: uniform_kernel.UniformLaw) -> Any:
+    fn = law_.library.gsh_element_run
+    fn.argtypes = (
+        *(ctypes.c_void_p,) * 3,
+        _CONTROLS,
+        ctypes.c_void_p,
+        ctypes.c_void_p,
+        ctypes.POINTER(ctypes.c_int),
+    )
+    fn.restype = ctypes.c_int
+    return fn
 
 
 class ControlLostError(RuntimeError):
@@ -76,6 +101,8 @@ class ElementTest:
     v_T: float = 0.0
     rtol: float = 1e-5
     dt_min: float = 1e-9  # relative to t_end: below it a failing step ends the run
+    kernel: str = "auto"  # "compiled" (C, exact Jacobian), "python" (NumPy), "auto": compiled if possible
+    rows_per_call: int = 4096  # accepted steps the compiled run returns per call (then resumes)
     _J: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -85,7 +112,20 @@ class ElementTest:
         for kind, _ in self.controls:
             if kind not in ("rate", "stress", "strain"):
                 raise InputError(f"control kind '{kind}' must be 'rate', 'stress' or 'strain'")
+        if self.kernel not in ("auto", "compiled", "python"):
+            raise InputError(f"kernel '{self.kernel}' must be 'auto', 'compiled' or 'python'")
         self.free = [k for k, (kind, _) in enumerate(self.controls) if kind != "rate"]
+        self._law = None if self.kernel == "python" else uniform_kernel.load(self.mat, self.v_T, (RUN_C,))
+        if self._law is None and self.kernel == "compiled":
+            raise InputError("kernel 'compiled' needs a C compiler ($CC or cc) and GSH_UNIFORM_KERNEL unset")
+        nz = 8 + len(self.free)
+        # z = (u6, rho, T_g, free rates): its columns in the kernel's x = (u6, rho, T_g, v6)
+        self._cols = np.r_[np.arange(8), 8 + np.array(self.free, dtype=int)]
+        # control conditions read sigma_k (stress) or u_k (strain) from (sigma6, u6)
+        self._src = np.array([k if self.controls[k][0] == "stress" else 6 + k for k in self.free], dtype=int)
+        self._Eu = np.eye(6, nz)
+        self._dy0 = np.eye(8, nz)
+        self._at_t: tuple[float, np.ndarray, np.ndarray] | None = None
 
     # --- constitutive evaluation ---------------------------------------------------------------
     def _value(self, k: int, t: float) -> float:
@@ -98,12 +138,49 @@ class ElementTest:
         c[self.free] = w
         return tensor(c)
 
+    def _kernel(self, s: ElementState, v: np.ndarray, part: slice) -> np.ndarray:
+        """The compiled law's outputs at (s, v); ValueError where ``part`` of them is not finite
+        (outside the energy's domain, as ``pointwise.stress_one``)."""
+        assert self._law is not None
+        out = self._law.evaluate(np.concatenate((voigt(s.u), (s.rho, max(s.T_g, 0.0)), voigt(v))))
+        if not np.all(np.isfinite(out[part])):
+            raise ValueError(f"state outside the law's domain (rho = {s.rho}, T_g = {s.T_g})")
+        return out
+
     def stress(self, s: ElementState, v: np.ndarray) -> np.ndarray:
         """Total stress [2c-2] (compression positive)."""
+        if self._law is not None:
+            return tensor(self._kernel(s, v, slice(8, 14))[8:14])
         return pointwise.total_stress(s.u, s.rho, s.T_g, v, self.mat)
 
     def derivatives(self, s: ElementState, v: np.ndarray) -> tuple[np.ndarray, float, float]:
         """(d_t u, d_t rho, d_t s_g) at a state and rate, s_g = b rho T_g."""
+        if self._law is not None:
+            out = self._kernel(s, v, slice(0, 8))
+            return tensor(out[:6]), float(out[6]), float(out[7])
+        return self._numpy_derivatives(s, v)
+
+    def controlled(self, s: ElementState, v: np.ndarray) -> np.ndarray:
+        """The controlled quantities of the free components: stress or elastic strain."""
+        sig = self.stress(s, v)
+        return np.array(
+            [sig[VOIGT[k]] if self.controls[k][0] == "stress" else s.u[VOIGT[k]] for k in self.free]
+        )
+
+    def rate_of_controlled(self, s: ElementState, v: np.ndarray) -> np.ndarray:
+        """Time derivative of ``controlled`` as the state evolves at the rate v with T_g held:
+        exact (the kernel's Jacobian) when compiled, else a forward difference in time."""
+        if self._law is not None:
+            out = self._kernel(s, v, slice(0, 14))
+            f = out[:7].copy()
+            dsig = self._law.jacobian[8:14, :7] @ f
+            return np.concatenate((dsig, f[:6]))[self._src]
+        du, drho, _ = self.derivatives(s, v)
+        h = 1e-6 / max(float(np.abs(v).max()), 1e-30)
+        moved = ElementState(s.u + h * du, s.rho + h * drho, s.T_g)
+        return (self.controlled(moved, v) - self.controlled(s, v)) / h
+
+    def _numpy_derivatives(self, s: ElementState, v: np.ndarray) -> tuple[np.ndarray, float, float]:
         m, rho, T = self.mat, s.rho, max(s.T_g, 0.0)
         a, a1 = law.softening(rho, T, m)
         lam, lam1 = law.relaxation_rates(rho, m)
@@ -140,9 +217,35 @@ class ElementTest:
         s_g = law.b_of_rho(z[6], self.mat) * z[6] * z[7]
         return np.concatenate((z[:7], (s_g,)))
 
-    def _parts(self, z: np.ndarray, t1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _controls_at(self, t1: float) -> tuple[np.ndarray, np.ndarray]:
+        """(the given rates in Voigt order with zeros where free, the free controls' targets)."""
+        if self._at_t is None or self._at_t[0] != t1:
+            given = np.array([self._value(k, t1) if self.controls[k][0] == "rate" else 0.0 for k in range(6)])
+            self._at_t = (t1, given, np.array([self._value(k, t1) for k in self.free]))
+        return self._at_t[1], self._at_t[2]
+
+    def _compiled_parts(self, z: np.ndarray, t1: float) -> tuple[np.ndarray, ...]:
+        """(y, f, c) as ``_parts`` and their exact derivatives (dy, df, dc) in z, from one call
+        of the compiled law."""
+        assert self._law is not None
+        given, targets = self._controls_at(t1)
+        x = np.concatenate((z[:8], given))
+        x[self._cols[8:]] = z[8:]
+        out = self._law.evaluate(x)
+        Jz = self._law.jacobian[:, self._cols]
+        y = np.concatenate((z[:7], out[14:15]))
+        scale = self._control_scale
+        c = (np.concatenate((out[8:14], z[:6]))[self._src] - targets) * scale
+        dy = self._dy0.copy()
+        dy[7] = Jz[14]
+        dc = np.vstack((Jz[8:14], self._Eu))[self._src] * scale[:, None]
+        return y, out[:8].copy(), c, dy, Jz[:8], dc
+
+    def _parts(self, z: np.ndarray, t1: float) -> tuple[np.ndarray, ...]:
         """(y, f, c) at z: the balanced quantities, their time derivatives f(y) and the
-        control conditions on the free rates (scaled)."""
+        control conditions on the free rates (scaled); compiled, also their derivatives."""
+        if self._law is not None:
+            return self._compiled_parts(z, t1)
         s, w = self._unpack(z)
         v = self.rates(w, t1)
         du, drho, dsg = self.derivatives(s, v)
@@ -160,7 +263,7 @@ class ElementTest:
     def _residual(self, parts: tuple, old: np.ndarray, a0: float, dt: float) -> np.ndarray:
         """BDF residual a0 y + old - dt f(y) (old = a1 y_n + a2 y_nm1), scaled, and the
         control conditions."""
-        y, f, c = parts
+        y, f, c = parts[:3]
         return np.concatenate(((a0 * y + old - dt * f) * self._residual_scale, c))
 
     def _jacobian(self, z: np.ndarray, parts: tuple, t1: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -210,10 +313,16 @@ class ElementTest:
         for it in range(40):
             if norm < 1e-10:  # scaled residual: 1e-6 of the rtol-level step errors
                 return z
-            if K is None or (not fresh and (norm > 0.2 * prev or it >= 6)):
+            if len(parts) == 6:  # compiled: the exact Jacobian at z
+                self._J = parts[3:]
+                K = self._matrix(a[0], dt)
+            elif K is None or (not fresh and (norm > 0.2 * prev or it >= 6)):
                 self._J, fresh = self._jacobian(z, parts, t1), True
                 K = self._matrix(a[0], dt)
-            dz = np.linalg.solve(K, -r)
+            try:
+                dz = np.linalg.solve(K, -r)
+            except np.linalg.LinAlgError:  # singular: no rate satisfies the controls here
+                break
             step, trial = 1.0, None
             for _ in range(30):  # the full Newton step, shortened only where it leaves the domain
                 zt = self._clip(z + step * dz)
@@ -250,7 +359,7 @@ class ElementTest:
         controls = list(self.controls)
         for k, wk in zip(self.free, w, strict=True):
             controls[k] = ("rate", float(wk))
-        fixed = ElementTest(self.mat, controls, v_T=self.v_T)
+        fixed = ElementTest(self.mat, controls, v_T=self.v_T, kernel=self.kernel)
         s1, _ = fixed.step(s0, np.zeros(0), t0, dt)
         return fixed.stress(s1, fixed.rates(np.zeros(0), t0 + dt))
 
@@ -269,6 +378,12 @@ class ElementTest:
             [abs(self._value(k, 0.0)) for k in range(6) if self.controls[k][0] == "rate"] + [1e-6]
         )
         self._z_scale = np.r_[np.full(6, D0), s.rho, max(s.T_g, 1e-3), np.full(len(self.free), rate_scale)]
+        self._control_scale = np.array(
+            [
+                1 / (self._stress_scale if self.controls[k][0] == "stress" else self._strain_scale)
+                for k in self.free
+            ]
+        )
         self._J = None
 
     # --- integration ---------------------------------------------------------------------------
@@ -282,15 +397,44 @@ class ElementTest:
     ) -> ElementState:
         """Integrate to t_end by variable-step BDF2 (L-stable start by backward Euler, the
         first step checked by halving) with the predictor-corrector error estimate of the FEM
-        stepper (stepping.py): local error <= rtol of the state scale. ``record(t, state,
-        rates, stress)`` is called after every accepted step."""
+        stepper (stepping.py): local error <= rtol of the state scale. The accepted steps are
+        kept in ``trajectory`` (arrays ``t``, ``z`` = (u6, rho, T_g, free rates) and ``sigma``
+        in Voigt order), also when the run fails; ``record(t, state, rates, stress)`` is
+        called for each of them."""
         self._set_scales(s)
         self.steps = 0
+        rows: list[np.ndarray] = []
+        try:
+            z = (self._run_compiled if self._law is not None else self._run_numpy)(
+                s, t_end, dt0, max_steps, rows
+            )
+        finally:
+            nz = 8 + len(self.free)
+            a = np.concatenate(rows) if rows else np.zeros((0, 7 + nz))
+            self.trajectory = {"t": a[:, 0], "z": a[:, 1 : 1 + nz], "sigma": a[:, 1 + nz :]}
+            if record is not None:
+                for t, zk, sig in zip(
+                    self.trajectory["t"], self.trajectory["z"], self.trajectory["sigma"], strict=True
+                ):
+                    st, w = self._unpack(zk)
+                    record(float(t), st, self.rates(w, float(t)), tensor(sig))
+        return self._unpack(z)[0]
+
+    def rates_along(self, t: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """Strain-rate tensors (n, 3, 3) at the times t (n,) with the free rates w (n, nfree)."""
+        c = np.empty((len(t), 6))
+        for k, (kind, value) in enumerate(self.controls):
+            if kind == "rate":
+                c[:, k] = [float(value(ti)) for ti in t] if callable(value) else float(value)
+        c[:, self.free] = w
+        return tensor(c)
+
+    def _run_numpy(self, s: ElementState, t_end: float, dt0: float, max_steps: int, rows: list) -> np.ndarray:
         past = [(0.0, self._pack(s, np.zeros(len(self.free))))]  # accepted (t, z), newest first
         t, dt = 0.0, dt0
         for _ in range(max_steps):
             if t >= t_end * (1 - 1e-12):
-                break
+                return past[0][1]
             dt = min(dt, t_end - t)
             try:
                 z, err, order = self._attempt(past, t, dt)
@@ -307,14 +451,55 @@ class ElementTest:
                 past.insert(0, (t, z))
                 del past[3:]
                 self.steps += 1
-                if record is not None:
-                    st, w = self._unpack(z)
-                    v = self.rates(w, t)
-                    record(t, st, v, self.stress(st, v))
+                st, w = self._unpack(z)
+                rows.append(np.r_[t, z, voigt(self.stress(st, self.rates(w, t)))][None, :])
             dt *= min(2.0, max(0.2, 0.9 * (self.rtol / max(err, 1e-300)) ** (1.0 / (order + 1))))
-        else:
+        raise RuntimeError(f"element test: {max_steps} steps did not reach t = {t_end}")
+
+    def _run_compiled(
+        self, s: ElementState, t_end: float, dt0: float, max_steps: int, rows: list
+    ) -> np.ndarray:
+        """``_run_numpy`` in C (element_run.c): the same algorithm, step for step."""
+        assert self._law is not None
+        run = _c_runner(self._law)
+        nf, nz = len(self.free), 8 + len(self.free)
+        kinds = [("rate", "stress", "strain").index(kind) for kind, _ in self.controls]
+        chunk = self.rows_per_call
+        info = np.array([nf, *self.free, *[0] * (6 - nf), *kinds, chunk, max_steps], dtype=np.intc)
+        timed = any(callable(v) for _, v in self.controls)
+        constant = [0.0 if callable(v) else float(v) for _, v in self.controls]
+        cfg = np.r_[t_end, self.rtol, self.dt_min, self.mat.rho_lp, self._strain_scale, self._entropy_scale]
+        cfg = np.r_[cfg, self._z_scale, self._control_scale, constant]
+
+        def fill(t: float, out: Any) -> None:
+            for k in range(6):
+                out[k] = self._value(k, t)
+
+        callback = _CONTROLS(fill) if timed else _CONTROLS()  # a null pointer: constant controls
+        work = np.zeros(11 + 3 * nz)
+        work[1], work[2] = dt0, 1
+        work[8 : 8 + nz] = self._pack(s, np.zeros(nf))
+        buf = np.empty((chunk, 7 + nz))
+        n = ctypes.c_int()
+        args = (info.ctypes.data, self._law.parameters.ctypes.data, cfg.ctypes.data, callback)
+        while True:
+            code = run(*args, work.ctypes.data, buf.ctypes.data, ctypes.byref(n))
+            rows.append(buf[: n.value].copy())
+            self.steps = int(work[4])
+            if code != 1:
+                break
+        t, z = float(work[0]), work[8 : 8 + nz].copy()
+        if code == 2:
+            kind, t1, dt = work[8 + 3 * nz : 11 + 3 * nz]
+            failure = RuntimeError(
+                f"element test: state out of range at t = {t1:.4g}"
+                if kind == 1
+                else f"element test: Newton did not converge at t = {t1:.4g} (dt = {dt:.3g})"
+            )
+            raise (self._lost(t, z) if self.free else failure) from failure
+        if code == 3:
             raise RuntimeError(f"element test: {max_steps} steps did not reach t = {t_end}")
-        return self._unpack(past[0][1])[0]
+        return z
 
     def _lost(self, t: float, z: np.ndarray) -> ControlLostError:
         st, w = self._unpack(z)

@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from gsh_fem.errors import InputError
-from gsh_fem.homogeneous.element_test import VOIGT, Control, ControlLostError, ElementState, ElementTest
+from gsh_fem.homogeneous.element_test import Control, ControlLostError, ElementState, ElementTest, tensor
 from gsh_fem.material import law
 from gsh_fem.material.parameters import Material
 
@@ -46,21 +46,23 @@ def _record(
     (ControlLostError) return the curves up to there, with ``lost_at`` (the time; inf when
     the run ends normally), instead of raising."""
     test = ElementTest(mat, controls, v_T=v_T, rtol=rtol)
-    rows: list[tuple] = []
-
-    def keep(t: float, s: ElementState, v: np.ndarray, sig: np.ndarray) -> None:
-        rows.append((t, s.u.copy(), s.rho, s.T_g, v.copy(), sig.copy()))
-
-    v0 = test.rates(np.zeros(len(test.free)), 0.0)
-    keep(0.0, state, v0, test.stress(state, v0))
     lost_at = np.inf
     try:
-        test.run(state, t_end, dt0 or 1e-3 * t_end, record=keep)
+        test.run(state, t_end, dt0 or 1e-3 * t_end)
     except ControlLostError as lost:
         if not allow_loss:
             raise
         lost_at = lost.t
-    t, u, rho, T, v, sig = (np.array(c) for c in zip(*rows, strict=True))
+    path = test.trajectory
+    nf = len(test.free)
+    v0 = test.rates(np.zeros(nf), 0.0)
+    t = np.r_[0.0, path["t"]]
+    z = path["z"]
+    u = np.concatenate((state.u[None], tensor(z[:, :6])))
+    rho = np.r_[state.rho, z[:, 6]]
+    T = np.r_[state.T_g, z[:, 7]]
+    v = np.concatenate((v0[None], test.rates_along(path["t"], z[:, 8:])))
+    sig = np.concatenate((test.stress(state, v0)[None], tensor(path["sigma"])))
     return {
         "t": t,
         "u": u,
@@ -86,39 +88,39 @@ def consistent_T_g(
 ) -> float:
     """T_g of a sample that is already deforming as the controls make it deform: the stationary
     T_g [2c-6] of the strain rate whose free components keep the controlled stresses (or
-    strains) steady at ``state``. Fixed point T_g -> free rates -> T_g, the free rates from the
-    time derivative of the controlled quantities, which is linear in them."""
+    strains) steady at ``state``. A fixed point T_g -> free rates -> T_g (solved by secant
+    steps), the free rates from the time derivative of the controlled quantities, which is
+    linear in them."""
     test = ElementTest(mat, controls)
+    return _fixed_point(lambda T: _stationary_T_g(test, state, T), max(state.T_g, 0.0), 1e-10, iterations)
+
+
+def _stationary_T_g(test: ElementTest, state: ElementState, T: float) -> float:
+    """The stationary T_g of the rate that keeps the controlled quantities steady at (state, T)."""
     n = len(test.free)
-    T = max(state.T_g, 0.0)
+    s = ElementState(state.u, state.rho, T)
     if n == 0:
-        return float(law.stationary_T_g(state.rho, _v_s(test.rates(np.zeros(0), 0.0)), 0.0, mat))
+        v = test.rates(np.zeros(0), 0.0)
+    else:
+        b = test.rate_of_controlled(s, test.rates(np.zeros(n), 0.0))
+        J = np.column_stack([test.rate_of_controlled(s, test.rates(np.eye(n)[j], 0.0)) - b for j in range(n)])
+        v = test.rates(np.linalg.solve(J, -b), 0.0)
+    return float(law.stationary_T_g(state.rho, _v_s(v), float(np.trace(v)), test.mat))
 
-    def controlled(s: ElementState, v: np.ndarray) -> np.ndarray:
-        sig = test.stress(s, v)
-        out = []
-        for k in test.free:
-            i, j = VOIGT[k]
-            out.append(sig[i, j] if test.controls[k][0] == "stress" else s.u[i, j])
-        return np.array(out)
 
-    def rate_of_controlled(T_g: float, w: np.ndarray) -> np.ndarray:
-        s = ElementState(state.u, state.rho, T_g)
-        v = test.rates(w, 0.0)
-        du, drho, _ = test.derivatives(s, v)
-        h = 1e-6 / max(float(np.abs(v).max()), 1e-30)
-        moved = ElementState(state.u + h * du, state.rho + h * drho, T_g)
-        return (controlled(moved, v) - controlled(s, v)) / h
-
+def _fixed_point(F: Callable[[float], float], T: float, rtol: float, iterations: int) -> float:
+    """T = F(T) by secant steps on F(T) - T (a plain step where the secant is not usable)."""
+    prev: tuple[float, float] | None = None
     for _ in range(iterations):
-        b = rate_of_controlled(T, np.zeros(n))
-        J = np.column_stack([rate_of_controlled(T, np.eye(n)[j]) - b for j in range(n)])
-        w = np.linalg.solve(J, -b)
-        v = test.rates(w, 0.0)
-        T_new = float(law.stationary_T_g(state.rho, _v_s(v), float(np.trace(v)), mat))
-        if abs(T_new - T) <= 1e-10 * T_new:
+        T_new = F(T)
+        if abs(T_new - T) <= rtol * T_new:
             return T_new
-        T = T_new
+        g = T_new - T
+        nxt = T_new
+        if prev is not None and g != prev[1]:
+            guess = T - g * (T - prev[0]) / (g - prev[1])
+            nxt = guess if math.isfinite(guess) and guess > 0 else T_new
+        prev, T = (T, g), nxt
     return T
 
 
@@ -127,27 +129,24 @@ def _v_s(v: np.ndarray) -> float:
     return float(np.sqrt(np.sum(vstar * vstar)))
 
 
-def _shearing_start(mat: Material, rho0: float, p0: float, controls: Sequence[Control]) -> ElementState:
+def shearing_start(mat: Material, rho0: float, p0: float, controls: Sequence[Control]) -> ElementState:
     """The isotropic state at p0 with the T_g of the motion the controls start (consistent_T_g):
-    T_g and the stress of the isotropic strain are found together (a few fixed-point rounds)."""
-    T = 0.0
-    for _ in range(10):
-        s = _isotropic(mat, rho0, p0, T)
-        T_new = consistent_T_g(mat, controls, s)
-        if abs(T_new - T) <= 1e-9 * T_new:
-            break
-        T = T_new
-    return _isotropic(mat, rho0, p0, T_new)
+    T_g and the stress of the isotropic strain are found together (one fixed point in T_g)."""
+    test = ElementTest(mat, controls)
+    T = _fixed_point(lambda T: _stationary_T_g(test, _isotropic(mat, rho0, p0, T), T), 0.0, 1e-10, 40)
+    return _isotropic(mat, rho0, p0, T)
 
 
 def triaxial_T_g(
     mat: Material, rho0: float, p0: float, rate: float, extension: bool = False, plane_strain: bool = False
 ) -> float:
     """The start T_g of ``drained_triaxial`` (the FEM triaxial scene starts the same way)."""
-    return _shearing_start(mat, rho0, p0, _triaxial_controls(p0, rate, extension, plane_strain)).T_g
+    return shearing_start(mat, rho0, p0, triaxial_controls(p0, rate, extension, plane_strain)).T_g
 
 
-def _triaxial_controls(p0: float, rate: float, extension: bool, plane_strain: bool) -> list[Control]:
+def triaxial_controls(p0: float, rate: float, extension: bool, plane_strain: bool) -> list[Control]:
+    """The six controls of a drained triaxial test along x3 at lateral stress p0 (x2 held at
+    zero rate instead where ``plane_strain``)."""
     second: Control = ("rate", 0.0) if plane_strain else ("stress", p0)
     out: list[Control] = [("stress", p0), second, ("rate", rate if extension else -rate)]
     return out + [("rate", 0.0)] * 3
@@ -168,9 +167,9 @@ def drained_triaxial(
     ``rate`` (> 0) along x3. ``plane_strain``: no strain rate along x2 and no stress control
     there (problems/triaxial.py --dim 2). Adds ``axial_strain`` (compression > 0) and ``q``."""
     _check(mat, rho0, p0=p0, rate=rate, eps_end=eps_end)
-    controls = _triaxial_controls(p0, rate, extension, plane_strain)
+    controls = triaxial_controls(p0, rate, extension, plane_strain)
     c, _ = _record(
-        mat, controls, _shearing_start(mat, rho0, p0, controls), eps_end / rate, rtol, allow_loss=allow_loss
+        mat, controls, shearing_start(mat, rho0, p0, controls), eps_end / rate, rtol, allow_loss=allow_loss
     )
     c["axial_strain"] = rate * c["t"]
     c["q"] = c["sigma"][:, 2, 2] - c["sigma"][:, 0, 0]
@@ -184,7 +183,7 @@ def undrained_triaxial(
     -1); the pressure moves toward the critical pressure of rho0 [3b-3a]."""
     _check(mat, rho0, p0=p0, rate=rate, eps_end=eps_end)
     controls = [("rate", rate / 2), ("rate", rate / 2), ("rate", -rate)] + [("rate", 0.0)] * 3
-    c, _ = _record(mat, controls, _shearing_start(mat, rho0, p0, controls), eps_end / rate, rtol)
+    c, _ = _record(mat, controls, shearing_start(mat, rho0, p0, controls), eps_end / rate, rtol)
     c["axial_strain"] = rate * c["t"]
     c["q"] = c["sigma"][:, 2, 2] - c["sigma"][:, 0, 0]
     return c
