@@ -70,6 +70,21 @@ CASES = {
         "jacobian_lag": 3,
         "petsc_options": {"mat_mumps_icntl_7": 2},
     },
+    "frozen LU, gmres 1e-8": {
+        "petsc_options": {"ksp_type": "gmres", "ksp_rtol": 1e-8, "snes_lag_preconditioner": -2}
+    },
+    "frozen LU, gmres 1e-4": {
+        "petsc_options": {"ksp_type": "gmres", "ksp_rtol": 1e-4, "snes_lag_preconditioner": -2}
+    },
+    "frozen LU(-1), gmres 1e-4": {
+        "petsc_options": {"ksp_type": "gmres", "ksp_rtol": 1e-4, "snes_lag_preconditioner": -1}
+    },
+    "frozen LU(-1), gmres 1e-2": {
+        "petsc_options": {"ksp_type": "gmres", "ksp_rtol": 1e-2, "snes_lag_preconditioner": -1}
+    },
+    "frozen LU, gmres EW": {
+        "petsc_options": {"ksp_type": "gmres", "snes_ksp_ew": True, "snes_lag_preconditioner": -2}
+    },
     "lagged-PC cg": {"petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-10, "snes_lag_preconditioner": -2}},
     "lagged-PC cg-1e-4": {
         "petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-4, "snes_lag_preconditioner": -2}

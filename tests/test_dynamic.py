@@ -167,6 +167,27 @@ def test_default_material_lagrangian_triaxial_matches_element_test(rho):
     assert abs(pb.mass() / m0 - 1) < 2e-5  # the time error of a 7% compaction (1e-6 at 0.3%)
 
 
+def test_jacobian_reuse_keeps_the_run_and_saves_factorisations():
+    """jacobian_reuse = 0.1 (a kept Jacobian while each iteration divides the residual by 10):
+    through the dense sample's peak the same platen force (to the Newton tolerance) in as many
+    steps, with a third fewer Jacobians built (the 2D box is small: few iterations per step)."""
+    rho, rate, eps_end = 1570.0, 1e-3, 0.03
+    runs = {}
+    for reuse in (0.0, 0.1):
+        pb, _ = drained_box(rho, rate, dim=2, cells=2, rtol=1e-5, jacobian_reuse=reuse)
+        rec = []
+        r = run(pb, eps_end / rate, 1e-2, on_step=lambda p, rec=rec: rec.append(-p.reaction("y1")[1]))
+        assert r.status == "ok", r.message
+        built = sum(h["newton"] - h["reused"] for h in r.history)
+        runs[reuse] = (r.steps, np.array(rec), built, sum(h["reused"] for h in r.history))
+    (steps0, f0, built0, reused0), (steps1, f1, built1, reused1) = runs[0.0], runs[0.1]
+    assert reused0 == 0 and reused1 > 0
+    assert abs(steps1 - steps0) <= 2  # the step sizes follow error estimates equal to ~1e-9
+    assert abs(f1[-1] / f0[-1] - 1) < 1e-6  # at t_end: 1e-7, where the steps differ (rtol 1e-5)
+    assert abs(f1.max() / f0.max() - 1) < 1e-4  # the peak, sampled at slightly different steps
+    assert built1 < 0.75 * built0, (built0, built1)  # 78 against 117
+
+
 def test_drained_triaxial_lagrangian_matches_element_test():
     """3D sample in the moving (Lagrangian) frame: platen force / current area - confining
     pressure = q of the element test; mass is conserved; dense samples peak."""

@@ -6,6 +6,18 @@ state (elastic strain, density, T_g, each relative to its scale) is below 1e-10:
 the residual's round-off floor (~eps/dt) can exceed any fixed tolerance while the state has
 long converged. A failed solve resets the linear solver (a failed factorisation would fail
 every later solve).
+
+Jacobian reuse (``DynamicOptions.jacobian_reuse`` = r > 0): assembling and factorising the
+Jacobian is most of an iteration's cost, and between iterations and steps it changes little.
+The Jacobian is then rebuilt only when the last iteration contracted the residual by less
+than r (|F_k| > r |F_k-1|: the kept Jacobian no longer serves), after a failed solve, and at
+the first solve; the first iteration of a step always tries the kept one. A solve that fails
+after reusing is repeated with fresh Jacobians, and the state-update stop counts only after
+an iteration on a fresh one (a chord step can be short far from the solution). An iteration
+on a kept Jacobian costs an assembly of the residual and two triangular solves, against an
+assembly and a factorisation. Off by default: a restarted run then equals the uninterrupted
+one to the Newton tolerance instead of bit for bit (the kept Jacobian is not in the
+checkpoint), and fixed-step studies see iterates that differ at that level.
 """
 
 from __future__ import annotations
@@ -38,6 +50,7 @@ class Outcome:
     newton: int
     linear: int
     reason: str
+    reused: int = 0  # iterations on a kept Jacobian
 
 
 class NewtonSolver:
@@ -98,6 +111,14 @@ class NewtonSolver:
             self.system = TransformedSystem(p.F, p.J, z, bcs, p.A, p.b, self.mpc, None)
             self.snes.setFunction(self.system.residual, p.b)
             self.snes.setJacobian(self.system.jacobian, self.system.matrix(), None)
+        self.reuse = opts.jacobian_reuse
+        self._fnorms: list[float] = []
+        self._fresh_needed, self._fresh_always, self._reused, self._kept = True, False, 0, False
+        if self.reuse > 0:
+            J_mat, P_mat, stored = self.snes.getJacobian()
+            build, args, kargs = cast(Any, stored)  # petsc4py keeps (function, args, kargs)
+            self._build = lambda snes, x, J, P: build(snes, x, J, P, *(args or ()), **(kargs or {}))
+            self.snes.setJacobian(self._jacobian, J_mat, P_mat)
 
     @property
     def residual_form(self) -> fem.Form:
@@ -114,15 +135,34 @@ class NewtonSolver:
         # is kept until exit (solvers.keep_until_exit), never freed by the collector on one rank.
         self.snes.setConvergenceTest(self._converged)
 
+    def renew_jacobian(self) -> None:
+        """Rebuild the Jacobian at the next iteration (the state it was built at was rejected)."""
+        self._fresh_needed = True
+
+    def _jacobian(self, snes: PETSc.SNES, x: PETSc.Vec, J: PETSc.Mat, P: PETSc.Mat) -> None:
+        """Rebuild the Jacobian, or keep the factorised one (see the module docstring): an
+        unchanged matrix is not factorised again by the linear solver."""
+        k = len(self._fnorms) - 1
+        slow = k >= 1 and self._fnorms[k] > self.reuse * self._fnorms[k - 1]
+        self._kept = not (self._fresh_needed or slow or self._fresh_always)
+        if self._kept:
+            self._reused += 1
+        else:
+            self._build(snes, x, J, P)
+            self._fresh_needed = False
+
     def _converged(self, snes: PETSc.SNES, it: int, norms: tuple[float, float, float]) -> Any:
         """SNES convergence test (see the module docstring); returns a ConvergedReason."""
         R = PETSc.SNES.ConvergedReason
         fnorm = norms[2]
+        if it == 0:
+            self._fnorms.clear()
+        self._fnorms.append(fnorm)
         if not math.isfinite(fnorm):
             return R.DIVERGED_FUNCTION_NANORINF
         if fnorm <= self._atol:
             return R.CONVERGED_FNORM_ABS
-        if it > 0:
+        if it > 0 and not self._kept:  # after a kept Jacobian a short update proves nothing
             n_owned = len(self._inv)
             dx = snes.getSolutionUpdate().getArray(readonly=True)
             step = float(np.max(np.abs(dx[:n_owned]) * self._inv)) if n_owned else 0.0
@@ -132,8 +172,8 @@ class NewtonSolver:
             return R.DIVERGED_MAX_IT
         return R.ITERATING
 
-    def solve(self) -> Outcome:
-        """Newton from the current z; on success z holds the solution (ghosts updated)."""
+    def _snes_solve(self) -> tuple[int, str, int, int]:
+        """One SNES solve from the current z: (reason, PETSc message, Newton, linear its)."""
         x = self.problem.x
         assign(self.z, x)
         msg = ""
@@ -144,19 +184,38 @@ class NewtonSolver:
             reason, msg = -100, str(exc).splitlines()[0]
         if not self.setup_options.settled:
             self.unused_petsc_options = self.setup_options.settle(self.comm)
-        its, lits = self.snes.getIterationNumber(), self.snes.getLinearSolveIterations()
         if reason <= 0:
             # a failed factorisation (singular or non-finite Jacobian) leaves the direct
             # solver in an error state that fails every later solve: start it afresh
             self.snes.getKSP().reset()
+            self._fresh_needed = True
+        return reason, msg, self.snes.getIterationNumber(), self.snes.getLinearSolveIterations()
+
+    def solve(self) -> Outcome:
+        """Newton from the current z; on success z holds the solution (ghosts updated). Where
+        a solve that reused a kept Jacobian fails, it is repeated from the same start with a
+        fresh Jacobian at every iteration (reuse never costs a step)."""
+        self._reused = 0
+        start = self.z.x.array.copy() if self.reuse > 0 else None
+        reason, msg, its, lits = self._snes_solve()
+        if reason <= 0 and self._reused > 0 and start is not None:
+            self.z.x.array[:] = start
+            self._fresh_always = True
+            try:
+                reason, msg, its2, lits2 = self._snes_solve()
+            finally:
+                self._fresh_always = False
+            its, lits = its + its2, lits + lits2
+        if reason <= 0:
             why = "Newton diverged" if reason != -100 else f"PETSc error in the solve ({msg})"
             if reason == PETSc.SNES.ConvergedReason.DIVERGED_LINEAR_SOLVE:
                 why = "the linear solve failed (singular Jacobian: grains apart or a lost state?)"
-            return Outcome(False, its, lits, f"{why} (SNES reason {reason})")
+            return Outcome(False, its, lits, f"{why} (SNES reason {reason})", self._reused)
+        x = self.problem.x
         if self.system is not None:
             self.system.set_state(x)
         else:
             x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)  # type: ignore[arg-type]
             assign(x, self.z)  # type: ignore[arg-type]  # the stubs have the Vec -> Function overload backwards
             self.z.x.scatter_forward()
-        return Outcome(True, its, lits, "")
+        return Outcome(True, its, lits, "", self._reused)

@@ -70,6 +70,10 @@ class DynamicOptions:
     growth: float = 2.0  # largest step-size ratio (BDF2 zero-stable below 2.414)
     max_newton: int = 15
     newton_tol: float = 1e-9  # scaled residual (relative strain/stress per unit volume)
+    # Jacobian reuse (newton.py): the factorised Jacobian is kept across Newton iterations and
+    # steps while each iteration shrinks the residual at least this much (|F_k|/|F_k-1|);
+    # a slower iteration rebuilds it. 0: rebuilt at every iteration
+    jacobian_reuse: float = 0.0  # 0.1: 1.8x at 14k dofs, same steps (docs/performance.md)
     contact_strain: float = 0.0  # delta of forms.contact_compression (0 = exact law)
     # "plastic": beyond the static yield ray the elastic energy is continued convexly (Hencky
     # perfect plasticity at the yield surface, the static solver's option): no loss of
@@ -106,6 +110,7 @@ class DynamicOptions:
             ("void_viscosity", 1e-14, 1e-2),
             ("void_capacity", 1e-12, 1e-2),
             ("gradient_penalty", 1.0, 1e4),
+            ("jacobian_reuse", 0.0, 0.9),
         ):
             val = getattr(self, name)
             if not (lo <= val <= hi):
@@ -128,10 +133,12 @@ class DynamicOptions:
 @dataclass
 class StepReport:
     """What one attempted step did: Newton converged?, its iterations, the linear ones, the
-    local error estimate (None without history) and why it failed (or "converged")."""
+    local error estimate (None without history), why it failed (or "converged") and how many
+    of its iterations reused an older Jacobian."""
 
     converged: bool
     newton: int
     linear: int
     error: float | None
     reason: str
+    reused: int = 0  # Newton iterations on a kept (not rebuilt) Jacobian

@@ -391,21 +391,23 @@ class DynamicProblem:
         its, lits = out.newton, out.linear
         if not out.converged:
             self.restore()
-            return StepReport(False, its, lits, None, out.reason)
+            return StepReport(False, its, lits, None, out.reason, out.reused)
         if not np.all(np.isfinite(self.z.x.array)):
             self.restore()
-            return StepReport(False, its, lits, None, "non-finite state")
+            self.solver.renew_jacobian()
+            return StepReport(False, its, lits, None, "non-finite state", out.reused)
         bad = self._out_of_range()
         if bad:
             self.restore()
-            return StepReport(False, its, lits, None, bad)
+            self.solver.renew_jacobian()
+            return StepReport(False, its, lits, None, bad, out.reused)
         self._move_mesh(dt)
         err = None
         if npred > 1:
             C = bdf.error_constant(self.order, npred, dt, self.t - self.history[1].t)
             err = C * self.scaled_difference(pred)
         self._dt_try = dt
-        return StepReport(True, its, lits, err, "converged")
+        return StepReport(True, its, lits, err, "converged", out.reused)
 
     def _out_of_range(self) -> str:
         rho = self.field_array(2)

@@ -2,7 +2,8 @@
 
 Step-size rule: a step is kept when Newton converged and the local error estimate is at most
 ``rtol``; the next step is dt * clip(0.9 (rtol/err)^(1/(p+1)), 0.2, growth) for a scheme of
-order p, and no larger than 1.5 dt when Newton needed more than 6 iterations. A failed step
+order p, and no larger than 1.5 dt when Newton needed more than 6 iterations on a fresh
+Jacobian (see ``DynamicOptions.jacobian_reuse``). A failed step
 (Newton diverged, density out of range, error too large) is retried smaller, down to dt_min;
 below it the run stops with status ``diverged`` and says why, when and where it stood.
 
@@ -148,7 +149,9 @@ def run(
                     break
                 continue
             problem.accept()
-            hist.append({"t": problem.t, "dt": dt, "newton": rep.newton, "error": rep.error})
+            hist.append(
+                {"t": problem.t, "dt": dt, "newton": rep.newton, "reused": rep.reused, "error": rep.error}
+            )
             if problem.steps - mark[0] >= STALL_STEPS:
                 if problem.t - mark[1] < STALL_FRACTION * max(abs(problem.t), dt0):
                     status = "diverged"
@@ -171,7 +174,7 @@ def run(
                 if rep.error is None
                 else min(o.growth, max(0.2, 0.9 * (o.rtol / max(rep.error, 1e-300)) ** (1.0 / (order + 1))))
             )
-            if rep.newton > 6:
+            if rep.newton - rep.reused > 6:  # iterations on a fresh Jacobian: Newton struggles
                 fac = min(fac, 1.5)
             dt = dt0 if fixed else dt * fac
             problem.history.dt_next = dt
@@ -218,10 +221,11 @@ def _first_step(problem: DynamicProblem, dt: float) -> StepReport:
     second = problem.advance(dt / 2)
     its = full.newton + half.newton + second.newton
     lits = full.linear + half.linear + second.linear
+    reused = full.reused + half.reused + second.reused
     if not second.converged:
         problem.undo_last()
-        return StepReport(False, its, lits, None, second.reason)
+        return StepReport(False, its, lits, None, second.reason, reused)
     err = problem.scaled_difference(z_full)
     if err > problem.opts.rtol:
         problem.undo_last()
-    return StepReport(True, its, lits, err, "converged")
+    return StepReport(True, its, lits, err, "converged", reused)

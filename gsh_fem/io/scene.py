@@ -99,6 +99,14 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
     )
     p.add_argument("--linear-solver", default="direct", choices=solvers.LINEAR_SOLVERS)
     p.add_argument(
+        "--jacobian-reuse",
+        type=float,
+        default=d.jacobian_reuse,
+        metavar="R",
+        help="keep the factorised Jacobian while Newton contracts the residual by R or better "
+        "(0: rebuild every iteration), default %(default)g",
+    )
+    p.add_argument(
         "--strain-gradient",
         action="store_true",
         help="the material's strain-gradient energy (needs gradient_length, --degree >= 2)",
@@ -134,6 +142,7 @@ def dynamic_options_from_args(args: argparse.Namespace, petsc: dict, **extra: An
         rtol=args.rtol,
         temperature=args.temperature,
         linear_solver=args.linear_solver,
+        jacobian_reuse=args.jacobian_reuse,
         strain_gradient=args.strain_gradient,
         gradient_penalty=args.gradient_penalty,
         yield_treatment=args.yield_treatment,
