@@ -72,7 +72,8 @@ def factorisation(problem: StaticProblem) -> dict[str, float | int | str]:
     ksp.setUp()  # analysis + first numeric factorisation
     comm.Barrier()
     first = time.perf_counter() - t0
-    A.scale(1.0)  # the same pattern and values, a new state: a numeric factorisation only
+    A.scale(1.0 + 1e-12)  # the same pattern, a new state: a numeric factorisation only
+    ksp.setOperators(A)
     comm.Barrier()
     t0 = time.perf_counter()
     ksp.setUp()

@@ -47,9 +47,11 @@ def numbers(tree, prefix: str = "") -> dict[str, float]:
     return out
 
 
-def run_scene(name: str, results: Path) -> dict:
+def run_scene(name: str, results: Path, ranks: int = 2) -> dict:
+    """Run one scene at its defaults: return code, wall seconds (start-up included) and the
+    numbers of every summary.json it wrote under ``results``."""
     t0 = time.perf_counter()
-    cmd = ["mpirun", "-n", "2", sys.executable, str(ROOT / "problems" / f"{name}.py")]
+    cmd = ["mpirun", "-n", str(ranks), sys.executable, str(ROOT / "problems" / f"{name}.py")]
     env = {**os.environ, "GSH_RESULTS": str(results)}  # every scene's output root
     r = subprocess.run(cmd, capture_output=True, text=True, env=env)
     files = sorted(results.glob("**/summary.json"))
