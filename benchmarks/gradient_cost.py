@@ -6,7 +6,8 @@ Euler steps of 0.1 s, with and without the gradient energy (l_g = 4 d): the same
 gradient adds interior-facet integrals to the residual and the Jacobian. Reported per step:
 wall time (median of the steps), Newton iterations, and the ratio with / without.
 
-    python -m benchmarks.gradient_cost [--cells 8 16]   -> results/benchmarks/gradient_cost.csv
+    python -m benchmarks.gradient_cost [--cells 8 16] [--jacobian-reuse 0.1]
+    -> results/benchmarks/gradient_cost.csv
 """
 
 from __future__ import annotations
@@ -27,11 +28,13 @@ from gsh_fem.material import load_material
 P0, RATE, RHO0, W, H = 1e5, 1e-3, 1570.0, 0.016, 0.032
 
 
-def per_step(n: int, gradient: bool) -> dict:
+def per_step(n: int, gradient: bool, reuse: float = 0.0) -> dict:
     mat = load_material().with_(gradient_length=4.0)
     dom = box(MPI.COMM_WORLD, [W, H], [n, 2 * n])
     sup = [Support("x0", (0,)), Support("y0", (1,)), Support("y1", (1,), (-RATE * H,))]
-    opts = DynamicOptions(degree=2, scheme="be", strain_gradient=gradient, verbose=False)
+    opts = DynamicOptions(
+        degree=2, scheme="be", strain_gradient=gradient, verbose=False, jacobian_reuse=reuse
+    )
     T0 = triaxial_T_g(mat, RHO0, P0, RATE, plane_strain=True)
     pb = DynamicProblem(
         dom, mat, isotropic_state(mat, RHO0, P0, T0), sup, [Traction("x1", pressure=P0)], options=opts
@@ -48,6 +51,7 @@ def per_step(n: int, gradient: bool) -> dict:
         "cells": dom.num_cells(),
         "dofs": pb.num_dofs(),
         "gradient": gradient,
+        "jacobian_reuse": reuse,
         "seconds_per_step": statistics.median(times[1:]),  # the first includes set-up work
         "newton_per_step": sum(newton) / len(newton),
     }
@@ -56,10 +60,11 @@ def per_step(n: int, gradient: bool) -> dict:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--cells", type=int, nargs="+", default=[8, 16])
+    p.add_argument("--jacobian-reuse", type=float, default=0.0, help="DynamicOptions.jacobian_reuse")
     args = p.parse_args()
     rows = []
     for n in args.cells:
-        a, b = per_step(n, False), per_step(n, True)
+        a, b = per_step(n, False, args.jacobian_reuse), per_step(n, True, args.jacobian_reuse)
         rows += [a, b]
         ratio = b["seconds_per_step"] / a["seconds_per_step"]
         print(
