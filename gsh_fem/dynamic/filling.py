@@ -45,6 +45,7 @@ class Filling:
     void_viscosity: float = 1e-6  # staged: DynamicOptions.void_viscosity (cells not yet poured)
     void_capacity: float = 1e-6  # staged: DynamicOptions.void_capacity
     linear_solver: str = "direct"
+    jacobian_reuse: float = 0.0  # DynamicOptions.jacobian_reuse
     petsc_options: dict = field(default_factory=dict)
     verbose: bool = True
 
@@ -64,6 +65,7 @@ class Filling:
             degree=1,
             rtol=self.rtol,
             linear_solver=self.linear_solver,
+            jacobian_reuse=self.jacobian_reuse,
             petsc_options=self.petsc_options,
             verbose=self.verbose,
             void_viscosity=self.void_viscosity,

@@ -98,14 +98,7 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
         help="T_g field: diffusive (continuous, with kappa), local (DG) or prescribed",
     )
     p.add_argument("--linear-solver", default="direct", choices=solvers.LINEAR_SOLVERS)
-    p.add_argument(
-        "--jacobian-reuse",
-        type=float,
-        default=d.jacobian_reuse,
-        metavar="R",
-        help="keep the factorised Jacobian while Newton contracts the residual by R or better "
-        "(0: rebuild every iteration), default %(default)g",
-    )
+    _jacobian_reuse_argument(p)
     p.add_argument(
         "--strain-gradient",
         action="store_true",
@@ -196,6 +189,20 @@ def options_from_args(args: argparse.Namespace, petsc: dict) -> StaticOptions:
     return opts
 
 
+def _jacobian_reuse_argument(p: argparse.ArgumentParser, what: str = "") -> None:
+    from gsh_fem.dynamic.options import DynamicOptions
+
+    p.add_argument(
+        "--jacobian-reuse",
+        type=float,
+        default=DynamicOptions().jacobian_reuse,
+        metavar="R",
+        help=f"{what}keep the factorised Jacobian while Newton contracts the residual by R or better "
+        "(0.1: 2-2.5x faster, restarts then equal to the Newton tolerance; 0: rebuilt at every "
+        "iteration), default %(default)g",
+    )
+
+
 def filling_arguments(
     p: argparse.ArgumentParser, fill_help: str = "dynamic: gravity ramp, s", staged: bool = False
 ) -> None:
@@ -210,6 +217,7 @@ def filling_arguments(
         help="dynamic: latest end, s (the run ends once T_g < 0.1 T_alpha everywhere)",
     )
     p.add_argument("--T0", type=float, default=1e-3, help="dynamic: initial T_g of the poured grains, 1/s")
+    _jacobian_reuse_argument(p, "dynamic: ")
     if staged:
         p.add_argument(
             "--void-viscosity",
@@ -236,6 +244,7 @@ def filling_from_args(args: argparse.Namespace, petsc: dict, p_surface: float):
         hold_time=args.hold_time,
         T0=args.T0,
         p_surface=p_surface,
+        jacobian_reuse=args.jacobian_reuse,
         linear_solver=args.linear_solver,
         petsc_options=petsc,
         verbose=not args.quiet,
