@@ -291,3 +291,26 @@ def test_a_mumps_option_reaches_the_factorisation(mat, ordering):
     factor = pb.nonlinear.solver.getKSP().getPC().getFactorMatrix()
     assert factor.getMumpsInfog(7) == ordering
     assert pb.unused_petsc_options == []
+
+
+def test_auto_linear_solver_follows_the_measured_crossover(mat):
+    """"auto" takes CG+GAMG only for symmetric 3D problems from AUTO_ITERATIVE_DOFS unknowns
+    (docs/performance.md), MUMPS otherwise; an explicit choice is kept; a small 3D problem
+    resolves to MUMPS and records it in its options."""
+    from gsh_fem.fem import solvers
+
+    n = solvers.AUTO_ITERATIVE_DOFS
+    assert solvers.choose_linear_solver("auto", 3, n, True) == "iterative"
+    assert solvers.choose_linear_solver("auto", 3, n - 1, True) == "direct"
+    assert solvers.choose_linear_solver("auto", 3, 10 * n, False) == "direct"  # Coulomb walls
+    assert solvers.choose_linear_solver("auto", 2, 10 * n, True) == "direct"
+    assert solvers.choose_linear_solver("direct", 3, 10 * n, True) == "direct"
+    assert solvers.choose_linear_solver("iterative", 2, 10, True) == "iterative"
+    pb = StaticProblem(
+        box(MPI.COMM_WORLD, [0.2, 0.2, 1.0], [2, 2, 8]),
+        mat,
+        1500.0,
+        supports=[fixed("z0")],
+        options=StaticOptions(verbose=False),
+    )
+    assert pb.requested_linear_solver == "auto" and pb.opts.linear_solver == "direct"

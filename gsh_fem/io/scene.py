@@ -68,7 +68,13 @@ def parser(description: str) -> argparse.ArgumentParser:
         default=None,
         help="quadrature degree of the GSH energy (default 2(k-1), at least 1)",
     )
-    p.add_argument("--linear-solver", default="direct", choices=solvers.LINEAR_SOLVERS)
+    p.add_argument(
+        "--linear-solver",
+        default="auto",
+        choices=solvers.STATIC_LINEAR_SOLVERS,
+        help="MUMPS (direct), CG+GAMG (iterative) or by size (auto: iterative for symmetric 3D "
+        f"problems from {solvers.AUTO_ITERATIVE_DOFS} unknowns; a dynamic filling: direct)",
+    )
     p.add_argument(
         "--stiffness-floor",
         type=float,
@@ -245,7 +251,7 @@ def filling_from_args(args: argparse.Namespace, petsc: dict, p_surface: float):
         T0=args.T0,
         p_surface=p_surface,
         jacobian_reuse=args.jacobian_reuse,
-        linear_solver=args.linear_solver,
+        linear_solver="direct" if args.linear_solver == "auto" else args.linear_solver,
         petsc_options=petsc,
         verbose=not args.quiet,
         **voids,

@@ -140,6 +140,7 @@ class Continuation:
             o = replace(
                 pb.opts,
                 degree=1,
+                linear_solver=pb.requested_linear_solver,
                 quadrature_degree=None,
                 verbose=False,
                 degree_sequencing=False,

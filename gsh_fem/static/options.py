@@ -19,7 +19,7 @@ class StaticOptions:
 
     degree: int = 2
     quadrature_degree: int | None = None
-    linear_solver: str = "direct"
+    linear_solver: str = "auto"  # "direct" (MUMPS), "iterative" (CG+GAMG), "auto": by size (solvers.py)
     stiffness_floor: float = 1e-8
     contact_strain: float = 1e-4
     tension_tolerance: float = 1e-3
@@ -68,7 +68,9 @@ class StaticOptions:
             f"None or an integer in [{qmin}, 12] for degree {self.degree}",
         )
         need(
-            self.linear_solver in solvers.LINEAR_SOLVERS, "linear_solver", f"one of {solvers.LINEAR_SOLVERS}"
+            self.linear_solver in solvers.STATIC_LINEAR_SOLVERS,
+            "linear_solver",
+            f"one of {solvers.STATIC_LINEAR_SOLVERS}",
         )
         need(0 <= self.stiffness_floor < 1, "stiffness_floor", "in [0, 1)")
         need(0 <= self.tension_tolerance < 1, "tension_tolerance", "in [0, 1)")

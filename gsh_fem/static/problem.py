@@ -216,6 +216,11 @@ class StaticProblem:
         self._energy = fem.form(self.energy_ufl)
         self._work = fem.form(work)
         self._load_vector = fem.form(ufl.derivative(work, self.disp, v))
+        # "auto" becomes the measured faster solver for this size (the P1 start chooses its own)
+        self.requested_linear_solver = self.opts.linear_solver
+        dofs = self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
+        chosen = solvers.choose_linear_solver(self.opts.linear_solver, domain.gdim, dofs, not walls)
+        self.opts = replace(self.opts, linear_solver=chosen)
         self._build_snes(F, J, constraints, walls)
         self.probe = QuadratureProbe(msh, self.strain, self.rho, self.opts.qdeg, domain.axisymmetric)
 
