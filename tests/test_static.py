@@ -294,7 +294,7 @@ def test_a_mumps_option_reaches_the_factorisation(mat, ordering):
 
 
 def test_auto_linear_solver_follows_the_measured_crossover(mat):
-    """"auto" takes CG+GAMG only for symmetric 3D problems from AUTO_ITERATIVE_DOFS unknowns
+    """The choice "auto" takes CG+GAMG only for symmetric 3D problems from AUTO_ITERATIVE_DOFS unknowns
     (docs/performance.md), MUMPS otherwise; an explicit choice is kept; a small 3D problem
     resolves to MUMPS and records it in its options."""
     from gsh_fem.fem import solvers
