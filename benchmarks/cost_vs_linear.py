@@ -70,6 +70,9 @@ CASES = {
         "jacobian_lag": 3,
         "petsc_options": {"mat_mumps_icntl_7": 2},
     },
+    "reuse 0.1": {"jacobian_reuse": 0.1},
+    "reuse 0.3": {"jacobian_reuse": 0.3},
+    "reuse 0.1, rtol=1e-6": {"jacobian_reuse": 0.1, "rtol": 1e-6},
     "frozen LU, gmres 1e-8": {
         "petsc_options": {"ksp_type": "gmres", "ksp_rtol": 1e-8, "snes_lag_preconditioner": -2}
     },

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
+from gsh_fem.errors import InputError
 from gsh_fem.fem.domain import box
 from gsh_fem.fem.probe import Probe
 from gsh_fem.material import closed_forms as cf
@@ -314,3 +315,24 @@ def test_auto_linear_solver_follows_the_measured_crossover(mat):
         options=StaticOptions(verbose=False),
     )
     assert pb.requested_linear_solver == "auto" and pb.opts.linear_solver == "direct"
+
+
+def test_jacobian_reuse_gives_the_same_static_solution(mat):
+    """StaticOptions.jacobian_reuse = 0.1 (the Jacobian kept while Newton divides the residual by
+    10): the gravity column's displacement equals the fresh-Newton one to the Newton tolerance;
+    an option clash with jacobian_lag is refused."""
+    sols = {}
+    for reuse in (0.0, 0.1):
+        pb = StaticProblem(
+            box(MPI.COMM_WORLD, [0.2, 1.0], [4, 20]),
+            mat,
+            1500.0,
+            supports=[roller("y0", 1), roller("x0", 0), roller("x1", 0)],
+            options=StaticOptions(verbose=False, jacobian_reuse=reuse),
+        )
+        assert pb.solve().ok
+        sols[reuse] = pb.disp.x.array.copy()
+    scale = np.abs(sols[0.0]).max()
+    assert np.abs(sols[0.1] - sols[0.0]).max() < 1e-7 * scale
+    with pytest.raises(InputError, match="jacobian_reuse"):
+        StaticOptions(jacobian_reuse=0.1, jacobian_lag=2).validate()

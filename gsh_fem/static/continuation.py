@@ -147,6 +147,7 @@ class Continuation:
                 max_steps=8,
                 rtol=pb.opts.p1_start_rtol or pb.opts.rtol,
                 jacobian_lag=1,
+                jacobian_reuse=0.0,
                 strain_gradient=False,  # a P1 strain has no gradient: the start is local
             )
             self._coarse = type(pb).from_spec(pb.domain, pb.mat, pb.spec, o)

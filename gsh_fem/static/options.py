@@ -49,6 +49,9 @@ class StaticOptions:
     # Newton rebuilds (and refactorises) the Jacobian every jacobian_lag iterations (1: every one;
     # the P1 start always 1): fewer factorisations for a few more, cheaper iterations
     jacobian_lag: int = 1
+    # or, with jacobian_reuse = r > 0, only where the last iteration shrank the residual by less
+    # than r (|F_k| > r |F_k-1|), as the dynamics' option; 0: off
+    jacobian_reuse: float = 0.0
     linesearch: str = "cp"
     strain_gradient: bool = False  # the material's gradient energy [GSE3] (fem/strain_gradient.py)
     gradient_penalty: float = 10.0  # its interior-penalty beta
@@ -87,6 +90,8 @@ class StaticOptions:
         )
         need(1 <= self.gradient_penalty <= 1e4, "gradient_penalty", "in [1, 1e4]")
         need(1 <= self.jacobian_lag <= 10, "jacobian_lag", "an integer in [1, 10]")
+        need(0 <= self.jacobian_reuse <= 0.9, "jacobian_reuse", "in [0, 0.9]")
+        need(self.jacobian_reuse == 0 or self.jacobian_lag == 1, "jacobian_reuse", "0 when jacobian_lag > 1")
         need(0 < self.min_step <= self.first_step <= 1, "first_step", "in [min_step, 1]")
         need(self.growth >= 1, "growth", ">= 1")
         need(self.predictor in ("homogeneous", "previous"), "predictor", "'homogeneous' or 'previous'")

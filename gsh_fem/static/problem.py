@@ -396,13 +396,26 @@ class StaticProblem:
             res_fn(s, x, b)
             self.timers["assembly"] += time.perf_counter() - t0
 
+        fnorms: list[float] = []  # this solve's residual norms (jacobian_reuse)
+        reuse = self.opts.jacobian_reuse
+
         def jacobian(s, x, A, P):
+            k = s.getIterationNumber()
+            if reuse > 0 and 0 < k < len(fnorms) and fnorms[k] <= reuse * fnorms[k - 1]:
+                return  # the factorised Jacobian still contracts: keep it (no new factorisation)
             t0 = time.perf_counter()
             jac_fn(s, x, A, P)
             self.timers["assembly"] += time.perf_counter() - t0
 
+        def monitor(s, it, fnorm):
+            if it == 0:
+                fnorms.clear()
+            fnorms.append(fnorm)
+
         snes.setFunction(residual, self.nonlinear.b)
         snes.setJacobian(jacobian, matrix, None)
+        if reuse > 0:
+            snes.setMonitor(monitor)
         # the closures hold self: a cycle; freed collectively at exit, never by the GC
         solvers.keep_until_exit(self.nonlinear)
 
