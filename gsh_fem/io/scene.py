@@ -75,6 +75,7 @@ def parser(description: str) -> argparse.ArgumentParser:
         help="MUMPS (direct), CG+GAMG (iterative) or by size (auto: iterative for symmetric 3D "
         f"problems from {solvers.AUTO_ITERATIVE_DOFS} unknowns; a dynamic filling: direct)",
     )
+    _jacobian_reuse_argument(p, "static Newton and dynamic filling: ")
     p.add_argument(
         "--stiffness-floor",
         type=float,
@@ -188,6 +189,7 @@ def options_from_args(args: argparse.Namespace, petsc: dict) -> StaticOptions:
         quadrature_degree=args.quadrature_degree,
         linear_solver=args.linear_solver,
         stiffness_floor=args.stiffness_floor,
+        jacobian_reuse=args.jacobian_reuse,
         petsc_options=petsc,
         verbose=not args.quiet,
     )
@@ -204,7 +206,8 @@ def _jacobian_reuse_argument(p: argparse.ArgumentParser, what: str = "") -> None
         default=DynamicOptions().jacobian_reuse,
         metavar="R",
         help=f"{what}keep the factorised Jacobian while Newton contracts the residual by R or better "
-        "(0.1: 2-2.5x faster, restarts then equal to the Newton tolerance; 0: rebuilt at every "
+        "(0.1: the same results 1.4-2.5x faster, docs/performance.md; restarts then equal to the "
+        "Newton tolerance; 0: rebuilt at every "
         "iteration), default %(default)g",
     )
 
@@ -223,7 +226,6 @@ def filling_arguments(
         help="dynamic: latest end, s (the run ends once T_g < 0.1 T_alpha everywhere)",
     )
     p.add_argument("--T0", type=float, default=1e-3, help="dynamic: initial T_g of the poured grains, 1/s")
-    _jacobian_reuse_argument(p, "dynamic: ")
     if staged:
         p.add_argument(
             "--void-viscosity",
