@@ -32,6 +32,7 @@ _FAST_MODULES = {
     "test_input",
     "test_exports",
     "test_dense_flow",
+    "test_uniform_kernel",
 }
 _MPI_MODULES = {"test_mpi", "test_dynamic_scenes"}
 
