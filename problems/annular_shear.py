@@ -173,9 +173,7 @@ def torque_balance(pb: DynamicProblem, args, torque: float) -> float:
 
 
 def main(args, petsc, out):
-    mat = scene.material_from_args(args)
-    mat.require("transport")
-    scene.require_density(mat, args.rho0, "--rho0")
+    mat = scene.dynamic_material(args, args.rho0)
     rates = args.rates or [args.rotation_rate]
     scene.require(all(w != 0 for w in rates), "--rotation-rate / --rates: a rate of zero shears nothing")
 

@@ -144,9 +144,7 @@ def run_once(
 
 
 def main(args, petsc, out):
-    mat = scene.material_from_args(args)
-    mat.require("transport")
-    scene.require_density(mat, args.rho0, "--rho0")
+    mat = scene.dynamic_material(args, args.rho0)
     centre = check(args)
     rates = args.rates or [args.rotation_rate]
 

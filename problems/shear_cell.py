@@ -128,9 +128,7 @@ def shear_once(dom, mat, args, petsc, out, rate: float, label: str):
 
 
 def main(args, petsc, out):
-    mat = scene.material_from_args(args)
-    mat.require("transport")
-    scene.require_density(mat, args.rho0, "--rho0")
+    mat = scene.dynamic_material(args, args.rho0)
     scene.require(0 <= args.hot_layer <= 10, f"--hot-layer must lie in [0, 10], got {args.hot_layer}")
     scene.require_positive(args, "normal_stress", "height", "length", "strain", "time", "ramp_time")
     rates = args.rates or [args.shear_rate]

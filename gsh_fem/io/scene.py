@@ -361,6 +361,15 @@ def require_density(mat: Material, rho: float, what: str) -> None:
     )
 
 
+def dynamic_material(args: argparse.Namespace, rho0: float, what: str = "--rho0") -> Material:
+    """The scene's material (``material_from_args``) with the [transport] table the dynamics
+    need, and the start density ``rho0`` checked against its packing range."""
+    mat = material_from_args(args)
+    mat.require("transport")
+    require_density(mat, rho0, what)
+    return mat
+
+
 def require_all(*checks: tuple[bool, str]) -> None:
     """Checks of the scene's input, (ok, message) each: the first that fails raises its message."""
     for ok, message in checks:
