@@ -112,3 +112,17 @@ def test_compiled_run_with_timed_controls_resumes_and_reports_loss():
             ElementTest(SEED, controls, rtol=1e-4, kernel=kernel).run(start, 50.0, 0.05)
         lost[kernel] = err.value.t
     assert math.isclose(lost["compiled"], lost["python"], rel_tol=1e-6)
+
+
+def test_the_rate_of_the_controlled_stresses_agrees_on_both_paths():
+    """The start state's ingredient (consistent_T_g): d/dt of the controlled lateral stresses,
+    exact from the kernel's Jacobian, a central difference on NumPy; they agree to 1e-8 for
+    zero, unit and small free rates, loose and dense."""
+    controls = soil_tests.triaxial_controls(1e5, 1e-3, False, False)
+    for rho in (1440.0, 1560.0):
+        s = soil_tests.shearing_start(MAT, rho, 1e5, controls)
+        c = ElementTest(MAT, controls, kernel="compiled")
+        p = ElementTest(MAT, controls, kernel="python")
+        for w in (np.zeros(2), np.array([1.0, 0.0]), np.array([3e-4, 3e-4])):
+            a, b = c.rate_of_controlled(s, c.rates(w, 0.0)), p.rate_of_controlled(s, p.rates(w, 0.0))
+            np.testing.assert_allclose(b, a, rtol=0, atol=1e-8 * np.abs(a).max())

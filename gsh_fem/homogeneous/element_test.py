@@ -169,16 +169,18 @@ class ElementTest:
 
     def rate_of_controlled(self, s: ElementState, v: np.ndarray) -> np.ndarray:
         """Time derivative of ``controlled`` as the state evolves at the rate v with T_g held:
-        exact (the kernel's Jacobian) when compiled, else a forward difference in time."""
+        exact (the kernel's Jacobian) when compiled, else a central difference in time over a
+        strain change of 1e-6 of the strain (to about 1e-10 of the compiled one)."""
         if self._law is not None:
             out = self._kernel(s, v, slice(0, 14))
             f = out[:7].copy()
             dsig = self._law.jacobian[8:14, :7] @ f
             return np.concatenate((dsig, f[:6]))[self._src]
         du, drho, _ = self.derivatives(s, v)
-        h = 1e-6 / max(float(np.abs(v).max()), 1e-30)
-        moved = ElementState(s.u + h * du, s.rho + h * drho, s.T_g)
-        return (self.controlled(moved, v) - self.controlled(s, v)) / h
+        h = 1e-6 * max(float(np.abs(s.u).max()), 1e-12) / max(float(np.abs(du).max()), 1e-300)
+        ahead = ElementState(s.u + h * du, s.rho + h * drho, s.T_g)
+        behind = ElementState(s.u - h * du, s.rho - h * drho, s.T_g)
+        return (self.controlled(ahead, v) - self.controlled(behind, v)) / (2 * h)
 
     def _numpy_derivatives(self, s: ElementState, v: np.ndarray) -> tuple[np.ndarray, float, float]:
         m, rho, T = self.mat, s.rho, max(s.T_g, 0.0)
