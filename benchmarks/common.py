@@ -59,15 +59,21 @@ def column_error(problem: StaticProblem, mat, rho=1500.0, height=1.0) -> float:
     return float(np.sqrt(num / den))
 
 
-def linear_elastic_seconds(problem: StaticProblem) -> float:
-    """One linear-elastic solve (set-up of the linear problem, assembly, factorisation or
-    iterations, solve) on the problem's mesh, space, supports, loads and linear solver."""
+def elastic_stiffness(problem: StaticProblem) -> ufl.Form:
+    """The linear-elastic bilinear form at the problem's reference moduli K_ref, G_ref."""
     V = problem.V
     du, v = ufl.TrialFunction(V), ufl.TestFunction(V)
     e_du, e_v = forms.strain_tensor(du), forms.strain_tensor(v)
     K, Gm = problem.K_ref, problem.G_ref
-    a = (K * ufl.tr(e_du) * ufl.tr(e_v) + 2 * Gm * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * ufl.dx
-    L = ufl.derivative(problem.work_ufl, problem.disp, v)
+    return (K * ufl.tr(e_du) * ufl.tr(e_v) + 2 * Gm * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * ufl.dx
+
+
+def linear_elastic_seconds(problem: StaticProblem) -> float:
+    """One linear-elastic solve (set-up of the linear problem, assembly, factorisation or
+    iterations, solve) on the problem's mesh, space, supports, loads and linear solver."""
+    V = problem.V
+    a = elastic_stiffness(problem)
+    L = ufl.derivative(problem.work_ufl, problem.disp, ufl.TestFunction(V))
     u = fem.Function(V)
     problem.comm.Barrier()
     t0 = time.perf_counter()

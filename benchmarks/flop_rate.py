@@ -22,17 +22,15 @@ import time
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
-import ufl
 from dolfinx import fem
 from dolfinx.fem.petsc import assemble_matrix
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from benchmarks.common import RESULTS, column_problem, markdown, write_csv
+from benchmarks.common import RESULTS, column_problem, elastic_stiffness, markdown, write_csv
 from gsh_fem.fem import solvers
 from gsh_fem.fem.domain import box
 from gsh_fem.material import load_material
-from gsh_fem.material import ufl_law as forms
 from gsh_fem.static.problem import StaticOptions, StaticProblem, fixed
 
 
@@ -50,10 +48,7 @@ def dgemm_gflops(n: int = 2000, repeat: int = 3) -> float:
 def factorisation(problem: StaticProblem) -> dict[str, float | int | str]:
     """Analysis and numeric factorisation of the problem's linear-elastic stiffness matrix."""
     V = problem.V
-    du, v = ufl.TrialFunction(V), ufl.TestFunction(V)
-    e_du, e_v = forms.strain_tensor(du), forms.strain_tensor(v)
-    K, Gm = problem.K_ref, problem.G_ref
-    a = fem.form((K * ufl.tr(e_du) * ufl.tr(e_v) + 2 * Gm * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * ufl.dx)
+    a = fem.form(elastic_stiffness(problem))
     A = assemble_matrix(a, bcs=problem.bcs)
     A.assemble()
     A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
