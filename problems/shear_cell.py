@@ -26,6 +26,7 @@ from gsh_fem.dynamic.stepping import run
 from gsh_fem.fem.domain import box
 from gsh_fem.io import bands, exports, scene
 from gsh_fem.io.plots import shear_cell_png
+from gsh_fem.material import closed_forms as cf
 from gsh_fem.material import law
 
 
@@ -59,6 +60,8 @@ def layer_problem(dom, mat, args, petsc, rate: float) -> DynamicProblem:
     H, L, p = args.height, args.length, args.normal_stress
     vs = abs(rate) / math.sqrt(2)
     T0 = float(law.stationary_T_g(args.rho0, max(vs, args.v_T), 0.0, mat))
+    if T0 > 0:  # fast runs start cooler (seismic pressure P_T <= p/2), then heat up
+        T0 = min(T0, T0 * math.sqrt(0.5 * p / float(law.seismic_pressure(args.rho0, T0, mat))))
     periodic = Periodic(lambda x: np.isclose(x[0], L), lambda x: np.vstack([x[0] - L, x[1], x[2]]))
     supports = [Support("bottom")]
     loads = []
@@ -104,12 +107,48 @@ def band_across(pb, args, mat) -> dict | None:
     }
 
 
+def against_uniform(pb, mat, args, rate: float, rho: float) -> dict:
+    """The run's mean P and sigma_s = |dev sigma| [3b-17a] next to the mesh-free steady simple
+    shear of the same density and rate (constant volume) or normal stress and rate."""
+    sigma = exports.mean_stress(pb)
+    P, s_s = float(np.trace(sigma)) / 3, float(np.linalg.norm(sigma - np.trace(sigma) / 3 * np.eye(3)))
+    try:
+        if args.constant_volume:
+            ref = cf.critical_state(mat, rho, cf.rate_tensor("simple_shear", abs(rate)))
+        else:
+            ref = cf.simple_shear_at_normal_stress(mat, args.normal_stress, abs(rate))
+    except ValueError:
+        return {"P": P, "sigma_s": s_s, "uniform": None}
+    uniform = {"rho": ref.rho, "P": ref.P, "sigma_s": ref.sigma_s, "mu": ref.mu}
+    return {"P": P, "sigma_s": s_s, "uniform": uniform}
+
+
+def bagnold_at_fixed_density(mat, sweep: list[dict]) -> dict:
+    """[3b-17a] at constant volume: P - P_c and sigma_s - sigma_c against v_s = rate/sqrt 2 over
+    the fastest half of the sweep (exponent; e1, e2 at exponent 2) against bagnold_coefficients
+    at the mean density."""
+    v_s = [abs(s["shear_rate"]) / math.sqrt(2) for s in sweep]
+    fit_P = exports.power_excess_fit(v_s, [s["P"] for s in sweep])
+    fit_s = exports.power_excess_fit(v_s, [s["sigma_s"] for s in sweep])
+    rho = float(np.mean([s["rho"] for s in sweep]))
+    e1, e2 = cf.bagnold_coefficients(mat, rho)
+    return {
+        "rho": rho,
+        "exponent_P": fit_P["exponent"],
+        "exponent_sigma_s": fit_s["exponent"],
+        "e1": fit_P["coefficient_2"],
+        "e2": fit_s["coefficient_2"],
+        "e1_closed_form": e1,
+        "e2_closed_form": e2,
+    }
+
+
 def shear_once(dom, mat, args, petsc, out, rate: float, label: str):
     """One run at the shear rate (or the stress) of the options: (problem, history, run result)."""
     pb = layer_problem(dom, mat, args, petsc, rate)
     L, H, p = args.length, args.height, args.normal_stress
     if args.mode == "rate":
-        history = exports.ShearReadings(pb, L, H, p, rate=rate)
+        history = exports.ShearReadings(pb, L, H, p, rate=rate, constant_volume=args.constant_volume)
     else:
         history = exports.ShearReadings(pb, L, H, p, tau=args.tau, ramp_time=args.ramp_time)
     history(pb)
@@ -146,6 +185,7 @@ def main(args, petsc, out):
         pb, history, res = shear_once(dom, mat, args, petsc, out, rate, "" if len(rates) == 1 else f"_{k}")
         end = {key: history.rows[-1][key] for key in ("tau", "mu", "T_g", "rho")}
         sweep.append({"shear_rate": rate, **end, "steps": res.steps, "seconds": res.seconds})
+        sweep[-1] |= against_uniform(pb, mat, args, rate, end["rho"])
         sweep[-1] |= {"status": res.status, "message": res.message, "band": band_across(pb, args, mat)}
         status = "diverged" if res.status == "diverged" else status
         s = sweep[-1]
@@ -171,6 +211,8 @@ def main(args, petsc, out):
     if len(rates) >= 3:  # tau - tau_c ~ rate^2 at high rate
         results["bagnold"] = b = exports.power_excess_fit(rates, [s["tau"] for s in sweep])
         scene.say(args, f"Bagnold: tau - tau_c ~ rate^{b['exponent']:.3f} at high rate (2 expected)")
+        if args.constant_volume:
+            results["bagnold_fixed_density"] = bagnold_at_fixed_density(mat, sweep)
     history.write(out, "history.csv")
     exports.write_table(out, "profiles.csv", prof)
     title = f"GSH shear cell ({args.mode} control), normal stress {args.normal_stress / 1e3:g} kPa"

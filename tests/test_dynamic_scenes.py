@@ -70,9 +70,51 @@ def test_shear_cell_bagnold_scaling(tmp_path):
 
     rec = -simple_shear(load_material(), 1500.0, 1e5, 100.0, 1.0, rtol=1e-6)["tau"]
     assert runs[1]["tau"] == pytest.approx(rec[-1], rel=1e-3)
+    # [3b-18a] at fixed normal stress: the density falls with the rate as the mesh-free steady shear's
+    for run in runs[1:]:
+        assert run["rho"] == pytest.approx(run["uniform"]["rho"], abs=2e-3)  # kg/m^3, after strain 1
+    assert runs[-1]["rho"] < runs[1]["rho"] - 0.05
     prof = s["results"]["profile"]
     v = prof["v_x"]
     assert v[0] == pytest.approx(0.0, abs=1e-12) and v[-1] == pytest.approx(400 * 0.02, rel=1e-9)
+
+
+def test_shear_cell_at_constant_volume_gives_the_bagnold_coefficients(tmp_path):
+    """At fixed density (the critical density of 10 kPa) P - P_c and sigma_s - sigma_c grow as
+    v_s^2 with e1, e2 of closed_forms.bagnold_coefficients [3b-17a] (within 1e-3: the closed form
+    takes the hypoplastic T_g, the fit the cell's); every run's mean P and sigma_s equal the
+    mesh-free critical state of its density and rate; the plate's normal stress is read off."""
+    from gsh_fem.material import closed_forms as cf
+    from gsh_fem.material import load_material
+
+    rho = float(f"{cf.critical_density(load_material(), 1e4, cf.rate_tensor('simple_shear', 1e-2)):.10g}")
+    sweep = ("--rates", "0.01,141.4,424.3,1414.2", "--ny", "2", "--length", "0.01")
+    rc, s = scene(
+        "shear_cell",
+        1,
+        tmp_path,
+        "--constant-volume",
+        "--rho0",
+        f"{rho:.10g}",
+        "--normal-stress",
+        "1e4",
+        *sweep,
+    )
+    assert rc == 0 and s["status"] == "ok", s.get("message")
+    fit = s["results"]["bagnold_fixed_density"]
+    assert fit["exponent_P"] == pytest.approx(2.0, abs=0.01) and fit["exponent_sigma_s"] == pytest.approx(
+        2.0, abs=0.005
+    )
+    assert fit["e1"] == pytest.approx(fit["e1_closed_form"], rel=1.5e-3)
+    assert fit["e2"] == pytest.approx(fit["e2_closed_form"], rel=1e-3)
+    for run in s["results"]["runs"]:
+        u = run["uniform"]
+        assert run["rho"] == pytest.approx(rho, rel=1e-12)
+        assert run["P"] == pytest.approx(u["P"], rel=1e-7) and run["sigma_s"] == pytest.approx(
+            u["sigma_s"], rel=1e-7
+        )
+        assert run["mu"] == pytest.approx(u["mu"], rel=1e-7)  # tau over the plate's normal stress
+    assert s["results"]["runs"][-1]["P"] > 2.9 * s["results"]["runs"][0]["P"]  # Bagnold dominates
 
 
 @pytest.mark.parametrize("tau,creeps", [(3e4, True), (5e4, False)])

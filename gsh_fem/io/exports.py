@@ -376,7 +376,21 @@ def power_excess_fit(rate: Sequence[float], stress: Sequence[float]) -> dict[str
     slope = float("nan")
     if ok.sum() >= 2:
         slope = float(np.polyfit(np.log(r[fast][ok]), np.log(excess[ok]), 1)[0])
-    return {"tau_c": float(tau_c), "exponent": slope, "rates": r.tolist(), "tau": tau.tolist()}
+    # the coefficient e of stress - stress_c = e rate^2 (least squares over the fastest half)
+    e2 = float(np.sum(excess * r[fast] ** 2) / np.sum(r[fast] ** 4))
+    return {
+        "tau_c": float(tau_c),
+        "exponent": slope,
+        "coefficient_2": e2,
+        "rates": r.tolist(),
+        "tau": tau.tolist(),
+    }
+
+
+def mean_stress(problem: Any) -> np.ndarray:
+    """The body's mean total stress (3, 3) (compression positive, the dynamic problem's sigma)."""
+    s = problem.sigma
+    return np.array([[problem.mean(s[i, j]) for j in range(3)] for i in range(3)])
 
 
 # --- readings over time, fields over time, tables ---
@@ -416,7 +430,8 @@ class ShearReadings(History):
     """What a shear cell measures at each call (a ``History``): the shear stress tau on the top
     plate (its reaction per length L, or with ``tau`` given, stress control, that ramped up over
     ``ramp_time``), the shear rate (``rate``, or the plate's mean velocity / height H), the shear
-    strain (integrated over the calls), mu = tau / normal stress, and the mean T_g and rho."""
+    strain (integrated over the calls), mu = tau / normal stress (``normal_stress``, or with
+    ``constant_volume`` the plate's normal reaction per L), and the mean T_g and rho."""
 
     def __init__(
         self,
@@ -427,12 +442,16 @@ class ShearReadings(History):
         rate: float | None = None,
         tau: float | None = None,
         ramp_time: float = 0.0,
+        constant_volume: bool = False,
     ):
         vx_top = problem.z.sub(0).sub(0)
 
         def read(p: Any) -> dict[str, float]:
+            N = normal_stress
             if tau is None:
-                stress, v = p.reaction("top")[0] / L, rate
+                force = p.reaction("top")
+                stress, v = force[0] / L, rate
+                N = -force[1] / L if constant_volume else N
             else:
                 stress = tau * min(1.0, p.t / ramp_time)
                 v = p.boundary_integral(vx_top, "top") / L / H
@@ -443,7 +462,8 @@ class ShearReadings(History):
                 "shear_strain": strain,
                 "tau": stress,
                 "shear_rate": v,
-                "mu": stress / normal_stress,
+                "normal_stress": N,
+                "mu": stress / N,
             }
             return row | {"T_g": p.mean(p.T_ufl), "rho": p.mean(p.rho_ufl)}
 
