@@ -33,6 +33,7 @@ def one_run(ny: int, degree: int, rtol: float) -> dict:
     sys.path.insert(0, str(ROOT / "problems"))
     import incline_flow as scene_module
 
+    from gsh_fem.dynamic import inclined_layer as il
     from gsh_fem.dynamic.stepping import run
     from gsh_fem.io import scene
     from gsh_fem.io.exports import Profile
@@ -42,11 +43,12 @@ def one_run(ny: int, degree: int, rtol: float) -> dict:
     args, petsc = scene.parse(scene_module.arguments(), argv)
     mat = scene.material_from_args(args)
     t0 = time.perf_counter()
-    dom, L = scene_module.layer_domain(H, args)
-    N_s = scene_module.surface_load(mat, args, THETA)
+    layer = scene_module.layer_of(args, H)
+    dom, L = layer.domain(), layer.period
+    N_s = layer.surface_load(mat, THETA)
     local = cf.local_layer_flow(mat, THETA, H, N_s, n=41)
-    pb = scene_module.layer_problem(dom, L, mat, args, petsc, lambda t: THETA, N_s)
-    scene_module.start_flowing(pb, local)
+    pb = layer.problem(dom, mat, lambda t: THETA, scene_module.options(args, petsc), N_s)
+    il.start_flowing(pb, local)
     res = run(pb, T_END, 1e-6)
     top = float(dom.mesh.geometry.x[:, 1].max())
     y = np.linspace(0.0, top * (1 - 1e-9), 201)

@@ -21,23 +21,18 @@ import sys
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
-from mpi4py import MPI
 
-from gsh_fem.calibration.targets import repose_angle_deg
-from gsh_fem.conditions.boundary import HeldTemperature, Support, Traction
-from gsh_fem.conditions.constraints import Periodic
+from gsh_fem.calibration.targets import left_layer_stability_deg, repose_angle_deg
 from gsh_fem.constants import G
-from gsh_fem.dynamic.fields import DynamicFields
-from gsh_fem.dynamic.problem import DynamicProblem, UniformState
+from gsh_fem.dynamic import inclined_layer as il
+from gsh_fem.dynamic.fields import DynamicFields, yield_ratio
 from gsh_fem.dynamic.stepping import run
-from gsh_fem.fem.domain import box
 from gsh_fem.homogeneous.waves import shear_layer_growth
 from gsh_fem.io import exports, scene
 from gsh_fem.io.plots import incline_flow_png
 from gsh_fem.material import closed_forms as cf
 
 LOCALIZED = 3.0  # largest / smallest shear rate inside a localized layer (the local state: 1.1-1.3)
-WALLS = ("adiabatic", "cold")  # T_g at the base / the surface: no flux, or held at zero
 LOCAL_DEPTHS = 21  # depths of the local rheology's steady layer (linear in between)
 
 
@@ -53,73 +48,17 @@ def arguments():
     p.add_argument("--rho0", type=float, default=1400.0, help="density of a layer at rest, kg/m^3")
     p.add_argument("--kick", type=float, default=30.0, help="a start from rest: its T_g, 1/s")
     p.add_argument("--time", type=float, default=1.0, help="steady: duration of each run, s")
-    p.add_argument("--base-T", default="adiabatic", choices=WALLS, help="T_g condition at the base")
-    p.add_argument("--surface-T", default="adiabatic", choices=WALLS, help="T_g at the surface")
+    p.add_argument("--base-T", default="adiabatic", choices=il.WALLS, help="T_g condition at the base")
+    p.add_argument("--surface-T", default="adiabatic", choices=il.WALLS, help="T_g at the surface")
     p.add_argument("--tilt-from", type=float, default=22.5, help="tilt: the resting layer's angle, deg")
     p.add_argument("--top", type=float, default=23.1, help="tilt: the flowing layer's angle, deg")
     p.add_argument("--tilt-rate", type=float, default=0.5, help="tilt: deg/s")
-    p.add_argument("--hold", type=float, default=3.0, help="tilt: time held at --tilt-from, s")
+    p.add_argument("--hold", type=float, default=60.0, help="tilt: longest time held at --tilt-from, s")
+    p.add_argument(
+        "--rest", type=float, default=5.0, help="tilt: time a stopped layer rests before it is tilted up, s"
+    )
     p.add_argument("--flowing", type=float, default=1e-3, help="surface speed that counts as flow, m/s")
     return p
-
-
-def gravity(theta: float, dim: int) -> list[float]:
-    """x downhill along the plane, y normal to it (z across the slope in 3D)."""
-    t = math.radians(theta)
-    return [G * math.sin(t), -G * math.cos(t)] + [0.0] * (dim - 2)
-
-
-def surface_load(mat, args, theta: float) -> float:
-    """Normal stress (Pa) of the weight of --surface-load grain diameters at --rho0."""
-    return args.surface_load * mat.required("d") * args.rho0 * G * math.cos(math.radians(theta))
-
-
-def layer_domain(h: float, args):
-    """Two cells along the slope (and across it in 3D: the layer is periodic), ny across."""
-    L = 2 * h / args.ny
-    dim = args.dim
-    dom = box(MPI.COMM_WORLD, [L, h, L][:dim], [2, args.ny, 2][:dim], name="incline_flow")
-    dom.boundaries = {"bottom": dom.boundaries["y0"], "top": dom.boundaries["y1"], **dom.boundaries}
-    return dom, L
-
-
-def layer_problem(dom, L, mat, args, petsc, angle, N_s: float, inertia: bool = True) -> DynamicProblem:
-    """The layer on the rough plane at the slope angle(t) (deg), the surface load N_s (Pa) the
-    weight of grains resting on it (it follows the slope with gravity)."""
-    dim = args.dim
-    g = [lambda t, i=i: gravity(angle(t), dim)[i] for i in range(dim)]
-    mass = N_s / G / math.cos(math.radians(angle(0.0)))  # of the load, per unit area
-    top = Traction("top", tuple(lambda t, gi=gi: mass * gi(t) for gi in g))
-    walls = (("bottom", args.base_T), ("top", args.surface_T))
-    held = [HeldTemperature(b) for b, kind in walls if kind == "cold"]
-    opts = scene.dynamic_options_from_args(args, petsc, inertia=inertia, lagrangian=True, frame_axes=(1,))
-    periodic = [Periodic.along(0, L)] + ([Periodic.along(2, L)] if dim == 3 else [])
-    h = dom.bounding_box()[1][1]
-    mid = cf.layer_strain_at_rest(mat, args.rho0, 0.0, N_s + args.rho0 * G * h / 2)  # the scales
-    state = UniformState(mid, args.rho0, 0.0)
-    return DynamicProblem(
-        dom, mat, state, [Support("bottom")], [top], periodic, g, options=opts, temperatures=held
-    )
-
-
-def start_at_rest(pb, mat, args, theta: float, N_s: float, T_g: float) -> None:
-    """The layer built in one go at rest at theta (closed_forms.layer_strain_at_rest), at
-    --rho0, with the uniform T_g."""
-    h = pb.domain.bounding_box()[1][1]
-    y = np.linspace(0.0, h, 81)
-    c = math.cos(math.radians(theta))
-    u = np.array(
-        [cf.layer_strain_at_rest(mat, args.rho0, theta, N_s + args.rho0 * G * c * (h - s)) for s in y]
-    )
-    pb.set_profiles(1, y, strain=u, rho=np.full_like(y, args.rho0), T_g=np.full_like(y, T_g))
-
-
-def start_flowing(pb, local: cf.LayerFlow) -> None:
-    """The local rheology's steady layer (profiles against depth -> against y)."""
-    y = (local.depth[-1] - local.depth)[::-1]
-    v = np.zeros((len(y), pb.gdim))
-    v[:, 0] = local.velocity[::-1]
-    pb.set_profiles(1, y, velocity=v, strain=local.u[::-1], rho=local.rho[::-1], T_g=local.T_g[::-1])
 
 
 def outcome(history, fit, flowing: float) -> str:
@@ -146,10 +85,19 @@ def steepest(mat, N_top: float, N_base: float) -> float:
     return _STEEPEST[key]
 
 
+def layer_of(args, h: float) -> il.Layer:
+    return il.Layer(h, args.ny, args.dim, args.rho0, args.surface_load, args.base_T, args.surface_T)
+
+
+def options(args, petsc, inertia: bool = True):
+    return scene.dynamic_options_from_args(args, petsc, inertia=inertia, lagrangian=True, frame_axes=(1,))
+
+
 def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dict:
     """One angle and thickness: from the local rheology's steady state (or from rest) on."""
-    dom, L = layer_domain(h, args)
-    N_s = surface_load(mat, args, theta)
+    layer = layer_of(args, h)
+    dom, L = layer.domain(), layer.period
+    N_s = layer.surface_load(mat, theta)
     local, note = None, ""
     if args.start == "local":  # the steady layer of the local rheology at theta, or at the
         # nearest angle that has one (above the jamming angle, below the surface's mu_max)
@@ -160,12 +108,12 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
         local = cf.local_layer_flow(mat, theta0, h, N_s, n=LOCAL_DEPTHS)
         if theta0 != theta:
             note = f"no local steady flow at {theta} deg: started from the one at {theta0:.3f} deg"
-    pb = layer_problem(dom, L, mat, args, petsc, lambda t: theta, N_s)
+    pb = layer.problem(dom, mat, lambda t: theta, options(args, petsc), N_s)
     if local is not None:
-        start_flowing(pb, local)
+        il.start_flowing(pb, local)
     else:
         rest = min(theta, cf.incline_stability_deg(mat, strict=False) - 0.01)
-        start_at_rest(pb, mat, args, rest, N_s, args.kick)
+        il.start_at_rest(pb, mat, layer, rest, N_s, args.kick)
     history = exports.LayerReadings(pb, L, lambda t: theta)
     history(pb)
     fields = exports.FieldsOverTime(out, f"fields{label}", DynamicFields(pb).update, args.write_every)
@@ -204,52 +152,68 @@ def local_froude(local: cf.LayerFlow, theta: float) -> float:
     return u_mean / math.sqrt(G * h * math.cos(math.radians(theta)))
 
 
-def ramp(theta0: float, theta1: float, rate: float):
-    """theta(t) from theta0 to theta1 at rate deg/s, then held at theta1."""
-    t1 = abs(theta1 - theta0) / rate
-    return lambda t: theta0 + (theta1 - theta0) * min(t / t1, 1.0)
-
-
-def run_start(mat, args, petsc) -> dict:
-    """A layer at rest (built in one go at --tilt-from, T_g = 0) tilted up at --tilt-rate
-    without inertia (no elastic waves: it is static while a static state exists): the angle
-    where its surface passes --flowing, against closed_forms.layer_start_deg."""
-    h = args.thicknesses[0]
-    dom, L = layer_domain(h, args)
-    top = cf.layer_start_deg(mat, args.rho0) + 0.5
-    angle = ramp(args.tilt_from, top, args.tilt_rate)
-    N_s = surface_load(mat, args, args.tilt_from)
-    pb = layer_problem(dom, L, mat, args, petsc, angle, N_s, inertia=False)
-    start_at_rest(pb, mat, args, args.tilt_from, N_s, 0.0)
-    history = exports.LayerReadings(pb, L, angle)
-    history(pb)
-    res = run(
-        pb,
-        (top - args.tilt_from) / args.tilt_rate,
-        1e-3,
-        on_step=lambda p: history(p)["u_surface"] > args.flowing,
-    )
-    last = history.rows[-1]
-    row = {"status": res.status, "message": res.message, "start_angle_deg": last["theta_deg"]}
-    row["started"] = res.status == "stopped"
-    row |= {
-        "closed_form_deg": cf.layer_start_deg(mat, args.rho0),
-        "yield_angle_deg": cf.incline_stability_deg(mat, strict=False),
-    }
+def tilt_up(pb, history, slope: il.Slope, args, top: float, inertial) -> dict:
+    """Tilt the layer up from now at --tilt-rate to ``top``, without inertia (no elastic waves)
+    while the quasi-static equations have a solution: it starts where its surface passes
+    --flowing. Where they lose it (past the static yield surface, or a creep running away:
+    without inertia the layer cannot accelerate), the tilt goes on with inertia from the last
+    state (``inertial()``: the problem with inertia on the same domain)."""
+    t_end = slope.ramp(top, args.tilt_rate, start=pb.t)
+    flowing = lambda p, h: h(p)["u_surface"] > args.flowing  # noqa: E731
+    res = run(pb, t_end, 1e-3, on_step=lambda p: flowing(p, history))
+    row = {"quasi_static_status": res.status, "quasi_static_message": res.message, "Y_max": yield_ratio(pb)}
     row |= {"steps": res.steps, "seconds": res.seconds}
+    if res.status == "diverged":  # on with inertia
+        row["inertia_from_deg"] = slope(pb.t)
+        fast = inertial()
+        fast.continue_from(pb)
+        more = exports.LayerReadings(fast, history.period, slope)
+        res = run(fast, t_end, 1e-6, on_step=lambda p: flowing(p, more))
+        history.rows.extend(more.rows)
+        row |= {"steps": row["steps"] + res.steps, "seconds": row["seconds"] + res.seconds}
+        pb = fast
+    started = res.status == "stopped"
+    row |= {"status": res.status, "message": res.message, "started": started, "t": pb.t}
+    row |= {"start_angle_deg": history.rows[-1]["theta_deg"] if started else None}
+    return row | {"u_surface": history.rows[-1]["u_surface"]}
+
+
+def run_start(mat, args, petsc, how: str) -> dict:
+    """A layer at rest at --tilt-from, built in one go (T_g = 0; the static solver's state) or
+    by the dynamics (``il.fill``), tilted up without inertia (it is static while a static state
+    exists): the angle where its surface passes --flowing, against closed_forms.layer_start_deg
+    (one go)."""
+    layer = layer_of(args, args.thicknesses[0])
+    slope = il.Slope(args.tilt_from)
+    opts = options(args, petsc, inertia=False)
+    N_s = layer.surface_load(mat, args.tilt_from)
+    filled = {}
+    if how == "one-go":
+        pb = layer.problem(layer.domain(), mat, slope, opts, N_s)
+        il.start_at_rest(pb, mat, layer, args.tilt_from, N_s, 0.0)
+    else:
+        pb, res, static = il.fill(layer.domain(), mat, layer, args.tilt_from, opts, slope=slope)
+        filled = {"filled_static": static, "filled_at_s": pb.t, "filling_steps": res.steps}
+        filled |= {"filling_seconds": res.seconds, "filled_rho": pb.mean(pb.rho_ufl)}
+    history = exports.LayerReadings(pb, layer.period, slope)
+    history(pb)
+    inertial = lambda: layer.problem(pb.domain, mat, slope, options(args, petsc), N_s)  # noqa: E731
+    row = filled | tilt_up(pb, history, slope, args, cf.layer_start_deg(mat, args.rho0) + 8.0, inertial)
     return {"row": row, "history": history}
 
 
 def run_stop(mat, args, petsc, out) -> dict:
     """The local rheology's steady flow at --top tilted back at --tilt-rate (with inertia) to
-    --tilt-from and held there for --hold: where and when the surface slows below --flowing."""
-    h = args.thicknesses[0]
-    dom, L = layer_domain(h, args)
-    angle = ramp(args.top, args.tilt_from, args.tilt_rate)
-    N_s = surface_load(mat, args, args.top)
-    pb = layer_problem(dom, L, mat, args, petsc, angle, N_s)
-    start_flowing(pb, cf.local_layer_flow(mat, args.top, h, N_s, n=LOCAL_DEPTHS))
-    history = exports.LayerReadings(pb, L, angle)
+    --tilt-from and held (at most --hold): where and when its surface slows below --flowing;
+    once stopped, left for --rest, then tilted up again: where it restarts, against the
+    mesh-free stability of a layer that crept to rest (calibration.targets.left_layer_stability_deg)."""
+    layer = layer_of(args, args.thicknesses[0])
+    slope = il.Slope(args.top)
+    t_back = slope.ramp(args.tilt_from, args.tilt_rate)
+    N_s = layer.surface_load(mat, args.top)
+    pb = layer.problem(layer.domain(), mat, slope, options(args, petsc), N_s)
+    il.start_flowing(pb, cf.local_layer_flow(mat, args.top, layer.h, N_s, n=LOCAL_DEPTHS))
+    history = exports.LayerReadings(pb, layer.period, slope)
     history(pb)
     fields = exports.FieldsOverTime(out, "fields_stop", DynamicFields(pb).update, args.write_every)
 
@@ -257,22 +221,50 @@ def run_stop(mat, args, petsc, out) -> dict:
         fields(p)
         return history(p)["u_surface"] < args.flowing
 
-    res = run(pb, (args.top - args.tilt_from) / args.tilt_rate + args.hold, 1e-6, on_step=on_step)
-    fields.close(pb.t)
+    res = run(pb, t_back + args.hold, 1e-6, on_step=on_step)
     rows = history.rows
-    row = {"status": res.status, "message": res.message, "stopped": res.status == "stopped", "t": pb.t}
-    row |= {"stop_angle_deg": rows[-1]["theta_deg"] if res.status == "stopped" else None}
+    stopped = res.status == "stopped"
+    row = {"status": res.status, "message": res.message, "stopped": stopped, "t": pb.t}
+    row |= {"stop_angle_deg": rows[-1]["theta_deg"] if stopped else None}
+    row |= {"stop_time_after_tilt_s": pb.t - t_back if stopped and pb.t > t_back else None}
     row |= {"u_surface_end": rows[-1]["u_surface"], "mass_change": rows[-1]["mass"] / rows[0]["mass"] - 1}
     half = [r["t"] for r in rows if r["u_surface"] < 0.5 * rows[0]["u_surface"]]
     row |= {"half_speed_time": half[0] if half else None, "steps": res.steps, "seconds": res.seconds}
-    return {"row": row, "history": history, "profile": exports.layer_profiles(pb, 0.1237 * L), "problem": pb}
+    profile = exports.layer_profiles(pb, 0.1237 * layer.period)
+    fields.close(pb.t)
+    out_row = {"row": row, "history": history, "profile": profile, "problem": pb, "restart_history": None}
+    row["restart"] = None
+    if not stopped:
+        return out_row
+    # rests, then is tilted up again, now without inertia (a kink in theta(t) would ring the
+    # undamped elastic layer: steps of 1e-4 s for the whole tilt)
+    qs = layer.problem(pb.domain, mat, slope, options(args, petsc, inertia=False), N_s)
+    qs.continue_from(pb)
+    again = exports.LayerReadings(qs, layer.period, slope)
+    again(qs)
+    res = run(qs, qs.t + args.rest, 1e-3, on_step=lambda p: again(p) is None)  # read, go on
+    N_mid = N_s + layer.rho0 * G * math.cos(math.radians(args.tilt_from)) * layer.h / 2
+    crept, jammed = (left_layer_stability_deg(mat, N_mid, crept=c) for c in (True, False))
+    if res.status == "ok":  # against the mesh-free angles at the mid-depth normal stress
+        row["restart"] = tilt_up(
+            qs,
+            again,
+            slope,
+            args,
+            jammed + 3.0,
+            lambda: layer.problem(pb.domain, mat, slope, options(args, petsc), N_s),
+        )
+    else:
+        row["restart"] = {"status": res.status, "message": res.message, "started": False}
+    row["restart"] |= {"rest_s": args.rest, "mesh_free_crept_deg": crept, "mesh_free_jammed_deg": jammed}
+    return out_row | {"restart_history": again}
 
 
 def main(args, petsc, out):
     mat = scene.material_from_args(args)
     mat.require("transport", "d")
     scene.require_density(mat, args.rho0, "--rho0")
-    scene.require_positive(args, "time", "tilt_rate", "flowing", "surface_load", "hold")
+    scene.require_positive(args, "time", "tilt_rate", "flowing", "surface_load", "hold", "rest")
     scene.require(args.ny >= 2, f"--ny must be >= 2, got {args.ny}")
     scene.require(args.temperature == "diffusive", "incline_flow needs --temperature diffusive")
     for a in args.angles + [args.tilt_from, args.top]:
@@ -287,21 +279,35 @@ def main(args, petsc, out):
         scene.require(
             args.tilt_from < phi_S, f"--tilt-from ({args.tilt_from}) must lie below {phi_S:.3f} deg"
         )
-        up, down = run_start(mat, args, petsc), run_stop(mat, args, petsc, out)
-        a, b = up["row"], down["row"]
-        scene.say(
-            args,
-            f"tilted up: starts at {a['start_angle_deg']:.4f} deg (closed form {a['closed_form_deg']:.4f})",
-        )
+        ups = {how: run_start(mat, args, petsc, how) for how in ("one-go", "filled")}
+        down = run_stop(mat, args, petsc, out)
+        a, f, b = ups["one-go"]["row"], ups["filled"]["row"], down["row"]
+        a["closed_form_deg"] = cf.layer_start_deg(mat, args.rho0)
+        for what, r in (
+            ("built in one go", a),
+            ("built by the dynamics", f),
+            ("stopped by a flow", b["restart"]),
+        ):
+            if r is not None:
+                at = f"{r['start_angle_deg']:.4f} deg" if r["started"] else f"not ({r['message']})"
+                if r.get("inertia_from_deg") is not None:
+                    at += f" (quasi-static up to {r['inertia_from_deg']:.4f} deg, then with inertia)"
+                scene.say(args, f"tilted up, {what}: starts at {at}")
         scene.say(args, f"tilted back: {'stops at' if b['stopped'] else 'still flowing at'} {b['t']:.4g} s")
-        up["history"].write(out, "history_up.csv")
+        for k, up in ups.items():
+            up["history"].write(out, f"history_up_{k}.csv")
         down["history"].write(out, "history_down.csv")
         exports.write_table(out, "profiles.csv", down["profile"])
-        out.png("incline_flow.png", lambda path: incline_flow_png(path, [], up["history"], down["history"]))
-        results |= {"start": a, "stop": b}
-        mesh = {**layer_domain(args.thicknesses[0], args)[0].describe(), "dofs": down["problem"].num_dofs()}
-        status = "ok" if a["started"] and b["status"] != "diverged" else "diverged"
-        return status, {"parameters": mat.as_dict(), "mesh": mesh, "results": results}
+        curves = {f"from rest ({k})": up["history"] for k, up in ups.items()}
+        if down["restart_history"] is not None:
+            down["restart_history"].write(out, "history_restart.csv")
+            curves[f"stopped by a flow, rested {args.rest:g} s"] = down["restart_history"]
+        out.png("incline_flow.png", lambda path: incline_flow_png(path, [], curves, down["history"]))
+        results |= {"start": a, "start_filled": f, "stop": b}
+        mesh = {**down["problem"].domain.describe(), "dofs": down["problem"].num_dofs()}
+        ok = a["started"] and f["started"] and b["status"] != "diverged"
+        ok = ok and (b["restart"] is None or b["restart"]["started"])
+        return ("ok" if ok else "diverged"), {"parameters": mat.as_dict(), "mesh": mesh, "results": results}
 
     runs, status = [], "ok"
     for h in args.thicknesses:
@@ -325,7 +331,7 @@ def main(args, petsc, out):
             )
             status = "diverged" if s["status"] == "diverged" else status
     # what the local rheology allows: flow above the jamming angle, below atan(mu_max(N)) at the surface
-    N_s = surface_load(mat, args, max(args.angles))
+    N_s = layer_of(args, max(args.thicknesses)).surface_load(mat, max(args.angles))
     N_b = N_s + args.rho0 * G * math.cos(math.radians(max(args.angles))) * max(args.thicknesses)
     results["steepest_local_flow_deg"] = steepest(mat, N_s, N_b)
     results["runs"] = [r["row"] for r in runs]
@@ -343,7 +349,7 @@ def main(args, petsc, out):
     lines += [(results["start_angle_closed_form_deg"], "r", "a layer at rest starts")]
     lines += [(results["steepest_local_flow_deg"], "g", "steepest local steady flow")]
     out.png("incline_flow.png", lambda path: incline_flow_png(path, runs, phase_lines=lines))
-    mesh = {**layer_domain(args.thicknesses[-1], args)[0].describe(), "dofs": runs[-1]["problem"].num_dofs()}
+    mesh = {**runs[-1]["problem"].domain.describe(), "dofs": runs[-1]["problem"].num_dofs()}
     return status, {"parameters": mat.as_dict(), "mesh": mesh, "results": results}
 
 

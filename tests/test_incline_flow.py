@@ -111,20 +111,32 @@ def test_incline_flow_on_two_ranks_and_in_3d_agrees(tmp_path):
         assert r3[key] == pytest.approx(r1[key], rel=2e-3), key
 
 
-def test_tilted_layer_starts_at_the_peak_friction_and_a_flow_tilted_back_slows(tmp_path):
-    """Tilted up from rest at 0.5 deg/s (quasi-static), the layer's surface passes 1 mm/s within
-    0.02 deg of closed_forms.layer_start_deg (23.83 deg, 0.63 deg past the yield angle); the
-    flow at 23.1 deg tilted back to 22.5 deg (below the jamming angle 22.71) at 1 deg/s slows
-    to under half its speed within the 2 s held there, its mass kept."""
-    rc, s = scene(
-        "incline_flow", 1, tmp_path, "--mode", "tilt", "--ny", "8", "--tilt-rate", "1", "--hold", "2"
-    )
-    assert rc == 0
-    start, stop = s["results"]["start"], s["results"]["stop"]
+def test_tilted_layers_start_stop_and_restart_later_the_longer_they_rest(tmp_path):
+    """Tilted up at 1 deg/s (quasi-static): a layer built in one go starts within 0.02 deg of
+    closed_forms.layer_start_deg (23.83 deg, 0.63 deg past the yield angle); one built by the
+    dynamics (gravity ramped on grains poured at the surface load, 1e4 s of relaxation) holds
+    6 deg longer (29.82 deg: the relaxed state, near the mesh-free crept layer's 29.20). The
+    flow at 23.1 deg tilted back to 22.5 deg (below the jamming angle) halves its speed within
+    1.5 s and falls below 1 mm/s 25 s after the tilt ends, its mass kept; tilted up again it
+    restarts above the jamming angle, and the later the longer it has rested (24.41 deg after
+    5 s, 28.27 deg after 500 s: its T_g decays as 1/t), below the relaxed layer."""
+    tilt = ("--mode", "tilt", "--ny", "8", "--tilt-rate", "1")
+    rc, s = scene("incline_flow", 1, tmp_path / "short", *tilt, "--rest", "5")
+    rc2, s2 = scene("incline_flow", 1, tmp_path / "long", *tilt, "--rest", "500", "--no-pictures")
+    assert rc == rc2 == 0, (s.get("message"), s2.get("message"))
+    res = s["results"]
+    start, filled, stop = res["start"], res["start_filled"], res["stop"]
     assert start["started"] and start["start_angle_deg"] == pytest.approx(start["closed_form_deg"], abs=0.02)
-    assert start["start_angle_deg"] > s["results"]["yield_angle_deg"] + 0.5
-    assert stop["half_speed_time"] is not None and stop["half_speed_time"] < 2.6
+    assert start["start_angle_deg"] > res["yield_angle_deg"] + 0.5
+    assert filled["started"] and filled["start_angle_deg"] == pytest.approx(29.82, abs=0.05)
+    assert abs(filled["start_angle_deg"] - stop["restart"]["mesh_free_crept_deg"]) < 1.0
+    assert stop["stopped"] and stop["half_speed_time"] < 1.5 and 20 < stop["stop_time_after_tilt_s"] < 30
     assert abs(stop["mass_change"]) < 1e-5
+    early, late = stop["restart"], s2["results"]["stop"]["restart"]
+    assert early["started"] and late["started"]
+    assert res["jamming_angle_deg"] + 1 < early["start_angle_deg"] < late["start_angle_deg"] - 3
+    assert late["start_angle_deg"] < filled["start_angle_deg"]
+    assert (tmp_path / "short" / "incline_flow" / "history_restart.csv").stat().st_size > 0
 
 
 def test_a_cold_base_holds_T_g_at_zero(tmp_path):

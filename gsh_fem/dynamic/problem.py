@@ -461,6 +461,19 @@ class DynamicProblem:
         if self.frame is not None and newest.x is not None:
             self.frame.put(newest.x)
 
+    def continue_from(self, other: DynamicProblem) -> None:
+        """Start from another problem's newest accepted state, time and step count: the same
+        domain and unknowns, other options (e.g. a run that goes on without inertia). The step
+        history starts afresh (one backward-Euler step first)."""
+        if other.domain is not self.domain or other.z.x.array.shape != self.z.x.array.shape:
+            raise InputError("continue_from needs a problem on the same domain with the same unknowns")
+        newest = other.history.newest
+        self.t, self.steps = other.t, other.steps
+        self.history.restart(
+            Accepted(newest.t, newest.z.copy(), None if newest.x is None else newest.x.copy())
+        )
+        self.restore()
+
     def undo_last(self) -> None:
         """Forget the last accepted step (the start-up error check of stepping.run)."""
         self.history.drop_newest()

@@ -479,6 +479,7 @@ class LayerReadings(History):
 
     def __init__(self, problem: Any, L: float, angle: Callable[[float], float]):
         vx = problem.z.sub(0).sub(0)
+        self.period = L
         area = L ** (problem.gdim - 1)  # of the plane under the periodic cell
 
         def read(p: Any) -> dict[str, float]:

@@ -247,30 +247,28 @@ def incline_flow_png(
     the velocity and density across the layer at the end of each run (the local rheology's
     steady state dashed), the mean velocity against time, and mu = tau/N against I at every
     depth of every run over Jop et al.'s mu(I); with several thicknesses, the outcome of each
-    run in the (theta, h) plane with ``phase_lines`` (angle, colour, label). Tilt mode (``up``,
-    ``down``: LayerReadings): the surface speed against the slope angle."""
+    run in the (theta, h) plane with ``phase_lines`` (angle, colour, label). Tilt mode (``up``:
+    label -> LayerReadings of a layer tilted up, ``down``: those of the flow tilted back): the
+    surface speed against the slope angle and against time."""
     panels: list[dict[str, Any]] = []
-    if up is not None:
-        for hist, what in ((up, "tilted up from rest"), (down, "flowing, tilted back")):
-            c = hist.columns()
-            panel: dict[str, Any] = {
-                "lines": [(c["theta_deg"], np.maximum(c["u_surface"], 1e-12), "-", {})],
-                "scale": "semilogy",
-            }
-            panels.append(
-                panel
-                | {"xlabel": "slope (deg)", "ylabel": "surface speed (m/s)", "title": what, "grid": True}
-            )
+    if up is not None:  # tilt mode: up maps a label to the readings of a layer tilted up
+        rise = [
+            (h.columns()["theta_deg"], np.maximum(h.columns()["u_surface"], 1e-12), "-", {"label": k})
+            for k, h in up.items()
+        ]
         c = down.columns()
-        panels.append(
-            {
-                "lines": [(c["t"], c["u_surface"], "-", {})],
-                "xlabel": "t (s)",
-                "ylabel": "surface speed (m/s)",
-                "grid": True,
-            }
-        )
-        lines_png(path, panels, "GSH layer on a tilting plane", (13, 4))
+        speed = np.maximum(c["u_surface"], 1e-12)
+        for lines, xlabel, title in (
+            (rise, "slope (deg)", "tilted up"),
+            ([(c["theta_deg"], speed, "-", {})], "slope (deg)", "flowing, tilted back"),
+            ([(c["t"], speed, "-", {})], "t (s)", "flowing, tilted back and held"),
+        ):
+            panels.append(
+                {"lines": lines, "scale": "semilogy", "xlabel": xlabel, "ylabel": "surface speed (m/s)"}
+                | {"title": title, "grid": True}
+                | ({"legend": 8} if len(lines) > 1 else {})
+            )
+        lines_png(path, panels, "GSH layer on a tilting plane", (14, 4))
         return
     pv: list[Any] = []
     pr: list[Any] = []
