@@ -21,6 +21,7 @@ import sys
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
+from mpi4py import MPI
 
 from gsh_fem.calibration.targets import left_layer_stability_deg, repose_angle_deg
 from gsh_fem.constants import G
@@ -34,6 +35,16 @@ from gsh_fem.material import closed_forms as cf
 
 LOCALIZED = 3.0  # largest / smallest shear rate inside a localized layer (the local state: 1.1-1.3)
 LOCAL_DEPTHS = 21  # depths of the local rheology's steady layer (linear in between)
+# a run ends where the density falls below RHO_BAR_MARGIN rho_bar somewhere: the end of GSH's
+# dense branch (no elastic or seismic stress below rho_bar), where the solver is lost
+RHO_BAR_MARGIN = 1.005
+
+
+def at_rho_bar(pb, mat) -> bool:
+    """Has the layer dilated to (RHO_BAR_MARGIN x) rho_bar anywhere?"""
+    a = pb.field_array(2)
+    low = pb.comm.allreduce(float(a.min()) if a.size else math.inf, op=MPI.MIN)
+    return low < RHO_BAR_MARGIN * mat.rho_bar
 
 
 def arguments():
@@ -121,6 +132,7 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
     def on_step(p):
         history(p)
         fields(p)
+        return at_rho_bar(p, mat)
 
     res = run(pb, args.time, 1e-6, on_step=on_step)
     fields.close(pb.t)
@@ -130,6 +142,13 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
     row = {"theta_deg": theta, "h": h, "outcome": outcome(history, fit, args.flowing), "status": res.status}
     if res.status == "diverged":  # the state the solver stopped in is kept apart
         row |= {"outcome": "diverged", "state_when_stopped": row["outcome"]}
+    elif res.status == "stopped":  # dilated to rho_bar: the end of the dense branch
+        k = int(np.argmin(prof["rho"]))
+        row |= {
+            "outcome": "rho_bar",
+            "state_when_stopped": row["outcome"],
+            "rho_bar_at_y": float(prof["y"][k]),
+        }
     row |= {k: last[k] for k in ("t", "u_surface", "u_mean", "Fr", "T_g", "rho")}
     row |= {"thickness_end": last["h"], "mass_change": last["mass"] / first["mass"] - 1}
     row |= {"bagnold_beta": fit["beta"], "rate_spread": fit["rate_spread"]}
@@ -156,25 +175,31 @@ def tilt_up(pb, history, slope: il.Slope, args, top: float, inertial) -> dict:
     """Tilt the layer up from now at --tilt-rate to ``top``, without inertia (no elastic waves)
     while the quasi-static equations have a solution: it starts where its surface passes
     --flowing. Where they lose it (past the static yield surface, or a creep running away:
-    without inertia the layer cannot accelerate), the tilt goes on with inertia from the last
-    state (``inertial()``: the problem with inertia on the same domain)."""
+    without inertia the layer cannot accelerate) the tilt goes on with inertia from the last
+    state (``inertial()``: the problem with inertia on the same domain) until the surface
+    passes --flowing; should that fail, a quasi-static loss past the yield surface (Y >= 1
+    somewhere) is the start (no static state left), one below it a failure."""
     t_end = slope.ramp(top, args.tilt_rate, start=pb.t)
     flowing = lambda p, h: h(p)["u_surface"] > args.flowing  # noqa: E731
     res = run(pb, t_end, 1e-3, on_step=lambda p: flowing(p, history))
     row = {"quasi_static_status": res.status, "quasi_static_message": res.message, "Y_max": yield_ratio(pb)}
-    row |= {"steps": res.steps, "seconds": res.seconds}
+    row |= {"steps": res.steps, "seconds": res.seconds, "how": "flowing" if res.status == "stopped" else None}
+    angle = history.rows[-1]["theta_deg"]
     if res.status == "diverged":  # on with inertia
-        row["inertia_from_deg"] = slope(pb.t)
+        row["lost_static_state_deg"] = angle
         fast = inertial()
         fast.continue_from(pb)
         more = exports.LayerReadings(fast, history.period, slope)
         res = run(fast, t_end, 1e-6, on_step=lambda p: flowing(p, more))
-        history.rows.extend(more.rows)
+        history.rows.extend(more.rows[1:])
         row |= {"steps": row["steps"] + res.steps, "seconds": row["seconds"] + res.seconds}
+        if res.status == "stopped":
+            row["how"], angle = "flowing, with inertia", history.rows[-1]["theta_deg"]
+        elif row["Y_max"] >= 1:
+            row["how"] = "no static state"
         pb = fast
-    started = res.status == "stopped"
-    row |= {"status": res.status, "message": res.message, "started": started, "t": pb.t}
-    row |= {"start_angle_deg": history.rows[-1]["theta_deg"] if started else None}
+    row |= {"status": res.status, "message": res.message, "started": row["how"] is not None, "t": pb.t}
+    row |= {"start_angle_deg": angle if row["how"] else None}
     return row | {"u_surface": history.rows[-1]["u_surface"]}
 
 
@@ -219,12 +244,16 @@ def run_stop(mat, args, petsc, out) -> dict:
 
     def on_step(p):
         fields(p)
-        return history(p)["u_surface"] < args.flowing
+        return history(p)["u_surface"] < args.flowing or at_rho_bar(p, mat)
 
     res = run(pb, t_back + args.hold, 1e-6, on_step=on_step)
     rows = history.rows
-    stopped = res.status == "stopped"
+    dilated = res.status == "stopped" and at_rho_bar(pb, mat)
+    stopped = res.status == "stopped" and not dilated
     row = {"status": res.status, "message": res.message, "stopped": stopped, "t": pb.t}
+    if dilated:
+        row["message"] = f"the layer dilated to rho_bar at t = {pb.t:.4g} s (its basal band): the run ends"
+    row["rho_bar_reached"] = dilated
     row |= {"stop_angle_deg": rows[-1]["theta_deg"] if stopped else None}
     row |= {"stop_time_after_tilt_s": pb.t - t_back if stopped and pb.t > t_back else None}
     row |= {"u_surface_end": rows[-1]["u_surface"], "mass_change": rows[-1]["mass"] / rows[0]["mass"] - 1}
@@ -269,8 +298,11 @@ def main(args, petsc, out):
     scene.require(args.temperature == "diffusive", "incline_flow needs --temperature diffusive")
     for a in args.angles + [args.tilt_from, args.top]:
         scene.require(0 < a < 60, f"slope angles must lie in (0, 60) deg, got {a}")
-    for h in args.thicknesses:
-        scene.require(h > 0 and math.isfinite(h), f"--thicknesses must be > 0 m, got {h}")
+    d = mat.required("d")
+    for h in args.thicknesses:  # a continuum layer of at least one grain
+        scene.require(
+            math.isfinite(h) and h >= d, f"--thicknesses must be >= one grain diameter d = {d:g} m, got {h}"
+        )
     phi_S = cf.incline_stability_deg(mat, strict=False)
     results = {"jamming_angle_deg": repose_angle_deg(mat), "yield_angle_deg": phi_S}
     results["start_angle_closed_form_deg"] = cf.layer_start_deg(mat, args.rho0)
@@ -290,10 +322,13 @@ def main(args, petsc, out):
         ):
             if r is not None:
                 at = f"{r['start_angle_deg']:.4f} deg" if r["started"] else f"not ({r['message']})"
-                if r.get("inertia_from_deg") is not None:
-                    at += f" (quasi-static up to {r['inertia_from_deg']:.4f} deg, then with inertia)"
+                if r.get("lost_static_state_deg") is not None:
+                    lost = r["lost_static_state_deg"]
+                    at += f" ({r['how'] or 'failed'}: the quasi-static state lost at {lost:.4f} deg)"
                 scene.say(args, f"tilted up, {what}: starts at {at}")
         scene.say(args, f"tilted back: {'stops at' if b['stopped'] else 'still flowing at'} {b['t']:.4g} s")
+        if b["rho_bar_reached"]:
+            scene.say(args, b["message"])
         for k, up in ups.items():
             up["history"].write(out, f"history_up_{k}.csv")
         down["history"].write(out, "history_down.csv")

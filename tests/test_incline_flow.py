@@ -139,6 +139,22 @@ def test_tilted_layers_start_stop_and_restart_later_the_longer_they_rest(tmp_pat
     assert (tmp_path / "short" / "incline_flow" / "history_restart.csv").stat().st_size > 0
 
 
+def test_a_layer_far_above_its_stability_angle_accelerates_until_it_dilates_to_rho_bar(tmp_path):
+    """At 30 deg (no steady state: the local rheology's steepest is 23.4 deg) the layer
+    accelerates (surface 0.31 -> 0.50 m/s in 0.09 s, from the local steady layer at 23.27 deg)
+    until its surface dilates to rho_bar, the end of GSH's dense branch: the run ends there and
+    says so (not a solver failure)."""
+    rc, s = scene("incline_flow", 1, tmp_path, "--angles", "30", "--ny", "8", "--time", "0.5")
+    assert rc == 0 and s["status"] == "ok"
+    run = s["results"]["runs"][0]
+    assert run["outcome"] == "rho_bar" and run["state_when_stopped"] == "accelerating"
+    assert (
+        run["rho_bar_at_y"] > 0.009
+        and 0.05 < run["t"] < 0.15
+        and run["u_surface"] > 1.5 * run["local_u_surface"]
+    )
+
+
 def test_a_cold_base_holds_T_g_at_zero(tmp_path):
     rc, s = scene(
         "incline_flow", 1, tmp_path, "--angles", "23.0", "--ny", "4", "--time", "0.004", "--base-T", "cold"
@@ -155,6 +171,7 @@ def test_a_cold_base_holds_T_g_at_zero(tmp_path):
         (("--angles", "70"), "slope angles must lie in (0, 60) deg, got 70"),
         (("--temperature", "local"), "incline_flow needs --temperature diffusive"),
         (("--surface-load", "0"), "--surface-load must be > 0"),
+        (("--thicknesses", "0.0004"), "--thicknesses must be >= one grain diameter d = 0.0005 m, got 0.0004"),
     ],
 )
 def test_incline_flow_refuses_bad_input(tmp_path, extra, message):
