@@ -61,6 +61,12 @@ def arguments():
     p.add_argument("--time", type=float, default=1.0, help="steady: duration of each run, s")
     p.add_argument("--base-T", default="adiabatic", choices=il.WALLS, help="T_g condition at the base")
     p.add_argument("--surface-T", default="adiabatic", choices=il.WALLS, help="T_g at the surface")
+    p.add_argument(
+        "--wall-length",
+        type=float,
+        default=1.0,
+        help="absorbing walls: T_g + l dT_g/dn = 0, l in grain diameters",
+    )
     p.add_argument("--tilt-from", type=float, default=22.5, help="tilt: the resting layer's angle, deg")
     p.add_argument("--top", type=float, default=23.1, help="tilt: the flowing layer's angle, deg")
     p.add_argument("--tilt-rate", type=float, default=0.5, help="tilt: deg/s")
@@ -97,7 +103,9 @@ def steepest(mat, N_top: float, N_base: float) -> float:
 
 
 def layer_of(args, h: float) -> il.Layer:
-    return il.Layer(h, args.ny, args.dim, args.rho0, args.surface_load, args.base_T, args.surface_T)
+    return il.Layer(
+        h, args.ny, args.dim, args.rho0, args.surface_load, args.base_T, args.surface_T, args.wall_length
+    )
 
 
 def options(args, petsc, inertia: bool = True):
@@ -293,7 +301,9 @@ def main(args, petsc, out):
     mat = scene.material_from_args(args)
     mat.require("transport", "d")
     scene.require_density(mat, args.rho0, "--rho0")
-    scene.require_positive(args, "time", "tilt_rate", "flowing", "surface_load", "hold", "rest")
+    scene.require_positive(
+        args, "time", "tilt_rate", "flowing", "surface_load", "hold", "rest", "wall_length"
+    )
     scene.require(args.ny >= 2, f"--ny must be >= 2, got {args.ny}")
     scene.require(args.temperature == "diffusive", "incline_flow needs --temperature diffusive")
     for a in args.angles + [args.tilt_from, args.top]:

@@ -155,6 +155,26 @@ def test_a_layer_far_above_its_stability_angle_accelerates_until_it_dilates_to_r
     )
 
 
+def test_an_absorbing_base_stops_a_thin_layer_above_the_jamming_angle(tmp_path):
+    """A 2 mm layer at 22.9 deg (above the jamming angle 22.71) flows on an adiabatic base but
+    stops within 1 s on one that takes up T_g (T_g + l dT_g/dn = 0, l = 1 d): a finite h_stop
+    from the wall's loss of agitation; with l = 1e6 d the wall is adiabatic again."""
+    layer = ("--angles", "22.9", "--thicknesses", "0.002", "--ny", "8", "--no-pictures")
+    runs = {}
+    for name, base in (
+        ("adiabatic", ()),
+        ("absorbing", ("--base-T", "absorbing")),
+        ("far", ("--base-T", "absorbing", "--wall-length", "1e6")),
+    ):
+        rc, s = scene("incline_flow", 1, tmp_path / name, *layer, *base)
+        assert rc == 0, s.get("message")
+        runs[name] = s["results"]["runs"][0]
+    assert runs["absorbing"]["outcome"] == "stopped" and runs["absorbing"]["u_surface"] < 1e-3
+    assert runs["adiabatic"]["outcome"] != "stopped" and runs["adiabatic"]["u_surface"] > 0.02
+    # the accelerating flow amplifies any difference (here 2e-3 from a flux of 1e-6 of l = 1 d's)
+    assert runs["far"]["u_surface"] == pytest.approx(runs["adiabatic"]["u_surface"], rel=1e-2)
+
+
 def test_a_cold_base_holds_T_g_at_zero(tmp_path):
     rc, s = scene(
         "incline_flow", 1, tmp_path, "--angles", "23.0", "--ny", "4", "--time", "0.004", "--base-T", "cold"

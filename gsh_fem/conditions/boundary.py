@@ -10,6 +10,7 @@ boundary (``check_dynamic`` here; the static one in static/spec.py).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -44,6 +45,23 @@ class HeldTemperature:
 
     boundary: str | int
     value: TimeValue = 0.0
+
+
+@dataclass(frozen=True)
+class AbsorbingWall:
+    """Dynamic problem with a diffusive T_g: a wall that takes up part of the agitation it
+    receives, -kappa grad T_g . n = kappa T_g / ``length`` on ``boundary`` (T_g extrapolates to
+    zero at ``length`` (m) beyond the wall): length -> 0 is a held T_g = 0 (``HeldTemperature``),
+    length -> inf the adiabatic wall."""
+
+    boundary: str | int
+    length: float
+
+    def __post_init__(self) -> None:
+        if not (self.length > 0 and math.isfinite(self.length)):
+            raise InputError(
+                f"AbsorbingWall on '{self.boundary}': length must be > 0 m and finite, got {self.length}"
+            )
 
 
 def fixed(boundary: str | int) -> Support:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from mpi4py import MPI
 
-from gsh_fem.conditions.boundary import HeldTemperature, Support, Traction
+from gsh_fem.conditions.boundary import AbsorbingWall, HeldTemperature, Support, Traction
 from gsh_fem.conditions.constraints import Periodic
 from gsh_fem.constants import G
 from gsh_fem.dynamic.options import DynamicOptions, UniformState, isotropic_state
@@ -34,7 +34,9 @@ from gsh_fem.fem.domain import Domain, box
 from gsh_fem.material import closed_forms as cf
 from gsh_fem.material.parameters import Material
 
-WALLS = ("adiabatic", "cold")  # T_g at the base / the surface: no flux, or held at zero
+# T_g at the base / the surface: no flux, held at zero, or absorbing (a flux kappa T_g / l_w
+# out of the layer, l_w = Layer.wall_length_d grain diameters)
+WALLS = ("adiabatic", "cold", "absorbing")
 
 
 def gravity(theta: float, dim: int) -> list[float]:
@@ -79,6 +81,7 @@ class Layer:
     surface_load_d: float = 2.0
     base_T: str = "adiabatic"
     surface_T: str = "adiabatic"
+    wall_length_d: float = 1.0  # an absorbing wall's length l_w, grain diameters
 
     @property
     def period(self) -> float:
@@ -127,11 +130,10 @@ class Layer:
             return lambda t: mass * w(t)
 
         top = Traction("top", tuple(load_i(w) for w in weight))
-        held = [
-            HeldTemperature(b)
-            for b, kind in (("bottom", self.base_T), ("top", self.surface_T))
-            if kind == "cold"
-        ]
+        walls = (("bottom", self.base_T), ("top", self.surface_T))
+        l_w = self.wall_length_d * mat.required("d")
+        held: list[HeldTemperature | AbsorbingWall] = [HeldTemperature(b) for b, k in walls if k == "cold"]
+        held += [AbsorbingWall(b, l_w) for b, k in walls if k == "absorbing"]
         periodic = [Periodic.along(0, self.period)] + ([Periodic.along(2, self.period)] if dim == 3 else [])
         if initial is None:
             mid = cf.layer_strain_at_rest(mat, self.rho0, 0.0, N_s + self.rho0 * G * self.h / 2)  # the scales

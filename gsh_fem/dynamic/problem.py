@@ -43,7 +43,7 @@ from dolfinx import default_scalar_type, fem
 from mpi4py import MPI
 
 from gsh_fem import bdf
-from gsh_fem.conditions.boundary import HeldTemperature, Support, Traction
+from gsh_fem.conditions.boundary import AbsorbingWall, HeldTemperature, Support, Traction
 from gsh_fem.conditions.constraints import Periodic
 from gsh_fem.dynamic import forms as df
 from gsh_fem.dynamic import loading, staging
@@ -65,7 +65,8 @@ class DynamicProblem:
 
     ``supports``: prescribed velocities (``Support``, values numbers or functions of time);
     ``tractions``: ``Traction``s (entries numbers or functions of time); ``temperatures``:
-    ``HeldTemperature``s (elsewhere no T_g flux crosses the boundary). ``advance(dt)`` takes
+    ``HeldTemperature``s and ``AbsorbingWall``s (elsewhere no T_g flux crosses the boundary).
+    ``advance(dt)`` takes
     one step (kept only if ``accept()`` follows); ``stepping.run`` drives adaptive steps,
     checkpoints and progress output. ``confinement``: a pressure p_c on the body's whole free
     boundary; ``staged``: the body is built cell group by cell group (``deactivate_all_but``,
@@ -87,7 +88,7 @@ class DynamicProblem:
         options: DynamicOptions | None = None,
         staged: bool = False,
         confinement: Value = 0.0,
-        temperatures: Sequence[HeldTemperature] = (),
+        temperatures: Sequence[HeldTemperature | AbsorbingWall] = (),
         weight: Callable[[np.ndarray], np.ndarray] | None = None,
     ):
         self.domain, self.mat = domain, material
@@ -147,8 +148,10 @@ class DynamicProblem:
         self._a = (1.0, -1.0, 0.0)
         self.stages = staging.Stages(msh, opts.void_viscosity * self.scales.p) if staged else None
         self.bcs = loading.velocity_bcs(self.W.sub(0), domain, self.supports, self.clock)
-        if temperatures:
-            self.bcs += loading.temperature_bcs(self.W.sub(3), domain, temperatures, self.clock)
+        held_T = [c for c in temperatures if isinstance(c, HeldTemperature)]
+        absorbing = [c for c in temperatures if isinstance(c, AbsorbingWall)]
+        if held_T:
+            self.bcs += loading.temperature_bcs(self.W.sub(3), domain, held_T, self.clock)
 
         states = (self.z, self.z_n, self.z_nm1)
         self.weight_factor = self._weight_factor(weight)
@@ -163,6 +166,7 @@ class DynamicProblem:
             self.tractions,
             self.stages,
             self.weight_factor,
+            absorbing,
         )
         self.F_ufl, self.J_ufl, self.dx = eq.F, eq.J, eq.dx
         self.sigma, self.vrate, self.u_ufl, self.rho_ufl, self.T_ufl = eq.sigma, eq.vrate, eq.u, eq.rho, eq.T

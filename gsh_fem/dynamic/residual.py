@@ -18,7 +18,7 @@ import gsh_fem.dolfinx_env  # noqa: F401
 import ufl
 from dolfinx import fem
 
-from gsh_fem.conditions.boundary import Traction
+from gsh_fem.conditions.boundary import AbsorbingWall, Traction
 from gsh_fem.dynamic import forms as df
 from gsh_fem.dynamic.loading import TimeFunctions, traction_work
 from gsh_fem.dynamic.options import DynamicOptions
@@ -72,10 +72,12 @@ def step_equations(
     tractions: Sequence[Traction],
     stages: Stages | None,
     weight_factor: Any = 1.0,
+    absorbing: Sequence[AbsorbingWall] = (),
 ) -> StepEquations:
     """The residual of a step from z_n (and z_nm1) to z, ``states`` = (z, z_n, z_nm1), for
     the BDF coefficients ``bdf`` (see the module docstring); ``weight_factor`` multiplies the
-    grains' weight rho g (a heavier or lighter intruder)."""
+    grains' weight rho g (a heavier or lighter intruder); ``absorbing``: walls that take up
+    T_g in proportion to it (diffusive T_g)."""
     z, z_n, z_nm1 = states
     msh, sc, key = domain.mesh, scales, strain_key(domain, opts)
     v, u, c, rho, T = split(z, key, clock.T_prescribed)
@@ -137,4 +139,6 @@ def step_equations(
         if opts.temperature == "diffusive":
             kappa = law.conductivity(rho, df.positive(T), mat)
             F += built * kappa * ufl.dot(ufl.grad(T), ufl.grad(th)) / sc.s * dx
+            for wall in absorbing:  # the flux kappa T_g / length out through the wall
+                F += kappa * T / wall.length * th / sc.s * ds(domain.tag(wall.boundary))
     return StepEquations(F, ufl.derivative(F, z), dx, sigma, vrate, u, rho, T, momentum_scale)
