@@ -380,6 +380,17 @@ def test_a_stalled_run_stops_and_says_why():
     res = run(pb, 10.0, 1e-3)
     assert res.status == "diverged" and "stalled" in res.message and "made to fail" in res.message
     assert res.steps < 2 * STALL_STEPS + 100
+    # and where the state stands: the extremes of the last accepted state (a uniform sample)
+    import re
+
+    found = re.search(
+        r"largest Y ([-\d.e+]+) at \(([^)]*)\), smallest Delta ([-\d.e+]+) at .*smallest rho ([\d.e+]+)",
+        res.message,
+    )
+    assert found, res.message
+    Y, D, rho = float(found[1]), float(found[3]), float(found[4])
+    assert rho == pytest.approx(pb.mean(pb.rho_ufl), rel=1e-4) and 0 < D < 1e-2 and 0 <= Y < 1
+    assert all(0 <= float(c) <= 1 for c in found[2].split(","))  # a midpoint inside the unit box
 
 
 def test_a_long_hold_with_moderate_steps_is_not_a_stall():

@@ -7,6 +7,8 @@ definition for both, with the cap terms (C/B, D1, D2, D3) of the energy the stre
 
 from __future__ import annotations
 
+import math
+
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
@@ -26,6 +28,46 @@ def yield_ratio(problem: DynamicProblem) -> float:
     u, rho = problem.observe.strain_at_nodes()
     local = float(pointwise.yield_ratio(u, rho, problem.mat).max()) if len(u) else 0.0
     return float(problem.comm.allreduce(local, op=MPI.MAX))
+
+
+def state_report(problem: DynamicProblem) -> str:
+    """Where the state is extreme, for a failure message: the largest yield ratio Y and the
+    smallest compression Delta = -tr u (at the strain's nodes, with their cells' midpoints),
+    the smallest density (against rho_bar) and T_g. Collective."""
+    from dolfinx.mesh import compute_midpoints
+
+    u, rho = problem.observe.strain_at_nodes()
+    msh = problem.domain.mesh
+    n_cells = msh.topology.index_map(msh.topology.dim).size_local
+    per_cell = len(rho) // n_cells if n_cells else 1
+
+    def extreme(values: np.ndarray, largest: bool) -> tuple[float, list[float]]:
+        """The global extreme and the midpoint of its cell."""
+        if len(values):
+            k = int(np.argmax(values) if largest else np.argmin(values))
+            cell = np.array([k // per_cell], dtype=np.int32)
+            here = (float(values[k]), compute_midpoints(msh, msh.topology.dim, cell)[0].tolist())
+        else:
+            here = (-math.inf if largest else math.inf, [math.nan] * 3)
+        every = problem.comm.allgather(here)
+        return max(every) if largest else min(every)
+
+    Y, at_Y = extreme(np.asarray(pointwise.yield_ratio(u, rho, problem.mat)), True)
+    D, at_D = extreme(-np.trace(u, axis1=1, axis2=2), False)
+    gdim = problem.gdim
+
+    def where(x: list[float]) -> str:
+        return "(" + ", ".join(f"{c:.4g}" for c in x[:gdim]) + ")"
+
+    def smallest(i: int) -> float:
+        a = problem.field_array(i)
+        return float(problem.comm.allreduce(float(a.min()) if len(a) else math.inf, op=MPI.MIN))
+
+    parts = [f"largest Y {Y:.3g} at {where(at_Y)}", f"smallest Delta {D:.3g} at {where(at_D)}"]
+    parts.append(f"smallest rho {smallest(2):.5g} kg/m^3 (rho_bar {problem.mat.rho_bar:g})")
+    if problem.n_fields == 4:
+        parts.append(f"smallest T_g {smallest(3):.3g} /s")
+    return "state: " + ", ".join(parts)
 
 
 class DynamicFields:

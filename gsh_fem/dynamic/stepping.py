@@ -190,6 +190,11 @@ def run(
             status, message = "diverged", f"{max_steps} steps did not reach t = {t_end} s"
     if interrupt.requested(problem.comm):  # a signal during the last step: stop the scene
         interrupt.raise_now()
+    if status == "diverged":  # where: the extremes of the last accepted state
+        from gsh_fem.dynamic.fields import state_report
+
+        problem.restore()
+        message += f"; {state_report(problem)}"
     problem.history.dt_next = dt
     return RunResult(
         status,
