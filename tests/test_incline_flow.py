@@ -175,6 +175,20 @@ def test_an_absorbing_base_stops_a_thin_layer_above_the_jamming_angle(tmp_path):
     assert runs["far"]["u_surface"] == pytest.approx(runs["adiabatic"]["u_surface"], rel=1e-2)
 
 
+def test_the_gradient_energies_keep_an_incline_flow_from_localizing(tmp_path):
+    """With the strain- and density-gradient energies (l_g = 4 d, c_rho = 10; P2, 16 cells; a
+    surface load of 20 d: at 2 d the gradient stress pulls the free surface into tension) the
+    1 cm layer at 22.9 deg keeps a smooth profile (shear-rate spread 1.57, density within 10
+    kg/m^3; steady by 3 s, docs/dynamics.md), where without them it forms a dilated basal band
+    (spread 6 after 0.5 s); the surface speed is that of 32 cells to 1e-3."""
+    layer = ("--degree", "2", "--ny", "16", "--surface-load", "20", "--time", "0.5", "--no-pictures")
+    rc, s = scene("incline_flow", 1, tmp_path, *layer, "--strain-gradient", "--jacobian-reuse", "0.1")
+    assert rc == 0, s.get("message")
+    run = s["results"]["runs"][0]
+    assert run["rate_spread"] < 1.7 and run["density_range"] < 12
+    assert run["u_surface"] == pytest.approx(0.1945, rel=2e-3)
+
+
 def test_a_cold_base_holds_T_g_at_zero(tmp_path):
     rc, s = scene(
         "incline_flow", 1, tmp_path, "--angles", "23.0", "--ny", "4", "--time", "0.004", "--base-T", "cold"
