@@ -179,24 +179,19 @@ def local_froude(local: cf.LayerFlow, theta: float) -> float:
     return u_mean / math.sqrt(G * h * math.cos(math.radians(theta)))
 
 
-def how_it_went(pb, res) -> str | None:
-    """How a tilted layer started: its surface passed --flowing (else None)."""
-    return "flowing" if res.status == "stopped" else None
-
-
 def tilt_up(pb, history, slope: il.Slope, args, top: float, inertial) -> dict:
     """Tilt the layer up from now at --tilt-rate to ``top``, without inertia (no elastic waves)
     while the quasi-static equations have a solution: it starts where its surface passes
-    --flowing. Where they lose it (past the static
-    yield surface, or a creep running away: without inertia the layer cannot accelerate) the
-    tilt goes on with inertia from the last state (``inertial()``: the problem with inertia on
-    the same domain); should that fail, a quasi-static loss past the yield surface (Y >= 1
-    somewhere) is the start (no static state left), one below it a failure."""
+    --flowing. Where they lose it (past the static yield surface, or a creep running away:
+    without inertia the layer cannot accelerate) the tilt goes on with inertia from the last
+    state (``inertial()``: the problem with inertia on the same domain); should that fail, a
+    quasi-static loss past the yield surface (Y >= 1 somewhere) is the start (no static state
+    left), one below it a failure."""
     t_end = slope.ramp(top, args.tilt_rate, start=pb.t)
     flowing = lambda p, h: h(p)["u_surface"] > args.flowing  # noqa: E731
     res = run(pb, t_end, 1e-3, on_step=lambda p: flowing(p, history))
     row = {"quasi_static_status": res.status, "quasi_static_message": res.message, "Y_max": yield_ratio(pb)}
-    row |= {"steps": res.steps, "seconds": res.seconds, "how": how_it_went(pb, res)}
+    row |= {"steps": res.steps, "seconds": res.seconds, "how": "flowing" if res.status == "stopped" else None}
     angle = history.rows[-1]["theta_deg"]
     if res.status == "diverged":  # on with inertia
         row["lost_static_state_deg"] = angle
@@ -207,7 +202,7 @@ def tilt_up(pb, history, slope: il.Slope, args, top: float, inertial) -> dict:
         history.rows.extend(more.rows[1:])
         row |= {"steps": row["steps"] + res.steps, "seconds": row["seconds"] + res.seconds}
         if res.status == "stopped":
-            row["how"], angle = how_it_went(fast, res) + ", with inertia", history.rows[-1]["theta_deg"]
+            row["how"], angle = "flowing, with inertia", history.rows[-1]["theta_deg"]
         elif row["Y_max"] >= 1:
             row["how"] = "no static state"
         pb = fast
@@ -271,7 +266,9 @@ def run_stop(mat, args, petsc, out) -> dict:
     stopped = res.status == "stopped" and not dilated
     row = {"status": res.status, "message": res.message, "stopped": stopped, "t": pb.t}
     if dilated:
-        row["message"] = f"the layer dilated to rho_bar at t = {pb.t:.4g} s (its basal band): the run ends"
+        row["message"] = (
+            f"the layer dilated to rho_bar (the end of the dense branch) at t = {pb.t:.4g} s: the run ends"
+        )
     row["rho_bar_reached"] = dilated
     row |= {"stop_angle_deg": rows[-1]["theta_deg"] if stopped else None}
     row |= {"stop_time_after_tilt_s": pb.t - t_back if stopped and pb.t > t_back else None}
