@@ -53,7 +53,12 @@ def arguments():
     p.add_argument("--dim", type=int, default=2, choices=(2, 3))
     p.add_argument("--angles", type=scene.float_list, default=[22.9], help="steady: slopes, deg")
     p.add_argument("--thicknesses", type=scene.float_list, default=[0.01], help="layer thicknesses h, m")
-    p.add_argument("--ny", type=int, default=16, help="cells across the layer")
+    p.add_argument(
+        "--ny",
+        type=int,
+        default=None,
+        help="cells across the layer (default 16; tilt mode 8: on 16 the flow tilted back reaches rho_bar)",
+    )
     p.add_argument("--surface-load", type=float, default=2.0, help="weight on the surface, grain diameters")
     p.add_argument("--start", default="local", choices=("local", "rest"), help="steady: initial state")
     p.add_argument("--rho0", type=float, default=1400.0, help="density of a layer at rest, kg/m^3")
@@ -312,6 +317,8 @@ def main(args, petsc, out):
     scene.require_positive(
         args, "time", "tilt_rate", "flowing", "surface_load", "hold", "rest", "wall_length"
     )
+    if args.ny is None:
+        args.ny = 8 if args.mode == "tilt" else 16
     scene.require(args.ny >= 2, f"--ny must be >= 2, got {args.ny}")
     scene.require(args.temperature == "diffusive", "incline_flow needs --temperature diffusive")
     for a in args.angles + [args.tilt_from, args.top]:
