@@ -82,6 +82,9 @@ class SceneOutput:
             raise InputError(failure)
         self.tmp = Path(tmp)
         self.files: list[str] = []
+        # pictures: drawn when the run ends (draw_pictures), the ranks taking them in turn
+        self._pictures: list[tuple[str, Callable[[Path], object]]] = []  # this rank's
+        self._picture_names: list[str] = []  # every rank's
 
     def publish(self, names: Sequence[str]) -> None:
         """Move files written into ``tmp`` to the result folder (every rank waits; a file is
@@ -104,34 +107,57 @@ class SceneOutput:
         return self.dir / f"{name}.xdmf"
 
     def png(self, name: str, draw: Callable[[Path], object]) -> Path | None:
-        """Rank 0 calls ``draw(path)`` (matplotlib or pyvista); published when it returns
-        (nothing drawn, None, when the run has ``pictures`` off)."""
+        """The picture ``name``: ``draw(path)`` (matplotlib or pyvista) is called on one rank
+        when the run ends (``draw_pictures``; the ranks take the pictures in turn, so they are
+        drawn side by side): ``draw`` must hold its data and use no collectives. The file is
+        published then (nothing is drawn, None, when the run has ``pictures`` off)."""
         if not self.pictures:
             return None
-        if self.comm.rank == 0:
-            draw(self.tmp / name)
-        self.publish([name])
+        self._defer(name, self._picture_rank(), draw)
         return self.dir / name
+
+    def _picture_rank(self) -> int:
+        return len(self._picture_names) % self.comm.size
+
+    def _defer(self, name: str, rank: int, draw: Callable[[Path], object]) -> None:
+        if self.comm.rank == rank:
+            self._pictures.append((name, draw))
+        self._picture_names.append(name)
+
+    def draw_pictures(self) -> None:
+        """Draw this rank's pictures, then publish every rank's (collective; ``write_summary``
+        calls it)."""
+        for name, draw in self._pictures:
+            draw(self.tmp / name)
+        self._pictures = []
+        names, self._picture_names = self._picture_names, []
+        if names:
+            self.publish(names)
 
     def field_png(
         self, name: str, f: fem.Function, title: str, warp: fem.Function | None = None, scale: float = 0.0
     ) -> Path | None:
-        """Picture of a cell field (DG0) on the whole (gathered) mesh, with axes, optionally
-        deformed (``io.pictures``: the colour range clipped when a few cells stretch it)."""
+        """Picture of a cell field (DG0) on the whole mesh, gathered now on the rank that will
+        draw it, with axes, optionally deformed (``io.pictures``: the colour range clipped when
+        a few cells stretch it)."""
         from gsh_fem.io.pictures import draw_cells, gather_cell_grid
 
         if not self.pictures:
             return None
-        grid = gather_cell_grid(f, warp)
+        rank = self._picture_rank()
+        grid = gather_cell_grid(f, warp, root=rank)
 
         def draw(path: Path) -> None:
-            assert grid is not None  # drawn on rank 0, where the grid is gathered
+            assert grid is not None  # drawn on the rank where the grid is gathered
             draw_cells(path, grid, title, self.scene, scale)
 
-        return self.png(name, draw)
+        self._defer(name, rank, draw)
+        return self.dir / name
 
     def write_summary(self, summary: Mapping[str, Any]) -> Path:
-        """summary.json, written atomically by rank 0 (all ranks hold the same data)."""
+        """The pictures (``draw_pictures``), then summary.json, written atomically by rank 0
+        (all ranks hold the same data)."""
+        self.draw_pictures()
         if self.comm.rank == 0:
             data = jsonable({**summary, "files": sorted(self.files)})
             fd, tmp = tempfile.mkstemp(dir=self.dir, prefix=".summary-", suffix=".json")

@@ -1,4 +1,4 @@
-"""Pictures of cell fields: the whole mesh gathered on rank 0, drawn with axes in metres.
+"""Pictures of cell fields: the whole mesh gathered on one rank, drawn with axes in metres.
 
 2D: matplotlib (cells as polygons, equal aspect, x and y axes); 3D: pyvista off screen with
 labelled bounds. The colour range is the values' range unless a few cells stretch it
@@ -39,10 +39,11 @@ def colour_limits(values: np.ndarray) -> tuple[float, float, str]:
 
 
 def gather_cell_grid(
-    f: fem.Function, disp: fem.Function | None = None
+    f: fem.Function, disp: fem.Function | None = None, root: int = 0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None] | None:
-    """Gather owned cells, their vertex coordinates and the DG0 values of f (scalar) on rank 0:
-    (topology, cell types, points, cell values, point displacements or None); None elsewhere."""
+    """Gather owned cells, their vertex coordinates and the DG0 values of f (scalar) on rank
+    ``root``: (topology, cell types, points, cell values, point displacements or None); None
+    elsewhere."""
     msh = f.function_space.mesh
     comm = msh.comm
     tdim = msh.topology.dim
@@ -61,8 +62,8 @@ def gather_cell_grid(
         gd.interpolate(disp)
         dvals = np.zeros((x.shape[0], 3))
         dvals[:, : disp.ufl_shape[0]] = gd.x.array.reshape(-1, disp.ufl_shape[0])[: x.shape[0]]
-    parts = comm.gather((topo, types, x, vals, dvals), root=0)
-    if comm.rank != 0:
+    parts = comm.gather((topo, types, x, vals, dvals), root=root)
+    if comm.rank != root:
         return None
     topo_all, types_all, x_all, v_all, d_all, offset = [], [], [], [], [], 0
     for tp, ty, xx, vv, dd in parts:
