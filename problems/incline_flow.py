@@ -21,7 +21,6 @@ import sys
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
-from mpi4py import MPI
 
 from gsh_fem.calibration.targets import left_layer_stability_deg, repose_angle_deg
 from gsh_fem.constants import G
@@ -42,9 +41,7 @@ RHO_BAR_MARGIN = 1.005
 
 def at_rho_bar(pb, mat) -> bool:
     """Has the layer dilated to (RHO_BAR_MARGIN x) rho_bar anywhere?"""
-    a = pb.field_array(2)
-    low = pb.comm.allreduce(float(a.min()) if a.size else math.inf, op=MPI.MIN)
-    return low < RHO_BAR_MARGIN * mat.rho_bar
+    return pb.field_range(2)[0] < RHO_BAR_MARGIN * mat.rho_bar
 
 
 def arguments():

@@ -59,14 +59,10 @@ def state_report(problem: DynamicProblem) -> str:
     def where(x: list[float]) -> str:
         return "(" + ", ".join(f"{c:.4g}" for c in x[:gdim]) + ")"
 
-    def smallest(i: int) -> float:
-        a = problem.field_array(i)
-        return float(problem.comm.allreduce(float(a.min()) if len(a) else math.inf, op=MPI.MIN))
-
     parts = [f"largest Y {Y:.3g} at {where(at_Y)}", f"smallest Delta {D:.3g} at {where(at_D)}"]
-    parts.append(f"smallest rho {smallest(2):.5g} kg/m^3 (rho_bar {problem.mat.rho_bar:g})")
+    parts.append(f"smallest rho {problem.field_range(2)[0]:.5g} kg/m^3 (rho_bar {problem.mat.rho_bar:g})")
     if problem.n_fields == 4:
-        parts.append(f"smallest T_g {smallest(3):.3g} /s")
+        parts.append(f"smallest T_g {problem.field_range(3)[0]:.3g} /s")
     return "state: " + ", ".join(parts)
 
 

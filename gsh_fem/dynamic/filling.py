@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import ufl
 from dolfinx import fem
-from mpi4py import MPI
 
 from gsh_fem.conditions.boundary import Support, Traction
 from gsh_fem.constants import G
@@ -176,7 +175,7 @@ def fill(
 
     def step(p: DynamicProblem) -> bool:
         record(p)
-        return p.t > poured and _max(p, p.field_array(3)) < T_end  # static: stop
+        return p.t > poured and p.field_range(3)[1] < T_end  # static: stop
 
     if stages is None:
         res = run(pb, how.hold_time, 1e-4 * how.fill_time, on_step=step)
@@ -203,7 +202,7 @@ def fill(
     stress = fem.Function(fem.functionspace(domain.mesh, ("DG", 0, (3, 3))), name="stress")
     stress.interpolate(fem.Expression(pb.sigma, stress.function_space.element.interpolation_points))
     yielded = pb.integral(ufl.conditional(ufl.gt(fields["Y"], 1.0), 1.0, 0.0)) / pb.volume()
-    T_max = _max(pb, pb.field_array(3))
+    T_max = pb.field_range(3)[1]
     if res.status == "stopped":  # T_g has decayed: that is the end of the filling, not a failure
         res.status, res.message = "ok", f"static at t = {pb.t:.4g} s: T_g < {T_end:.3g} /s everywhere"
     return Filled(
@@ -233,7 +232,3 @@ def _chain(first: RunResult, then: RunResult) -> RunResult:
         then.dt_last,
         first.history + then.history,
     )
-
-
-def _max(pb: DynamicProblem, a: np.ndarray) -> float:
-    return pb.comm.allreduce(float(a.max()) if a.size else -float("inf"), op=MPI.MAX)

@@ -198,11 +198,7 @@ def fill(
     def step(p: DynamicProblem) -> bool:
         if on_step is not None:
             on_step(p)
-        return p.t > how.fill_time and _max(p, p.field_array(3)) < T_end
+        return p.t > how.fill_time and p.field_range(3)[1] < T_end
 
     res = run(pb, how.hold_time, 1e-4 * how.fill_time, on_step=step)
     return pb, res, res.status == "stopped"
-
-
-def _max(pb: DynamicProblem, a: np.ndarray) -> float:
-    return pb.comm.allreduce(float(a.max()) if a.size else -math.inf, op=MPI.MAX)

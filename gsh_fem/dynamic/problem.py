@@ -66,9 +66,8 @@ class DynamicProblem:
     ``supports``: prescribed velocities (``Support``, values numbers or functions of time);
     ``tractions``: ``Traction``s (entries numbers or functions of time); ``temperatures``:
     ``HeldTemperature``s and ``AbsorbingWall``s (elsewhere no T_g flux crosses the boundary).
-    ``advance(dt)`` takes
-    one step (kept only if ``accept()`` follows); ``stepping.run`` drives adaptive steps,
-    checkpoints and progress output. ``confinement``: a pressure p_c on the body's whole free
+    ``advance(dt)`` takes one step (kept only if ``accept()`` follows); ``stepping.run`` drives
+    adaptive steps, checkpoints and progress output. ``confinement``: a pressure p_c on the body's whole free
     boundary; ``staged``: the body is built cell group by cell group (``deactivate_all_but``,
     ``activate``), p_c acting on the boundary of what is built. ``observe`` measures the body
     (its methods are also the problem's: ``mass()``, ``reaction(boundary)``, ...).
@@ -444,12 +443,17 @@ class DynamicProblem:
     def _global_max(self, a: np.ndarray) -> float:
         return float(self.comm.allreduce(float(a.max()) if len(a) else 0.0, op=MPI.MAX))
 
+    def field_range(self, i: int) -> tuple[float, float]:
+        """(min, max) of sub-field i over all ranks (collective)."""
+        a = self.field_array(i)
+        lo = self.comm.allreduce(float(a.min()) if len(a) else math.inf, op=MPI.MIN)
+        hi = self.comm.allreduce(float(a.max()) if len(a) else -math.inf, op=MPI.MAX)
+        return float(lo), float(hi)
+
     def spread(self, i: int) -> float:
         """(max - min)/|mean of the extremes| of sub-field i over all ranks: how far the state is
         from uniform (a homogeneous test should keep this at round-off)."""
-        a = self.field_array(i)
-        hi = self.comm.allreduce(float(a.max()) if len(a) else -math.inf, op=MPI.MAX)
-        lo = self.comm.allreduce(float(a.min()) if len(a) else math.inf, op=MPI.MIN)
+        lo, hi = self.field_range(i)
         return float((hi - lo) / max(abs(hi + lo) / 2, 1e-300))
 
     def accept(self) -> None:

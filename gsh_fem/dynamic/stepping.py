@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from gsh_fem import interrupt
+from gsh_fem.dynamic.fields import state_report
 from gsh_fem.dynamic.problem import DynamicProblem, StepReport
 from gsh_fem.errors import InputError
 
@@ -191,8 +192,6 @@ def run(
     if interrupt.requested(problem.comm):  # a signal during the last step: stop the scene
         interrupt.raise_now()
     if status == "diverged":  # where: the extremes of the last accepted state
-        from gsh_fem.dynamic.fields import state_report
-
         problem.restore()
         message += f"; {state_report(problem)}"
     problem.history.dt_next = dt
