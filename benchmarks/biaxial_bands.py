@@ -1,16 +1,20 @@
 """Biaxial compression (problems/biaxial.py) on a sequence of meshes, with and without lengths.
 
-Default material, rho0 1570, 100 kPa, 1e-3 /s, 16 x 32 mm with a 0.2 mm dent, P2 / DG1, to 8%
-axial strain. Variants: ``local`` (no length; beyond the yield ray as the law has it),
-``plastic`` (no length, the plastic continuation beyond Y = 1), ``strain_gradient`` (the seed's
-energy alone, l_g = 4 d = 2 mm), ``regularised`` (it, the density-gradient energy with c_rho =
-10 and the plastic continuation). For each mesh size h (default 2, 1.33, 1 mm:
-l_g to l_g/2): the status, the strain reached, the peak (q/p, strain), q/p at 4, 6 and 8%, the
-share of int v_s dA in the 20% of the area that shears most at the end, the band (if the band
-reader finds one), steps and wall time. Each run is one scene call (a subprocess).
+Default material, rho0 1570, 100 kPa, 1e-3 /s, the scene's 24 x 72 mm sample with a 0.4 mm
+dent, P2 / DG1, to 15% axial strain, each run on ``--ranks`` ranks with the Jacobian kept while
+Newton contracts by 10 (``--jacobian-reuse 0.1``). Variants: ``local`` (no length; beyond
+the yield ray as the law has it), ``plastic`` (no length, the plastic continuation beyond
+Y = 1), ``strain_gradient`` (the seed's energy alone, l_g = 4 d = 2 mm), ``regularised`` (it,
+the density-gradient energy with c_rho = 10 and the plastic continuation). For each mesh size
+h (default 2, 1.33, 1, 0.67 mm: l_g to l_g/3): the status, the strain reached, the peak (q/p,
+strain), q/p at 4, 8 and 12%, the share of int v_s dA in the 20% of the area that shears most
+at the end and the strain at which it first reaches 0.5, the band (if the band reader finds
+one: angle, width), steps and wall time. Each run is one scene call (a subprocess). The
+picture: q/p against strain, the band width against h, and the distance from the finest
+mesh's against run time (``--replot``: from the runs already in the results folder).
 
-    python -m benchmarks.biaxial_bands [--h 0.002 0.00133 0.001] [--variants local regularised]
-        -> results/benchmarks/biaxial_bands.{csv,png}
+    python -m benchmarks.biaxial_bands [--h 0.002 0.00133] [--variants plastic regularised]
+        -> results/benchmarks/biaxial_bands_<variants>.{csv,png}
 """
 
 from __future__ import annotations
@@ -44,22 +48,35 @@ VARIANTS = {
 }
 
 
-def one(h: float, variant: str, strain: float, out: Path) -> dict:
-    folder = out / f"{variant}_h{h * 1e3:.2f}mm"
-    cmd = [sys.executable, str(ROOT / "problems" / "biaxial.py"), "--h", str(h), "--strain", str(strain)]
+def folder_of(out: Path, variant: str, h: float) -> Path:
+    return out / f"{variant}_h{h * 1e3:.2f}mm"
+
+
+def run_one(h: float, variant: str, strain: float, out: Path, ranks: int) -> None:
+    """One scene call; its wall time next to its results (wall.json)."""
+    folder = folder_of(out, variant, h)
+    cmd = ["mpirun", "-n", str(ranks), sys.executable, str(ROOT / "problems" / "biaxial.py")]
+    cmd += ["--h", str(h), "--strain", str(strain), "--jacobian-reuse", "0.1"]
     cmd += ["--results", str(folder), "--quiet", *VARIANTS[variant]]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=False)
     wall = time.perf_counter() - t0
+    (folder / "wall.json").write_text(json.dumps({"wall_s": wall, "ranks": ranks}))
+
+
+def read_one(h: float, variant: str, out: Path) -> dict:
+    """The row of one run from its result folder."""
+    folder = folder_of(out, variant, h)
     s = json.loads((folder / "biaxial" / "summary.json").read_text())
     r = s["results"]
     c = np.genfromtxt(folder / "biaxial" / "curves.csv", delimiter=",", names=True)
     qp = c["q"] / c["p"]
     at = {
         f"q_over_p_at_{e:g}": float(np.interp(e, c["axial_strain"], qp, right=np.nan))
-        for e in (0.04, 0.06, 0.08)
+        for e in (0.04, 0.08, 0.12)
     }
     band = r.get("band") or {}
+    timing = folder / "wall.json"
     return {
         "variant": variant,
         "h_mm": h * 1e3,
@@ -70,58 +87,92 @@ def one(h: float, variant: str, strain: float, out: Path) -> dict:
         "peak_strain": r["peak"]["axial_strain"],
         **at,
         "v_s_share_top_20pc": r.get("v_s_share_of_top_20pc_area"),
+        "strain_at_share_half": r.get("strain_at_v_s_share_0.5"),
         "band_angle_deg": band.get("angle_deg"),
         "band_width_d": band.get("width_d"),
         "steps": r["steps"],
-        "wall_s": wall,
+        "dynamics_s": r["seconds"],
+        "wall_s": json.loads(timing.read_text())["wall_s"] if timing.exists() else None,
         "curve": (c["axial_strain"].tolist(), qp.tolist()),
     }
 
 
-def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--h", type=float, nargs="+", default=[0.002, 0.00133, 0.001])
-    p.add_argument("--variants", nargs="+", default=["local", "regularised"], choices=list(VARIANTS))
-    p.add_argument("--strain", type=float, default=0.08)
-    p.add_argument("--out", type=Path, default=RESULTS / "biaxial_bands")
-    args = p.parse_args()
-    rows = []
-    for variant in args.variants:
-        for h in args.h:
-            row = one(h, variant, args.strain, args.out)
-            rows.append(row)
-            shown = {k: v for k, v in row.items() if k != "curve"}
-            print(json.dumps(shown), flush=True)
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    name = (
-        "biaxial_bands" if set(args.variants) == set(VARIANTS) else f"biaxial_bands_{'_'.join(args.variants)}"
-    )
-    with open(RESULTS / f"{name}.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=[k for k in rows[0] if k != "curve"])
-        w.writeheader()
-        w.writerows({k: v for k, v in r.items() if k != "curve"} for r in rows)
+def draw(rows: list[dict], variants: list[str], strain: float, path: Path) -> None:
+    """q/p against strain; the band width against h; the width's and q/p's distance from the
+    finest mesh's against the run time (error against run time)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    for r, c in zip(rows, [f"C{i}" for i in range(len(rows))], strict=True):
+    from gsh_fem.homogeneous import soil_tests
+    from gsh_fem.material import load_material
+
+    fig, (ax, aw, at) = plt.subplots(1, 3, figsize=(15, 4.4))
+    ref = soil_tests.drained_triaxial(load_material(), 1570.0, 1e5, 1e-3, strain, plane_strain=True)
+    ax.plot(ref["axial_strain"], ref["q"] / ref["p"], "k--", lw=1, label="uniform element test")
+    for k, r in enumerate(rows):
         e, qp = r["curve"]
-        ax.plot(
-            e,
-            qp,
-            color=c,
-            ls="-" if r["variant"] == "regularised" else ":",
-            label=f"{r['variant']}, h = {r['h_mm']:.2f} mm",
-        )
+        ls = "-" if r["variant"] == "regularised" else ":"
+        ax.plot(e, qp, color=f"C{k}", ls=ls, label=f"{r['variant']}, h = {r['h_mm']:.2f} mm")
     ax.set_xlabel("axial strain")
     ax.set_ylabel("q/p")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title("GSH biaxial, rho0 1570, 100 kPa: mesh sequence")
+    for variant in variants:
+        done = [r for r in rows if r["variant"] == variant and r["band_width_d"] is not None]
+        if not done:
+            continue
+        aw.plot([r["h_mm"] for r in done], [r["band_width_d"] for r in done], "o-", label=variant)
+        finest = min(done, key=lambda r: r["h_mm"])
+        coarser = [r for r in done if r is not finest]
+        if coarser:
+            t = [r["wall_s"] or r["dynamics_s"] for r in coarser]
+            w = [abs(r["band_width_d"] / finest["band_width_d"] - 1) for r in coarser]
+            q = [abs(r["q_over_p_at_0.12"] / finest["q_over_p_at_0.12"] - 1) for r in coarser]
+            at.loglog(t, w, "o-", label=f"{variant}: band width")
+            at.loglog(t, q, "s--", label=f"{variant}: q/p at 12%")
+    aw.set_xlabel("mesh size h (mm)")
+    aw.set_ylabel("band width (grain diameters, half maximum of v_s)")
+    aw.set_xlim(left=0)
+    aw.set_ylim(bottom=0)
+    aw.grid(True, alpha=0.3)
+    aw.legend(fontsize=8)
+    aw.set_title(f"band width at {strain:g} axial strain")
+    at.set_xlabel("run time (s)")
+    at.set_ylabel("relative distance from the finest mesh")
+    at.grid(True, which="both", alpha=0.3)
+    at.legend(fontsize=8)
+    at.set_title("error against run time")
     fig.tight_layout()
-    fig.savefig(RESULTS / f"{name}.png", dpi=110)
+    fig.savefig(path, dpi=110)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--h", type=float, nargs="+", default=[0.002, 0.00133, 0.001, 0.00067])
+    p.add_argument("--variants", nargs="+", default=["plastic", "regularised"], choices=list(VARIANTS))
+    p.add_argument("--strain", type=float, default=0.15)
+    p.add_argument("--ranks", type=int, default=2)
+    p.add_argument("--out", type=Path, default=RESULTS / "biaxial_bands")
+    p.add_argument("--replot", action="store_true", help="read the runs already in --out, run nothing")
+    args = p.parse_args()
+    rows = []
+    for variant in args.variants:
+        for h in args.h:
+            if not args.replot:
+                run_one(h, variant, args.strain, args.out, args.ranks)
+            row = read_one(h, variant, args.out)
+            rows.append(row)
+            print(json.dumps({k: v for k, v in row.items() if k != "curve"}), flush=True)
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    name = f"biaxial_bands_{'_'.join(args.variants)}"
+    with open(RESULTS / f"{name}.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=[k for k in rows[0] if k != "curve"])
+        w.writeheader()
+        w.writerows({k: v for k, v in r.items() if k != "curve"} for r in rows)
+    draw(rows, args.variants, args.strain, RESULTS / f"{name}.png")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,10 @@
 A W x H specimen between ``--platens`` (smooth: the base holds its middle cell sideways), its
 sides under the confining pressure ``--p0``, shortened at the true axial strain ``--rate`` to
 ``--strain``. A smooth dent (depth ``--dent``, half-width W/8) in the left side at mid-height
-seeds the band (the isotropic start at p0 is in equilibrium on any shape);
+seeds the band (the isotropic start at p0 is in equilibrium on any shape). The sample is
+slender, H = 3 W (24 x 72 mm, 48 x 144 grain diameters): a band leaving the dent at about 45 deg
+then runs out through the opposite side; in a 1:2 sample it would end in a platen's corner,
+and a wedge of two conjugate bands under the top platen forms instead (docs/dynamics.md);
 ``--strain-gradient`` switches the material's gradient energy on (its length:
 ``gradient_length`` grain diameters). The band is read off the shear rate v_s at
 the end (gsh_fem.io.bands): angle from the vertical against Coulomb (45 - phi/2) and Roscoe
@@ -37,33 +40,58 @@ from gsh_fem.meshes.biaxial import BOUNDARIES, biaxial_sample
 def arguments():
     p = scene.dynamic_parser(__doc__.split("\n")[0])
     p.set_defaults(degree=2)
-    p.add_argument("--width", type=scene.positive_float, default=0.016, help="sample width W, m")
-    p.add_argument("--height", type=scene.positive_float, default=0.032, help="sample height H, m")
+    p.add_argument("--width", type=scene.positive_float, default=0.024, help="sample width W, m")
+    p.add_argument("--height", type=scene.positive_float, default=0.072, help="sample height H, m")
     p.add_argument("--h", type=scene.positive_float, default=0.002, help="mesh size, m (l_g = 4 d = 2 mm)")
     p.add_argument("--platens", default="smooth", choices=("smooth", "rough"))
     p.add_argument("--p0", type=scene.positive_float, default=1e5, help="confining pressure, Pa")
     p.add_argument("--rate", type=scene.positive_float, default=1e-3, help="axial strain rate, 1/s")
-    p.add_argument("--strain", type=scene.positive_float, default=0.06, help="final axial strain")
+    p.add_argument("--strain", type=scene.positive_float, default=0.15, help="final axial strain")
     p.add_argument("--rho0", type=float, default=1570.0, help="initial density, kg/m^3")
     p.add_argument(
         "--quasi-static", action="store_true", help="no inertia (the band's onset then has no time scale)"
     )
-    p.add_argument("--dent", type=float, default=2e-4, help="depth of the dent, m (0: none)")
+    p.add_argument("--dent", type=float, default=4e-4, help="depth of the dent, m (0: none)")
     return p
 
 
 def read_band(pb, fields, args, d):
-    """The band in the shear rate v_s on 60 rows of the middle 70% of the current sample."""
+    """The band in the shear rate v_s on 60 rows of the middle 70% of the current sample (NaN
+    outside the body)."""
     lo, hi = pb.domain.bounding_box()
     x = np.linspace(lo[0], hi[0], 241)[1:-1]
     y = np.linspace(lo[1] + 0.15 * (hi[1] - lo[1]), hi[1] - 0.15 * (hi[1] - lo[1]), 60)
     f = fields.update()["v_s"]
     rows = np.array([exports.Profile(pb.domain.mesh, x, 0, [0.0, yi])(f) for yi in y])
     band = bands.straight_band(x, y, rows)
-    table = {"y": y, "v_s_max": rows.max(axis=1), "v_s_median": np.median(rows, axis=1)}
+    table = {"y": y, "v_s_max": np.nanmax(rows, axis=1), "v_s_median": np.nanmedian(rows, axis=1)}
     if band is None:
         return None, table
     return {**band.as_dict(), "width_d": band.width / d}, table
+
+
+def band_lines(band: dict | None) -> list:
+    """The band read (its centre line and the two edges at half maximum) over the rows that saw
+    it, for the v_s picture."""
+    if band is None:
+        return []
+    y = np.array([band["y_low"], band["y_high"]])
+    half = 0.5 * band["width"] / math.cos(math.radians(band["angle_deg"]))  # along a row
+    centre = band["x0"] + band["slope"] * y
+    return [
+        (centre, y, f"band: {band['angle_deg']:.1f} deg, {band['width_d']:.1f} d"),
+        (centre - half, y, "half maximum"),
+        (centre + half, y, ""),
+    ]
+
+
+def _first_crossing(track: dict[str, list[float]], level: float) -> float | None:
+    """The axial strain at which the v_s share first reaches ``level`` (linear between writes)."""
+    e, s = track["axial_strain"], track["v_s_share"]
+    for k in range(1, len(s)):
+        if s[k] >= level > s[k - 1]:
+            return e[k - 1] + (e[k] - e[k - 1]) * (level - s[k - 1]) / (s[k] - s[k - 1])
+    return None
 
 
 def main(args, petsc, out):
@@ -119,9 +147,17 @@ def main(args, petsc, out):
         args, f"biaxial sample rho0 = {args.rho0:g} ({pb.num_dofs()} dofs, gradient {opts.strain_gradient})"
     )
 
+    # the localisation as it grows: the share of int v_s dA in the 20% of the area that shears
+    # most (0.2 uniform, -> 1 in a band), with every field write
+    track: dict[str, list[float]] = {"axial_strain": [], "v_s_share": []}
+
     def on_step(p: DynamicProblem) -> None:
         lab(p)
         series(p)
+        if args.write_every and p.steps % args.write_every == 0:
+            lo, hi = p.domain.bounding_box()
+            track["axial_strain"].append(math.log(H / (hi[1] - lo[1])))
+            track["v_s_share"].append(exports.concentration(fields.functions["v_s"]))
 
     res = run(pb, args.strain / args.rate, 1e-4 * args.strain / args.rate, on_step=on_step)
     series.close(pb.t)
@@ -133,14 +169,16 @@ def main(args, petsc, out):
     angles = soil_tests.band_angles(c, args.p0)
     exports.write_table(out, "curves.csv", c)
     exports.write_table(out, "band.csv", table)
+    exports.write_table(out, "localisation.csv", track)
     out.png("biaxial.png", lambda path: triaxial_png(path, {"FEM": c, "element test": ref}, "GSH biaxial"))
-    out.field_png("v_s.png", fields.functions["v_s"], "v_s (1/s)")
+    out.field_png("v_s.png", fields.functions["v_s"], "v_s (1/s)", lines=band_lines(band))
     k = int(np.argmax(c["q"]))
     results = {
         "peak": {"q_over_p": float(c["q"][k] / c["p"][k]), "axial_strain": float(c["axial_strain"][k])},
         "band": band,
         "Y_max_end": exports.where_max(fields.functions["Y"]),
         "v_s_share_of_top_20pc_area": exports.concentration(fields.functions["v_s"]),
+        "strain_at_v_s_share_0.5": _first_crossing(track, 0.5),
         "angles_deg": angles,
         **exports.run_block(res),
     }

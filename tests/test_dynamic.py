@@ -409,6 +409,34 @@ def test_a_long_hold_with_moderate_steps_is_not_a_stall():
     assert res.status == "stopped" and res.steps > 500
 
 
+def test_a_failed_step_size_is_not_tried_again_at_once(tmp_path):
+    """Where Newton fails above a step size (here: any step above 1e-3 s is made to fail), the
+    steps stay below 0.7 of the size that failed for 25 accepted steps instead of growing back
+    into it: at most one failure per 10 accepted steps (without the ceiling one per two), and
+    the ceiling travels in a checkpoint."""
+    from gsh_fem.dynamic.problem import StepReport
+    from gsh_fem.dynamic.stepping import CEILING_FRACTION, CEILING_STEPS
+
+    pb, _ = drained_box(1500.0, 1e-3)
+    real = pb.advance
+
+    def advance(dt):
+        return real(dt) if dt <= 1e-3 else StepReport(False, 1, 1, None, "too long")
+
+    pb.advance = advance
+    ck = tmp_path / "state.npz"
+    res = run(pb, 0.2, 1e-4, checkpoint=ck, checkpoint_every=1)
+    assert res.status == "ok" and res.steps > 100
+    assert res.rejected <= res.steps / 10, (res.rejected, res.steps)
+    assert max(h["dt"] for h in res.history) <= 1e-3
+    ceiling = pb.history.ceiling
+    assert ceiling is not None and ceiling[1] - pb.steps <= CEILING_STEPS
+    assert pb.history.dt_next <= CEILING_FRACTION * ceiling[0]
+    fresh, _ = drained_box(1500.0, 1e-3)
+    checkpoint.load(fresh, ck)
+    assert fresh.history.ceiling == ceiling
+
+
 def test_a_failed_linear_solve_does_not_poison_later_steps():
     """A step whose Jacobian is singular (every cell in tension: no stiffness) fails with that
     reason; the direct solver is then reset, so the next step from a sound state converges

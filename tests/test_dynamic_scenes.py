@@ -313,18 +313,35 @@ def test_a_killed_rank_loses_only_the_steps_after_the_last_checkpoint(tmp_path, 
 REGULARISED = ("--strain-gradient", "--yield-treatment", "plastic")  # l_g, c_rho of the material file
 
 
-def test_biaxial_scene_peaks_with_the_element_test(tmp_path, pictures):
-    """The dented dense biaxial sample (coarse: h = 4 mm, to 3%) with the gradient energies and
-    the plastic continuation peaks at the uniform element test's q/p (1.2535) to 1%, a little
-    earlier (1.89% here, 1.97-2.01% on finer meshes, 2.2% uniform: the dent's region softens
-    first). (Without them it stops at 0.55% on every mesh: benchmarks/biaxial_bands.py; 2 ranks:
-    the gradient terms across ranks in tests/test_strain_gradient.py.)"""
-    rc, s = scene("biaxial", 1, tmp_path, "--h", "0.004", "--strain", "0.03", *REGULARISED)
+def test_biaxial_scene_forms_one_band_at_roscoes_angle(tmp_path, pictures):
+    """The scene at its defaults (24 x 72 mm, dense 1570, 100 kPa, a dented side, h = 2 mm = l_g)
+    with the gradient energies and the plastic continuation, on 2 ranks: it peaks at the uniform
+    element test's q/p to 0.5% (a little earlier: the dent's region softens first), then one
+    band forms, late (half of the shearing in 20% of the area at 7-10% strain), at 45 deg from
+    the vertical to 1 deg (Roscoe's angle at the critical state's zero dilatancy; Coulomb's:
+    25 deg), 10-12 d wide (11.3 here, 11.1 / 10.7 d on 1.33 / 1 mm: benchmarks/biaxial_bands.py;
+    measured 10-20 d50), and the sample softens faster than the uniform test. (Without the
+    lengths and the continuation it stops at 0.55%; a 1:2 sample forms no single band.)"""
+    from gsh_fem.homogeneous import soil_tests
+    from gsh_fem.material import load_material
+
+    rc, s = scene("biaxial", 2, tmp_path, *REGULARISED, "--jacobian-reuse", "0.1")
     assert rc == 0 and s["status"] == "ok", s.get("message")
-    peak = s["results"]["peak"]
-    assert peak["q_over_p"] == pytest.approx(1.2535, rel=0.01)
-    assert 0.017 < peak["axial_strain"] < 0.0225
-    for f in ("biaxial.png", "v_s.png", "curves.csv", "band.csv", "fields.xdmf"):
+    r = s["results"]
+    ref = soil_tests.drained_triaxial(load_material(), 1570.0, 1e5, 1e-3, 0.15, plane_strain=True)
+    qp_ref = ref["q"] / ref["p"]
+    assert r["peak"]["q_over_p"] == pytest.approx(qp_ref.max(), rel=5e-3)
+    assert 0.019 < r["peak"]["axial_strain"] < ref["axial_strain"][np.argmax(qp_ref)]
+    band = r["band"]
+    assert band is not None and band["rows"] >= 20, band
+    assert abs(abs(band["angle_deg"]) - 45.0) < 1.0 and r["angles_deg"]["coulomb"] < 30
+    assert 10.0 < band["width_d"] < 12.0
+    assert r["v_s_share_of_top_20pc_area"] > 0.7 and 0.07 < r["strain_at_v_s_share_0.5"] < 0.10
+    c = np.genfromtxt(tmp_path / "biaxial" / "curves.csv", delimiter=",", names=True)
+    at = 0.12
+    qp_fem = np.interp(at, c["axial_strain"], c["q"] / c["p"])
+    assert qp_fem < 0.95 * np.interp(at, ref["axial_strain"], qp_ref)
+    for f in ("biaxial.png", "v_s.png", "curves.csv", "band.csv", "localisation.csv", "fields.xdmf"):
         assert (tmp_path / "biaxial" / f).stat().st_size > 0
 
 

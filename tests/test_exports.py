@@ -109,7 +109,8 @@ def test_profile_and_section_average_on_a_fem_mesh():
 def test_straight_band_reads_angle_and_width_of_a_ridge():
     """A Gaussian ridge (sd s normal to a line 28 deg from the vertical) over a background of 1:
     the band reader finds the angle to 0.2 deg and the width normal to the band to 1% of its
-    half-maximum width 2 sqrt(2 ln 2) s; a uniform field has no band."""
+    half-maximum width 2 sqrt(2 ln 2) s, also where the rows reach outside the body (NaN there);
+    a uniform field has no band."""
     from gsh_fem.io import bands
 
     x = np.linspace(0.0, 0.04, 801)
@@ -117,8 +118,11 @@ def test_straight_band_reads_angle_and_width_of_a_ridge():
     X, Y = np.meshgrid(x, y)
     beta, s = math.radians(28.0), 1.5e-3
     d = (X - 0.01 - math.tan(beta) * Y) * math.cos(beta)  # distance normal to the band
-    band = bands.straight_band(x, y, 1 + 10 * np.exp(-0.5 * (d / s) ** 2))
+    ridge = 1 + 10 * np.exp(-0.5 * (d / s) ** 2)
+    ridge[X > 0.036 - 0.2 * (Y - 0.01)] = np.nan  # outside a body whose side leans
+    band = bands.straight_band(x, y, ridge)
     assert band is not None and band.rows == 30
     assert band.angle_deg == pytest.approx(28.0, abs=0.2)
     assert band.width == pytest.approx(2 * math.sqrt(2 * math.log(2)) * s, rel=0.01)
+    assert (band.y_low, band.y_high) == (y[0], y[-1])
     assert bands.straight_band(x, y, np.ones_like(X)) is None

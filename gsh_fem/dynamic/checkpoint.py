@@ -69,8 +69,9 @@ def save(
         order = np.argsort(data["orig"])
         data = {key: val[order] for key, val in data.items()}
         data["times"] = np.array([state.t for state in problem.history])
-        dt_next = problem.history.dt_next
-        data["scalars"] = np.array([problem.t, problem.steps, np.nan if dt_next is None else dt_next])
+        dt_next, ceiling = problem.history.dt_next, problem.history.ceiling or (np.nan, -1)
+        dt_next = np.nan if dt_next is None else dt_next
+        data["scalars"] = np.array([problem.t, problem.steps, dt_next, *ceiling])
         data["signature"] = np.array(_signature(problem))
         data["context"] = np.array(_context_text(context))
         data["extras"] = np.array(_context_text(extras))
@@ -154,8 +155,9 @@ def load(
             x = msh.geometry.x.copy()
             x[geo] = data[f"x{k}"][pos]
         past.append(Accepted(float(t), z, x))
-    t, steps, dt_next = data["scalars"]
-    problem.history.replace(past, None if np.isnan(dt_next) else float(dt_next))
+    t, steps, dt_next, *ceiling = data["scalars"]  # the ceiling: since 2026-12-22
+    kept = None if not ceiling or np.isnan(ceiling[0]) else (float(ceiling[0]), int(ceiling[1]))
+    problem.history.replace(past, None if np.isnan(dt_next) else float(dt_next), kept)
     problem.t, problem.steps = float(t), int(steps)
     problem.restore()
     extras = json.loads(str(data["extras"])) if "extras" in data else {}

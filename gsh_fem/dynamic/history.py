@@ -1,7 +1,7 @@
 """The accepted states of a time-stepped problem, newest first: what BDF2 and the predictor
-read, what the start-up check takes back, what a checkpoint saves and restores, and the step
-size the stepper would try next. DynamicProblem owns one; stepping and checkpoint use it
-through this interface only."""
+read, what the start-up check takes back, what a checkpoint saves and restores, the step
+size the stepper would try next and the ceiling a failed solve left on it. DynamicProblem
+owns one; stepping and checkpoint use it through this interface only."""
 
 from __future__ import annotations
 
@@ -28,6 +28,8 @@ class StepHistory:
         self.depth = depth
         self._states: list[Accepted] = []
         self.dt_next: float | None = None  # the step size the stepper would try next
+        # a step size at which Newton failed, and the step count until which steps stay below it
+        self.ceiling: tuple[float, int] | None = None
 
     def push(self, state: Accepted) -> None:
         self._states.insert(0, state)
@@ -37,6 +39,7 @@ class StepHistory:
         """The state jumped (a start, a stage joining): forget the past and the step size."""
         self._states = [state]
         self.dt_next = None
+        self.ceiling = None
 
     def drop_newest(self) -> Accepted:
         """Forget the newest state (a step taken back); the one before becomes the newest."""
@@ -44,12 +47,15 @@ class StepHistory:
             raise IndexError("the history has no state before its newest")
         return self._states.pop(0)
 
-    def replace(self, states: Sequence[Accepted], dt_next: float | None) -> None:
+    def replace(
+        self, states: Sequence[Accepted], dt_next: float | None, ceiling: tuple[float, int] | None = None
+    ) -> None:
         """Put back a saved history (newest first), e.g. from a checkpoint."""
         if not states:
             raise ValueError("a history needs at least one state")
         self._states = list(states)[: self.depth]
         self.dt_next = dt_next
+        self.ceiling = ceiling
 
     @property
     def newest(self) -> Accepted:

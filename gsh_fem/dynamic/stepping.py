@@ -3,9 +3,11 @@
 Step-size rule: a step is kept when Newton converged and the local error estimate is at most
 ``rtol``; the next step is dt * clip(0.9 (rtol/err)^(1/(p+1)), 0.2, growth) for a scheme of
 order p, and no larger than 1.5 dt when Newton needed more than 6 iterations on a fresh
-Jacobian (see ``DynamicOptions.jacobian_reuse``). A failed step
-(Newton diverged, density out of range, error too large) is retried smaller, down to dt_min;
-below it the run stops with status ``diverged`` and says why, when and where it stood.
+Jacobian (see ``DynamicOptions.jacobian_reuse``). A failed step (Newton diverged, density out
+of range, error too large) is retried smaller, down to dt_min; below it the run stops with
+status ``diverged`` and says why, when and where it stood. Where Newton failed, the next
+CEILING_STEPS accepted steps stay below CEILING_FRACTION of that size (the ceiling is part of
+the history, and of a checkpoint).
 
 Checkpoints (every ``checkpoint_every`` accepted steps, and at a SIGINT/SIGTERM: the step in
 progress is finished, then every rank stops at the same step, see ``gsh_fem.interrupt``) hold
@@ -53,6 +55,12 @@ class RunResult:
     history: list[dict] = field(default_factory=list)
 
 
+# After a failed solve the steps stay below CEILING_FRACTION of the step size that failed for
+# CEILING_STEPS accepted steps, then may try it again: without it a step cut by 4 grows back to
+# the failing size and fails again (the dense biaxial sample on 1.33 mm: one failure per two
+# accepted steps).
+CEILING_FRACTION = 0.7
+CEILING_STEPS = 25
 STALL_STEPS = 200  # accepted steps after which t must have moved by
 STALL_FRACTION = 1e-3  # this fraction of max(t, dt0), or the run is reported as stalled
 
@@ -135,6 +143,7 @@ def run(
                 if rep.converged and rep.error is not None:
                     dt *= max(0.2, 0.9 * (o.rtol / rep.error) ** (1.0 / (order + 1)))
                 else:
+                    _lower_ceiling(problem, dt)
                     dt /= 4
                 if dt < o.dt_min:
                     status = "diverged"
@@ -166,7 +175,7 @@ def run(
             if rank0 and o.verbose and progress_every and problem.steps % progress_every == 0:
                 err = f"{rep.error:.2e}" if rep.error is not None else "-"
                 print(
-                    f"  step {problem.steps:5d}  t = {problem.t:.5g} s  dt = {dt:.3g} s  "
+                    f"  step {problem.steps:5d}  t = {problem.t:.5g} / {t_end:.5g} s  dt = {dt:.3g} s  "
                     f"Newton {rep.newton}  error {err}",
                     flush=True,
                 )
@@ -177,7 +186,7 @@ def run(
             )
             if rep.newton - rep.reused > 6:  # iterations on a fresh Jacobian: Newton struggles
                 fac = min(fac, 1.5)
-            dt = dt0 if fixed else dt * fac
+            dt = dt0 if fixed else _below_ceiling(problem, dt * fac)
             problem.history.dt_next = dt
             stop = on_step is not None and on_step(problem)
             if checkpoint is not None and checkpoint_every and problem.steps % checkpoint_every == 0:
@@ -207,6 +216,24 @@ def run(
         dt,
         hist,
     )
+
+
+def _lower_ceiling(problem: DynamicProblem, dt: float) -> None:
+    """Newton failed at step size dt: keep the next CEILING_STEPS accepted steps below it."""
+    old = problem.history.ceiling
+    size = dt if old is None or problem.steps >= old[1] else min(dt, old[0])
+    problem.history.ceiling = (size, problem.steps + CEILING_STEPS)
+
+
+def _below_ceiling(problem: DynamicProblem, dt: float) -> float:
+    """dt, or CEILING_FRACTION of the size that failed while the ceiling holds."""
+    ceiling = problem.history.ceiling
+    if ceiling is None:
+        return dt
+    if problem.steps >= ceiling[1]:
+        problem.history.ceiling = None
+        return dt
+    return min(dt, CEILING_FRACTION * ceiling[0])
 
 
 def _first_step(problem: DynamicProblem, dt: float) -> StepReport:

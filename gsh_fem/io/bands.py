@@ -4,7 +4,8 @@ Numbers in, numbers out (no mesh): ``values[i, j]`` is a measure of the shearing
 v_s, or T_g) at (x[j], y[i]). In each row the band is the peak, where it stands out (the peak at
 least ``contrast`` times the row's median); its centre is the half-maximum midpoint and its
 width along the row the distance between the half-maximum crossings above the row's median
-(linear interpolation; a crossing beyond the sample's edge ends the row's reading). A straight
+(linear interpolation; a crossing beyond the sample's edge ends the row's reading; values that
+are not finite, points outside the body, are left out). A straight
 line x = a + b y through the centres gives the angle from the vertical (the major compression
 axis of a biaxial test), atan(b); the width normal to the band is the median row width times
 cos(angle). Coulomb's band makes 45 - phi/2 with the major principal axis, Roscoe's 45 - psi/2.
@@ -21,8 +22,9 @@ import numpy as np
 @dataclass(frozen=True)
 class Band:
     """A straight band: angle from the vertical (deg, positive when it leans to +x going up),
-    width normal to it (m), its centre line x = x0 + slope y, how many rows saw it, the rms
-    distance of the row centres from the line (m), and the peak-to-median contrast."""
+    width normal to it (m), its centre line x = x0 + slope y, how many rows saw it (from y_low
+    to y_high), the rms distance of the row centres from the line (m), and the peak-to-median
+    contrast."""
 
     angle_deg: float
     width: float
@@ -31,6 +33,8 @@ class Band:
     rows: int
     misfit: float
     contrast: float
+    y_low: float
+    y_high: float
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -49,7 +53,13 @@ def _crossing(x: np.ndarray, v: np.ndarray, k: int, level: float, step: int) -> 
 
 
 def row_reading(x: np.ndarray, v: np.ndarray, contrast: float = 3.0) -> tuple[float, float, float] | None:
-    """(centre, width along the row, peak/median) of the peak of one row, None without a band."""
+    """(centre, width along the row, peak/median) of the peak of one row, None without a band.
+    Points where v is not finite (outside the body: a row of a bounding box across a bulged or
+    dented sample) are left out."""
+    inside = np.isfinite(v)
+    x, v = np.asarray(x)[inside], np.asarray(v)[inside]
+    if len(v) < 3:
+        return None
     k = int(np.argmax(v))
     base = float(np.median(v))
     if not v[k] > contrast * max(base, 1e-300):
@@ -82,4 +92,6 @@ def straight_band(x: np.ndarray, y: np.ndarray, values: np.ndarray, contrast: fl
         rows=len(seen),
         misfit=misfit,
         contrast=float(np.median([r[2] for _, r in seen])),
+        y_low=float(ys.min()),
+        y_high=float(ys.max()),
     )

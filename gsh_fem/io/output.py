@@ -16,7 +16,7 @@ import socket
 import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
@@ -25,6 +25,9 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from gsh_fem.errors import InputError
+
+if TYPE_CHECKING:
+    from gsh_fem.io.pictures import Line
 
 
 def jsonable(obj: Any) -> Any:
@@ -135,11 +138,17 @@ class SceneOutput:
             self.publish(names)
 
     def field_png(
-        self, name: str, f: fem.Function, title: str, warp: fem.Function | None = None, scale: float = 0.0
+        self,
+        name: str,
+        f: fem.Function,
+        title: str,
+        warp: fem.Function | None = None,
+        scale: float = 0.0,
+        lines: Sequence[Line] = (),
     ) -> Path | None:
         """Picture of a cell field (DG0) on the whole mesh, gathered now on the rank that will
         draw it, with axes, optionally deformed (``io.pictures``: the colour range clipped when
-        a few cells stretch it)."""
+        a few cells stretch it), with ``lines`` (x, y, label) over it in 2D."""
         from gsh_fem.io.pictures import draw_cells, gather_cell_grid
 
         if not self.pictures:
@@ -149,7 +158,7 @@ class SceneOutput:
 
         def draw(path: Path) -> None:
             assert grid is not None  # drawn on the rank where the grid is gathered
-            draw_cells(path, grid, title, self.scene, scale)
+            draw_cells(path, grid, title, self.scene, scale, lines)
 
         self._defer(name, rank, draw)
         return self.dir / name

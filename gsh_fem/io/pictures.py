@@ -9,6 +9,7 @@ longer washes out the picture).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import gsh_fem.dolfinx_env  # noqa: F401
@@ -18,6 +19,8 @@ from dolfinx import fem, plot
 
 CLIP_QUANTILE = 0.01  # quantiles of the clipped colour range (cells, not area)
 STRETCH = 0.5  # clip when the values beyond the quantiles widen the range by more than this
+
+Line = tuple[np.ndarray, np.ndarray, str]  # x, y and a label, drawn over a 2D picture
 
 
 def colour_limits(values: np.ndarray) -> tuple[float, float, str]:
@@ -96,9 +99,11 @@ def draw_cells(
     label: str,
     heading: str,
     scale: float = 0.0,
+    lines: Sequence[Line] = (),
 ) -> None:
     """Draw the gathered grid's cell values (``gather_cell_grid``) into the PNG ``path``;
-    ``scale`` > 0 draws the deformed body (points + scale * displacement)."""
+    ``scale`` > 0 draws the deformed body (points + scale * displacement); ``lines`` (2D only):
+    (x, y, label) drawn over it, e.g. a band's centre line and edges."""
     topo, types, x, vals, disp = grid
     if disp is not None and scale:
         x = x + scale * disp
@@ -106,12 +111,12 @@ def draw_cells(
     warp = f"; displacement x {scale:g}" if disp is not None and scale else ""
     title = _caption(f"{heading}: {label}{warp}", vals, extend)
     if np.ptp(x[:, 2]) == 0:
-        _draw_2d(path, topo, types, x, vals, label, title, (low, high), extend)
+        _draw_2d(path, topo, types, x, vals, label, title, (low, high), extend, lines)
     else:
         _draw_3d(path, topo, types, x, vals, label, title, (low, high))
 
 
-def _draw_2d(path, topo, types, x, vals, label, title, clim, extend) -> None:
+def _draw_2d(path, topo, types, x, vals, label, title, clim, extend, lines=()) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -130,6 +135,10 @@ def _draw_2d(path, topo, types, x, vals, label, title, clim, extend) -> None:
     coll = PolyCollection(polys, array=vals, cmap="viridis", edgecolors="face", linewidths=0.2)
     coll.set_clim(*clim)
     ax.add_collection(coll)
+    for k, (lx, ly, name) in enumerate(lines):
+        ax.plot(lx, ly, color="white", ls="-" if k == 0 else "--", lw=1.0, label=name)
+    if lines:
+        ax.legend(fontsize=7, loc="upper right", framealpha=0.6)
     ax.set_xlim(x[:, 0].min(), x[:, 0].max())
     ax.set_ylim(x[:, 1].min(), x[:, 1].max())
     ax.set_aspect("equal")
