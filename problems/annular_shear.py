@@ -132,15 +132,20 @@ def strain_tensor(pb: DynamicProblem):
 
 
 def band(prof: dict[str, np.ndarray], v_wall: float, d: float) -> dict[str, float]:
-    """The shear band at the inner wall: where v_theta has fallen to half the wall's speed, and
-    the decay lengths of v_theta and T_g fitted to their logarithms where v_theta has fallen
-    from e^-1 to e^-4 of the wall's speed (the creep tail)."""
+    """The shear band at the inner wall: where v_theta has fallen to half and to a tenth of the
+    wall's speed, and the decay lengths of v_theta and T_g fitted to their logarithms where
+    v_theta has fallen from e^-1 to e^-4 of the wall's speed (the creep tail)."""
     r, v, T = prof["r"], prof["v_theta"] / v_wall, prof["T_g"]
     x = r - r[0] + (r[1] - r[0]) / 2  # from the wall
-    below = np.nonzero(v < 0.5)[0]
-    half = float(x[below[0]]) if len(below) else math.nan
+
+    def reached(level: float) -> float:
+        below = np.nonzero(v < level)[0]
+        return float(x[below[0]]) if len(below) else math.nan
+
+    half, tenth = reached(0.5), reached(0.1)
     tail = (v < math.exp(-1)) & (v > math.exp(-4))
     out = {"half_speed_width_m": half, "half_speed_width_d": half / d, "tail_points": int(tail.sum())}
+    out |= {"tenth_speed_width_m": tenth, "tenth_speed_width_d": tenth / d}
     if tail.sum() >= 4:
         out["v_decay_length_m"] = float(-1 / np.polyfit(x[tail], np.log(v[tail]), 1)[0])
         out["T_decay_length_m"] = float(-1 / np.polyfit(x[tail], np.log(T[tail]), 1)[0])
@@ -220,7 +225,7 @@ def main(args, petsc, out):
             args,
             f"omega {omega:g} rad/s: torque {end['torque']:.5g} N m, "
             f"mu at the wall {sweep[-1]['mu_wall']:.4f}, "
-            f"half-speed width {b['half_speed_width_d']:.2f} d",
+            f"half-speed width {b['half_speed_width_d']:.2f} d, tenth-speed {b['tenth_speed_width_d']:.2f} d",
         )
         history.write(out, f"history{label}.csv")
         exports.write_table(out, f"profiles{label}.csv", prof)

@@ -36,11 +36,15 @@ def test_axisymmetric_weights_give_the_volumes_and_areas_of_the_cylinder():
     assert dom.describe()["geometry"] == "axisymmetric" and box(COMM, [R, H], [1, 1]).kind == "plane strain"
 
 
-def test_isotropic_compression_of_a_cylinder_is_uniform_with_the_hoop_stress():
+@pytest.mark.parametrize("gradient", [False, True])
+def test_isotropic_compression_of_a_cylinder_is_uniform_with_the_hoop_stress(gradient):
     """Pressure p on the mantle and the top, a roller base: pi = p I everywhere, including the
-    hoop stress (u_r / r) and the nodes on the axis; the base carries p pi R^2."""
+    hoop stress (u_r / r) and the nodes on the axis; the base carries p pi R^2. With the
+    gradient energy (P2, its hoop part) too: a uniform isotropic strain has no gradient, in
+    cylindrical components as well (u_rr = u_tt)."""
     p = 1e5
     dom = axisymmetric(box(COMM, [R, H], [6, 12]))
+    opts = StaticOptions(degree=2, strain_gradient=True) if gradient else None
     pb = StaticProblem(
         dom,
         MAT,
@@ -48,6 +52,7 @@ def test_isotropic_compression_of_a_cylinder_is_uniform_with_the_hoop_stress():
         gravity=[0.0, 0.0],
         supports=[roller("y0", 1)],
         tractions=[pressure("x1", p), pressure("y1", p)],
+        options=opts,
     )
     assert pb.solve().status == "ok"
     s = pb.fields()["stress"].x.array.reshape(-1, 3, 3)
@@ -155,10 +160,6 @@ def test_axisymmetric_input_is_refused_with_one_clear_message():
     dom = axisymmetric(box(COMM, [R, H], [2, 2]))
     with pytest.raises(InputError, match="gravity must be along the axis"):
         StaticProblem(dom, MAT, 1500.0, gravity=[1.0, -9.81], supports=[fixed("y0")])
-    with pytest.raises(InputError, match="strain_gradient is not implemented for axisymmetric"):
-        StaticProblem(
-            dom, MAT, 1500.0, supports=[fixed("y0")], options=StaticOptions(degree=2, strain_gradient=True)
-        )
 
 
 def _annular_section(nr=20):
@@ -221,6 +222,25 @@ def test_annular_shear_scene_band_at_the_inner_wall_and_the_creep_tail(tmp_path)
     assert run["torque_balance_deviation"] < 2e-3  # sigma_rt r^2 = torque / (2 pi H), strip by strip
     rc, s = scene("annular_shear", 1, tmp_path / "zero", "--rotation-rate", "0")
     assert rc == 2 and "a rate of zero" in s["message"]
+
+
+def test_annular_band_with_the_gradient_energies_is_grains_wide(tmp_path):
+    """With the gradient energies (axisymmetric: the gradient's hoop part, docs/theory.md) the
+    band at the turning wall is set by l_g = 4 d, not by the mesh: at nr 20 v_theta falls to
+    half the wall's speed 2.4 d from the wall and to a tenth 5.1 d from it (nr 40: 2.19 / 4.94 d,
+    nr 80: see docs/dynamics.md; measured bands at walls 5-10 d), against 1.1 d without them
+    (0.54 d at nr 80: a cell or two); T_g still decays over the creep length (closed form to 10%)."""
+    from tests.test_dynamic_scenes import REGULARISED, scene
+
+    grad = ("--nr", "20", "--degree", "2", *REGULARISED, "--jacobian-reuse", "0.1")
+    rc, s = scene("annular_shear", 1, tmp_path / "grad", *grad)
+    assert rc == 0 and s["status"] == "ok", s.get("message")
+    band = s["results"]["runs"][0]["band"]
+    assert 2.0 < band["half_speed_width_d"] < 2.6 and 4.5 < band["tenth_speed_width_d"] < 5.6, band
+    assert band["T_decay_length_m"] == pytest.approx(band["B_flux_closed_form_m"], rel=0.1)
+    rc, s = scene("annular_shear", 1, tmp_path / "local", "--nr", "20")
+    assert rc == 0 and s["status"] == "ok", s.get("message")
+    assert s["results"]["runs"][0]["band"]["half_speed_width_d"] < 0.6 * band["half_speed_width_d"]
 
 
 @pytest.mark.mpi

@@ -34,6 +34,39 @@ def test_manufactured_solution_converges_at_the_interior_penalty_orders(degree, 
     assert o_h1 == pytest.approx(h1, abs=0.12), rows
 
 
+def test_axisymmetric_manufactured_solution_converges_at_the_same_orders():
+    """The ring r in [1, 2] (weighted measures, the gradient's hoop part (A u - u A)/r, whose
+    adjoint gives the strong form's -K C(C(u))/r^2): DG1 L2 ~ h^2 and broken H1 ~ h (measured
+    1.84 / 0.97 from 16 to 32 cells), DG2 L2 ~ h^3 (3.20 from 8 to 16; 3.11 from 16 to 32).
+    A hoop part left out or of the wrong sign leaves an O(1) error that does not converge."""
+    rows = [gradient_mms.solve(GRAD, n, 1, axisymmetric=True) for n in (8, 16, 32)]
+    assert all(r["converged"] and r["newton"] <= 5 for r in rows)
+    assert gradient_mms.orders(rows, "L2")[-1] == pytest.approx(2.0, abs=0.25), rows
+    assert gradient_mms.orders(rows, "H1")[-1] == pytest.approx(1.0, abs=0.12), rows
+    rows = [gradient_mms.solve(GRAD, n, 2, axisymmetric=True) for n in (4, 8, 16)]
+    assert gradient_mms.orders(rows, "L2")[-1] == pytest.approx(3.0, abs=0.25), rows
+
+
+def test_axisymmetric_gradient_is_the_invariant_of_the_body_of_revolution():
+    """For u_rr = r and u_rz = u_zr = r on the ring r in [1, 2], z in [0, 1], the 3D field
+    U = u_rr e_r e_r + u_rz (e_r e_z + e_z e_r) has |grad U|^2 = 7 (derivatives in Cartesian
+    coordinates at y = 0: 1 from d_x U_xx, 2 from d_x U_xz, 2 from d_y U_xy = u_rr/r, 2 from
+    d_y U_yz = u_rz/r), so int |grad U|^2 dV = 7 * 2 pi * 3/2 = 21 pi: what the hoop part of
+    ``Domain.gradient`` adds (without it: 3 * 3 pi)."""
+    from gsh_fem.fem.domain import axisymmetric
+
+    dom = box(MPI.COMM_WORLD, (1.0, 1.0), (4, 4))
+    dom.mesh.geometry.x[:, 0] += 1.0
+    dom = axisymmetric(dom)
+    V = fem.functionspace(dom.mesh, ("DG", 1, (4,)))
+    c = fem.Function(V)
+    c.interpolate(lambda x: np.vstack([x[0], 0 * x[0], 0 * x[0], x[0]]))
+    u = strain_from_components(c, 2)
+    G = dom.gradient(u)
+    total = dom.mesh.comm.allreduce(fem.assemble_scalar(fem.form(ufl.inner(G, G) * dom.dx(4))))
+    assert total == pytest.approx(21 * np.pi, rel=1e-12)
+
+
 def test_manufactured_solution_agrees_on_two_ranks():
     """The interior-facet terms across the ranks' boundary (ghosted shared facets): the DG1
     manufactured solution on 8 x 8 cells has the same errors and Newton count on 1 and 2 ranks."""

@@ -114,8 +114,6 @@ class DynamicProblem:
             raise InputError(f"gravity needs {self.gdim} components, got {gravity!r}")
         if domain.axisymmetric:
             geometry.check_axisymmetric_loads(g)
-            if opts.strain_gradient:
-                raise InputError("strain_gradient is not implemented for axisymmetric domains (use 2D or 3D)")
         loading.check(domain, supports, tractions, opts.swirl)
         if temperatures and opts.temperature != "diffusive":
             raise InputError(

@@ -79,7 +79,7 @@ def step_equations(
     grains' weight rho g (a heavier or lighter intruder); ``absorbing``: walls that take up
     T_g in proportion to it (diffusive T_g)."""
     z, z_n, z_nm1 = states
-    msh, sc, key = domain.mesh, scales, strain_key(domain, opts)
+    sc, key = scales, strain_key(domain, opts)
     v, u, c, rho, T = split(z, key, clock.T_prescribed)
     v_n, _, c_n, rho_n, T_n = split(z_n, key, clock.T_prescribed)
     v_m, _, c_m, rho_m, T_m = split(z_nm1, key, clock.T_prescribed)
@@ -109,15 +109,15 @@ def step_equations(
         # whose density change is -rho div w: the strain energy [GSE3] through (1 - alpha)
         # pi_g (softened as pi is), the density energy (if the material has one) unsoftened
         delta = opts.contact_strain * sc.Delta
-        dS = ufl.dS(domain=msh, metadata={"quadrature_degree": qdeg})
+        dS, grad = domain.dS(qdeg), domain.gradient  # weighted, with the hoop part when axisymmetric
         penalty = opts.gradient_penalty
         K, dK = sg.stiffness_and_slope(u, rho, mat, delta)
-        q_u = built * (1 - law.softening(rho, df.positive(T), mat)[0]) * df.forms.strain_tensor(w)
-        mom += sg.gradient_work(u, q_u, K, sg.strain_direction(dK, q_u), dx, dS, penalty)
+        q_u = built * (1 - law.softening(rho, df.positive(T), mat)[0]) * domain.strain(w)
+        mom += sg.gradient_work(u, q_u, K, sg.strain_direction(dK, q_u), dx, dS, penalty, grad)
         if mat.density_gradient > 0:
             K_r, dK_r = sg.density_stiffness_and_slope(u, rho, mat, delta)
-            q_r = -built * rho * ufl.tr(df.forms.strain_tensor(w))
-            mom += sg.gradient_work(rho, q_r, K_r, dK_r * q_r, dx, dS, penalty)
+            q_r = -built * rho * ufl.tr(domain.strain(w))
+            mom += sg.gradient_work(rho, q_r, K_r, dK_r * q_r, dx, dS, penalty, grad)
     if opts.inertia:
         mom += built * rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
     if tractions:

@@ -49,6 +49,16 @@ class Domain:
         """The boundary measure with the facet tags (weighted by 2 pi r when axisymmetric)."""
         return geometry.measure(self.mesh, "ds", self.axisymmetric, subdomain_data=self.facet_tags)
 
+    def dS(self, quadrature_degree: int | None = None) -> Any:
+        """The interior-facet measure (weighted by 2 pi r when axisymmetric)."""
+        meta = {"quadrature_degree": quadrature_degree} if quadrature_degree is not None else {}
+        return geometry.measure(self.mesh, "dS", self.axisymmetric, metadata=meta)
+
+    def gradient(self, f: Any) -> Any:
+        """The gradient of a scalar or 3x3 tensor field on this domain (``geometry.gradient``:
+        with its hoop part when axisymmetric)."""
+        return geometry.gradient(f, self.axisymmetric, self.mesh)
+
     def strain(self, vec: Any, nodal: bool = False) -> Any:
         """3x3 small strain of a vector field on this domain (``geometry.strain``; ``nodal``
         for values at points that may lie on the axis)."""

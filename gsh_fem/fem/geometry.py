@@ -55,6 +55,9 @@ class WeightedMeasure:
     def __rmul__(self, integrand: Any) -> ufl.Form:
         return (self.weight * integrand) * self.measure
 
+    def ufl_domain(self) -> Any:
+        return self.measure.ufl_domain()
+
 
 def revolution_weight(msh: dmesh.Mesh) -> Any:
     """2 pi r, r = x[0]: the volume of a ring per unit area of the (r, z) section."""
@@ -62,9 +65,35 @@ def revolution_weight(msh: dmesh.Mesh) -> Any:
 
 
 def measure(msh: dmesh.Mesh, kind: str, axisymmetric: bool, **kwargs: Any) -> Any:
-    """``ufl.Measure(kind, domain=msh, **kwargs)``, weighted by 2 pi r when axisymmetric."""
+    """``ufl.Measure(kind, domain=msh, **kwargs)``, weighted by 2 pi r when axisymmetric (on
+    interior facets, "dS", by its value on the '+' side: r is continuous)."""
     m = ufl.Measure(kind, domain=msh, **kwargs)
-    return WeightedMeasure(m, revolution_weight(msh)) if axisymmetric else m
+    if not axisymmetric:
+        return m
+    weight = revolution_weight(msh)
+    return WeightedMeasure(m, weight("+") if kind == "dS" else weight)
+
+
+# A[theta, r] = 1, A[r, theta] = -1 in the (r, z, theta) layout: d/dtheta of the basis,
+# d e_r = e_theta, d e_theta = -e_r
+HOOP_TURN = ((0.0, 0.0, -1.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0))
+
+
+def gradient(f: Any, axisymmetric: bool, msh: dmesh.Mesh) -> Any:
+    """The gradient of a scalar or a 3x3 tensor field, the derivative direction last: ufl.grad
+    in plane strain and 3D; axisymmetric, in the (r, z, theta) layout, with the hoop
+    direction's part: 0 for a scalar, (A u - u A)/r for a tensor u (the basis turning about the
+    axis; A = ``HOOP_TURN``): e.g. (u_rr - u_tt)/r in its r-theta entries, u_rz/r in its z-theta
+    ones. |gradient(u)|^2 is then the invariant |grad u|^2 of the body of revolution."""
+    g = ufl.grad(f)
+    if not axisymmetric:
+        return g
+    if f.ufl_shape == ():
+        return ufl.as_vector([g[0], g[1], 0])
+    r = ufl.SpatialCoordinate(msh)[0]
+    A = ufl.as_matrix(HOOP_TURN)
+    hoop = (A * f - f * A) / r
+    return ufl.as_tensor([[[g[a, b, 0], g[a, b, 1], hoop[a, b]] for b in range(3)] for a in range(3)])
 
 
 def strain(vec: Any, axisymmetric: bool, nodal: bool = False, msh: dmesh.Mesh | None = None) -> Any:

@@ -28,6 +28,8 @@ from dolfinx.fem.petsc import NonlinearProblem
 from mpi4py import MPI
 
 from gsh_fem.dynamic.forms import COMPONENTS, strain_from_components
+from gsh_fem.fem import geometry
+from gsh_fem.fem.domain import axisymmetric as axisymmetric_domain
 from gsh_fem.fem.domain import box
 from gsh_fem.fem.strain_gradient import gradient_work, stiffness_and_slope, strain_direction
 from gsh_fem.material import law
@@ -51,11 +53,22 @@ def exact_strain(x: Any, Delta0: float = 1e-3, a: float = 0.1) -> Any:
 
 
 def solve(
-    mat: Material, n: int, degree: int = 1, penalty: float = 10.0, comm: MPI.Comm = MPI.COMM_WORLD
+    mat: Material,
+    n: int,
+    degree: int = 1,
+    penalty: float = 10.0,
+    comm: MPI.Comm = MPI.COMM_WORLD,
+    axisymmetric: bool = False,
 ) -> dict:
     """Errors of the discrete u on an n x n mesh (triangles): L2 and broken H1 (relative to the
-    exact field's norms), the dofs and the wall time of the solve."""
+    exact field's norms), the dofs and the wall time of the solve. ``axisymmetric``: the square
+    is the section r in [1, 2], z in [0, 1] of a ring, the measures weighted by 2 pi r and the
+    gradient with its hoop part (``geometry.gradient``); the strong form is then that of the
+    ring (module docstring of ``geometry``)."""
     dom = box(comm, (1.0, 1.0), (n, n))
+    if axisymmetric:
+        dom.mesh.geometry.x[:, 0] += 1.0
+        dom = axisymmetric_domain(dom)
     msh = dom.mesh
     V = fem.functionspace(msh, basix.ufl.element("DG", msh.basix_cell(), degree, shape=(len(COMPONENTS[2]),)))
     c = fem.Function(V)
@@ -66,17 +79,26 @@ def solve(
     Delta0 = 1e-3
     B = law.B_of_rho(RHO, mat)
     k0 = 2 * B * math.sqrt(Delta0) / mat.xi
-    qdeg = 2 * degree + 4
-    dx = ufl.dx(domain=msh, metadata={"quadrature_degree": qdeg})
-    dS = ufl.dS(domain=msh, metadata={"quadrature_degree": qdeg})
-    ds = ufl.ds(domain=msh, metadata={"quadrature_degree": qdeg})
+    qdeg = 2 * degree + 4 + int(axisymmetric)
+    dx, dS = dom.dx(qdeg), dom.dS(qdeg)
+    ds = geometry.measure(msh, "ds", axisymmetric, metadata={"quadrature_degree": qdeg})
+    grad = dom.gradient
     K, dK = stiffness_and_slope(u, RHO, mat)
     Ke, dKe = stiffness_and_slope(u_e, RHO, mat)
-    Ge = ufl.grad(u_e)
-    f = k0 * u_e - ufl.div(Ke * Ge) - 0.5 * dKe * ufl.inner(Ge, Ge) * ufl.Identity(3)
+    Ge = grad(u_e)
+    if axisymmetric:  # -(1/r) d_r (r K d_r u) - d_z (K d_z u) - K C(C(u))/r^2, C(u) = r (hoop part)
+        r = x[0]
+        hoop = Ge[:, :, 2]
+        turn = ufl.as_matrix(geometry.HOOP_TURN)
+        flux_div = (r * Ke * Ge[:, :, 0]).dx(0) / r + (Ke * Ge[:, :, 1]).dx(1)
+        flux_div += Ke * (turn * hoop - hoop * turn) / r
+    else:
+        flux_div = ufl.div(Ke * Ge)
+    f = k0 * u_e - flux_div - 0.5 * dKe * ufl.inner(Ge, Ge) * ufl.Identity(3)
     n_out = ufl.FacetNormal(msh)
-    F = k0 * ufl.inner(u, q) * dx + gradient_work(u, q, K, strain_direction(dK, q), dx, dS, penalty)
-    F -= ufl.inner(f, q) * dx + ufl.inner(ufl.dot(Ke * Ge, n_out), q) * ds
+    flux = Ke * (Ge[:, :, 0] * n_out[0] + Ge[:, :, 1] * n_out[1])  # K d_n u
+    F = k0 * ufl.inner(u, q) * dx + gradient_work(u, q, K, strain_direction(dK, q), dx, dS, penalty, grad)
+    F -= ufl.inner(f, q) * dx + ufl.inner(flux, q) * ds
     scale = 1.0 / (k0 * Delta0)  # a dimensionless residual
     c.interpolate(
         lambda X: np.tile(np.array([[-Delta0 / 3], [-Delta0 / 3], [-Delta0 / 3], [0.0]]), X.shape[1])
@@ -107,7 +129,7 @@ def solve(
         "newton": its,
         "converged": reason > 0,
         "L2": norm(ufl.inner(e, e)) / norm(ufl.inner(u_e, u_e)),
-        "H1": norm(ufl.inner(ufl.grad(e), ufl.grad(e))) / norm(ufl.inner(Ge, Ge)),
+        "H1": norm(ufl.inner(grad(e), grad(e))) / norm(ufl.inner(Ge, Ge)),
         "seconds": seconds,
     }
 

@@ -29,6 +29,7 @@ fields that vary across them are not coupled there.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import ufl
@@ -36,6 +37,8 @@ import ufl
 from gsh_fem.material import law
 from gsh_fem.material import ufl_law as forms
 from gsh_fem.material.parameters import Material
+
+Gradient = Callable[[Any], Any]  # a field's gradient, the derivative direction last
 
 
 def strain_direction(dK: Any, q: Any) -> Any:
@@ -67,12 +70,21 @@ def stiffness_and_slope(u: Any, rho: Any, mat: Material, delta: Any = 0.0) -> tu
     return K, ufl.diff(K, D)
 
 
-def gradient_energy(u: Any, K: Any, dx: Any, dS: Any, penalty: float) -> Any:
-    """E_h(u) of the module docstring (J, or J/m in plane strain)."""
-    msh = dx.ufl_domain()
+def _normal(msh: Any, G: Any) -> Any:
+    """The '+' facet normal, padded with a zero hoop component where the gradient G has one."""
     n = ufl.FacetNormal(msh)("+")
+    if G.ufl_shape[-1] == n.ufl_shape[0]:
+        return n
+    return ufl.as_vector([n[0], n[1], 0])
+
+
+def gradient_energy(u: Any, K: Any, dx: Any, dS: Any, penalty: float, grad: Gradient = ufl.grad) -> Any:
+    """E_h(u) of the module docstring (J, or J/m in plane strain); ``grad``: the domain's
+    gradient (``Domain.gradient``: with its hoop part when axisymmetric; dx, dS weighted)."""
+    msh = dx.ufl_domain()
     h = ufl.avg(ufl.CellDiameter(msh))
-    Gu, ju = ufl.grad(u), ufl.jump(u)
+    Gu, ju = grad(u), ufl.jump(u)
+    n = _normal(msh, Gu)
     cells = 0.5 * K * ufl.inner(Gu, Gu) * dx
     return (
         cells
@@ -81,15 +93,18 @@ def gradient_energy(u: Any, K: Any, dx: Any, dS: Any, penalty: float) -> Any:
     )
 
 
-def gradient_work(u: Any, q: Any, K: Any, dKq: Any, dx: Any, dS: Any, penalty: float) -> Any:
+def gradient_work(
+    u: Any, q: Any, K: Any, dKq: Any, dx: Any, dS: Any, penalty: float, grad: Gradient = ufl.grad
+) -> Any:
     """dE_h(u)[q], the variation of ``gradient_energy`` in the direction q (UFL fields on broken
     spaces, 3x3 tensors or scalars; q may be any expression, e.g. (1 - alpha) eps(w)): the work
     of the gradient stress. ``K`` the modulus, ``dKq`` its variation in the direction q (for the
-    strain: -dK/dDelta tr q, ``stiffness_and_slope``), ``dS`` the interior facets."""
+    strain: -dK/dDelta tr q, ``stiffness_and_slope``), ``dS`` the interior facets, ``grad`` the
+    domain's gradient (as in ``gradient_energy``)."""
     msh = dx.ufl_domain()
-    n = ufl.FacetNormal(msh)("+")
     h = ufl.avg(ufl.CellDiameter(msh))
-    Gu, Gq = ufl.grad(u), ufl.grad(q)
+    Gu, Gq = grad(u), grad(q)
+    n = _normal(msh, Gu)
     cells = (K * ufl.inner(Gu, Gq) + 0.5 * dKq * ufl.inner(Gu, Gu)) * dx
     ju, jq = ufl.jump(u), ufl.jump(q)
     facets = (

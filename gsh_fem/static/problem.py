@@ -189,15 +189,15 @@ class StaticProblem:
             work += self.load * ufl.dot(vec, self.disp) * ds(domain.tag(t.boundary))
         self.energy_ufl = w * dxq
         if self.opts.strain_gradient:  # [GSE3], interior penalty on the broken strain eps(d)
-            if domain.axisymmetric:
-                raise InputError("strain_gradient is not implemented for axisymmetric domains (use 2D or 3D)")
             if material.gradient_length_m <= 0:
                 raise InputError(
                     f"strain_gradient: material '{material.name}' has no gradient_length and grain diameter d"
                 )
             K, _ = stiffness_and_slope(self.strain, self.rho, material, delta)
-            dS = ufl.dS(domain=msh, metadata={"quadrature_degree": self.opts.qdeg})
-            self.energy_ufl += gradient_energy(self.strain, active * K, dxq, dS, self.opts.gradient_penalty)
+            dS = domain.dS(self.opts.qdeg)  # weighted, and the gradient's hoop part, when axisymmetric
+            self.energy_ufl += gradient_energy(
+                self.strain, active * K, dxq, dS, self.opts.gradient_penalty, domain.gradient
+            )
         self.work_ufl = work
         Pi = self.energy_ufl - work
         self.ds = ds
