@@ -125,4 +125,10 @@ def test_straight_band_reads_angle_and_width_of_a_ridge():
     assert band.angle_deg == pytest.approx(28.0, abs=0.2)
     assert band.width == pytest.approx(2 * math.sqrt(2 * math.log(2)) * s, rel=0.01)
     assert (band.y_low, band.y_high) == (y[0], y[-1])
+    # a fainter conjugate band crossing the upper rows (a quarter of the height) is left out
+    d2 = (X - 0.03 + math.tan(beta) * (Y - 0.01)) * math.cos(beta)
+    upper = np.where(Y > 0.025, 1.0, 0.0)
+    both = 1 + 10 * np.exp(-0.5 * (d / s) ** 2) * (1 - upper) + 3 * np.exp(-0.5 * (d2 / s) ** 2) * upper
+    band = bands.straight_band(x, y, both)
+    assert band is not None and band.angle_deg == pytest.approx(28.0, abs=0.2) and band.y_high < 0.025
     assert bands.straight_band(x, y, np.ones_like(X)) is None
