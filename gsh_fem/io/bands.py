@@ -6,7 +6,7 @@ least ``contrast`` times the row's median); its centre is the half-maximum midpo
 width along the row the distance between the half-maximum crossings above the row's median
 (linear interpolation; a crossing beyond the sample's edge ends the row's reading; values that
 are not finite, points outside the body, are left out). Rows that stand out less than half as
-much as the strongest one are dropped (a fainter second band elsewhere). A straight line
+much as the median row are dropped (a fainter second band elsewhere). A straight line
 x = a + b y through the centres gives the angle from the vertical (the major compression
 axis of a biaxial test), atan(b); the width normal to the band is the median row width times
 cos(angle). Coulomb's band makes 45 - phi/2 with the major principal axis, Roscoe's 45 - psi/2.
@@ -74,14 +74,14 @@ def row_reading(x: np.ndarray, v: np.ndarray, contrast: float = 3.0) -> tuple[fl
 
 def straight_band(x: np.ndarray, y: np.ndarray, values: np.ndarray, contrast: float = 3.0) -> Band | None:
     """The band through the rows (``values`` of shape (len(y), len(x))), None if fewer than
-    three rows see one. Rows whose peak stands out less than half as much as the strongest
-    row's are left out: a fainter second band (a conjugate one, or the start of one at a dent)
-    in other rows would bend the line."""
+    three rows see one. Rows whose peak stands out less than half as much as in the median row
+    are left out: a fainter second band (a conjugate one, or the start of one at a dent) in
+    other rows would bend the line."""
     readings = [(yi, row_reading(x, values[i], contrast)) for i, yi in enumerate(y)]
     seen = [(yi, r) for yi, r in readings if r is not None]
     if seen:
-        strongest = max(r[2] for _, r in seen)
-        seen = [(yi, r) for yi, r in seen if r[2] >= 0.5 * strongest]
+        typical = float(np.median([r[2] for _, r in seen]))
+        seen = [(yi, r) for yi, r in seen if r[2] >= 0.5 * typical]
     if len(seen) < 3:
         return None
     ys = np.array([yi for yi, _ in seen])
