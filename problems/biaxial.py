@@ -10,10 +10,13 @@ and a wedge of two conjugate bands under the top platen forms instead (docs/dyna
 ``--strain-gradient`` switches the material's gradient energy on (its length:
 ``gradient_length`` grain diameters). The band is read off the shear rate v_s at
 the end (gsh_fem.io.bands): angle from the vertical against Coulomb (45 - phi/2) and Roscoe
-(45 - psi/2), width in grain diameters. Results: curves.csv, band.csv, biaxial.png, v_s.png,
-fields.xdmf, summary.json. Docs: docs/dynamics.md, "Shear bands (biaxial.py)".
+(45 - psi/2), width in grain diameters. Results: curves.csv, band.csv, localisation.csv (the
+share of the shearing in the 20% of the area that shears most, along the run), biaxial.png,
+v_s.png (the band drawn over it), fields.xdmf, summary.json. Docs: docs/dynamics.md, "Shear
+bands (biaxial.py)".
 
-    mpirun -n 2 python problems/biaxial.py --strain-gradient --yield-treatment plastic [--h 0.001]
+    mpirun -n 2 python problems/biaxial.py --strain-gradient --yield-treatment plastic \
+        --jacobian-reuse 0.1 [--h 0.00133]
 """
 
 from __future__ import annotations
