@@ -20,10 +20,11 @@ about the axis with the grains (no change under a rigid rotation).
 so the law, the elastic strain's components (u_33 is u_theta_theta) and the stress are those of
 plane strain with the hoop strain in the 33 entry. The virtual work of a stress in a virtual
 displacement w is sigma : eps(w) (sigma is symmetric), the divergence of a vector is
-tr eps, and the gradient of a scalar has no hoop component. Integrals carry the weight 2 pi r:
-volumes, masses, energies and forces are those of the whole body of revolution (a 3D quarter
-model carries a quarter of each). On the axis u_r = 0 (``axis_facets``); the problems hold it
-themselves.
+tr eps, and the gradient of a scalar has no hoop component; that of a tensor has one,
+(A u - u A)/r (``gradient``: the basis turns with theta), which the gradient energies need.
+Integrals carry the weight 2 pi r: volumes, masses, energies and forces are those of the whole
+body of revolution (a 3D quarter model carries a quarter of each). On the axis u_r = 0
+(``axis_facets``); the problems hold it themselves.
 """
 
 from __future__ import annotations
