@@ -229,7 +229,8 @@ def test_annular_band_with_the_gradient_energies_is_grains_wide(tmp_path):
     band at the turning wall is set by l_g = 4 d, not by the mesh: at nr 20 v_theta falls to
     half the wall's speed 2.4 d from the wall and to a tenth 5.1 d from it (nr 40: 2.19 / 4.94 d,
     nr 80: see docs/dynamics.md; measured bands at walls 5-10 d), against 1.1 d without them
-    (0.54 d at nr 80: a cell or two); T_g still decays over the creep length (closed form to 10%)."""
+    (0.54 d at nr 80: a cell or two; the band of the test above); T_g still decays over the
+    creep length (closed form to 10%)."""
     from tests.test_dynamic_scenes import REGULARISED, scene
 
     grad = ("--nr", "20", "--degree", "2", *REGULARISED, "--jacobian-reuse", "0.1")
@@ -238,9 +239,6 @@ def test_annular_band_with_the_gradient_energies_is_grains_wide(tmp_path):
     band = s["results"]["runs"][0]["band"]
     assert 2.0 < band["half_speed_width_d"] < 2.6 and 4.5 < band["tenth_speed_width_d"] < 5.6, band
     assert band["T_decay_length_m"] == pytest.approx(band["B_flux_closed_form_m"], rel=0.1)
-    rc, s = scene("annular_shear", 1, tmp_path / "local", "--nr", "20")
-    assert rc == 0 and s["status"] == "ok", s.get("message")
-    assert s["results"]["runs"][0]["band"]["half_speed_width_d"] < 0.6 * band["half_speed_width_d"]
 
 
 @pytest.mark.mpi

@@ -315,8 +315,10 @@ REGULARISED = ("--strain-gradient", "--yield-treatment", "plastic")  # l_g, c_rh
 
 def test_biaxial_scene_forms_one_band_at_roscoes_angle(tmp_path, pictures):
     """The scene at its defaults (24 x 72 mm, dense 1570, 100 kPa, a dented side, h = 2 mm = l_g)
-    with the gradient energies and the plastic continuation, on 2 ranks: it peaks at the uniform
-    element test's q/p to 0.5% (a little earlier: the dent's region softens first), then one
+    with the gradient energies and the plastic continuation, on 1 rank (2 ranks agree to 4e-7 in
+    the width: docs/dynamics.md; one rank keeps the parallel test run from oversubscribing the
+    cores): it peaks at the uniform element test's q/p to 0.5% (a little earlier: the dent's
+    region softens first), then one
     band forms, late (half of the shearing in 20% of the area at 7-10% strain), at 45 deg from
     the vertical to 1 deg (Roscoe's angle at the critical state's zero dilatancy; Coulomb's:
     25 deg), 10-12 d wide (11.3 here, 11.1 / 10.7 d on 1.33 / 1 mm: benchmarks/biaxial_bands.py;
@@ -325,7 +327,7 @@ def test_biaxial_scene_forms_one_band_at_roscoes_angle(tmp_path, pictures):
     from gsh_fem.homogeneous import soil_tests
     from gsh_fem.material import load_material
 
-    rc, s = scene("biaxial", 2, tmp_path, *REGULARISED, "--jacobian-reuse", "0.1")
+    rc, s = scene("biaxial", 1, tmp_path, *REGULARISED, "--jacobian-reuse", "0.1")
     assert rc == 0 and s["status"] == "ok", s.get("message")
     r = s["results"]
     ref = soil_tests.drained_triaxial(load_material(), 1570.0, 1e5, 1e-3, 0.15, plane_strain=True)

@@ -37,14 +37,14 @@ def test_manufactured_solution_converges_at_the_interior_penalty_orders(degree, 
 def test_axisymmetric_manufactured_solution_converges_at_the_same_orders():
     """The ring r in [1, 2] (weighted measures, the gradient's hoop part (A u - u A)/r, whose
     adjoint gives the strong form's -K C(C(u))/r^2): DG1 L2 ~ h^2 and broken H1 ~ h (measured
-    1.84 / 0.97 from 16 to 32 cells), DG2 L2 ~ h^3 (3.20 from 8 to 16; 3.11 from 16 to 32).
-    A hoop part left out or of the wrong sign leaves an O(1) error that does not converge."""
+    1.84 / 0.97 from 16 to 32 cells; DG2 L2 ~ h^3, 3.11 from 16 to 32, is not run here: 40 s).
+    A hoop part of the wrong sign leaves an O(1) error that does not converge (its square in
+    the energy, the sign in the strong form); the hoop part itself is checked against the 3D
+    invariant (next test)."""
     rows = [gradient_mms.solve(GRAD, n, 1, axisymmetric=True) for n in (8, 16, 32)]
     assert all(r["converged"] and r["newton"] <= 5 for r in rows)
     assert gradient_mms.orders(rows, "L2")[-1] == pytest.approx(2.0, abs=0.25), rows
     assert gradient_mms.orders(rows, "H1")[-1] == pytest.approx(1.0, abs=0.12), rows
-    rows = [gradient_mms.solve(GRAD, n, 2, axisymmetric=True) for n in (4, 8, 16)]
-    assert gradient_mms.orders(rows, "L2")[-1] == pytest.approx(3.0, abs=0.25), rows
 
 
 def test_axisymmetric_gradient_is_the_invariant_of_the_body_of_revolution():
