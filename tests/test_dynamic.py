@@ -188,6 +188,25 @@ def test_jacobian_reuse_keeps_the_run_and_saves_factorisations():
     assert built1 < 0.75 * built0, (built0, built1)  # 78 against 117
 
 
+def test_the_velocity_schur_preconditioner_gives_the_direct_solvers_run():
+    """linear_solver = "schur" (fem/block_preconditioner.py: the state fields eliminated by
+    ILU, the velocity's Schur complement by AMG, FGMRES to 1e-8) on a dense 3D sample to 3%:
+    the same steps and platen force as MUMPS to the Newton tolerance (8e-7 here), in few
+    Krylov iterations per Newton step (10.5 here: the Schur approximation holds)."""
+    rho, rate, eps_end = 1570.0, 1e-3, 0.03
+    runs = {}
+    for solver in ("direct", "schur"):
+        pb, _ = drained_box(rho, rate, dim=3, cells=3, rtol=1e-5, linear_solver=solver)
+        rec = []
+        r = run(pb, eps_end / rate, 1e-2, on_step=lambda p, rec=rec: rec.append(-p.reaction("z1")[2]))
+        assert r.status == "ok", r.message
+        runs[solver] = (r.steps, np.array(rec), r.newton, r.linear)
+    (s0, f0, n0, _), (s1, f1, n1, lin1) = runs["direct"], runs["schur"]
+    assert s1 == s0 and abs(n1 - n0) <= 2
+    assert np.abs(f1 / f0 - 1).max() < 2e-6, np.abs(f1 / f0 - 1).max()
+    assert lin1 < 12 * n1, (lin1, n1)
+
+
 def test_drained_triaxial_lagrangian_matches_element_test():
     """3D sample in the moving (Lagrangian) frame: platen force / current area - confining
     pressure = q of the element test; mass is conserved; dense samples peak."""
@@ -306,6 +325,8 @@ def test_bad_input_is_refused_early():
         isotropic_state(MAT, 1650.0, P0)
     with pytest.raises(InputError, match="growth"):
         drained_box(1500.0, 1e-3, growth=5.0)
+    with pytest.raises(InputError, match="linear_solver 'amg' is unknown; choose one of"):
+        drained_box(1500.0, 1e-3, linear_solver="amg")
     pb, _ = drained_box(1500.0, 1e-3)
     with pytest.raises(InputError, match="dt0"):
         run(pb, 1.0, 1e-14)

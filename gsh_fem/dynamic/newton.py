@@ -37,8 +37,10 @@ from petsc4py import PETSc
 
 from gsh_fem.conditions.constraints import MPC, Periodic, periodic_rows_for
 from gsh_fem.dynamic.options import DynamicOptions
+from gsh_fem.errors import InputError
 from gsh_fem.fem import solvers
 from gsh_fem.fem.assembly import TransformedSystem, dirichlet_dofs
+from gsh_fem.fem.block_preconditioner import VelocitySchur
 from gsh_fem.fem.domain import Domain
 
 
@@ -82,14 +84,21 @@ class NewtonSolver:
             "snes_rtol": 1e-14,
             "snes_stol": 0.0,
             "snes_atol": atol,
-            **solvers.linear_solver_options(opts.linear_solver, domain.gdim, symmetric=False),
         }
+        if opts.linear_solver != "schur":
+            petsc.update(solvers.linear_solver_options(opts.linear_solver, domain.gdim, symmetric=False))
         if opts.linear_solver == "iterative":
             petsc.update(
                 {"ksp_type": "gmres", "pc_type": "ilu"}
                 if self.comm.size == 1
                 else {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu"}
             )
+        self.blocks: VelocitySchur | None = None
+        if opts.linear_solver == "schur":
+            if constraints:
+                raise InputError("linear_solver 'schur' does not take periodic constraints: use 'direct'")
+            self.blocks = VelocitySchur(W, W.num_sub_spaces)
+            petsc.update(self.blocks.options())
         prefix = solvers.unique_prefix("gsh_dynamic")
         petsc, extra = solvers.stage_user_options(prefix, petsc, opts.petsc_options)
         self.problem = NonlinearProblem(F, z, bcs=bcs, J=J, petsc_options_prefix=prefix, petsc_options=petsc)
@@ -97,6 +106,8 @@ class NewtonSolver:
         self.setup_options = solvers.SetupOptions(prefix, petsc, extra)
         self.unused_petsc_options: list[str] = []
         self.snes = self.problem.solver
+        if self.blocks is not None:
+            self.blocks.attach(self.snes.getKSP())
         self._set_convergence_test(inverse_scale, opts.max_newton)
         solvers.keep_until_exit(self.problem)  # freed collectively at exit, never by the GC
         self.mpc: MPC | None = None
@@ -189,6 +200,9 @@ class NewtonSolver:
             # solver in an error state that fails every later solve: start it afresh
             self.snes.getKSP().reset()
             self._fresh_needed = True
+            if self.blocks is not None:  # the reset dropped the splits and their set-up options
+                self.setup_options.restore()
+                self.blocks.attach(self.snes.getKSP())
         return reason, msg, self.snes.getIterationNumber(), self.snes.getLinearSolveIterations()
 
     def solve(self) -> Outcome:

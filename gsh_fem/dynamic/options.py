@@ -16,6 +16,8 @@ from gsh_fem.material.parameters import Material
 
 SCHEMES = ("be", "bdf2")
 TEMPERATURE_MODES = ("local", "diffusive", "prescribed")
+# MUMPS, GMRES + ILU, or the velocity Schur-complement preconditioner (fem/block_preconditioner.py)
+LINEAR_SOLVERS = ("direct", "iterative", "schur")
 Value = float | Callable[[float], float]  # a number or a function of time t (s)
 
 
@@ -119,6 +121,10 @@ class DynamicOptions:
             raise InputError(f"need 0 < dt_min <= dt_max, got {self.dt_min}, {self.dt_max}")
         if self.frame_axes is not None and (not self.lagrangian or not self.frame_axes):
             raise InputError(f"frame_axes {self.frame_axes} needs lagrangian = True and one axis or more")
+        if self.linear_solver not in LINEAR_SOLVERS:
+            raise InputError(
+                f"linear_solver '{self.linear_solver}' is unknown; choose one of {LINEAR_SOLVERS}"
+            )
         if self.yield_treatment not in ("none", "plastic"):
             raise InputError(f"yield_treatment '{self.yield_treatment}' must be 'none' or 'plastic'")
         if self.strain_gradient and self.degree < 2:

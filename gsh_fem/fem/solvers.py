@@ -187,6 +187,13 @@ class SetupOptions:
         for k, v in self.internal.items():
             db.setValue(f"{prefix}{k}", "" if v is None else v)  # type: ignore[arg-type]
 
+    def restore(self) -> None:
+        """Put the options back until the next solve (a reset solver reads them again)."""
+        self.settled = False
+        db = PETSc.Options()
+        for k, v in self.internal.items():
+            db.setValue(f"{self.prefix}{k}", "" if v is None else v)  # type: ignore[arg-type]
+
     def settle(self, comm) -> list[str]:
         """After the first solve: the user's unused options (warned once on rank 0); clears."""
         if self.settled:

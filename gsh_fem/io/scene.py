@@ -88,6 +88,7 @@ def parser(description: str) -> argparse.ArgumentParser:
 
 def dynamic_parser(description: str) -> argparse.ArgumentParser:
     """Common options of time-stepped scenes; scenes add their own."""
+    from gsh_fem.dynamic.options import LINEAR_SOLVERS as DYNAMIC_LINEAR_SOLVERS
     from gsh_fem.dynamic.options import SCHEMES, TEMPERATURE_MODES, DynamicOptions
 
     d = DynamicOptions()
@@ -104,7 +105,12 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
         choices=TEMPERATURE_MODES,
         help="T_g field: diffusive (continuous, with kappa), local (DG) or prescribed",
     )
-    p.add_argument("--linear-solver", default="direct", choices=solvers.LINEAR_SOLVERS)
+    p.add_argument(
+        "--linear-solver",
+        default="direct",
+        choices=DYNAMIC_LINEAR_SOLVERS,
+        help="direct (MUMPS), iterative (GMRES + ILU) or schur (velocity Schur complement, AMG)",
+    )
     _jacobian_reuse_argument(p)
     p.add_argument(
         "--strain-gradient",
