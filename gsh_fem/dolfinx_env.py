@@ -20,3 +20,12 @@ if (_major, _minor) < (0, 10):
         "pinned wheel dolfinx-solver-real==0.11.0.post0."
     )
 DOLFINX_VERSION = dolfinx.__version__
+
+# A form that another process is compiling (two scenes at once, the two test workers) is
+# waited for this long before FFCx gives up with "JIT compilation timed out": the GSH Jacobians
+# take 10-60 s to compile (the axisymmetric one with the gradient energies more than 10 s, the
+# default, with four runs on two cores).
+JIT_TIMEOUT_S = 900
+import dolfinx.jit  # noqa: E402
+
+dolfinx.jit.DOLFINX_DEFAULT_JIT_OPTIONS["timeout"] = (JIT_TIMEOUT_S, "Timeout for JIT compilation, s")
