@@ -14,15 +14,10 @@ the dynamics' seconds (summary.json) and q/p at the end (equal to the Newton tol
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
-import tempfile
-from pathlib import Path
 
-from benchmarks.common import RESULTS, markdown, write_csv
+from benchmarks.common import RESULTS, dense_triaxial, markdown, write_csv
 
-ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = {
     "MUMPS": ["--linear-solver", "direct"],
     "Schur, GAMG": ["--linear-solver", "schur"],
@@ -31,14 +26,7 @@ VARIANTS = {
 
 
 def run(h: float, ranks: int, variant: str, strain: float) -> dict:
-    with tempfile.TemporaryDirectory() as tmp:
-        cmd = ["mpirun", "-n", str(ranks), sys.executable, str(ROOT / "problems" / "triaxial.py")]
-        cmd += ["--h", str(h), "--densities", "1560", "--strain", str(strain), *VARIANTS[variant]]
-        cmd += ["--no-pictures", "-q", "--results", tmp, "--write-every", "100000"]
-        r = subprocess.run(cmd, capture_output=True, text=True)
-        if r.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)} failed: {r.stderr[-2000:]}")
-        s = json.loads((Path(tmp) / "triaxial" / "summary.json").read_text())
+    s = dense_triaxial(ranks, h, strain, VARIANTS[variant])
     res = s["results"]["1560"]
     return {
         "h": h,

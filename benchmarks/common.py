@@ -1,9 +1,14 @@
-"""Shared pieces of the benchmarks: the gravity column with its closed form, and a timed
-linear-elastic solve on the same mesh with the same solver settings."""
+"""Shared pieces of the benchmarks: the gravity column with its closed form, a timed
+linear-elastic solve on the same mesh with the same solver settings, and a dense triaxial run
+of the scene in a subprocess."""
 
 from __future__ import annotations
 
 import csv
+import json
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -23,7 +28,21 @@ from gsh_fem.material import pointwise
 from gsh_fem.material import ufl_law as forms
 from gsh_fem.static.problem import StaticOptions, StaticProblem, roller
 
-RESULTS = Path(__file__).resolve().parents[1] / "results" / "benchmarks"
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "results" / "benchmarks"
+
+
+def dense_triaxial(ranks: int, h: float, strain: float, options: list[str]) -> dict:
+    """summary.json of the triaxial scene (3D, dense 1560 only, mesh size ``h``, to ``strain``,
+    no pictures, no field series) run by ``mpirun -n ranks`` with ``options``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = ["mpirun", "-n", str(ranks), sys.executable, str(ROOT / "problems" / "triaxial.py")]
+        cmd += ["--h", str(h), "--densities", "1560", "--strain", str(strain), *options]
+        cmd += ["--no-pictures", "-q", "--results", tmp, "--write-every", "100000"]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} failed: {r.stderr[-2000:]}")
+        return json.loads((Path(tmp) / "triaxial" / "summary.json").read_text())
 
 
 def column_problem(

@@ -11,26 +11,13 @@ over its steps; Newton iterations per step beside them.
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
-import tempfile
-from pathlib import Path
 
-from benchmarks.common import RESULTS, markdown, write_csv
-
-ROOT = Path(__file__).resolve().parents[1]
+from benchmarks.common import RESULTS, dense_triaxial, markdown, write_csv
 
 
 def run(h: float, ranks: int, reuse: float, strain: float) -> dict:
-    with tempfile.TemporaryDirectory() as tmp:
-        cmd = ["mpirun", "-n", str(ranks), sys.executable, str(ROOT / "problems" / "triaxial.py")]
-        cmd += ["--h", str(h), "--densities", "1560", "--strain", str(strain), "--jacobian-reuse", str(reuse)]
-        cmd += ["--no-pictures", "-q", "--results", tmp, "--write-every", "100000"]
-        r = subprocess.run(cmd, capture_output=True, text=True)
-        if r.returncode != 0:
-            raise RuntimeError(f"{' '.join(cmd)} failed: {r.stderr[-2000:]}")
-        s = json.loads((Path(tmp) / "triaxial" / "summary.json").read_text())
+    s = dense_triaxial(ranks, h, strain, ["--jacobian-reuse", str(reuse)])
     res = s["results"]["1560"]
     steps = res["steps"]
     return {
