@@ -85,7 +85,13 @@ class NewtonSolver:
             "snes_stol": 0.0,
             "snes_atol": atol,
         }
-        if opts.linear_solver != "schur":
+        self.blocks: VelocitySchur | None = None
+        if opts.linear_solver == "schur":
+            if constraints:
+                raise InputError("linear_solver 'schur' does not take periodic constraints: use 'direct'")
+            self.blocks = VelocitySchur(W, W.num_sub_spaces)
+            petsc.update(self.blocks.options())
+        else:
             petsc.update(solvers.linear_solver_options(opts.linear_solver, domain.gdim, symmetric=False))
         if opts.linear_solver == "iterative":
             petsc.update(
@@ -93,12 +99,6 @@ class NewtonSolver:
                 if self.comm.size == 1
                 else {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu"}
             )
-        self.blocks: VelocitySchur | None = None
-        if opts.linear_solver == "schur":
-            if constraints:
-                raise InputError("linear_solver 'schur' does not take periodic constraints: use 'direct'")
-            self.blocks = VelocitySchur(W, W.num_sub_spaces)
-            petsc.update(self.blocks.options())
         prefix = solvers.unique_prefix("gsh_dynamic")
         petsc, extra = solvers.stage_user_options(prefix, petsc, opts.petsc_options)
         self.problem = NonlinearProblem(F, z, bcs=bcs, J=J, petsc_options_prefix=prefix, petsc_options=petsc)

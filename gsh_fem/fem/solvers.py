@@ -182,13 +182,10 @@ class SetupOptions:
 
     def __init__(self, prefix: str, internal: Mapping[str, object], user_extra: Mapping[str, object]):
         self.prefix, self.internal, self.extra = prefix, dict(internal), dict(user_extra)
-        self.settled = False
-        db = PETSc.Options()
-        for k, v in self.internal.items():
-            db.setValue(f"{prefix}{k}", "" if v is None else v)  # type: ignore[arg-type]
+        self.restore()
 
     def restore(self) -> None:
-        """Put the options back until the next solve (a reset solver reads them again)."""
+        """Put ours back until the next solve (so does a reset solver's next set-up)."""
         self.settled = False
         db = PETSc.Options()
         for k, v in self.internal.items():
