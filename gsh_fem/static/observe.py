@@ -5,7 +5,7 @@ Functions of a ``StaticProblem``, through its public attributes."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
@@ -18,6 +18,8 @@ from petsc4py import PETSc
 
 from gsh_fem.conditions.boundary import Traction
 from gsh_fem.fem import solvers
+
+_SCALAR: Any = PETSc.ScalarType
 
 if TYPE_CHECKING:
     from gsh_fem.static.problem import StaticProblem
@@ -62,7 +64,8 @@ def reaction(problem: StaticProblem, boundary: str | int) -> np.ndarray:
     b.destroy()
     for sp in problem.springs:  # an elastic support pushes with -k u_c
         if problem.domain.tag(sp.boundary) == tag:
-            f = fem.form(-sp.stiffness * problem.disp[sp.component] * problem.ds(tag))
+            k_sp = fem.Constant(problem.domain.mesh, _SCALAR(sp.stiffness))
+            f = fem.form(-k_sp * problem.disp[sp.component] * problem.ds(tag))
             out[sp.component] += fem.assemble_scalar(f)
     problem.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)
     return out
@@ -114,11 +117,11 @@ def tangent_linear_response(
     e_du, e_v = dom.strain(du), dom.strain(v)
     a = (K * ufl.tr(e_du) * ufl.tr(e_v) + 2 * Gm * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))) * dom.dx(
         o.qdeg
-    ) + o.stiffness_floor * (problem.K_ref * ufl.tr(e_du) * ufl.tr(e_v)) * dom.dx()
+    ) + o.stiffness_floor * (problem.K_lin * ufl.tr(e_du) * ufl.tr(e_v)) * dom.dx()
     n = ufl.FacetNormal(V.mesh)
     L = None
     for t in tractions:
-        vec = -cast(float, t.pressure) * n  # static tractions are numbers (spec.check_spec)
+        vec = -fem.Constant(V.mesh, _SCALAR(cast(float, t.pressure))) * n  # a number (check_spec)
         if t.vector is not None:
             vec = vec + ufl.as_vector(t.vector)
         term = ufl.dot(vec, v) * problem.ds(problem.domain.tag(t.boundary))

@@ -149,6 +149,7 @@ class StaticProblem:
             else fem.Constant(msh, _SCALAR(law.B_of_rho(self.rho, material)))
         )
         self.B = B
+        rho_ufl = self.rho if isinstance(self.rho, fem.Function) else fem.Constant(msh, _SCALAR(self.rho))
 
         self.supports, self.tractions = list(supports), list(tractions)
         self.bcs, self._bc_values = self._make_bcs()
@@ -156,6 +157,9 @@ class StaticProblem:
         K_ref = 1.5 * self.B_ref * math.sqrt(self.Delta_ref)
         G_ref = self.B_ref / material.xi * math.sqrt(self.Delta_ref)
         self.K_ref, self.G_ref = K_ref, G_ref
+        # as Constants in the forms: a new geometry or load reuses the compiled forms
+        self.K_lin = fem.Constant(msh, _SCALAR(K_ref))
+        self.G_lin = fem.Constant(msh, _SCALAR(G_ref))
         self.floor = fem.Constant(msh, _SCALAR(self.opts.stiffness_floor))
         self.delta = fem.Constant(msh, _SCALAR(self.opts.contact_strain * self.Delta_ref))
         delta = self.delta if self.opts.contact_strain > 0 else 0.0
@@ -176,14 +180,14 @@ class StaticProblem:
         self.plastic = self.opts.yield_treatment == "plastic"
         w = active * forms.elastic_energy(
             self.strain, B, material, delta, self.plastic
-        ) + self.floor * forms.linear_energy(self.strain, K_ref, G_ref)
-        work = self.load * active * self.rho * ufl.dot(self.gravity, self.disp) * domain.dx()
+        ) + self.floor * forms.linear_energy(self.strain, self.K_lin, self.G_lin)
+        work = self.load * active * rho_ufl * ufl.dot(self.gravity, self.disp) * domain.dx()
         if body_force is not None:  # a UFL expression of x, e.g. a manufactured solution's
             dxf = domain.dx(2 * self.opts.degree + 2)
             work += self.load * ufl.dot(body_force(ufl.SpatialCoordinate(msh)), self.disp) * dxf
         n = ufl.FacetNormal(msh)
         for t in self.tractions:
-            vec = -cast(float, t.pressure) * n  # static tractions are numbers (check_spec)
+            vec = -fem.Constant(msh, _SCALAR(cast(float, t.pressure))) * n  # a number (check_spec)
             if t.vector is not None:
                 vec = vec + ufl.as_vector(t.vector)
             work += self.load * ufl.dot(vec, self.disp) * ds(domain.tag(t.boundary))
@@ -193,7 +197,7 @@ class StaticProblem:
                 raise InputError(
                     f"strain_gradient: material '{material.name}' has no gradient_length and grain diameter d"
                 )
-            K, _ = stiffness_and_slope(self.strain, self.rho, material, delta)
+            K, _ = stiffness_and_slope(self.strain, rho_ufl, material, delta)
             dS = domain.dS(self.opts.qdeg)  # weighted, and the gradient's hoop part, when axisymmetric
             self.energy_ufl += gradient_energy(
                 self.strain, active * K, dxq, dS, self.opts.gradient_penalty, domain.gradient
@@ -203,7 +207,10 @@ class StaticProblem:
         self.ds = ds
         # elastic supports: 1/2 k u_c^2 on their boundary (also the predictor's, via its Hessian)
         terms = [
-            0.5 * sp.stiffness * self.disp[sp.component] ** 2 * ds(domain.tag(sp.boundary))
+            0.5
+            * fem.Constant(msh, _SCALAR(sp.stiffness))
+            * self.disp[sp.component] ** 2
+            * ds(domain.tag(sp.boundary))
             for sp in self.springs
         ]
         self.spring_energy_ufl = sum(terms[1:], terms[0]) if terms else None
@@ -481,7 +488,7 @@ class StaticProblem:
         du, v = ufl.TrialFunction(self.V), ufl.TestFunction(self.V)
         e_du, e_v = self.domain.strain(du), self.domain.strain(v)
         a = (
-            self.K_ref * ufl.tr(e_du) * ufl.tr(e_v) + 2 * self.G_ref * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))
+            self.K_lin * ufl.tr(e_du) * ufl.tr(e_v) + 2 * self.G_lin * ufl.inner(ufl.dev(e_du), ufl.dev(e_v))
         ) * self.domain.dx()
         if self.spring_energy_ufl is not None:
             a += ufl.derivative(ufl.derivative(self.spring_energy_ufl, self.disp, v), self.disp, du)
@@ -618,7 +625,7 @@ class StaticProblem:
         """UFL elastic stress pi (compression positive), including the floor's part
         (``nodal``: of ``nodal_strain``, for values at points that may lie on the axis)."""
         e = self.nodal_strain if nodal else self.strain
-        floor = self.K_ref * ufl.tr(e) * ufl.Identity(3) + 2 * self.G_ref * ufl.dev(e)
+        floor = self.K_lin * ufl.tr(e) * ufl.Identity(3) + 2 * self.G_lin * ufl.dev(e)
         return forms.elastic_stress(e, self.B, self.mat, self._delta_ufl, self.plastic) - self.floor * floor
 
     def contact_report(self) -> dict[str, Any] | None:
