@@ -16,7 +16,7 @@ from typing import Any
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import ufl
-from dolfinx import fem
+from dolfinx import default_scalar_type, fem
 
 from gsh_fem.conditions.boundary import AbsorbingWall, Traction
 from gsh_fem.dynamic import forms as df
@@ -79,7 +79,11 @@ def step_equations(
     grains' weight rho g (a heavier or lighter intruder); ``absorbing``: walls that take up
     T_g in proportion to it (diffusive T_g)."""
     z, z_n, z_nm1 = states
-    sc, key = scales, strain_key(domain, opts)
+    key = strain_key(domain, opts)
+    # the scales enter as Constants: another pressure or size reuses the compiled forms
+    c_ = lambda x: fem.Constant(domain.mesh, default_scalar_type(x))  # noqa: E731
+    Delta_s, rho_s, s_s = c_(scales.Delta), c_(scales.rho), c_(scales.s)
+    contact = c_(opts.contact_strain * scales.Delta) if opts.contact_strain > 0 else 0.0
     v, u, c, rho, T = split(z, key, clock.T_prescribed)
     v_n, _, c_n, rho_n, T_n = split(z_n, key, clock.T_prescribed)
     v_m, _, c_m, rho_m, T_m = split(z_nm1, key, clock.T_prescribed)
@@ -91,7 +95,7 @@ def step_equations(
     Dt = bdf.Dt
     vrate = domain.strain(v)
     plastic = opts.yield_treatment == "plastic"
-    sigma = df.total_stress(u, rho, T, vrate, mat, opts.contact_strain * sc.Delta, plastic)
+    sigma = df.total_stress(u, rho, T, vrate, mat, contact, plastic)
 
     # a confining pressure p_c on the body's whole boundary, written by the divergence
     # theorem as the volume term p_c div w: it then follows a staged body's changing free
@@ -108,7 +112,7 @@ def step_equations(
         # the gradient energies' work in a virtual displacement w, whose strain is eps(w) and
         # whose density change is -rho div w: the strain energy [GSE3] through (1 - alpha)
         # pi_g (softened as pi is), the density energy (if the material has one) unsoftened
-        delta = opts.contact_strain * sc.Delta
+        delta = contact
         dS, grad = domain.dS(qdeg), domain.gradient  # weighted, with the hoop part when axisymmetric
         penalty = opts.gradient_penalty
         K, dK = sg.stiffness_and_slope(u, rho, mat, delta)
@@ -122,12 +126,12 @@ def step_equations(
         mom += built * rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
     if tractions:
         mom -= traction_work(tractions, domain, w, ds, clock)
-    momentum_scale = sc.length / sc.p
-    F = momentum_scale * mom
+    momentum_scale = scales.length / scales.p
+    F = c_(momentum_scale) * mom
     rhs = built * df.strain_rate_rhs(u, rho, T, vrate, mat)
     comps = df.COMPONENTS[key]
-    F += sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k] for k, (i, j) in enumerate(comps)) / sc.Delta * dx
-    F += (Dt(rho, rho_n, rho_m) + built * rho * ufl.tr(vrate)) * r / sc.rho * dx
+    F += sum((Dt(c[k], c_n[k], c_m[k]) - rhs[i, j]) * q[k] for k, (i, j) in enumerate(comps)) / Delta_s * dx
+    F += (Dt(rho, rho_n, rho_m) + built * rho * ufl.tr(vrate)) * r / rho_s * dx
     if len(tests) == 4:
         th = tests[3]
         s = lambda rr, TT: df.entropy(rr, TT, mat)  # noqa: E731
@@ -135,10 +139,10 @@ def step_equations(
         # cells not yet built keep their T_g (a frozen share of void_capacity of their heat
         # capacity, so that a vertex on the body's surface follows the body's cells)
         cap = built + (1 - built) * opts.void_capacity if stages is not None else 1.0
-        F += (cap * Dt(s(rho, T), s(rho_n, T_n), s(rho_m, T_m)) - s_rhs) * th / sc.s * dx
+        F += (cap * Dt(s(rho, T), s(rho_n, T_n), s(rho_m, T_m)) - s_rhs) * th / s_s * dx
         if opts.temperature == "diffusive":
             kappa = law.conductivity(rho, df.positive(T), mat)
-            F += built * kappa * ufl.dot(ufl.grad(T), ufl.grad(th)) / sc.s * dx
+            F += built * kappa * ufl.dot(ufl.grad(T), ufl.grad(th)) / s_s * dx
             for wall in absorbing:  # the flux kappa T_g / length out through the wall
-                F += kappa * T / wall.length * th / sc.s * ds(domain.tag(wall.boundary))
+                F += kappa * T / c_(wall.length) * th / s_s * ds(domain.tag(wall.boundary))
     return StepEquations(F, ufl.derivative(F, z), dx, sigma, vrate, u, rho, T, momentum_scale)
