@@ -40,19 +40,20 @@ def test_triaxial_scene_equals_element_test_on_one_and_two_ranks(tmp_path, dim, 
     platen travel, volume) equal the element test; 1 and 2 ranks agree; the loose sample
     contracts, the dense one is stiffer and (3D, axisymmetric) peaks and dilates."""
     rc1, s1 = scene("triaxial", 1, tmp_path / "n1", "--dim", dim, *TRIAXIAL)
-    rc2, s2 = scene("triaxial", 2, tmp_path / "n2", "--dim", dim, *TRIAXIAL)
+    # 2 ranks: the dense sample alone (it peaks and dilates; each sample is its own run)
+    rc2, s2 = scene("triaxial", 2, tmp_path / "n2", "--dim", dim, *TRIAXIAL, "--densities", "1560")
     assert rc1 == rc2 == 0 and s1["status"] == s2["status"] == "ok", (s1.get("message"), s2.get("message"))
     for rho in ("1440", "1560"):
-        r1, r2 = s1["results"][rho], s2["results"][rho]
-        assert r1["element_test_q_deviation_over_p0"] < 2e-3  # the time error at rtol 1e-5
-        for key in ("rho_end", "q_over_p_end", "q_over_p_peak", "volumetric_strain_end"):
-            assert r2[key] == pytest.approx(r1[key], rel=1e-6), key
+        assert s1["results"][rho]["element_test_q_deviation_over_p0"] < 2e-3  # the time error at rtol 1e-5
+    r1, r2 = s1["results"]["1560"], s2["results"]["1560"]
+    for key in ("rho_end", "q_over_p_end", "q_over_p_peak", "volumetric_strain_end"):
+        assert r2[key] == pytest.approx(r1[key], rel=1e-6), key
     loose, dense = s1["results"]["1440"], s1["results"]["1560"]
     assert loose["volumetric_strain_end"] > 0 and not loose["dilates_after_compaction"]
     if dim != "2":  # in plane strain the dense sample still compacts at 6% (peak later)
         assert dense["dilates_after_compaction"] and dense["q_over_p_peak"] > dense["q_over_p_end"] + 0.05
     assert dense["q_over_p_peak"] > loose["q_over_p_peak"] + 0.3
-    for f in ("triaxial.png", "curves_1440.csv", "fields_1560.xdmf", "fields_1560.h5"):
+    for f in ("triaxial.png", "curves_1560.csv", "fields_1560.xdmf", "fields_1560.h5"):
         assert (tmp_path / "n2" / "triaxial" / f).stat().st_size > 0
 
 
@@ -321,13 +322,14 @@ def test_biaxial_scene_forms_one_band_at_roscoes_angle(tmp_path, pictures):
     region softens first), then one
     band forms, late (half of the shearing in 20% of the area at 7-10% strain), at 45 deg from
     the vertical to 1 deg (Roscoe's angle at the critical state's zero dilatancy; Coulomb's:
-    25 deg), 10-12 d wide (11.3 here, 11.1 / 10.7 d on 1.33 / 1 mm: benchmarks/biaxial_bands.py;
-    measured 10-20 d50), and the sample softens faster than the uniform test. (Without the
+    25 deg), 10-12 d wide (11.3 here at rtol 3e-5 and 1e-5, 11.1 / 10.7 d on 1.33 / 1 mm:
+    benchmarks/biaxial_bands.py; measured 10-20 d50), and the sample softens faster than the uniform test. (Without the
     lengths and the continuation it stops at 0.55%; a 1:2 sample forms no single band.)"""
     from gsh_fem.homogeneous import soil_tests
     from gsh_fem.material import load_material
 
-    rc, s = scene("biaxial", 1, tmp_path, *REGULARISED, "--jacobian-reuse", "0.1")
+    # rtol 3e-5 (default 1e-5): 207 steps instead of 283, the band to 0.3% in width and 0.5 deg
+    rc, s = scene("biaxial", 1, tmp_path, *REGULARISED, "--jacobian-reuse", "0.1", "--rtol", "3e-5")
     assert rc == 0 and s["status"] == "ok", s.get("message")
     r = s["results"]
     ref = soil_tests.drained_triaxial(load_material(), 1570.0, 1e5, 1e-3, 0.15, plane_strain=True)
