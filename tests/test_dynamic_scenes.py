@@ -323,8 +323,9 @@ def test_biaxial_scene_forms_one_band_at_roscoes_angle(tmp_path, pictures):
     band forms, late (half of the shearing in 20% of the area at 7-10% strain), at 45 deg from
     the vertical to 1 deg (Roscoe's angle at the critical state's zero dilatancy; Coulomb's:
     25 deg), 10-12 d wide (11.3 here at rtol 3e-5 and 1e-5, 11.1 / 10.7 d on 1.33 / 1 mm:
-    benchmarks/biaxial_bands.py; measured 10-20 d50), and the sample softens faster than the uniform test. (Without the
-    lengths and the continuation it stops at 0.55%; a 1:2 sample forms no single band.)"""
+    benchmarks/biaxial_bands.py; measured 10-20 d50), and the sample softens faster than the
+    uniform test. (Without the lengths and the continuation it stops at 0.55%; a 1:2 sample
+    forms no single band.)"""
     from gsh_fem.homogeneous import soil_tests
     from gsh_fem.material import load_material
 
