@@ -315,7 +315,7 @@ REGULARISED = ("--strain-gradient", "--yield-treatment", "plastic")  # l_g, c_rh
 
 
 def test_biaxial_scene_forms_one_band_at_roscoes_angle(tmp_path, pictures):
-    """The scene at its defaults (24 x 72 mm, dense 1570, 100 kPa, a dented side, h = 2 mm = l_g)
+    """The scene at its defaults but rtol 3e-5 (24 x 72 mm, dense 1570, 100 kPa, a dented side, h = l_g)
     with the gradient energies and the plastic continuation, on 1 rank (2 ranks agree to 4e-7 in
     the width: docs/dynamics.md; one rank keeps the parallel test run from oversubscribing the
     cores): it peaks at the uniform element test's q/p to 0.5% (a little earlier: the dent's
