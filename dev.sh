@@ -93,6 +93,9 @@ env_on() {
     export MPLBACKEND=Agg
     export PYVISTA_OFF_SCREEN=true
     export OMP_NUM_THREADS=1
+    # the package's bytecode, written here once: where PYTHONDONTWRITEBYTECODE is set, every
+    # scene process (the tests start hundreds) would compile it again, 0.5 s apiece
+    python -m compileall -q gsh_fem problems >/dev/null
 }
 
 cmd=${1:-demo}

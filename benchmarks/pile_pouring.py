@@ -5,8 +5,10 @@ in horizontal or surface-parallel layers (``--construction``), at 30 deg with 10
 slope and 25 deg with 500 Pa; then, for the surface-poured 30 deg pile, the mesh size, the
 number of layers (at 1 s per layer, and at a fixed total pouring time of 8 s), the pouring time
 per layer, the core's size and the two numerical parameters of the cells not yet poured
-(``--void-viscosity``, ``--void-capacity``). Records dip_ratio, the radius of the maximum, the
-pressure under the apex and the run. Writes results/benchmarks/pile_pouring.csv and
+(``--void-viscosity``, ``--void-capacity``). Records dip_ratio, the radius of the maximum and
+the pressure under the apex, read off the base's nodal reactions (``base_pressure_nodal``,
+summing to the base force), beside the cells' dip ratio and p(0) (biased high: 1.2-1.3 times
+the base force in sum, docs/static_scenes.md), and the run. Writes results/benchmarks/pile_pouring.csv and
 pile_pouring.png (base pressure profiles).
 
     python -m benchmarks.pile_pouring
@@ -60,16 +62,18 @@ def main() -> None:
             "pile", ["--method", "dynamic", "--slope", str(slope), "--surface-pressure", str(p), *extra], 1
         )
         res = s.get("results", {})
-        y = res.get("yield", {})
+        y, nodal = res.get("yield", {}), res.get("base_pressure_nodal", {})
         rows.append(
             {
                 "case": label,
                 "slope": slope,
                 "p_surface": p,
                 "status": s["status"],
-                "dip_ratio": res.get("dip_ratio", float("nan")),
-                "r_max_over_R": res.get("r_max_over_R", float("nan")),
-                "p_apex_over_rho_g_H": res.get("p_apex_over_rho_g_H", float("nan")),
+                "dip_ratio": nodal.get("dip_ratio", float("nan")),
+                "r_max_over_R": nodal.get("r_max_over_R", float("nan")),
+                "p_apex_over_rho_g_H": nodal.get("p_apex_over_rho_g_H", float("nan")),
+                "cells_dip_ratio": res.get("dip_ratio", float("nan")),
+                "cells_p_apex_over_rho_g_H": res.get("p_apex_over_rho_g_H", float("nan")),
                 "max_Y_end": y.get("max_Y_end", float("nan")),
                 "t_end": y.get("t_end", float("nan")),
                 "steps": y.get("steps", 0),
@@ -78,12 +82,14 @@ def main() -> None:
         )
         print(rows[-1], flush=True)
         if s["status"] == "ok" and label in ("one-go", "horizontal", "surface"):
-            profiles[(label, slope)] = res["profile"]
+            profiles[(label, slope)] = nodal
     write_csv(RESULTS / "pile_pouring.csv", rows)
     fmt = {
         "dip_ratio": ".4f",
         "r_max_over_R": ".3f",
         "p_apex_over_rho_g_H": ".4f",
+        "cells_dip_ratio": ".4f",
+        "cells_p_apex_over_rho_g_H": ".4f",
         "max_Y_end": ".3f",
         "t_end": ".1f",
         "seconds": ".1f",
@@ -102,7 +108,7 @@ def main() -> None:
         RESULTS / "pile_pouring.png",
         "r / R",
         "base pressure / (rho g H)",
-        "GSH piles poured on a rigid rough base (dynamics)",
+        "GSH piles poured on a rigid rough base (dynamics; nodal read-off)",
         8,
     )
 

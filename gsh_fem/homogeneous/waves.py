@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -53,32 +54,79 @@ def acoustic_speeds(u: np.ndarray, rho: float, mat: Material, direction: ArrayLi
     return np.sqrt(np.linalg.eigvalsh(Q))
 
 
-def modes(
+@dataclass(frozen=True)
+class Linearised:
+    """The balance equations linearised about one uniform state (``linearise``): the
+    Jacobians of the strain, mass and T_g equations (rhs) and of the stress (sigma) with
+    respect to the state y = (u, rho, s_g) and to the rate V, and the coefficients of the
+    q^2 terms (T_g diffusion, gradient energies). Everything of ``modes`` that does not depend
+    on the wave vector, so that many q cost one linearisation."""
+
+    rho: float
+    evolving: bool
+    Fy: np.ndarray  # d rhs / d y (n, n)
+    Sy: np.ndarray  # d sigma / d y (3, 3, n)
+    FV: np.ndarray  # d rhs / d V (n, 3, 3)
+    SV: np.ndarray  # d sigma / d V (3, 3, 3, 3)
+    diffusion: tuple[float, float]  # q^2 coefficients of d_t s_g in delta s_g and delta rho
+    strain_gradient: float  # (1 - alpha) K_g: delta sigma gains -K q^2 delta u [GSE3]
+    density_gradient: float  # rho K_rho: delta sigma gains +K q^2 delta rho (Korteweg)
+
+    def growth_rates(self, q: ArrayLike, inertia: bool = True) -> np.ndarray:
+        """Growth rates s (1/s, complex, by descending real part) at wave vector q (1/m)."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (3,) or not np.all(np.isfinite(q)):
+            raise InputError(f"modes: q must be a finite 3-vector (1/m), got {q!r}")
+        qq = float(q @ q)
+        Fy, Sy = self.Fy.copy(), self.Sy.copy()
+        for k in range(6):
+            Sy[:, :, k] -= self.strain_gradient * qq * tensor(np.eye(6)[k])
+        Sy[:, :, 6] += self.density_gradient * qq * np.eye(3)
+        if self.evolving:  # diffusion of T_g: d_t s_g gains -kappa q^2 delta T_g
+            Fy[7, 7] -= self.diffusion[0] * qq
+            Fy[7, 6] += self.diffusion[1] * qq
+        # delta V = sym(i q (x) v): rate maps for a velocity amplitude v (3 complex components)
+        Rv = np.zeros((3, 3, 3), dtype=complex)  # delta V_ij = Rv[i, j, k] v_k
+        for k in range(3):
+            Rv[:, k, k] += 0.5j * q
+            Rv[k, :, k] += 0.5j * q
+        A_yv = np.einsum("nij,ijk->nk", self.FV, Rv)  # d_t delta y from v
+        S_v = np.einsum("abij,ijk->abk", self.SV, Rv)  # delta sigma from v
+        M_y = -1j * np.einsum("b,abn->an", q, Sy)  # -i q.delta sigma from delta y
+        M_v = -1j * np.einsum("b,abk->ak", q, S_v)  # -i q.delta sigma from v
+        if inertia:
+            A = np.block([[Fy.astype(complex), A_yv], [M_y / self.rho, M_v / self.rho]])
+        else:  # q.sigma = 0 with the viscous part dropped (eta s / stiffness ~ 1e-8): the state
+            # stays on ker(M_y) and v follows from d_t (M_y y) = 0 (an index-2 reduction). In rapid
+            # flows the viscous stress carries a fair share of sigma_xy and this limit misjudges
+            # their stability: use inertia there (benchmarks/shear_stability.py compares both)
+            v_of_y = -np.linalg.solve(M_y @ A_yv, M_y @ Fy)
+            _, sv, Vh = np.linalg.svd(M_y)
+            N = Vh[int(np.sum(sv > 1e-12 * sv[0])) :].conj().T  # orthonormal basis of ker(M_y)
+            A = N.conj().T @ (Fy + A_yv @ v_of_y) @ N
+        s = np.linalg.eigvals(A)
+        return s[np.argsort(-s.real)]
+
+
+def linearise(
     mat: Material,
     u: np.ndarray,
     rho: float,
     T_g: float,
-    q: ArrayLike,
     rate: np.ndarray | None = None,
-    inertia: bool = True,
     temperature: str = "evolving",
     v_T: float = 0.0,
     gradient: bool = False,
-) -> np.ndarray:
-    """Growth rates s (1/s, complex, sorted by descending real part) of plane-wave perturbations
-    with wave vector q (1/m) about the uniform state (u, rho, T_g) shearing at ``rate`` (strain
-    rate tensor, default 0). ``temperature``: "evolving" (T_g balance with diffusion) or
-    "prescribed" (T_g fixed, as DynamicOptions(temperature="prescribed")); ``v_T`` the ambient
-    agitation; ``gradient``: with the strain-gradient energy [GSE3] of the material, whose
-    stress (1 - alpha) K_g lap u adds -(1 - alpha) K_g q^2 delta u (law.gradient_stiffness; its
-    pressure term is quadratic in the perturbation)."""
-    q = np.asarray(q, dtype=float)
-    if q.shape != (3,) or not np.all(np.isfinite(q)):
-        raise InputError(f"modes: q must be a finite 3-vector (1/m), got {q!r}")
+) -> Linearised:
+    """The balance equations linearised about the uniform state (u, rho, T_g) shearing at
+    ``rate`` (strain rate tensor, default 0), by finite differences of the element test's
+    derivatives. Arguments as for ``modes``."""
     if temperature not in ("evolving", "prescribed"):
         raise InputError(f"modes: temperature '{temperature}' must be 'evolving' or 'prescribed'")
     if not mat.rho_bar < rho < mat.rho_cp or T_g < 0:
         raise InputError(f"modes: need rho_bar < rho = {rho} < rho_cp and T_g = {T_g} >= 0")
+    if gradient and mat.gradient_length_m <= 0:
+        raise InputError(f"modes: gradient = True needs a material gradient_length > 0 ({mat.name})")
     V0 = np.zeros((3, 3)) if rate is None else np.asarray(rate, dtype=float)
     et = ElementTest(mat, [("rate", 0.0)] * 6, v_T=v_T)
     b = lambda r: float(law.b_of_rho(r, mat))  # noqa: E731
@@ -105,16 +153,14 @@ def modes(
         yk = y0.copy()
         yk[k] += h
         Fy[:, k], Sy[:, :, k] = (rhs(yk, V0) - f0) / h, (sig(yk, V0) - s0) / h
+    strain_gradient = density_gradient = 0.0
     if gradient:
-        if mat.gradient_length_m <= 0:
-            raise InputError(f"modes: gradient = True needs a material gradient_length > 0 ({mat.name})")
         Delta = max(-float(np.trace(u)), 0.0)
         K_g = float(law.gradient_stiffness(Delta, law.B_of_rho(rho, mat), mat, math))
-        soft = 1 - float(law.softening(rho, T_g, mat)[0])
-        for k in range(6):
-            Sy[:, :, k] -= soft * K_g * float(q @ q) * tensor(np.eye(6)[k])
-        K_rho = float(law.density_gradient_stiffness(Delta, law.B_of_rho(rho, mat), rho, mat))
-        Sy[:, :, 6] += rho * K_rho * float(q @ q) * np.eye(3)  # Korteweg: -rho K_rho lap rho
+        strain_gradient = (1 - float(law.softening(rho, T_g, mat)[0])) * K_g
+        density_gradient = rho * float(
+            law.density_gradient_stiffness(Delta, law.B_of_rho(rho, mat), rho, mat)
+        )
     hv = 1e-6 * max(float(np.abs(V0).max()), 1e-6)  # rhs: quadratic in V (shear heating)
     eta, zeta = law.viscosities(rho, T_g, mat)
     hs = 1e-3 * float(np.abs(s0).max()) / max(float(eta + zeta), 1e-300)  # stress: linear in V
@@ -125,33 +171,39 @@ def modes(
             E[i, j] = E[j, i] = 1.0 if i == j else 0.5  # symmetric perturbations
             FV[:, i, j] = (rhs(y0, V0 + hv * E) - rhs(y0, V0 - hv * E)) / (2 * hv)
             SV[:, :, i, j] = (sig(y0, V0 + hs * E) - s0) / hs
-    if evolving:  # diffusion of T_g: d_t s_g gains -kappa q^2 delta T_g
+    diffusion = (0.0, 0.0)
+    if evolving:  # delta T_g = (delta s_g - T_g d(b rho)/d rho delta rho)/(b rho)
         kappa = float(law.conductivity(rho, T_g, mat))
-        h = 1e-7 * rho  # delta T_g = (delta s_g - T_g d(b rho)/d rho delta rho)/(b rho)
+        h = 1e-7 * rho
         dbrho = (b(rho + h) * (rho + h) - b(rho - h) * (rho - h)) / (2 * h)
-        Fy[7, 7] -= kappa * float(q @ q) / (b(rho) * rho)
-        Fy[7, 6] += kappa * float(q @ q) * T_g * dbrho / (b(rho) * rho)
-    # delta V = sym(i q (x) v): rate maps for a velocity amplitude v (3 complex components)
-    Rv = np.zeros((3, 3, 3), dtype=complex)  # delta V_ij = Rv[i, j, k] v_k
-    for k in range(3):
-        Rv[:, k, k] += 0.5j * q
-        Rv[k, :, k] += 0.5j * q
-    A_yv = np.einsum("nij,ijk->nk", FV, Rv)  # d_t delta y from v
-    S_v = np.einsum("abij,ijk->abk", SV, Rv)  # delta sigma from v
-    M_y = -1j * np.einsum("b,abn->an", q, Sy)  # -i q.delta sigma from delta y
-    M_v = -1j * np.einsum("b,abk->ak", q, S_v)  # -i q.delta sigma from v
-    if inertia:
-        A = np.block([[Fy.astype(complex), A_yv], [M_y / rho, M_v / rho]])
-    else:  # q.sigma = 0 with the viscous part dropped (eta s / stiffness ~ 1e-8): the state
-        # stays on ker(M_y) and v follows from d_t (M_y y) = 0 (an index-2 reduction). In rapid
-        # flows the viscous stress carries a fair share of sigma_xy and this limit misjudges
-        # their stability: use inertia there (benchmarks/shear_stability.py compares both)
-        v_of_y = -np.linalg.solve(M_y @ A_yv, M_y @ Fy)
-        _, sv, Vh = np.linalg.svd(M_y)
-        N = Vh[int(np.sum(sv > 1e-12 * sv[0])) :].conj().T  # orthonormal basis of ker(M_y)
-        A = N.conj().T @ (Fy + A_yv @ v_of_y) @ N
-    s = np.linalg.eigvals(A)
-    return s[np.argsort(-s.real)]
+        diffusion = (kappa / (b(rho) * rho), kappa * T_g * dbrho / (b(rho) * rho))
+    return Linearised(rho, evolving, Fy, Sy, FV, SV, diffusion, strain_gradient, density_gradient)
+
+
+def modes(
+    mat: Material,
+    u: np.ndarray,
+    rho: float,
+    T_g: float,
+    q: ArrayLike,
+    rate: np.ndarray | None = None,
+    inertia: bool = True,
+    temperature: str = "evolving",
+    v_T: float = 0.0,
+    gradient: bool = False,
+) -> np.ndarray:
+    """Growth rates s (1/s, complex, sorted by descending real part) of plane-wave perturbations
+    with wave vector q (1/m) about the uniform state (u, rho, T_g) shearing at ``rate`` (strain
+    rate tensor, default 0). ``temperature``: "evolving" (T_g balance with diffusion) or
+    "prescribed" (T_g fixed, as DynamicOptions(temperature="prescribed")); ``v_T`` the ambient
+    agitation; ``gradient``: with the strain-gradient energy [GSE3] of the material, whose
+    stress (1 - alpha) K_g lap u adds -(1 - alpha) K_g q^2 delta u (law.gradient_stiffness; its
+    pressure term is quadratic in the perturbation)."""
+    q = np.asarray(q, dtype=float)
+    if q.shape != (3,) or not np.all(np.isfinite(q)):
+        raise InputError(f"modes: q must be a finite 3-vector (1/m), got {q!r}")
+    lin = linearise(mat, u, rho, T_g, rate, temperature, v_T, gradient)
+    return lin.growth_rates(q, inertia)
 
 
 def max_growth(
@@ -167,19 +219,17 @@ def max_growth(
 ) -> tuple[float, float]:
     """(largest Re s, its angle in degrees from the x3 axis) over wave vectors of length
     q_norm in the x1-x3 plane (0 to 90 degrees: the base states here are symmetric)."""
+    return largest_growth(linearise(mat, u, rho, T_g, rate, gradient=gradient), q_norm, inertia, angles)
+
+
+def largest_growth(
+    lin: Linearised, q_norm: float, inertia: bool = False, angles: int = 19
+) -> tuple[float, float]:
+    """``max_growth`` of a state already linearised."""
     best = (-math.inf, 0.0)
     for th in np.linspace(0.0, 90.0, angles):
         t = math.radians(th)
-        s = modes(
-            mat,
-            u,
-            rho,
-            T_g,
-            q_norm * np.array([math.sin(t), 0.0, math.cos(t)]),
-            rate=rate,
-            inertia=inertia,
-            gradient=gradient,
-        )
+        s = lin.growth_rates(q_norm * np.array([math.sin(t), 0.0, math.cos(t)]), inertia)
         best = max(best, (float(s[0].real), float(th)))
     return best
 
@@ -259,8 +309,10 @@ def gradient_cutoff(
         raise InputError(f"gradient_cutoff needs a material gradient_length > 0 ({mat.name})")
     lo_q, hi_q = q_range or (1.0, 100.0 / l_g)
 
+    lin = linearise(mat, u, rho, T_g, rate, gradient=True)
+
     def growth(q: float) -> float:
-        return max_growth(mat, u, rho, T_g, rate, q, inertia=inertia, angles=angles, gradient=True)[0]
+        return largest_growth(lin, q, inertia, angles)[0]
 
     qs = np.logspace(math.log10(lo_q), math.log10(hi_q), points)
     g = np.array([growth(q) for q in qs])
