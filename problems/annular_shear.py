@@ -90,7 +90,7 @@ def across_the_gap(pb: DynamicProblem, args, mat) -> dict[str, np.ndarray]:
     r = Ri + gap * (np.arange(8 * args.nr) + 0.5) / (8 * args.nr)
     nz = pb.domain.info["nz"]  # mid-height: the middle of that row of cells (off the facets)
     line = exports.Profile(pb.domain.mesh, r, 0, [0.0, (nz // 2 + 0.5) * args.height / nz])
-    v = line(pb.z.sub(0).collapse())[:, 2]
+    v = line(pb.velocity())[:, 2]
     T = line(pb.z.sub(3).collapse()) if pb.n_fields == 4 else np.full(len(r), np.nan)
     rho = line(pb.z.sub(2).collapse())
     sig = line(stress_tensor(pb))

@@ -117,7 +117,7 @@ def run_once(
 
     def read(q: DynamicProblem) -> dict[str, float]:
         m = {k: q.observe.integral(f) for k, f in forms.items()}
-        v_background = float(np.mean(beside(q.z.sub(0).collapse())[:, 1]))
+        v_background = float(np.mean(beside(q.velocity())[:, 1]))
         return {
             "t": q.t,
             "intruder_v_z": m["v_z"] / m["one"],

@@ -89,7 +89,7 @@ def band_across(pb, args, mat) -> dict | None:
     seed's rho_F = rho_cp/(1 + a) [5-8]."""
     y = np.linspace(0, args.height, 16 * args.ny + 1)
     across = exports.Profile(pb.domain.mesh, y, 1, [args.length / 2])
-    rate = np.gradient(across(pb.z.sub(0).collapse())[:, 0], y)
+    rate = np.gradient(across(pb.velocity())[:, 0], y)
     found = bands.row_reading(y, np.abs(rate))
     if found is None:
         return None
@@ -197,7 +197,7 @@ def main(args, petsc, out):
     y = np.linspace(0, args.height, 41)
     across = exports.Profile(dom.mesh, y, 1, [args.length / 2])
     T = across(pb.z.sub(3).collapse()) if pb.n_fields == 4 else np.full(len(y), np.nan)
-    prof = {"y": y, "v_x": across(pb.z.sub(0).collapse())[:, 0], "T_g": T}
+    prof = {"y": y, "v_x": across(pb.velocity())[:, 0], "T_g": T}
     results = {"runs": sweep, "profile": {k: v.tolist() for k, v in prof.items()}}
     if args.mode == "stress":
         results["runaway"] = runaway = res.status == "stopped"

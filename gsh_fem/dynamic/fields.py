@@ -106,7 +106,7 @@ class DynamicFields:
 
     def update(self) -> dict[str, fem.Function]:
         pb, f = self.problem, self.functions
-        f["velocity"].interpolate(pb.z.sub(0).collapse())
+        f["velocity"].interpolate(pb.velocity())
         if "displacement" in f:
             x = f["displacement"].function_space.tabulate_dof_coordinates()[:, : pb.gdim]
             disp = np.zeros((len(x), pb.vdim))  # (no hoop displacement is tracked)

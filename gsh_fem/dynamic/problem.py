@@ -200,7 +200,9 @@ class DynamicProblem:
         self.n_fields = len(elements)
         self.z = fem.Function(self.W, name="state")
         self.z_n, self.z_nm1 = fem.Function(self.W), fem.Function(self.W)  # the past states
-        self._maps = [np.asarray(self.W.sub(i).collapse()[1]).reshape(-1) for i in range(self.n_fields)]
+        collapsed = [self.W.sub(i).collapse() for i in range(self.n_fields)]
+        self._maps = [np.asarray(m).reshape(-1) for _, m in collapsed]  # sub-field dof -> mixed dof
+        self._v = fem.Function(collapsed[0][0], name="velocity")  # velocity()'s copy
         self.n_owned = self.W.dofmap.index_map.size_local
 
     def _weight_factor(self, weight: Callable[[np.ndarray], np.ndarray] | None) -> Any:
@@ -368,9 +370,15 @@ class DynamicProblem:
         if self.stages is not None:
             self.stages.update(t)
 
+    def velocity(self) -> fem.Function:
+        """The current velocity as a Function of its own space (one buffer, overwritten at each
+        call: ``z.sub(0).collapse()`` without building a new space every time)."""
+        self._v.x.array[:] = self.z.x.array[self._maps[0]]
+        return self._v
+
     def _move_mesh(self, dt: float) -> None:
         if self.frame is not None:
-            self.frame.move(self.z.sub(0).collapse(), dt, self._a, self.history)
+            self.frame.move(self.velocity(), dt, self._a, self.history)
 
     def advance(self, dt: float) -> StepReport:
         """Try one step of size dt from the last accepted state (undone unless accept())."""

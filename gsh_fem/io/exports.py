@@ -525,7 +525,7 @@ def layer_profiles(problem: Any, x: float) -> dict[str, np.ndarray]:
     levels = ys[np.r_[True, np.diff(ys) > 1e-3 * (ys[-1] - ys[0]) / len(ys)]]  # rows of nodes
     y = 0.5 * (levels[1:] + levels[:-1])
     across = Profile(pb.domain.mesh, y, 1, [x])
-    out = {"y": y, "v_x": across(pb.z.sub(0).collapse())[:, 0]}
+    out = {"y": y, "v_x": across(pb.velocity())[:, 0]}
     out |= {"rho": across(pb.z.sub(2).collapse()), "T_g": across(pb.z.sub(3).collapse())}
     Q = fem.functionspace(pb.domain.mesh, ("DG", max(pb.opts.degree - 1, 0)))
     stress = {"sigma_xy": fem.Function(Q), "sigma_yy": fem.Function(Q)}

@@ -377,17 +377,20 @@ def local_layer_flow(
     for k in range(n):  # march down: N from the weight of the flowing layer above (trapezoid,
         # the density at depth k found with N there: a fixed point, a few iterations)
         guess = 2 * states[-1].v[0, 1] if states else 1e-3
+        floor = 1e-3 * g * c * mat.rho_cp * h  # the normal stress the local state is taken at, at least
+        s = None
         if k:
             dz, rho_above = depth[k] - depth[k - 1], states[-1].rho
             N[k] = N[k - 1] + g * c * rho_above * dz
             for _ in range(8):
-                s = local_rate_of_friction(mat, N[k], mu, guess)
+                s = local_rate_of_friction(mat, max(N[k], floor), mu, guess)
                 N_new = N[k - 1] + g * c * 0.5 * (rho_above + s.rho) * dz
                 converged = abs(N_new - N[k]) <= 1e-10 * N_new
                 N[k] = N_new
-                if converged:
+                if converged:  # s was found at this N (to 1e-10)
                     break
-        states.append(local_rate_of_friction(mat, max(N[k], 1e-3 * g * c * mat.rho_cp * h), mu, guess))
+                s = None
+        states.append(s or local_rate_of_friction(mat, max(N[k], floor), mu, guess))
     rate = np.array([2 * s.v[0, 1] for s in states])
     # velocity: zero at the base (depth h), integrated upwards (trapezoid)
     inc = 0.5 * (rate[1:] + rate[:-1]) * np.diff(depth)
