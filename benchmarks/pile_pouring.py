@@ -1,20 +1,23 @@
 """Piles poured layer by layer by the GSH dynamics: is there a dip under the apex?
 
-Runs ``problems/pile.py --method dynamic`` (2D wedge, rigid rough base) in one go and poured
+Runs ``problems/pile.py --method dynamic`` with the seed's set (``--material glass_beads_seed``,
+as every study in docs/static_scenes.md; 2D wedge, rigid rough base) in one go and poured
 in horizontal or surface-parallel layers (``--construction``), at 30 deg with 1000 Pa on the
 slope and 25 deg with 500 Pa; then, for the surface-poured 30 deg pile, the mesh size, the
 number of layers (at 1 s per layer, and at a fixed total pouring time of 8 s), the pouring time
 per layer, the core's size and the two numerical parameters of the cells not yet poured
 (``--void-viscosity``, ``--void-capacity``). Records dip_ratio, the radius of the maximum and
-the pressure under the apex, read off the base's nodal reactions (``base_pressure_nodal``,
-summing to the base force), beside the cells' dip ratio and p(0) (biased high: 1.2-1.3 times
-the base force in sum, docs/static_scenes.md), and the run. Writes results/benchmarks/pile_pouring.csv and
-pile_pouring.png (base pressure profiles).
+the pressure under the apex, read off the base's nodal reactions (the scene's headline,
+summing to the base force), beside the cells' dip ratio, p(0) and sum over the base force
+(docs/static_scenes.md, "The read-off"), and the run. Writes results/benchmarks/pile_pouring.csv
+and pile_pouring.png (base pressure profiles, nodal).
 
     python -m benchmarks.pile_pouring
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -59,21 +62,35 @@ def main() -> None:
     rows, profiles = [], {}
     for label, slope, p, extra in CASES:
         s, sec = run(
-            "pile", ["--method", "dynamic", "--slope", str(slope), "--surface-pressure", str(p), *extra], 1
+            "pile",
+            [
+                "--material",
+                "glass_beads_seed",
+                "--method",
+                "dynamic",
+                "--slope",
+                str(slope),
+                "--surface-pressure",
+                str(p),
+                *extra,
+            ],
+            1,
         )
         res = s.get("results", {})
-        y, nodal = res.get("yield", {}), res.get("base_pressure_nodal", {})
+        y, cells = res.get("yield", {}), res.get("base_pressure_cells", {})
         rows.append(
             {
                 "case": label,
                 "slope": slope,
                 "p_surface": p,
                 "status": s["status"],
-                "dip_ratio": nodal.get("dip_ratio", float("nan")),
-                "r_max_over_R": nodal.get("r_max_over_R", float("nan")),
-                "p_apex_over_rho_g_H": nodal.get("p_apex_over_rho_g_H", float("nan")),
-                "cells_dip_ratio": res.get("dip_ratio", float("nan")),
-                "cells_p_apex_over_rho_g_H": res.get("p_apex_over_rho_g_H", float("nan")),
+                "dip_ratio": res.get("dip_ratio", math.nan),
+                "r_max_over_R": res.get("r_max_over_R", math.nan),
+                "p_apex_over_rho_g_H": res.get("p_apex_over_rho_g_H", math.nan),
+                "cells_dip_ratio": cells.get("dip_ratio", math.nan),
+                "cells_p_apex_over_rho_g_H": cells.get("p_apex_over_rho_g_H", math.nan),
+                "cells_sum_over_base_force": cells.get("base_pressure_integral", math.nan)
+                / res.get("base_force", math.nan),
                 "max_Y_end": y.get("max_Y_end", float("nan")),
                 "t_end": y.get("t_end", float("nan")),
                 "steps": y.get("steps", 0),
@@ -82,7 +99,7 @@ def main() -> None:
         )
         print(rows[-1], flush=True)
         if s["status"] == "ok" and label in ("one-go", "horizontal", "surface"):
-            profiles[(label, slope)] = nodal
+            profiles[(label, slope)] = res["profile"]
     write_csv(RESULTS / "pile_pouring.csv", rows)
     fmt = {
         "dip_ratio": ".4f",
@@ -90,6 +107,7 @@ def main() -> None:
         "p_apex_over_rho_g_H": ".4f",
         "cells_dip_ratio": ".4f",
         "cells_p_apex_over_rho_g_H": ".4f",
+        "cells_sum_over_base_force": ".4f",
         "max_Y_end": ".3f",
         "t_end": ".1f",
         "seconds": ".1f",

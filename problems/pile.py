@@ -18,13 +18,14 @@ import sys
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
+import numpy as np
 from mpi4py import MPI
 
 from gsh_fem.constants import G
 from gsh_fem.dynamic.filling import fill
 from gsh_fem.fem.domain import axisymmetric, read_msh
 from gsh_fem.fem.search import build_in_stages
-from gsh_fem.io import scene
+from gsh_fem.io import exports, scene
 from gsh_fem.io.exports import BasePressure, Profile
 from gsh_fem.io.field_files import write_end_state
 from gsh_fem.material import closed_forms
@@ -96,12 +97,22 @@ def build_dynamically(domain, mat, args, petsc, out):
 
 def nodal_base_pressure(problem, base_pressure: BasePressure) -> dict:
     """The base pressure read off the base's nodal reactions (``traction_profile``: the force
-    on each node over its share of the base, summing to the base force exactly): the numbers
-    of ``BasePressure`` and the profile. The time-stepped pile's stress is a cell value (DG0);
-    read off the cells along the base, the wedge's base pressure integrates to 1.27 times its
-    base force (docs/static_scenes.md, "The read-off")."""
-    x, p = problem.traction_profile("base", 1)
-    return base_pressure.summary(x[:, 0], p) | {"r": x[:, 0].tolist(), "p_base": p.tolist()}
+    on each node over its share of the base, summing to the base force exactly), in pairs of
+    neighbouring nodes (``exports.paired_nodes``): the numbers of ``BasePressure`` (the
+    integral the exact sum) and the profile, with the single nodes' profile beside it. The
+    time-stepped pile's stress is a cell value (DG0 strain of a P1 velocity: constant-strain
+    triangles), and it alternates between the triangles with an edge on the base and those
+    above them: read off the cells along the base, the default wedge's base pressure
+    integrates to 1.28 times its base force, and node by node the tractions alternate by
+    about 10% (docs/static_scenes.md, "The read-off")."""
+    x, p, share = problem.traction_profile("base", 1)
+    r, pp = exports.paired_nodes(x[:, 0], p, share)
+    out = base_pressure.summary(r, pp) | {"base_pressure_integral": float(np.sum(p * share))}
+    return out | {
+        "r": r.tolist(),
+        "p_base": pp.tolist(),
+        "nodes": {"r": x[:, 0].tolist(), "p_base": p.tolist()},
+    }
 
 
 def main(args, petsc, out):
@@ -146,13 +157,25 @@ def main(args, petsc, out):
         "yield": diagnostics,
         "profile": base_pressure.profile,
     }
-    if args.method == "dynamic" and d == 2:  # beside the cells', the nodal read-off
-        results["base_pressure_nodal"] = nodal_base_pressure(problem, base_pressure)
+    others = None
+    if args.method == "dynamic" and d == 2:
+        # the headline from the nodal reactions; the cells' read-off (DG0 stress of the P1
+        # fillings, alternating between the triangles on the base and those above them) kept
+        # beside it: docs/static_scenes.md, "The read-off"
+        cells = {
+            k: results[k]
+            for k in ("base_pressure_integral", "dip_ratio", "r_max_over_R", "p_apex_over_rho_g_H")
+        }
+        results["base_pressure_cells"] = cells | {"profile": base_pressure.profile}
+        nodal = nodal_base_pressure(problem, base_pressure)
+        results |= {k: nodal[k] for k in cells} | {"profile": {"r": nodal["r"], "p_base": nodal["p_base"]}}
+        results |= {"read_off": "nodal reactions, pairs of nodes", "base_pressure_nodes": nodal["nodes"]}
+        others = {"nodal reactions, pairs": results["profile"], "single nodes": nodal["nodes"]}
     label = f"Coulomb mu = {args.base_mu}" if args.base_mu else args.base
     title = (
         f"GSH pile ({domain.kind}), slope {args.slope} deg, base {label}, {args.method}, {args.construction}"
     )
-    base_pressure.png(out, "base_pressure.png", f"{title}: dip ratio {results['dip_ratio']:.3f}")
+    base_pressure.png(out, "base_pressure.png", f"{title}: dip ratio {results['dip_ratio']:.3f}", others)
     return status, {**common, "results": results}
 
 

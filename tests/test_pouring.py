@@ -34,11 +34,11 @@ def test_one_stage_equals_the_one_go_filling():
 
 def test_pile_poured_in_surface_layers_has_no_dip_on_one_and_two_ranks(tmp_path):
     """The seed's set, 30 deg, 8 surface-parallel layers poured one after the other onto a rigid
-    rough base: the
-    run ends static, the base carries the weight of what was poured plus the load on the
-    slope, and the pressure is largest under the apex (above the one-go pile's there; read
-    off the cells); 1 and 2 ranks agree, also in the nodal read-off, which sums to the base
-    force with the confinement's share."""
+    rough base: the run ends static, the base carries the weight of what was poured plus the
+    load on the slope, and the pressure (read off the nodal reactions in pairs of nodes) is
+    largest under the apex, above the one-go pile's there (0.971 against 0.891 rho g H);
+    1 and 2 ranks agree in every read-off, and the nodes' forces sum to the base force with
+    the confinement's share."""
     args = (
         "--h",
         "0.08",
@@ -60,17 +60,17 @@ def test_pile_poured_in_surface_layers_has_no_dip_on_one_and_two_ranks(tmp_path)
     assert res["base_force"] == pytest.approx(res["weight"] + res["surface_load"], rel=1e-8)
     assert res["weight"] == pytest.approx(res["weight_exact_shape"], rel=1e-3)
     assert res["yield"]["static"] and res["yield"]["max_Y_end"] < 1.0
-    assert res["dip_ratio"] == 1.0 and res["r_max_over_R"] < 0.02
+    assert res["read_off"] == "nodal reactions, pairs of nodes"
+    assert res["dip_ratio"] == 1.0 and res["r_max_over_R"] == pytest.approx(res["profile"]["r"][0])
     _, one_go = scene("pile", tmp_path / "one-go", *args)
     assert res["p_apex_over_rho_g_H"] > one_go["results"]["p_apex_over_rho_g_H"] + 0.05
     assert out[2]["base_force"] == pytest.approx(res["base_force"], rel=1e-9)
-    np.testing.assert_allclose(out[2]["profile"]["p_base"], res["profile"]["p_base"], rtol=1e-6)
-    # read off the nodal reactions (the confinement's share on the base included): the sum is
-    # the base force, and both ranks give the same nodes and values
-    nodal, nodal2 = res["base_pressure_nodal"], out[2]["base_pressure_nodal"]
-    assert nodal["base_pressure_integral"] == pytest.approx(res["base_force"], rel=1e-9)
-    np.testing.assert_allclose(nodal2["r"], nodal["r"], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(nodal2["p_base"], nodal["p_base"], rtol=1e-6)
+    assert res["base_pressure_integral"] == pytest.approx(res["base_force"], rel=1e-9)
+    for key in ("base_pressure_nodes", "profile"):  # single nodes, pairs: same nodes and values
+        np.testing.assert_allclose(out[2][key]["r"], res[key]["r"], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(out[2][key]["p_base"], res[key]["p_base"], rtol=1e-6)
+    cells, cells2 = res["base_pressure_cells"]["profile"], out[2]["base_pressure_cells"]["profile"]
+    np.testing.assert_allclose(cells2["p_base"], cells["p_base"], rtol=1e-6)
 
 
 def test_staged_input_is_checked():

@@ -114,8 +114,9 @@ def test_pile_of_the_default_material_yields_statically_and_stands_when_poured(t
     """20 deg, 0.5 deg below the jamming angle: built in one go the elastic pile yields at its
     apex (more than the plastic treatment's 2% of the volume); poured by the GSH dynamics it
     ends static inside the yield surface, the base carrying weight plus the load on the slope,
-    no dip (read off the cells on the base). Read off the nodal reactions the base pressure sums
-    to the base force exactly (P1 on the base: the trapezoid rule is the nodes' shares)."""
+    no dip, p(0) = 0.942 rho g H (0.944 at h = 0.05, the nodal reactions in pairs of nodes,
+    which sum to the base force exactly). The cells on the base, constant-strain triangles,
+    read 1.34 times the base force in sum and p(0) = 1.41: biased."""
     r, st = scene("pile", tmp_path / "s", "--h", "0.08", "--method", "static")
     assert st["status"] == "yield" and st["results"]["yield"]["yielded_volume_fraction"] > 0.02
     r, s = scene("pile", tmp_path / "d", "--h", "0.08")
@@ -123,8 +124,9 @@ def test_pile_of_the_default_material_yields_statically_and_stands_when_poured(t
     res = s["results"]
     assert res["base_force"] == pytest.approx(res["weight"] + res["surface_load"], rel=1e-8)
     assert res["yield"]["static"] and res["yield"]["max_Y_end"] < 1.0
-    assert res["dip_ratio"] > 0.999
-    assert res["base_pressure_nodal"]["base_pressure_integral"] == pytest.approx(res["base_force"], rel=1e-9)
+    assert res["dip_ratio"] == 1.0 and res["p_apex_over_rho_g_H"] == pytest.approx(0.944, abs=0.005)
+    assert res["base_pressure_integral"] == pytest.approx(res["base_force"], rel=1e-9)
+    assert res["base_pressure_cells"]["base_pressure_integral"] > 1.3 * res["base_force"]
 
 
 @pytest.mark.parametrize("construction, layers", [("horizontal", 4), ("surface", 8)])

@@ -114,13 +114,16 @@ class Observables:
         self.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)
         return out / self.momentum_scale + self.confinement_on(boundary)
 
-    def traction_profile(self, boundary: str | int, component: int) -> tuple[np.ndarray, np.ndarray]:
+    def traction_profile(
+        self, boundary: str | int, component: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The supports' force on the body along ``component`` per unit of the boundary at each
         node they hold there: the nodal reaction (``reaction``'s, node by node) over the node's
-        share int phi_i ds of the boundary (weighted by 2 pi r when axisymmetric). Its sum is
-        the reaction exactly (with the confinement's share, ``confinement_on``), whatever the
-        cell values of the stress do next to the boundary.
-        (coordinates (m, gdim), values (m,)) of every rank's nodes, on every rank, by x."""
+        share int phi_i ds of the boundary (weighted by 2 pi r when axisymmetric). The sum of
+        traction x share is the reaction exactly (with the confinement's share,
+        ``confinement_on``), whatever the cell values of the stress do next to the boundary.
+        (coordinates (m, gdim), tractions (m,), shares (m,)) of every rank's nodes, on every
+        rank, by x."""
         tag = self.domain.tag(boundary)
         key = ("share", tag, component)
         if key not in self._forms:
@@ -147,8 +150,9 @@ class Observables:
         x = coords[where[dofs], : self.gdim]
         t = (force / self.momentum_scale + confinement) / share
         xs, ts = np.concatenate(self.comm.allgather(x)), np.concatenate(self.comm.allgather(t))
+        ss = np.concatenate(self.comm.allgather(share))
         order = np.argsort(xs[:, 0], kind="stable")
-        return xs[order], ts[order]
+        return xs[order], ts[order], ss[order]
 
     def confinement_on(self, boundary: str | int) -> np.ndarray:
         """The confinement's volume term also acts on supported boundaries (where it does no

@@ -523,6 +523,8 @@ class DynamicProblem:
         """Force (N; N/m in plane strain) the boundary's supports exert on the body."""
         return self.observe.reaction(boundary)
 
-    def traction_profile(self, boundary: str | int, component: int) -> tuple[np.ndarray, np.ndarray]:
+    def traction_profile(
+        self, boundary: str | int, component: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The supports' nodal tractions on ``boundary`` (``Observables.traction_profile``)."""
         return self.observe.traction_profile(boundary, component)

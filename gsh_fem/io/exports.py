@@ -170,14 +170,36 @@ class BasePressure:
             "p_apex_over_rho_g_H": float(p[0] / self.p_scale),
         }
 
-    def png(self, out: SceneOutput, name: str, title: str) -> None:
-        """The last profile, p/p_scale against r/R, into the result folder."""
+    def png(
+        self, out: SceneOutput, name: str, title: str, others: Mapping[str, Mapping[str, Any]] | None = None
+    ) -> None:
+        """The last profile, p/p_scale against r/R, into the result folder; ``others``: more
+        profiles ({label: {"r": ..., "p_base": ...}}) drawn over it, the first as the headline."""
         from gsh_fem.io.plots import lines_png
 
-        line = (self.r / self.R, self.profile["p_base"] / self.p_scale, "o-", {"ms": 2})
-        panel = {"lines": [line], "xlabel": "r / R", "ylabel": "base pressure / (rho g H)", "grid": True}
+        lines = [
+            (np.asarray(q["r"]) / self.R, np.asarray(q["p_base"]) / self.p_scale, "o-", {"ms": 2, "label": k})
+            for k, q in (others or {}).items()
+        ]
+        cells = (self.r / self.R, self.profile["p_base"] / self.p_scale, "--" if lines else "o-", {"ms": 2})
+        lines.append((*cells[:3], cells[3] | ({"label": "cells", "lw": 0.8} if lines else {})))
+        panel = {"lines": lines, "xlabel": "r / R", "ylabel": "base pressure / (rho g H)", "grid": True}
+        panel |= {"legend": 8} if len(lines) > 1 else {}
         panel |= {"title": title, "title_size": 9}
         out.png(name, lambda path: lines_png(path, [panel], figsize=(6.5, 4.5)))
+
+
+def paired_nodes(x: np.ndarray, traction: np.ndarray, share: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nodal tractions (``traction_profile``) along a line, x increasing, in disjoint pairs of
+    neighbours from the first node on: each pair's force over its share, at its shares'
+    centroid (a last node left over stands alone). The forces' sum is kept exactly, and the
+    node-to-node alternation of constant-strain cells (P1 velocity, DG0 strain: the cells on
+    a boundary and those above them carry different stresses) averages out; the resolution
+    is two cells."""
+    x, t, s = (np.asarray(a, dtype=float) for a in (x, traction, share))
+    groups = np.arange(len(x)) // 2
+    force, weight = np.bincount(groups, t * s), np.bincount(groups, s)
+    return np.bincount(groups, x * s) / weight, force / weight
 
 
 # --- yield, forces, run counts ---
