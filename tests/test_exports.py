@@ -83,6 +83,30 @@ def test_history_rows_columns_and_tables(tmp_path):
     assert rows[0] == ["t", "twice"] and rows[-1] == ["1.0", "2.0"]
 
 
+def test_paired_nodes_keep_the_force_and_remove_the_alternation():
+    """Tractions of a linear profile plus a node-to-node alternation of 10%, on an uneven line
+    with an odd number of nodes: each pair's force over its share keeps the total force to
+    rounding, and on even spacing the alternation cancels (the pair's value is the linear
+    profile at the pair's centroid)."""
+    x = np.linspace(0.0, 1.0, 21)
+    share = np.full(21, 0.05)
+    share[[0, -1]] = 0.025  # trapezoid shares of P1 nodes
+    t = (2.0 - x) * (1 + 0.1 * (-1.0) ** np.arange(21))
+    xp, tp = exports.paired_nodes(x, t, share)
+    assert len(xp) == 11 and xp[-1] == 1.0
+    w = np.bincount(np.arange(21) // 2, share)
+    assert np.sum(tp * w) == pytest.approx(np.sum(t * share), rel=1e-14)
+    # interior pairs of equal shares: (2 - x_a)(1.1) + (2 - x_b)(0.9) over 2 is the line at the
+    # centroid plus 0.1 (x_b - x_a)/2, i.e. 0.0025: the 10% alternation is gone
+    np.testing.assert_allclose(tp[1:-1], 2.0 - xp[1:-1] + 0.0025, rtol=1e-12)
+    rng = np.random.default_rng(1)
+    xr = np.sort(rng.uniform(0, 1, 14))
+    sr, tr = rng.uniform(0.01, 0.1, 14), rng.uniform(1, 2, 14)
+    xq, tq = exports.paired_nodes(xr, tr, sr)
+    assert np.sum(tq * np.bincount(np.arange(14) // 2, sr)) == pytest.approx(np.sum(tr * sr), rel=1e-14)
+    assert np.all(np.diff(xq) > 0)
+
+
 def test_profile_and_section_average_on_a_fem_mesh():
     """A linear field on a box: the profile and the section mean are exact."""
     import gsh_fem.dolfinx_env  # noqa: F401  (before dolfinx)
