@@ -126,7 +126,7 @@ def main() -> None:
         RESULTS / "pile_pouring.png",
         "r / R",
         "base pressure / (rho g H)",
-        "GSH piles poured on a rigid rough base (dynamics; nodal read-off)",
+        "GSH piles poured on a rigid rough base (dynamics; nodal reactions, pairs of nodes)",
         8,
     )
 
