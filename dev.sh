@@ -95,7 +95,7 @@ env_on() {
     export OMP_NUM_THREADS=1
     # the package's bytecode, written here once: where PYTHONDONTWRITEBYTECODE is set, every
     # scene process (the tests start hundreds) would compile it again, 0.5 s apiece
-    python -m compileall -q gsh_fem problems >/dev/null
+    python -m compileall -q gsh_fem problems || say "warning: compileall failed (the bytecode is not cached)"
 }
 
 cmd=${1:-demo}

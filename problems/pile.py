@@ -99,11 +99,12 @@ def nodal_base_pressure(problem, base_pressure: BasePressure) -> dict:
     """The base pressure read off the base's nodal reactions (``traction_profile``: the force
     on each node over its share of the base, summing to the base force exactly), in pairs of
     neighbouring nodes (``exports.paired_nodes``): the numbers of ``BasePressure`` (the
-    integral the exact sum) and the profile, with the single nodes' profile beside it. The
+    integral the exact sum; "p(0)" the first pair's, at its centroid, 2h/3 from the axis in
+    plane strain) and the profile, with the single nodes' profile beside it. The
     time-stepped pile's stress is a cell value (DG0 strain of a P1 velocity: constant-strain
     triangles), and it alternates between the triangles with an edge on the base and those
     above them: read off the cells along the base, the default wedge's base pressure
-    integrates to 1.28 times its base force, and node by node the tractions alternate by
+    integrates to 1.27 times its base force, and node by node the tractions alternate by
     about 10% (docs/static_scenes.md, "The read-off")."""
     x, p, share = problem.traction_profile("base", 1)
     r, pp = exports.paired_nodes(x[:, 0], p, share)

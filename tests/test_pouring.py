@@ -1,5 +1,7 @@
 """Bodies poured stage by stage by the GSH dynamics (DynamicProblem staged, filling.fill)."""
 
+import math
+
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -61,7 +63,8 @@ def test_pile_poured_in_surface_layers_has_no_dip_on_one_and_two_ranks(tmp_path)
     assert res["weight"] == pytest.approx(res["weight_exact_shape"], rel=1e-3)
     assert res["yield"]["static"] and res["yield"]["max_Y_end"] < 1.0
     assert res["read_off"] == "nodal reactions, pairs of nodes"
-    assert res["dip_ratio"] == 1.0 and res["r_max_over_R"] == pytest.approx(res["profile"]["r"][0])
+    R = res["height"] / math.tan(math.radians(30.0))  # the base radius
+    assert res["dip_ratio"] == 1.0 and res["r_max_over_R"] == pytest.approx(res["profile"]["r"][0] / R)
     _, one_go = scene("pile", tmp_path / "one-go", *args)
     assert res["p_apex_over_rho_g_H"] > one_go["results"]["p_apex_over_rho_g_H"] + 0.05
     assert out[2]["base_force"] == pytest.approx(res["base_force"], rel=1e-9)

@@ -124,7 +124,7 @@ def test_pile_of_the_default_material_yields_statically_and_stands_when_poured(t
     res = s["results"]
     assert res["base_force"] == pytest.approx(res["weight"] + res["surface_load"], rel=1e-8)
     assert res["yield"]["static"] and res["yield"]["max_Y_end"] < 1.0
-    assert res["dip_ratio"] == 1.0 and res["p_apex_over_rho_g_H"] == pytest.approx(0.944, abs=0.005)
+    assert res["dip_ratio"] == 1.0 and res["p_apex_over_rho_g_H"] == pytest.approx(0.942, abs=0.005)
     assert res["base_pressure_integral"] == pytest.approx(res["base_force"], rel=1e-9)
     assert res["base_pressure_cells"]["base_pressure_integral"] > 1.3 * res["base_force"]
 

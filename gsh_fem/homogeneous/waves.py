@@ -79,9 +79,10 @@ class Linearised:
             raise InputError(f"modes: q must be a finite 3-vector (1/m), got {q!r}")
         qq = float(q @ q)
         Fy, Sy = self.Fy.copy(), self.Sy.copy()
-        for k in range(6):
-            Sy[:, :, k] -= self.strain_gradient * qq * tensor(np.eye(6)[k])
-        Sy[:, :, 6] += self.density_gradient * qq * np.eye(3)
+        if self.strain_gradient or self.density_gradient:
+            for k in range(6):
+                Sy[:, :, k] -= self.strain_gradient * qq * tensor(np.eye(6)[k])
+            Sy[:, :, 6] += self.density_gradient * qq * np.eye(3)
         if self.evolving:  # diffusion of T_g: d_t s_g gains -kappa q^2 delta T_g
             Fy[7, 7] -= self.diffusion[0] * qq
             Fy[7, 6] += self.diffusion[1] * qq

@@ -174,15 +174,28 @@ class BasePressure:
         self, out: SceneOutput, name: str, title: str, others: Mapping[str, Mapping[str, Any]] | None = None
     ) -> None:
         """The last profile, p/p_scale against r/R, into the result folder; ``others``: more
-        profiles ({label: {"r": ..., "p_base": ...}}) drawn over it, the first as the headline."""
+        profiles ({label: {"r": ..., "p_base": ...}}, the first the headline) drawn with it,
+        the cells' profile then dashed and the headline on top."""
         from gsh_fem.io.plots import lines_png
 
-        lines = [
-            (np.asarray(q["r"]) / self.R, np.asarray(q["p_base"]) / self.p_scale, "o-", {"ms": 2, "label": k})
-            for k, q in (others or {}).items()
-        ]
-        cells = (self.r / self.R, self.profile["p_base"] / self.p_scale, "--" if lines else "o-", {"ms": 2})
-        lines.append((*cells[:3], cells[3] | ({"label": "cells", "lw": 0.8} if lines else {})))
+        cells = (self.r / self.R, self.profile["p_base"] / self.p_scale)
+        lines: list[tuple[np.ndarray, np.ndarray, str, dict[str, Any]]]
+        if not others:
+            lines = [(*cells, "o-", {"ms": 2})]
+        else:
+            lines = [(*cells, "--", {"label": "cells", "lw": 0.8})]
+            for i, (k, q) in reversed(list(enumerate(others.items()))):
+                style: dict[str, Any] = {"ms": 3, "lw": 1.8, "zorder": 3}
+                if i:
+                    style = {"ms": 1.5, "lw": 0.8, "alpha": 0.7}
+                lines.append(
+                    (
+                        np.asarray(q["r"]) / self.R,
+                        np.asarray(q["p_base"]) / self.p_scale,
+                        "o-",
+                        style | {"label": k},
+                    )
+                )
         panel = {"lines": lines, "xlabel": "r / R", "ylabel": "base pressure / (rho g H)", "grid": True}
         panel |= {"legend": 8} if len(lines) > 1 else {}
         panel |= {"title": title, "title_size": 9}

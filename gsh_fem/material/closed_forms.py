@@ -383,14 +383,16 @@ def local_layer_flow(
             dz, rho_above = depth[k] - depth[k - 1], states[-1].rho
             N[k] = N[k - 1] + g * c * rho_above * dz
             for _ in range(8):
-                s = local_rate_of_friction(mat, max(N[k], floor), mu, guess)
+                s = local_rate_of_friction(mat, N[k], mu, guess)
                 N_new = N[k - 1] + g * c * 0.5 * (rho_above + s.rho) * dz
                 converged = abs(N_new - N[k]) <= 1e-10 * N_new
                 N[k] = N_new
                 if converged:  # s was found at this N (to 1e-10)
                     break
                 s = None
-        states.append(s or local_rate_of_friction(mat, max(N[k], floor), mu, guess))
+        if s is None or N[k] < floor:
+            s = local_rate_of_friction(mat, max(N[k], floor), mu, guess)
+        states.append(s)
     rate = np.array([2 * s.v[0, 1] for s in states])
     # velocity: zero at the base (depth h), integrated upwards (trapezoid)
     inc = 0.5 * (rate[1:] + rate[:-1]) * np.diff(depth)
