@@ -52,7 +52,7 @@ def one_run(ny: int, degree: int, rtol: float) -> dict:
     res = run(pb, T_END, 1e-6)
     top = float(dom.mesh.geometry.x[:, 1].max())
     y = np.linspace(0.0, top * (1 - 1e-9), 201)
-    v = Profile(dom.mesh, y, 1, [0.1237 * L])(pb.z.sub(0).collapse())[:, 0]
+    v = Profile(dom.mesh, y, 1, [0.1237 * L])(pb.velocity())[:, 0]
     wall = time.perf_counter() - t0
     v_local = np.interp(y / top, (H - local.depth[::-1]) / H, local.velocity[::-1])
     return {

@@ -195,7 +195,7 @@ def test_swirl_the_elastic_couette_profile_and_the_torque_balance():
     assert pb.advance(1e-4).converged
     pb.accept()
     r = np.linspace(Ri, Ro, 11)
-    v = Profile(dom.mesh, r, 0, [0.0, 0.001])(pb.z.sub(0).collapse())  # at mid-height
+    v = Profile(dom.mesh, r, 0, [0.0, 0.001])(pb.velocity())  # at mid-height
     a, b = np.linalg.solve([[Ri, 1 / Ri], [Ro, 1 / Ro]], [omega * Ri, 0.0])
     assert np.abs(v[:, 2] - (a * r + b / r)).max() < 1e-3 * omega * Ri
     assert np.abs(v[:, 0]).max() < 1e-3 * omega * Ri
