@@ -1,8 +1,9 @@
 """Axisymmetric (r, z) scenes against their 3D models: the cylindrical silo (Janssen lambda, K),
-the conical pile (base pressure profile, p(0)), the triaxial cylinder (the whole curve, against
-the element test), each on a sequence of meshes, with the wall time of each run.
+the conical pile (base pressure profile, p(0); static, and poured by the dynamics), the
+triaxial cylinder (the whole curve, against the element test), each on a sequence of meshes,
+with the wall time of each run.
 
-    python -m benchmarks.axisymmetric [--quick] [--ranks 2]
+    python -m benchmarks.axisymmetric [--quick] [--ranks 2] [--groups silo pile poured_cone triaxial]
 
 Every run is the scene itself (``mpirun -n RANKS python problems/<scene>.py --dim axi|3``, no
 pictures), timed from outside (start-up, meshing, JIT and solve: what a user waits for) and
@@ -99,6 +100,46 @@ def pile_rows(ranks: int, quick: bool) -> tuple[list[dict], dict]:
     return rows, profiles
 
 
+RING = 0.25  # the poured cones' common ring width, in units of R (2h of the 3D default, R/8)
+# the seed's set (the calibrated default's 20 deg cone fails on coarse meshes: at h = R/8 and
+# R/12 in 3D within 2.5 s, axisymmetric after 800-3300 s, yield inside near the axis)
+CONE = ("--material", "glass_beads_seed")
+
+
+def poured_cone_rows(ranks: int, quick: bool) -> list[dict]:
+    """The default 20 deg cone (``CONE``) built in one go by the dynamics on a rough base, 500
+    Pa on its slope: the base's nodal reactions
+    gathered in the same rings 0.25 R wide in both models (``exports.nodal_rings``: ring force
+    over ring area, exact in sum), so that the axisymmetric and the 3D profiles are the same
+    quantity; the scene's own headline (pairs of nodes axisymmetric, rings 2h wide in 3D)
+    beside them."""
+    from gsh_fem.io.exports import nodal_rings
+
+    runs = [("axi", 1 / n) for n in ((30,) if quick else (30, 60))]
+    runs += [("3", 1 / n) for n in ((8,) if quick else (8, 12, 16))]
+    rows = []
+    for dim, h in runs:
+        s, wall = scene("pile", ranks, "--dim", dim, "--h", f"{h:g}", *CONE)
+        r = s["results"]
+        nodes = r["base_pressure_nodes"]
+        _, p = nodal_rings(*(np.asarray(nodes[k]) for k in ("r", "p_base", "share")), RING)
+        p_scale = r["profile"]["p_base"][0] / r["p_apex_over_rho_g_H"]  # rho g H
+        row = {
+            "scene": "poured cone",
+            "dim": dim,
+            "h": h,
+            "dofs": s["mesh"].get("dofs"),
+            "status": s["status"],
+            "headline_p0_over_rho_g_H": r["p_apex_over_rho_g_H"],
+            "base_force_over_load": r["base_force"] / (r["weight"] + r["surface_load"]),
+        }
+        row |= {f"ring{i}_over_rho_g_H": float(v / p_scale) for i, v in enumerate(p)}
+        row |= {"solve_s": s["timings"]["total"], "wall_s": wall}
+        rows.append(row)
+        print(rows[-1], flush=True)
+    return rows
+
+
 def triaxial_rows(ranks: int, quick: bool) -> list[dict]:
     """Loose (1440) and dense (1560) drained triaxial to 30% (the scene's defaults)."""
     runs = [("axi", 0.0125), ("3", 0.0125)] + ([] if quick else [("axi", 0.00625)])
@@ -172,6 +213,9 @@ def main() -> None:
     p.add_argument("--quick", action="store_true", help="fewer meshes (a few minutes)")
     p.add_argument("--ranks", type=int, default=2)
     p.add_argument("--table", action="store_true", help="only redraw the table from the CSV of a run")
+    p.add_argument(
+        "--groups", nargs="+", default=["silo", "pile", "poured_cone", "triaxial"], help="which scenes to run"
+    )
     a = p.parse_args()
     if a.table:  # (the pile's profiles are not in the CSV: their distances are left out)
         with open(OUT / "axisymmetric.csv") as f:
@@ -180,17 +224,25 @@ def main() -> None:
         (OUT / "axisymmetric.md").write_text(text)
         print(text)
         return
-    rows = silo_rows(a.ranks, a.quick)
-    prow, profiles = pile_rows(a.ranks, a.quick)
-    rows += prow + triaxial_rows(a.ranks, a.quick)
+    rows, profiles = [], {}
+    if "silo" in a.groups:
+        rows += silo_rows(a.ranks, a.quick)
+    if "pile" in a.groups:
+        prow, profiles = pile_rows(a.ranks, a.quick)
+        rows += prow
+    if "poured_cone" in a.groups:
+        rows += poured_cone_rows(a.ranks, a.quick)
+    if "triaxial" in a.groups:
+        rows += triaxial_rows(a.ranks, a.quick)
     OUT.mkdir(parents=True, exist_ok=True)
     keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(OUT / "axisymmetric.csv", "w", newline="") as f:
+    name = "axisymmetric" if len(a.groups) == 4 else "axisymmetric_" + "_".join(a.groups)
+    with open(OUT / f"{name}.csv", "w", newline="") as f:
         w = csv.DictWriter(f, keys)
         w.writeheader()
         w.writerows(rows)
     text = markdown(rows, profiles)
-    (OUT / "axisymmetric.md").write_text(text)
+    (OUT / f"{name}.md").write_text(text)
     print(text)
 
 

@@ -95,24 +95,35 @@ def build_dynamically(domain, mat, args, petsc, out):
     return f.problem, f.stress, status, block, common, {}, f.problem.mass()
 
 
-def nodal_base_pressure(problem, base_pressure: BasePressure) -> dict:
+def nodal_base_pressure(problem, base_pressure: BasePressure, dim: int, h: float) -> dict:
     """The base pressure read off the base's nodal reactions (``traction_profile``: the force
     on each node over its share of the base, summing to the base force exactly), in pairs of
-    neighbouring nodes (``exports.paired_nodes``): the numbers of ``BasePressure`` (the
-    integral the exact sum; "p(0)" the first pair's, at its centroid, 2h/3 from the axis in
-    plane strain) and the profile, with the single nodes' profile beside it. The
-    time-stepped pile's stress is a cell value (DG0 strain of a P1 velocity: constant-strain
-    triangles), and it alternates between the triangles with an edge on the base and those
-    above them: read off the cells along the base, the default wedge's base pressure
-    integrates to 1.27 times its base force, and node by node the tractions alternate by
-    about 10% (docs/static_scenes.md, "The read-off")."""
-    x, p, share = problem.traction_profile("base", 1)
-    r, pp = exports.paired_nodes(x[:, 0], p, share)
-    out = base_pressure.summary(r, pp) | {"base_pressure_integral": float(np.sum(p * share))}
+    neighbouring nodes in 2D (``exports.paired_nodes``; "p(0)" the first pair's, at its
+    centroid, 2h/3 from the axis in plane strain) and in rings about 2h wide about the axis in 3D
+    (``exports.nodal_rings``): the numbers of ``BasePressure`` (the integral the exact sum)
+    and the profile, with the single nodes' profile beside it. The time-stepped pile's
+    stress is a cell value (DG0 strain of a P1 velocity: constant-strain cells), and it
+    alternates between the cells with a face on the base and those above them: read off the
+    cells along the base, the default wedge's base pressure integrates to 1.27 times its base
+    force, and node by node the tractions alternate by about 10% (docs/static_scenes.md, "The
+    read-off")."""
+    up = dim - 1
+    x, p, share = problem.traction_profile("base", up)
+    r = np.hypot(x[:, 0], x[:, 1]) if dim == 3 else x[:, 0]
+    if dim == 3:
+        order = np.argsort(r, kind="stable")
+        x, r, p, share = x[order], r[order], p[order], share[order]
+        width = r.max() / max(1, round(r.max() / (2.0 * h)))  # about 2h, R a whole number of them
+        rr, pp = exports.nodal_rings(r, p, share, width)
+        how = f"nodal reactions, rings {width:.4g} m wide"
+    else:
+        (rr, pp), how = exports.paired_nodes(r, p, share), "nodal reactions, pairs of nodes"
+    out = base_pressure.summary(rr, pp) | {"base_pressure_integral": float(np.sum(p * share))}
     return out | {
-        "r": r.tolist(),
+        "r": rr.tolist(),
         "p_base": pp.tolist(),
-        "nodes": {"r": x[:, 0].tolist(), "p_base": p.tolist()},
+        "read_off": how,
+        "nodes": {"r": r.tolist(), "p_base": p.tolist(), "share": share.tolist()},
     }
 
 
@@ -159,19 +170,19 @@ def main(args, petsc, out):
         "profile": base_pressure.profile,
     }
     others = None
-    if args.method == "dynamic" and d == 2:
+    if args.method == "dynamic":
         # the headline from the nodal reactions; the cells' read-off (DG0 stress of the P1
-        # fillings, alternating between the triangles on the base and those above them) kept
+        # fillings, alternating between the cells on the base and those above them) kept
         # beside it: docs/static_scenes.md, "The read-off"
         cells = {
             k: results[k]
             for k in ("base_pressure_integral", "dip_ratio", "r_max_over_R", "p_apex_over_rho_g_H")
         }
         results["base_pressure_cells"] = cells | {"profile": base_pressure.profile}
-        nodal = nodal_base_pressure(problem, base_pressure)
+        nodal = nodal_base_pressure(problem, base_pressure, d, h)
         results |= {k: nodal[k] for k in cells} | {"profile": {"r": nodal["r"], "p_base": nodal["p_base"]}}
-        results |= {"read_off": "nodal reactions, pairs of nodes", "base_pressure_nodes": nodal["nodes"]}
-        others = {"nodal reactions, pairs": results["profile"], "single nodes": nodal["nodes"]}
+        results |= {"read_off": nodal["read_off"], "base_pressure_nodes": nodal["nodes"]}
+        others = {nodal["read_off"]: results["profile"], "single nodes": nodal["nodes"]}
     label = f"Coulomb mu = {args.base_mu}" if args.base_mu else args.base
     title = (
         f"GSH pile ({domain.kind}), slope {args.slope} deg, base {label}, {args.method}, {args.construction}"

@@ -107,6 +107,30 @@ def test_paired_nodes_keep_the_force_and_remove_the_alternation():
     assert np.all(np.diff(xq) > 0)
 
 
+def test_nodal_rings_keep_the_force_and_close_at_the_rim():
+    """Nodes on a quarter disc of radius 1 (the rim's nodes at r = 1 to rounding): rings 0.25
+    wide keep the total force to rounding, the rim joins the last ring (four rings, not a
+    fifth of the rim alone), a traction constant within each ring comes back exactly, and a
+    node-to-node scatter of +-10% about a constant comes back as the ring's share-weighted
+    mean (the constant plus 10% of the ring's imbalance of shares)."""
+    rng = np.random.default_rng(3)
+    r = np.concatenate([[0.0], rng.uniform(0.0, 1.0, 200), np.full(9, 1.0 + 1e-15)])
+    share = rng.uniform(0.5, 1.5, r.size) * np.maximum(r, 0.05) * 1e-3
+    ring_value = np.array([4.0, 3.0, 2.0, 1.0])
+    t = ring_value[np.minimum((r / 0.25).astype(int), 3)]
+    rr, tt = exports.nodal_rings(r, t, share, 0.25)
+    assert len(rr) == 4 and rr[-1] < 1.0
+    np.testing.assert_allclose(tt, ring_value, rtol=1e-14)
+    groups = np.minimum((r / 0.25).astype(int), 3)
+    assert np.sum(tt * np.bincount(groups, share)) == pytest.approx(np.sum(t * share), rel=1e-14)
+    scatter = 2.0 * (1 + 0.1 * (-1.0) ** np.arange(r.size))
+    _, ts = exports.nodal_rings(r, scatter, share, 0.25)
+    imbalance = np.bincount(groups, share * (-1.0) ** np.arange(r.size)) / np.bincount(groups, share)
+    np.testing.assert_allclose(ts, 2.0 * (1 + 0.1 * imbalance), rtol=1e-13)
+    with pytest.raises(ValueError, match="ring width must be > 0"):
+        exports.nodal_rings(r, t, share, 0.0)
+
+
 def test_profile_and_section_average_on_a_fem_mesh():
     """A linear field on a box: the profile and the section mean are exact."""
     import gsh_fem.dolfinx_env  # noqa: F401  (before dolfinx)

@@ -90,6 +90,29 @@ def test_silo_rough_walls_relaxed_by_the_gsh_dynamics(tmp_path):
         assert s_n[i] / s_zz[i] == pytest.approx(K, rel=1e-3)
 
 
+def test_a_p2_filling_is_the_oedometric_test_at_every_depth(tmp_path):
+    """``--filling-degree 2`` (P2 velocity, DG1 strain): the frictionless silo filled by the
+    dynamics carries its weight on the base, and at every depth the wall's stress ratio is the
+    oedometric element test of that depth's stress ramp, as with P1 (uniform in each layer:
+    both degrees are exact there)."""
+    import numpy as np
+
+    from gsh_fem.homogeneous.soil_tests import oedometric
+
+    common = ("--height", "0.8", "--h", "0.08", "--overload", "3000", *SEED, "--method", "dynamic")
+    r, f = scene("silo", tmp_path, "--walls", "frictionless", "--filling-degree", "2", *common)
+    assert r.returncode == 0 and f["status"] == "ok", r.stderr[-2000:]
+    res = f["results"]
+    assert res["base_force"] == pytest.approx(res["weight"], rel=1e-6)
+    prof = res["profile"]
+    depth, s_zz, s_n = (np.array(prof[k]) for k in ("depth", "sigma_zz_wall", "sigma_n_wall"))
+    for z in (0.2, 0.4, 0.6):
+        i = int(np.argmin(np.abs(depth - z)))
+        ramp = lambda t, s=s_zz[i]: 3000.0 + (s - 3000.0) * min(t, 1.0)  # noqa: E731 (--fill-time 1)
+        K = oedometric(load_material("glass_beads_seed"), 1500.0, 3000.0, ramp, res["yield"]["t_end"], 1e-3)
+        assert s_n[i] / s_zz[i] == pytest.approx(K["K"][-1], rel=1e-3)
+
+
 def test_silo_3d_slip_walls_are_uniaxial(tmp_path):
     r, s = scene("silo", tmp_path, "--dim", "3", "--walls", "frictionless", "--height", "0.5", "--h", "0.08")
     assert r.returncode == 0, r.stderr

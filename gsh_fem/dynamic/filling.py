@@ -45,6 +45,7 @@ class Filling:
     void_capacity: float = 1e-6  # staged: DynamicOptions.void_capacity
     linear_solver: str = "direct"
     jacobian_reuse: float = 0.0  # DynamicOptions.jacobian_reuse
+    degree: int = 1  # velocity degree (1: constant-strain cells; 2: DG1 strain, ~25x the cost)
     petsc_options: dict = field(default_factory=dict)
     verbose: bool = True
 
@@ -52,6 +53,8 @@ class Filling:
         for name in ("fill_time", "hold_time", "T0", "p_surface"):
             if not getattr(self, name) > 0:
                 raise InputError(f"filling: {name} = {getattr(self, name)} must be > 0")
+        if self.degree not in (1, 2):
+            raise InputError(f"filling: degree = {self.degree}: the velocity's degree must be 1 or 2")
         if self.hold_time <= self.fill_time:
             raise InputError(
                 f"filling: hold_time ({self.hold_time} s) must exceed fill_time ({self.fill_time} s)"
@@ -59,9 +62,11 @@ class Filling:
         self.dynamic_options().validate()
 
     def dynamic_options(self) -> DynamicOptions:
-        """P1 velocity / DG0 strain (exact for uniform states); the mesh moves with the grains."""
+        """P1 velocity / DG0 strain by default (exact for uniform states; their stress alternates
+        between the cells on a boundary and those above them, docs/static_scenes.md, "The
+        read-off"), P2 / DG1 with ``degree`` 2; the mesh moves with the grains."""
         return DynamicOptions(
-            degree=1,
+            degree=self.degree,
             rtol=self.rtol,
             linear_solver=self.linear_solver,
             jacobian_reuse=self.jacobian_reuse,
@@ -74,7 +79,7 @@ class Filling:
 
 @dataclass
 class Filled:
-    """The built body: the problem, its run, output fields, the total stress (DG0, 3x3,
+    """The built body: the problem, its run, output fields, the total stress (DG(k - 1), 3x3,
     compression positive), the largest yield ratio over the run, and the end state's numbers."""
 
     problem: DynamicProblem
@@ -199,7 +204,8 @@ def fill(
     if res is None:
         raise InputError("fill: stages must hold at least one stage")
     fields = DynamicFields(pb).update()
-    stress = fem.Function(fem.functionspace(domain.mesh, ("DG", 0, (3, 3))), name="stress")
+    stress_space = fem.functionspace(domain.mesh, ("DG", opts.degree - 1, (3, 3)))
+    stress = fem.Function(stress_space, name="stress")
     stress.interpolate(fem.Expression(pb.sigma, stress.function_space.element.interpolation_points))
     yielded = pb.integral(ufl.conditional(ufl.gt(fields["Y"], 1.0), 1.0, 0.0)) / pb.volume()
     T_max = pb.field_range(3)[1]

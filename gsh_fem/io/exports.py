@@ -215,6 +215,25 @@ def paired_nodes(x: np.ndarray, traction: np.ndarray, share: np.ndarray) -> tupl
     return np.bincount(groups, x * s) / weight, force / weight
 
 
+def nodal_rings(
+    r: np.ndarray, traction: np.ndarray, share: np.ndarray, width: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Nodal tractions (``traction_profile``) on a base, gathered in rings [k w, (k + 1) w)
+    about the axis (r: each node's distance from it, w = ``width``; the last ring runs to the
+    largest r, 0.5-1.5 w wide, so that the rim's nodes join it): each non-empty ring's force
+    over its share, at its shares' centroid in r. The 3D counterpart of ``paired_nodes``: the
+    forces' sum is kept exactly, and a ring of two cells' width averages the constant-strain
+    cells' node-to-node scatter out."""
+    if not width > 0.0:
+        raise ValueError(f"nodal_rings: the ring width must be > 0, got {width}")
+    r, t, s = (np.asarray(a, dtype=float) for a in (r, traction, share))
+    last = max(1, round(r.max() / width)) - 1
+    rings = np.clip(np.floor(r / width).astype(int), 0, last)  # (the axis node may sit at -1e-18)
+    force, weight = np.bincount(rings, t * s), np.bincount(rings, s)
+    filled = weight > 0.0
+    return (np.bincount(rings, r * s)[filled] / weight[filled], force[filled] / weight[filled])
+
+
 # --- yield, forces, run counts ---
 
 

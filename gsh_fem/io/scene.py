@@ -227,9 +227,9 @@ def _jacobian_reuse_argument(p: argparse.ArgumentParser, what: str = "") -> None
 def filling_arguments(
     p: argparse.ArgumentParser, fill_help: str = "dynamic: gravity ramp, s", staged: bool = False
 ) -> None:
-    """--fill-time, --hold-time and --T0 of the static scenes a ``--method dynamic`` builds by
-    the GSH dynamics (``filling_from_args``); ``staged``: also --void-viscosity and
-    --void-capacity, for bodies poured layer by layer."""
+    """--fill-time, --hold-time, --T0 and --filling-degree of the static scenes a ``--method
+    dynamic`` builds by the GSH dynamics (``filling_from_args``); ``staged``: also
+    --void-viscosity and --void-capacity, for bodies poured layer by layer."""
     p.add_argument("--fill-time", type=float, default=1.0, help=fill_help)
     p.add_argument(
         "--hold-time",
@@ -238,6 +238,14 @@ def filling_arguments(
         help="dynamic: latest end, s (the run ends once T_g < 0.1 T_alpha everywhere)",
     )
     p.add_argument("--T0", type=float, default=1e-3, help="dynamic: initial T_g of the poured grains, 1/s")
+    p.add_argument(
+        "--filling-degree",
+        type=int,
+        default=1,
+        choices=(1, 2),
+        help="dynamic: velocity degree (1: P1 / DG0 strain, constant-strain cells; 2: P2 / DG1, "
+        "smooth base tractions at ~25x the cost)",
+    )
     if staged:
         p.add_argument(
             "--void-viscosity",
@@ -265,6 +273,7 @@ def filling_from_args(args: argparse.Namespace, petsc: dict, p_surface: float):
         T0=args.T0,
         p_surface=p_surface,
         jacobian_reuse=args.jacobian_reuse,
+        degree=args.filling_degree,
         linear_solver="direct" if args.linear_solver == "auto" else args.linear_solver,
         petsc_options=petsc,
         verbose=not args.quiet,
