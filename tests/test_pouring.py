@@ -76,6 +76,32 @@ def test_pile_poured_in_surface_layers_has_no_dip_on_one_and_two_ranks(tmp_path)
     np.testing.assert_allclose(cells2["p_base"], cells["p_base"], rtol=1e-6)
 
 
+def test_poured_cone_in_3d_reads_rings_that_match_the_axisymmetric_cone(tmp_path):
+    """The seed's 20 deg cone built in one go by the dynamics, as a 3D quarter cone (h = R/8)
+    and as the axisymmetric section (R/15): the 3D headline is the nodal reactions in rings
+    about the axis, exact in sum (the base force), largest on the axis; gathered into the
+    same three rings R/3 wide, the two models' base pressures agree to 3% (measured: -0.9,
+    -1.2, +0.1%; a 3D read-off of the wrong component or radius is off by far more)."""
+    from gsh_fem.io.exports import nodal_rings
+
+    rings = {}
+    for dim, h in (("3", "0.125"), ("axi", "0.0666667")):
+        r, s = scene("pile", tmp_path / dim, "--dim", dim, "--h", h, "--material", "glass_beads_seed")
+        assert r.returncode == 0 and s["status"] == "ok", (r.stderr[-2000:], s.get("message"))
+        res = s["results"]
+        assert res["base_pressure_integral"] == pytest.approx(res["base_force"], rel=1e-9)
+        assert res["dip_ratio"] == 1.0 and np.all(np.diff(res["profile"]["p_base"]) < 0)
+        nodes = res["base_pressure_nodes"]
+        _, p = nodal_rings(*(np.asarray(nodes[k]) for k in ("r", "p_base", "share")), 1.0 / 3.0)
+        rings[dim] = p
+        if dim == "3":
+            assert res["read_off"] == "nodal reactions, rings 0.25 m wide"
+            shares = np.asarray(nodes["share"])
+            assert np.sum(shares) == pytest.approx(math.pi / 4, rel=2e-2)  # the faceted quarter disc
+    assert len(rings["3"]) == 3
+    np.testing.assert_allclose(rings["3"], rings["axi"], rtol=0.03)
+
+
 def test_staged_input_is_checked():
     dom = box(MPI.COMM_WORLD, [0.1, 0.1], [2, 2])
     state = isotropic_state(MAT, 1500.0, 1000.0, 1e-3)
