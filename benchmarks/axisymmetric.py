@@ -122,7 +122,7 @@ def poured_cone_rows(ranks: int, quick: bool) -> list[dict]:
         s, wall = scene("pile", ranks, "--dim", dim, "--h", f"{h:g}", *CONE)
         r = s["results"]
         nodes = r["base_pressure_nodes"]
-        _, p = nodal_rings(*(np.asarray(nodes[k]) for k in ("r", "p_base", "share")), RING)
+        _, p = nodal_rings(*(np.asarray(nodes[k]) for k in ("r", "force", "share")), RING)
         p_scale = r["profile"]["p_base"][0] / r["p_apex_over_rho_g_H"]  # rho g H
         row = {
             "scene": "poured cone",

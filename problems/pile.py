@@ -96,35 +96,33 @@ def build_dynamically(domain, mat, args, petsc, out):
 
 
 def nodal_base_pressure(problem, base_pressure: BasePressure, dim: int, h: float) -> dict:
-    """The base pressure read off the base's nodal reactions (``traction_profile``: the force
-    on each node over its share of the base, summing to the base force exactly), in pairs of
-    neighbouring nodes in 2D (``exports.paired_nodes``; "p(0)" the first pair's, at its
-    centroid, 2h/3 from the axis in plane strain) and in rings about 2h wide about the axis in 3D
-    (``exports.nodal_rings``): the numbers of ``BasePressure`` (the integral the exact sum)
-    and the profile, with the single nodes' profile beside it. The time-stepped pile's
-    stress is a cell value (DG0 strain of a P1 velocity: constant-strain cells), and it
-    alternates between the cells with a face on the base and those above them: read off the
-    cells along the base, the default wedge's base pressure integrates to 1.27 times its base
+    """The base pressure read off the base's nodal reactions (``nodal_reactions``: the force
+    on each node and its share of the base; the forces sum to the base force exactly), in
+    pairs of neighbouring nodes in 2D (``exports.paired_nodes``; "p(0)" the first pair's, at
+    its centroid, 2h/3 from the axis in plane strain) and in rings about 2h wide about the
+    axis in 3D (``exports.nodal_rings``): the numbers of ``BasePressure`` (the integral the
+    exact sum) and the profile, with the single nodes' tractions (force over share; none at
+    the vertices of P2 faces, which have no share) beside it. The time-stepped pile's stress
+    is a cell value (DG0 strain of a P1 velocity: constant-strain cells), and it alternates
+    between the cells with a face on the base and those above them: read off the cells
+    along the base, the default wedge's base pressure integrates to 1.27 times its base
     force, and node by node the tractions alternate by about 10% (docs/static_scenes.md, "The
     read-off")."""
     up = dim - 1
-    x, p, share = problem.traction_profile("base", up)
+    x, force, share = problem.nodal_reactions("base", up)
     r = np.hypot(x[:, 0], x[:, 1]) if dim == 3 else x[:, 0]
     if dim == 3:
         order = np.argsort(r, kind="stable")
-        x, r, p, share = x[order], r[order], p[order], share[order]
+        r, force, share = r[order], force[order], share[order]
         width = r.max() / max(1, round(r.max() / (2.0 * h)))  # about 2h, R a whole number of them
-        rr, pp = exports.nodal_rings(r, p, share, width)
+        rr, pp = exports.nodal_rings(r, force, share, width)
         how = f"nodal reactions, rings {width:.4g} m wide"
     else:
-        (rr, pp), how = exports.paired_nodes(r, p, share), "nodal reactions, pairs of nodes"
-    out = base_pressure.summary(rr, pp) | {"base_pressure_integral": float(np.sum(p * share))}
-    return out | {
-        "r": rr.tolist(),
-        "p_base": pp.tolist(),
-        "read_off": how,
-        "nodes": {"r": r.tolist(), "p_base": p.tolist(), "share": share.tolist()},
-    }
+        (rr, pp), how = exports.paired_nodes(r, force, share), "nodal reactions, pairs of nodes"
+    p = np.divide(force, share, out=np.full_like(force, np.nan), where=share > 0.0)
+    out = base_pressure.summary(rr, pp) | {"base_pressure_integral": float(np.sum(force))}
+    nodes = {"r": r.tolist(), "p_base": p.tolist(), "share": share.tolist(), "force": force.tolist()}
+    return out | {"r": rr.tolist(), "p_base": pp.tolist(), "read_off": how, "nodes": nodes}
 
 
 def main(args, petsc, out):

@@ -84,15 +84,15 @@ def test_history_rows_columns_and_tables(tmp_path):
 
 
 def test_paired_nodes_keep_the_force_and_remove_the_alternation():
-    """Tractions of a linear profile plus a node-to-node alternation of 10%, on an uneven line
-    with an odd number of nodes: each pair's force over its share keeps the total force to
-    rounding, and on even spacing the alternation cancels (the pair's value is the linear
-    profile at the pair's centroid)."""
+    """Nodal forces (traction x share) of a linear profile plus a node-to-node alternation of
+    10%, on an uneven line with an odd number of nodes: each pair's force over its share keeps
+    the total force to rounding, and on even spacing the alternation cancels (the pair's value
+    is the linear profile at the pair's centroid)."""
     x = np.linspace(0.0, 1.0, 21)
     share = np.full(21, 0.05)
     share[[0, -1]] = 0.025  # trapezoid shares of P1 nodes
     t = (2.0 - x) * (1 + 0.1 * (-1.0) ** np.arange(21))
-    xp, tp = exports.paired_nodes(x, t, share)
+    xp, tp = exports.paired_nodes(x, t * share, share)
     assert len(xp) == 11 and xp[-1] == 1.0
     w = np.bincount(np.arange(21) // 2, share)
     assert np.sum(tp * w) == pytest.approx(np.sum(t * share), rel=1e-14)
@@ -102,7 +102,7 @@ def test_paired_nodes_keep_the_force_and_remove_the_alternation():
     rng = np.random.default_rng(1)
     xr = np.sort(rng.uniform(0, 1, 14))
     sr, tr = rng.uniform(0.01, 0.1, 14), rng.uniform(1, 2, 14)
-    xq, tq = exports.paired_nodes(xr, tr, sr)
+    xq, tq = exports.paired_nodes(xr, tr * sr, sr)
     assert np.sum(tq * np.bincount(np.arange(14) // 2, sr)) == pytest.approx(np.sum(tr * sr), rel=1e-14)
     assert np.all(np.diff(xq) > 0)
 
@@ -118,17 +118,17 @@ def test_nodal_rings_keep_the_force_and_close_at_the_rim():
     share = rng.uniform(0.5, 1.5, r.size) * np.maximum(r, 0.05) * 1e-3
     ring_value = np.array([4.0, 3.0, 2.0, 1.0])
     t = ring_value[np.minimum((r / 0.25).astype(int), 3)]
-    rr, tt = exports.nodal_rings(r, t, share, 0.25)
+    rr, tt = exports.nodal_rings(r, t * share, share, 0.25)
     assert len(rr) == 4 and rr[-1] < 1.0
     np.testing.assert_allclose(tt, ring_value, rtol=1e-14)
     groups = np.minimum((r / 0.25).astype(int), 3)
     assert np.sum(tt * np.bincount(groups, share)) == pytest.approx(np.sum(t * share), rel=1e-14)
     scatter = 2.0 * (1 + 0.1 * (-1.0) ** np.arange(r.size))
-    _, ts = exports.nodal_rings(r, scatter, share, 0.25)
+    _, ts = exports.nodal_rings(r, scatter * share, share, 0.25)
     imbalance = np.bincount(groups, share * (-1.0) ** np.arange(r.size)) / np.bincount(groups, share)
     np.testing.assert_allclose(ts, 2.0 * (1 + 0.1 * imbalance), rtol=1e-13)
     with pytest.raises(ValueError, match="ring width must be > 0"):
-        exports.nodal_rings(r, t, share, 0.0)
+        exports.nodal_rings(r, t * share, share, 0.0)
 
 
 def test_profile_and_section_average_on_a_fem_mesh():

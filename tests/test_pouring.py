@@ -92,7 +92,7 @@ def test_poured_cone_in_3d_reads_rings_that_match_the_axisymmetric_cone(tmp_path
         assert res["base_pressure_integral"] == pytest.approx(res["base_force"], rel=1e-9)
         assert res["dip_ratio"] == 1.0 and np.all(np.diff(res["profile"]["p_base"]) < 0)
         nodes = res["base_pressure_nodes"]
-        _, p = nodal_rings(*(np.asarray(nodes[k]) for k in ("r", "p_base", "share")), 1.0 / 3.0)
+        _, p = nodal_rings(*(np.asarray(nodes[k]) for k in ("r", "force", "share")), 1.0 / 3.0)
         rings[dim] = p
         if dim == "3":
             assert res["read_off"] == "nodal reactions, rings 0.25 m wide"

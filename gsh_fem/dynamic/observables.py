@@ -114,16 +114,17 @@ class Observables:
         self.comm.Allreduce(MPI.IN_PLACE, out, op=MPI.SUM)
         return out / self.momentum_scale + self.confinement_on(boundary)
 
-    def traction_profile(
+    def nodal_reactions(
         self, boundary: str | int, component: int
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The supports' force on the body along ``component`` per unit of the boundary at each
-        node they hold there: the nodal reaction (``reaction``'s, node by node) over the node's
-        share int phi_i ds of the boundary (weighted by 2 pi r when axisymmetric). The sum of
-        traction x share is the reaction exactly (with the confinement's share,
-        ``confinement_on``), whatever the cell values of the stress do next to the boundary.
-        (coordinates (m, gdim), tractions (m,), shares (m,)) of every rank's nodes, on every
-        rank, by x."""
+        """The supports' force on the body along ``component`` at each node they hold on
+        ``boundary`` (``reaction``'s, node by node, with the confinement's share,
+        ``confinement_on``), and the node's share int phi_i ds of the boundary (weighted by 2
+        pi r when axisymmetric): the forces sum to the reaction exactly, whatever the cell
+        values of the stress do next to the boundary, and force over share is the node's
+        traction. (A P2 vertex of a triangle face has no share: int phi_i = 0 there, so
+        only groups of nodes have a traction in 3D with P2.) (coordinates (m, gdim), forces
+        (m,), shares (m,)) of every rank's nodes, on every rank, by x."""
         tag = self.domain.tag(boundary)
         key = ("share", tag, component)
         if key not in self._forms:
@@ -148,11 +149,11 @@ class Observables:
             b.destroy()
         force, share, confinement = arrays
         x = coords[where[dofs], : self.gdim]
-        t = (force / self.momentum_scale + confinement) / share
-        xs, ts = np.concatenate(self.comm.allgather(x)), np.concatenate(self.comm.allgather(t))
+        f = force / self.momentum_scale + confinement
+        xs, fs = np.concatenate(self.comm.allgather(x)), np.concatenate(self.comm.allgather(f))
         ss = np.concatenate(self.comm.allgather(share))
         order = np.argsort(xs[:, 0], kind="stable")
-        return xs[order], ts[order], ss[order]
+        return xs[order], fs[order], ss[order]
 
     def confinement_on(self, boundary: str | int) -> np.ndarray:
         """The confinement's volume term also acts on supported boundaries (where it does no

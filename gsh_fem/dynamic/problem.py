@@ -523,8 +523,9 @@ class DynamicProblem:
         """Force (N; N/m in plane strain) the boundary's supports exert on the body."""
         return self.observe.reaction(boundary)
 
-    def traction_profile(
+    def nodal_reactions(
         self, boundary: str | int, component: int
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The supports' nodal tractions on ``boundary`` (``Observables.traction_profile``)."""
-        return self.observe.traction_profile(boundary, component)
+        """The supports' nodal forces on ``boundary`` and the nodes' shares of it
+        (``Observables.nodal_reactions``)."""
+        return self.observe.nodal_reactions(boundary, component)

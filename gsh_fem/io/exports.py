@@ -202,36 +202,40 @@ class BasePressure:
         out.png(name, lambda path: lines_png(path, [panel], figsize=(6.5, 4.5)))
 
 
-def paired_nodes(x: np.ndarray, traction: np.ndarray, share: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Nodal tractions (``traction_profile``) along a line, x increasing, in disjoint pairs of
-    neighbours from the first node on: each pair's force over its share, at its shares'
-    centroid (a last node left over stands alone). The forces' sum is kept exactly, and the
-    node-to-node alternation of constant-strain cells (P1 velocity, DG0 strain: the cells on
-    a boundary and those above them carry different stresses) averages out; the resolution
-    is two cells."""
-    x, t, s = (np.asarray(a, dtype=float) for a in (x, traction, share))
+def paired_nodes(x: np.ndarray, force: np.ndarray, share: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nodal reactions (``nodal_reactions``: forces, shares) along a line, x increasing, in
+    disjoint pairs of neighbours from the first node on: each pair's force over its share, at
+    its shares' centroid (a last node left over stands alone). The forces' sum is kept
+    exactly, and the node-to-node alternation of constant-strain cells (P1 velocity, DG0
+    strain: the cells on a boundary and those above them carry different stresses) averages
+    out; the resolution is two cells."""
+    x, f, s = (np.asarray(a, dtype=float) for a in (x, force, share))
     groups = np.arange(len(x)) // 2
-    force, weight = np.bincount(groups, t * s), np.bincount(groups, s)
-    return np.bincount(groups, x * s) / weight, force / weight
+    weight = np.bincount(groups, s)
+    return np.bincount(groups, x * s) / weight, np.bincount(groups, f) / weight
 
 
 def nodal_rings(
-    r: np.ndarray, traction: np.ndarray, share: np.ndarray, width: float
+    r: np.ndarray, force: np.ndarray, share: np.ndarray, width: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Nodal tractions (``traction_profile``) on a base, gathered in rings [k w, (k + 1) w)
-    about the axis (r: each node's distance from it, w = ``width``; the last ring runs to the
-    largest r, 0.5-1.5 w wide, so that the rim's nodes join it): each non-empty ring's force
-    over its share, at its shares' centroid in r. The 3D counterpart of ``paired_nodes``: the
-    forces' sum is kept exactly, and a ring of two cells' width averages the constant-strain
-    cells' node-to-node scatter out."""
+    """Nodal reactions (``nodal_reactions``: forces, shares) on a base, gathered in rings
+    [k w, (k + 1) w) about the axis (r: each node's distance from it, w = ``width``; the last
+    ring runs to the largest r, 0.5-1.5 w wide, so that the rim's nodes join it): each
+    non-empty ring's force over its share, at its shares' centroid in r. The 3D counterpart
+    of ``paired_nodes``: the forces' sum is kept exactly, and a ring of two cells' width
+    averages the constant-strain cells' node-to-node scatter out; with P2 (whose face
+    vertices have no share) it is the only nodal read-off."""
     if not width > 0.0:
         raise ValueError(f"nodal_rings: the ring width must be > 0, got {width}")
-    r, t, s = (np.asarray(a, dtype=float) for a in (r, traction, share))
+    r, f, s = (np.asarray(a, dtype=float) for a in (r, force, share))
     last = max(1, round(r.max() / width)) - 1
     rings = np.clip(np.floor(r / width).astype(int), 0, last)  # (the axis node may sit at -1e-18)
-    force, weight = np.bincount(rings, t * s), np.bincount(rings, s)
+    weight = np.bincount(rings, s)
     filled = weight > 0.0
-    return (np.bincount(rings, r * s)[filled] / weight[filled], force[filled] / weight[filled])
+    return (
+        np.bincount(rings, r * s)[filled] / weight[filled],
+        np.bincount(rings, f)[filled] / weight[filled],
+    )
 
 
 # --- yield, forces, run counts ---
