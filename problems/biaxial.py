@@ -30,6 +30,7 @@ import numpy as np
 from mpi4py import MPI
 
 from gsh_fem.conditions.boundary import Support, Traction
+from gsh_fem.dynamic import checkpoint
 from gsh_fem.dynamic.fields import DynamicFields, yield_ratio
 from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
 from gsh_fem.dynamic.stepping import run
@@ -41,7 +42,7 @@ from gsh_fem.meshes.biaxial import BOUNDARIES, biaxial_sample
 
 
 def arguments():
-    p = scene.dynamic_parser(__doc__.split("\n")[0])
+    p = scene.dynamic_parser(__doc__.split("\n")[0], restartable=True)
     p.set_defaults(degree=2)
     p.add_argument("--width", type=scene.positive_float, default=0.024, help="sample width W, m")
     p.add_argument("--height", type=scene.positive_float, default=0.072, help="sample height H, m")
@@ -103,6 +104,9 @@ def main(args, petsc, out):
     scene.require_density(mat, args.rho0, "--rho0")
     scene.require(0 <= args.dent < args.width / 10, f"--dent must lie in [0, W/10), got {args.dent}")
     scene.require(args.strain < 0.5, f"--strain must be < 0.5 (a log strain), got {args.strain}")
+    ck = out.dir / "checkpoint.npz"
+    no_checkpoint = f"--restart: no checkpoint in '{out.dir}' (write them with --checkpoint-every N)"
+    scene.require(not args.restart or ck.is_file(), no_checkpoint)
     # inertia gives the band's onset its time scale; the velocity's step error is measured
     # against 10 x the platen speed, so that elastic waves need not be followed
     v_floor = 10 * args.rate * args.height
@@ -141,18 +145,25 @@ def main(args, petsc, out):
         dom, mat, isotropic_state(mat, args.rho0, args.p0, T0), platens, membrane, options=opts
     )
 
-    # solve, read as a lab would
+    # solve, read as a lab would; from the start or from the checkpoint (--restart)
     lab = exports.TriaxialReadings(pb, H, args.p0, yield_ratio)
-    lab(pb)
     fields = DynamicFields(pb)
-    series = exports.FieldsOverTime(out, "fields", fields.update, args.write_every, pb.t, picture="v_s")
-    scene.say(
-        args, f"biaxial sample rho0 = {args.rho0:g} ({pb.num_dofs()} dofs, gradient {opts.strain_gradient})"
-    )
-
     # the localisation as it grows: the share of int v_s dA in the 20% of the area that shears
     # most (0.2 uniform, -> 1 in a band), with every field write
     track: dict[str, list[float]] = {"axial_strain": [], "v_s_share": []}
+    context = scene.run_context(args, material=mat.as_dict(), petsc=petsc)
+    counts, resume = None, None
+    if args.restart:
+        counts, saved = checkpoint.load(pb, ck, context)
+        lab.rows, track, resume = saved["readings"], saved["track"], out.dir / saved["fields"]
+        scene.say(args, f"  restarted from {ck} at t = {pb.t:.6g} s")
+    else:
+        lab(pb)
+    every = args.write_every
+    series = exports.FieldsOverTime(out, "fields", fields.update, every, pb.t, picture="v_s", resume=resume)
+    scene.say(
+        args, f"biaxial sample rho0 = {args.rho0:g} ({pb.num_dofs()} dofs, gradient {opts.strain_gradient})"
+    )
 
     def on_step(p: DynamicProblem) -> None:
         lab(p)
@@ -162,7 +173,16 @@ def main(args, petsc, out):
             track["axial_strain"].append(math.log(H / (hi[1] - lo[1])))
             track["v_s_share"].append(exports.concentration(fields.functions["v_s"]))
 
-    res = run(pb, args.strain / args.rate, 1e-4 * args.strain / args.rate, on_step=on_step)
+    def on_checkpoint(p: DynamicProblem) -> dict:  # saved with the state: the readings, the fields
+        return {
+            "readings": lab.rows,
+            "track": track,
+            "fields": series.save(out.dir / "checkpoint_fields").name,
+        }
+
+    restart = {"checkpoint": ck if args.checkpoint_every else None, "checkpoint_every": args.checkpoint_every}
+    restart |= {"checkpoint_context": context, "on_checkpoint": on_checkpoint, "counts": counts}
+    res = run(pb, args.strain / args.rate, 1e-4 * args.strain / args.rate, on_step=on_step, **restart)
     series.close(pb.t)
 
     # observe: curves against the element test, the band against Coulomb and Roscoe

@@ -31,7 +31,7 @@ from gsh_fem.meshes.triaxial import triaxial_sample
 
 
 def arguments():
-    p = scene.dynamic_parser(__doc__.split("\n")[0])
+    p = scene.dynamic_parser(__doc__.split("\n")[0], restartable=True)
     p.add_argument(
         "--dim",
         type=scene.dimension,

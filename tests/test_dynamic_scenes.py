@@ -311,6 +311,51 @@ def test_a_killed_rank_loses_only_the_steps_after_the_last_checkpoint(tmp_path, 
     _same_run(folder, uninterrupted)
 
 
+BIAXIAL_CUT = ("--width", "0.008", "--height", "0.024", "--h", "0.002", "--degree", "1", "--strain", "0.004")
+
+
+def test_biaxial_restart_continues_a_stopped_run(tmp_path):
+    """The biaxial scene's checkpoints: SIGTERM at step 20 of a small sample (1 rank) writes a
+    checkpoint at that step and ends with 'interrupted'; --restart then gives the
+    uninterrupted run's curves, localisation record, counts and field file; a restart without
+    a checkpoint is refused before the mesh is built, and the scenes that write none do not
+    offer the options."""
+    import time
+
+    args = (*BIAXIAL_CUT, "--checkpoint-every", "10", "--write-every", "5", "--no-pictures")
+    rc, ref = scene("biaxial", 1, tmp_path / "a", *args)
+    assert rc == 0 and ref["status"] == "ok"
+    out = tmp_path / "b"
+    cmd = [sys.executable, str(ROOT / "problems" / "biaxial.py"), *args, "--results", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    for line in proc.stdout:  # past the first periodic checkpoint
+        if "step    20" in line or time.time() - t0 > 120:
+            break
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=120)
+    stopped = json.loads((out / "biaxial" / "summary.json").read_text())
+    assert proc.returncode == 130 and stopped["status"] == "interrupted"
+    rc, again = scene("biaxial", 1, out, *args, "--restart")
+    assert rc == 0 and again["status"] == "ok"
+    a, b = ref["results"], again["results"]
+    for key in ("steps", "rejected_steps", "newton_iterations"):
+        assert b[key] == a[key], key
+    assert b["peak"]["q_over_p"] == pytest.approx(a["peak"]["q_over_p"], rel=1e-9)
+    for name in ("curves.csv", "localisation.csv"):
+        assert (out / "biaxial" / name).read_text() == (tmp_path / "a" / "biaxial" / name).read_text(), name
+    times = [(f / "biaxial" / "fields.xdmf").read_text().count("<Time ") for f in (out, tmp_path / "a")]
+    assert times[0] == times[1] > 10
+    rc, none = scene("biaxial", 1, tmp_path / "fresh", *args, "--restart")
+    assert rc == 2 and "no checkpoint" in none["message"]
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "problems" / "shear_cell.py"), "--restart"],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "unknown option(s): --restart" in r.stderr
+
+
 REGULARISED = ("--strain-gradient", "--yield-treatment", "plastic")  # l_g, c_rho of the material file
 
 

@@ -87,8 +87,10 @@ def parser(description: str) -> argparse.ArgumentParser:
     return p
 
 
-def dynamic_parser(description: str) -> argparse.ArgumentParser:
-    """Common options of time-stepped scenes; scenes add their own."""
+def dynamic_parser(description: str, restartable: bool = False) -> argparse.ArgumentParser:
+    """Common options of time-stepped scenes; scenes add their own. ``restartable``: the scene
+    writes checkpoints and restarts from them (--checkpoint-every, --restart); the others
+    do not offer these options."""
     from gsh_fem.dynamic.options import LINEAR_SOLVERS as DYNAMIC_LINEAR_SOLVERS
     from gsh_fem.dynamic.options import SCHEMES, TEMPERATURE_MODES, DynamicOptions
 
@@ -120,14 +122,15 @@ def dynamic_parser(description: str) -> argparse.ArgumentParser:
         choices=("none", "plastic"),
         help="beyond the static yield ray: the law as it is, or its convex (plastic) continuation",
     )
-    p.add_argument(
-        "--checkpoint-every",
-        type=int,
-        default=0,
-        metavar="N",
-        help="write a checkpoint every N steps (0: never)",
-    )
-    p.add_argument("--restart", action="store_true", help="continue from the checkpoint in the results")
+    if restartable:
+        p.add_argument(
+            "--checkpoint-every",
+            type=int,
+            default=0,
+            metavar="N",
+            help="write a checkpoint every N steps (0: never; Ctrl-C or SIGTERM writes one at the step)",
+        )
+        p.add_argument("--restart", action="store_true", help="continue from the checkpoint in the results")
     p.add_argument("--write-every", type=int, default=10, metavar="N", help="fields to XDMF every N steps")
     _output_arguments(p)
     return p
