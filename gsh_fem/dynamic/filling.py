@@ -114,6 +114,8 @@ class Filled:
                 f" - max Y {self.max_Y_end:.3g}; grains at the free surface pass the yield surface "
                 "when the surface pressure is too small (next to a rough wall or base): raise it"
             )
+            if pb.opts.degree == 1:  # constant-strain cells: the calibrated 3D cone needs P2
+                message += "; on coarse or 3D meshes a P2 filling (--filling-degree 2) may hold"
         common = {
             "message": message,
             "parameters": mat.as_dict(),
