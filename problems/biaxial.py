@@ -105,8 +105,7 @@ def main(args, petsc, out):
     scene.require(0 <= args.dent < args.width / 10, f"--dent must lie in [0, W/10), got {args.dent}")
     scene.require(args.strain < 0.5, f"--strain must be < 0.5 (a log strain), got {args.strain}")
     ck = out.dir / "checkpoint.npz"
-    no_checkpoint = f"--restart: no checkpoint in '{out.dir}' (write them with --checkpoint-every N)"
-    scene.require(not args.restart or ck.is_file(), no_checkpoint)
+    scene.require_checkpoint(args, out.dir, ck.name)
     # inertia gives the band's onset its time scale; the velocity's step error is measured
     # against 10 x the platen speed, so that elastic waves need not be followed
     v_floor = 10 * args.rate * args.height

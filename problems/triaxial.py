@@ -109,8 +109,7 @@ def main(args, petsc, out):
     mat.require("transport")
     for r in args.densities:
         scene.require_density(mat, r, "density")
-    no_checkpoint = f"--restart: no checkpoint in '{out.dir}' (write them with --checkpoint-every N)"
-    scene.require(not args.restart or bool(list(out.dir.glob("checkpoint_*.npz"))), no_checkpoint)
+    scene.require_checkpoint(args, out.dir, "checkpoint_*.npz")
     scene.require_positive(args, "rate", "strain", "p0")
     scene.require(args.strain < 1, f"--strain must be < 1 (a log strain), got {args.strain}")
 

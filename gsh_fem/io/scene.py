@@ -284,6 +284,16 @@ def filling_from_args(args: argparse.Namespace, petsc: dict, p_surface: float):
     )
 
 
+def require_checkpoint(args: argparse.Namespace, folder: Path, pattern: str) -> None:
+    """--restart needs a checkpoint (``pattern`` in ``folder``): refused before the mesh is
+    built otherwise."""
+    found = any(folder.glob(pattern))
+    require(
+        not args.restart or found,
+        f"--restart: no checkpoint in '{folder}' (write them with --checkpoint-every N)",
+    )
+
+
 def run_context(args: argparse.Namespace, **facts: Any) -> dict[str, Any]:
     """What decides a checkpointed run besides its state: ``facts`` (e.g. the material, the
     sample) and the options, but those of output, restart and checkpointing (a restart with any
