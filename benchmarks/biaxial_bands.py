@@ -17,6 +17,17 @@ mesh's against run time (``--replot``: from the runs already in the results fold
 
     python -m benchmarks.biaxial_bands [--h 0.002 0.00133] [--variants plastic regularised]
         -> results/benchmarks/biaxial_bands_<variants>.{csv,png}
+
+The band width against the gradient length (``--lengths``): the regularised variant with
+``gradient_length`` = L grain diameters (c_rho = 10 kept, so the density gradient's length
+sqrt(c_rho) l_g follows), each on a sample scaled by s (``--sample-scales``, default L/4: the
+24 x 72 mm sample, its dent and the mesh grown with l_g, so that only the lengths the
+gradient energies do not set, T_g's diffusion and the grains' inertia, break the similarity)
+and a mesh h = ``--h-over-lg`` l_g. A width proportional to L on the scaled samples, and the
+same width for one L on two sample sizes, say that l_g sets the band.
+
+    python -m benchmarks.biaxial_bands --lengths 4 4 6 8 --sample-scales 1 1.5 1.5 2
+        -> results/benchmarks/biaxial_lengths.{csv,md}
 """
 
 from __future__ import annotations
@@ -31,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import RESULTS
+from benchmarks.common import RESULTS, markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = {
@@ -50,16 +61,21 @@ VARIANTS = {
 }
 
 
+WIDTH, HEIGHT, DENT, D = 0.024, 0.072, 4e-4, 5e-4  # the scene's sample (m); the grain diameter
+
+
 def folder_of(out: Path, variant: str, h: float) -> Path:
     return out / f"{variant}_h{h * 1e3:.2f}mm"
 
 
-def run_one(h: float, variant: str, strain: float, out: Path, ranks: int, reuse: float) -> None:
+def run_one(
+    h: float, variant: str, strain: float, out: Path, ranks: int, reuse: float, extra: tuple[str, ...] = ()
+) -> None:
     """One scene call; its wall time next to its results (wall.json)."""
     folder = folder_of(out, variant, h)
     cmd = ["mpirun", "-n", str(ranks), sys.executable, str(ROOT / "problems" / "biaxial.py")]
     cmd += ["--h", str(h), "--strain", str(strain), "--jacobian-reuse", str(reuse)]
-    cmd += ["--results", str(folder), "--quiet", *VARIANTS[variant]]
+    cmd += ["--results", str(folder), "--quiet", *VARIANTS[variant], *extra]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=False)
     wall = time.perf_counter() - t0
@@ -151,6 +167,47 @@ def draw(rows: list[dict], variants: list[str], strain: float, path: Path) -> No
     fig.savefig(path, dpi=110)
 
 
+def length_run(length: float, scale: float, h_over_lg: float) -> tuple[str, float, tuple[str, ...]]:
+    """The regularised run at gradient length ``length`` (grain diameters) on the sample scaled
+    by ``scale``: its variant label, mesh size and extra scene options."""
+    h = round(h_over_lg * length * D, 7)
+    extra = ("--set", f"gradient_length={length:g}", "--width", f"{WIDTH * scale:.6g}")
+    extra += ("--height", f"{HEIGHT * scale:.6g}", "--dent", f"{DENT * scale:.6g}")
+    return f"lengths_L{length:g}_s{scale:g}", h, extra
+
+
+def length_study(args: argparse.Namespace) -> None:
+    """The band width against l_g (module docstring): a row per (L, scale)."""
+    scales = args.sample_scales or [length / 4 for length in args.lengths]
+    if len(scales) != len(args.lengths):
+        raise SystemExit(f"--sample-scales: one scale per length ({len(args.lengths)}), got {len(scales)}")
+    pairs = list(zip(args.lengths, scales, strict=True))
+    VARIANTS.update({f"lengths_L{L:g}_s{s:g}": VARIANTS["regularised"] for L, s in pairs})
+    rows = []
+    for length, scale in pairs:
+        variant, h, extra = length_run(length, scale, args.h_over_lg)
+        if not args.replot:
+            run_one(h, variant, args.strain, args.out, args.ranks, args.jacobian_reuse, extra)
+        row = read_one(h, variant, args.out)
+        width = row["band_width_d"]
+        row = {
+            "gradient_length_d": length,
+            "sample_mm": f"{WIDTH * scale * 1e3:g} x {HEIGHT * scale * 1e3:g}",
+            **{k: v for k, v in row.items() if k not in ("variant", "curve")},
+            "width_over_l_g": None if width is None else width / length,
+        }
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    with open(RESULTS / "biaxial_lengths.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    cols = ["gradient_length_d", "sample_mm", "h_mm", "dofs", "status", "strain_reached", "peak_q_over_p"]
+    cols += ["v_s_share_top_20pc", "band_angle_deg", "band_width_d", "width_over_l_g", "steps", "wall_s"]
+    (RESULTS / "biaxial_lengths.md").write_text(markdown(rows, cols))
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--h", type=float, nargs="+", default=[0.002, 0.00133, 0.001, 0.00067])
@@ -160,7 +217,13 @@ def main() -> None:
     p.add_argument("--jacobian-reuse", type=float, default=0.1)
     p.add_argument("--out", type=Path, default=RESULTS / "biaxial_bands")
     p.add_argument("--replot", action="store_true", help="read the runs already in --out, run nothing")
+    p.add_argument("--lengths", type=float, nargs="+", help="the length study: l_g values, grain diameters")
+    p.add_argument("--sample-scales", type=float, nargs="+", help="its sample scales (default L/4 each)")
+    p.add_argument("--h-over-lg", type=float, default=1.0, help="its mesh size over l_g")
     args = p.parse_args()
+    if args.lengths:
+        length_study(args)
+        return
     rows = []
     for variant in args.variants:
         for h in args.h:

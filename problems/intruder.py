@@ -12,6 +12,13 @@ cylinder (``--time-at-rest`` without rotation). Without rotation
 the elastic stress. With the inner cylinder turning, its shear band heats the grains and T_g
 diffuses outwards (the creep tail): the elastic stress that holds the intruder relaxes at the
 rate lambda T_g and the intruder sinks ("Nonlocal Fluidization": a viscosity of order 1/T_g).
+``--stratification S`` makes the packing heavier downwards, its weight 1 + S (H/2 - z)/H
+times rho g, while the intruder keeps its own, ``1 + --excess``: it is heavier than the grains
+around it above the level z_n = H/2 - excess H/S and lighter below, so it sinks above z_n, rises
+below, and would stop there, where the buoyancy balances (the mesh is fixed: the intruder is
+not carried along, its speed is read where it is put, ``--intruder-z``). ``--rigid``: the
+intruder is a rigid ring (``conditions.inclusion``, the penalty ``--rigid-viscosity``), not
+grains.
 Read off: the intruder's sinking speed relative to the grains beside it at the same height,
 T_g at the intruder, the torque. Results: history.csv, intruder.png, fields.xdmf,
 summary.json. Docs: docs/dynamics.md, "Nonlocal fluidization (intruder.py)".
@@ -31,6 +38,7 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from gsh_fem.conditions.boundary import Support, Traction
+from gsh_fem.conditions.inclusion import RigidInclusion
 from gsh_fem.constants import G
 from gsh_fem.dynamic.fields import DynamicFields
 from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
@@ -56,6 +64,18 @@ def arguments():
     p.add_argument("--intruder-z", type=float, default=None, help="z of its centre, m (default H/2)")
     p.add_argument("--intruder-radius", type=scene.positive_float, default=0.0015, help="m")
     p.add_argument("--excess", type=float, default=1.0, help="its excess weight over the packing's, relative")
+    p.add_argument(
+        "--stratification",
+        type=float,
+        default=0.0,
+        help="S: the packing's weight is 1 + S (H/2 - z)/H times rho g (heavier below for S > 0)",
+    )
+    p.add_argument(
+        "--rigid", action="store_true", help="a rigid inclusion (a penalty on its strain rate), not grains"
+    )
+    p.add_argument(
+        "--rigid-viscosity", type=scene.positive_float, default=1e10, help="the rigid penalty eta, Pa s"
+    )
     p.add_argument("--turns", type=scene.positive_float, default=0.008, help="rotation of each run, turns")
     p.add_argument("--time-at-rest", type=scene.positive_float, default=0.5, help="duration at omega 0, s")
     p.add_argument("--ramp-time", type=scene.positive_float, default=0.01, help="gravity's ramp, s")
@@ -76,18 +96,27 @@ def check(args) -> tuple[float, float]:
         f"r in ({Ri:g}, {Ro:g}), z in (0, {H:g}) m, with two radii of grains above and below it",
     )
     scene.require(args.excess > -1, f"--excess must be > -1 (a weight >= 0), got {args.excess}")
+    scene.require(
+        abs(args.stratification) < 2,
+        f"--stratification must lie in (-2, 2) (a packing weight > 0 everywhere), got {args.stratification}",
+    )
     return r0, z0
 
 
 def run_once(
-    dom, mat, args, petsc, out, omega: float, excess: float, centre: tuple[float, float], label: str
+    dom, mat, args, petsc, out, omega: float, excess: float | None, centre: tuple[float, float], label: str
 ):
     """One run at the rotation rate omega with an intruder ``excess`` heavier than the packing:
     (problem, history, run result)."""
     (r0, z0), a, p, Ri = centre, args.intruder_radius, args.normal_stress, args.inner_radius
     inside = lambda x: (x[0] - r0) ** 2 + (x[1] - z0) ** 2 < a**2  # noqa: E731
     ramp = lambda t: min(1.0, t / args.ramp_time)  # noqa: E731
-    weight = lambda x: 1.0 + excess * inside(x)  # noqa: E731  (times the ramped gravity)
+    S, H = args.stratification, args.height
+    packing = lambda x: 1.0 + S * (H / 2 - x[1]) / H  # noqa: E731  (times the ramped gravity)
+    if excess is None:  # neutral: the intruder is the packing around it
+        weight = packing
+    else:
+        weight = lambda x: np.where(inside(x), 1.0 + excess, packing(x))  # noqa: E731
     # T_g at the start: that of a band 10 d wide at the inner wall (as annular_shear.py), decaying
     # into the gap over the creep length of the default material at 10 kPa (~3 mm), not below
     # --start-T-g (a cold band under a suddenly turning wall runs away within milliseconds)
@@ -101,8 +130,10 @@ def run_once(
     state = isotropic_state(mat, args.rho0, p, T0)
     gravity = (0.0, lambda t: -G * ramp(t))
     lid = [Traction("top", pressure=p)]
+    rigid = RigidInclusion(inside, args.rigid_viscosity) if args.rigid else None
+    supports = [*walls, Support("bottom", (1,))]
     pb = DynamicProblem(
-        dom, mat, state, [*walls, Support("bottom", (1,))], lid, gravity=gravity, options=opts, weight=weight
+        dom, mat, state, supports, lid, gravity=gravity, options=opts, weight=weight, rigid=rigid
     )
     pb.set_profiles(0, r, T_g=T_start)
 
@@ -130,7 +161,7 @@ def run_once(
     history = exports.History(read)
     history(pb)
     fields = exports.FieldsOverTime(
-        out, f"fields{label}", DynamicFields(pb).update, args.write_every if excess else 0
+        out, f"fields{label}", DynamicFields(pb).update, args.write_every if excess is not None else 0
     )
 
     def on_step(q: DynamicProblem) -> None:
@@ -147,6 +178,9 @@ def main(args, petsc, out):
     mat = scene.dynamic_material(args, args.rho0)
     centre = check(args)
     rates = args.rates or [args.rotation_rate]
+    S, H, z0 = args.stratification, args.height, centre[1]
+    local_excess = args.excess - S * (H / 2 - z0) / H  # over the packing at its height
+    neutral_level = H / 2 - args.excess * H / S if S else None  # where it would stop
 
     # geometry: the gap's (r, z) section
     dom = annulus(MPI.COMM_WORLD, args.inner_radius, args.gap, args.height, args.nr)
@@ -158,7 +192,7 @@ def main(args, petsc, out):
     for k, omega in enumerate(rates):
         label = "" if len(rates) == 1 else f"_{k}"
         _, heavy, res = run_once(dom, mat, args, petsc, out, omega, args.excess, centre, label)
-        pb, neutral, res0 = run_once(dom, mat, args, petsc, out, omega, 0.0, centre, f"{label}_neutral")
+        pb, neutral, res0 = run_once(dom, mat, args, petsc, out, omega, None, centre, f"{label}_neutral")
         h, n = heavy.columns(), neutral.columns()
         t = h["t"][h["t"] <= n["t"][-1]]
         excess_speed = np.interp(t, n["t"], n["intruder_v_z"]) - h["intruder_v_z"][: len(t)]  # > 0: sinks
@@ -171,7 +205,8 @@ def main(args, petsc, out):
                 "neutral_relative_speed_late": float(np.mean(n["sinking_speed"][n["t"] > 0.5 * t[-1]])),
                 "background_v_z_late": float(np.mean(n["background_v_z"][n["t"] > 0.5 * t[-1]])),
                 "T_g_intruder_end": float(h["T_g_intruder"][-1]),
-                "excess_weight_stress": args.excess * args.rho0 * G * args.intruder_radius,
+                "local_excess": local_excess,
+                "excess_weight_stress": local_excess * args.rho0 * G * args.intruder_radius,
                 "t_compared": float(t[-1]),
                 **exports.run_block(res),
                 "message": res.message,
@@ -196,7 +231,8 @@ def main(args, petsc, out):
 
     out.png("intruder.png", picture)
     mesh = {**dom.describe(), "dofs": pb.num_dofs()}
-    return status, {"parameters": mat.as_dict(), "mesh": mesh, "results": {"runs": runs}}
+    levels = {"intruder_z": z0, "local_excess": local_excess, "neutral_level_z": neutral_level}
+    return status, {"parameters": mat.as_dict(), "mesh": mesh, "results": {"runs": runs, **levels}}
 
 
 if __name__ == "__main__":

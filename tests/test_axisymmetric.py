@@ -284,3 +284,22 @@ def test_heavy_intruder_held_at_rest_sinks_with_the_remote_band_in_proportion_to
     assert fast["T_g_intruder_end"] / slow["T_g_intruder_end"] == pytest.approx(2.0, rel=0.02)
     rc, s = scene("intruder", 1, tmp_path / "outside", "--intruder-r", "0.0605")
     assert rc == 2 and "must lie inside the section" in s["message"]
+
+
+def test_an_agitated_intruder_sinks_above_the_level_of_equal_weight_and_rises_below(tmp_path):
+    """A packing heavier downwards (weight 1 + S (H/2 - z)/H, S = 1) and an intruder of weight
+    1.1: the level of equal weight is z_n = 4 mm. 0.8 mm above it the intruder sinks, 0.8 mm
+    below it rises (half as fast: the fixed base 1.7 mm below its edge), and at z_n it hardly
+    moves (3.5% of the speed above; the packing's weight varies by +-0.15 across the intruder):
+    it would stop there, where the buoyancy balances."""
+    from tests.test_dynamic_scenes import scene
+
+    args = ("--nr", "10", "--turns", "0.004", "--stratification", "1", "--excess", "0.1")
+    speeds = []
+    for z0 in ("0.0048", "0.004", "0.0032"):
+        rc, s = scene("intruder", 1, tmp_path / z0, *args, "--intruder-z", z0)
+        assert rc == 0 and s["status"] == "ok", s.get("message")
+        assert s["results"]["neutral_level_z"] == pytest.approx(0.004, rel=1e-12)
+        speeds.append(s["results"]["runs"][0]["excess_sinking_speed_late"])
+    above, level, below = speeds
+    assert above > 0 > below and abs(level) < 0.05 * above  # measured 0.035

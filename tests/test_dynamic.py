@@ -25,9 +25,9 @@ def stationary(rho, vs):
     return float(law.stationary_T_g(rho, vs, 0.0, MAT))
 
 
-def drained_box(rho, rate, dim=2, cells=2, top=None, mat=MAT, **opts):
+def drained_box(rho, rate, dim=2, cells=2, top=None, mat=MAT, rigid=None, **opts):
     """Sample [0,1]^d (height 1): smooth platens, symmetry planes, lateral pressure P0; the top
-    platen moves at -rate (or at ``top(t)``)."""
+    platen moves at -rate (or at ``top(t)``); ``rigid``: a RigidInclusion in it."""
     T0 = triaxial_T_g(mat, rho, P0, rate, plane_strain=dim == 2)  # as the element test starts
     dom = box(MPI.COMM_WORLD, [1.0] * dim, [cells] * dim)
     up = "yz"[dim - 2]
@@ -35,9 +35,8 @@ def drained_box(rho, rate, dim=2, cells=2, top=None, mat=MAT, **opts):
     sup.append(Support(f"{up}1", (dim - 1,), (top or -rate,)))
     loads = [Traction(f"{ax}1", pressure=P0) for ax in "xyz"[: dim - 1]]
     o = {"verbose": False, **opts}
-    return DynamicProblem(
-        dom, mat, isotropic_state(mat, rho, P0, T0), sup, loads, options=DynamicOptions(**o)
-    ), T0
+    state = isotropic_state(mat, rho, P0, T0)
+    return DynamicProblem(dom, mat, state, sup, loads, options=DynamicOptions(**o), rigid=rigid), T0
 
 
 def components(pb):
@@ -330,6 +329,32 @@ def test_bad_input_is_refused_early():
     pb, _ = drained_box(1500.0, 1e-3)
     with pytest.raises(InputError, match="dt0"):
         run(pb, 1.0, 1e-14)
+
+
+def test_a_rigid_inclusion_does_not_deform_up_to_its_penalty():
+    """A square inclusion (the middle ninth) of a drained plane-strain sample compressed by 0.5%:
+    its mean strain rate against the sample's falls as 1/eta once eta is far above the grains'
+    stiffness times the loading time (about 1e8 Pa s here): the penalty converges to a rigid
+    body at first order, and the far field is that of a sample with a stiff core."""
+    import ufl
+
+    from gsh_fem.conditions.inclusion import RigidInclusion
+
+    def relative_rate(eta):
+        core = RigidInclusion(lambda x: (np.abs(x[0] - 0.5) < 1 / 6) & (np.abs(x[1] - 0.5) < 1 / 6), eta)
+        pb, _ = drained_box(1500.0, 1e-3, cells=6, rigid=core)
+        assert run(pb, 5.0, 0.5, fixed=True).status == "ok"
+        chi, D = pb.rigid_cells, pb.vrate
+        inside = pb.observe.integral(chi * ufl.inner(D, D)) / pb.observe.integral(chi + 0 * D[0, 0])
+        return math.sqrt(inside / pb.observe.mean(ufl.inner(D, D)))
+
+    r10, r12 = relative_rate(1e10), relative_rate(1e12)  # measured 1.06e-2, 1.07e-4 (1e7: 0.98)
+    assert r12 < 2e-4
+    assert r10 / r12 == pytest.approx(100, rel=0.02)
+    with pytest.raises(InputError, match="viscosity must be > 0"):
+        RigidInclusion(lambda x: x[0] < 0.5, -1.0)
+    with pytest.raises(InputError, match="no cell has its midpoint inside it"):
+        drained_box(1500.0, 1e-3, rigid=RigidInclusion(lambda x: x[0] > 2.0))
 
 
 @pytest.mark.parametrize("ramp", [None, 0.02])

@@ -45,6 +45,7 @@ from mpi4py import MPI
 from gsh_fem import bdf
 from gsh_fem.conditions.boundary import AbsorbingWall, HeldTemperature, Support, Traction
 from gsh_fem.conditions.constraints import Periodic
+from gsh_fem.conditions.inclusion import RigidInclusion
 from gsh_fem.dynamic import forms as df
 from gsh_fem.dynamic import loading, staging
 from gsh_fem.dynamic.frame import LagrangianFrame
@@ -72,7 +73,8 @@ class DynamicProblem:
     ``activate``), p_c acting on the boundary of what is built. ``observe`` measures the body
     (its methods are also the problem's: ``mass()``, ``reaction(boundary)``, ...).
     ``weight``: the grains' weight relative to rho g as a function of x (1 by default; above 1
-    in an intruder of heavier grains at the same packing), cell by cell."""
+    in an intruder of heavier grains at the same packing), cell by cell. ``rigid``: a region
+    that moves rigidly (``RigidInclusion``, a penalty on its strain rate), cell by cell."""
 
     def __init__(
         self,
@@ -89,6 +91,7 @@ class DynamicProblem:
         confinement: Value = 0.0,
         temperatures: Sequence[HeldTemperature | AbsorbingWall] = (),
         weight: Callable[[np.ndarray], np.ndarray] | None = None,
+        rigid: RigidInclusion | None = None,
     ):
         self.domain, self.mat = domain, material
         self.opts = opts = options or DynamicOptions()
@@ -152,6 +155,7 @@ class DynamicProblem:
 
         states = (self.z, self.z_n, self.z_nm1)
         self.weight_factor = self._weight_factor(weight)
+        self.rigid_cells = self._rigid_cells(rigid)
         eq = step_equations(
             states,
             domain,
@@ -164,6 +168,7 @@ class DynamicProblem:
             self.stages,
             self.weight_factor,
             absorbing,
+            None if rigid is None else (self.rigid_cells, rigid.viscosity),
         )
         self.F_ufl, self.J_ufl, self.dx = eq.F, eq.J, eq.dx
         self.sigma, self.vrate, self.u_ufl, self.rho_ufl, self.T_ufl = eq.sigma, eq.vrate, eq.u, eq.rho, eq.T
@@ -215,6 +220,17 @@ class DynamicProblem:
         bad = self.comm.allreduce(int(np.sum(~np.isfinite(values) | (values < 0))))
         if bad:
             raise InputError(f"weight: {bad} cells with a weight factor that is negative or not finite")
+        return f
+
+    def _rigid_cells(self, rigid: RigidInclusion | None) -> fem.Function | None:
+        """None, or the DG0 indicator of the inclusion's cells (checked: it holds one or more)."""
+        if rigid is None:
+            return None
+        f = fem.Function(fem.functionspace(self.domain.mesh, ("DG", 0)), name="rigid")
+        f.interpolate(lambda x: np.asarray(rigid.inside(x), dtype=float))
+        n = f.function_space.dofmap.index_map.size_local
+        if self.comm.allreduce(int(np.sum(f.x.array[:n] > 0.5))) == 0:
+            raise InputError("rigid inclusion: no cell has its midpoint inside it (a smaller mesh size?)")
         return f
 
     def _inverse_scales(self) -> np.ndarray:

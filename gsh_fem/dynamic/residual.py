@@ -73,11 +73,13 @@ def step_equations(
     stages: Stages | None,
     weight_factor: Any = 1.0,
     absorbing: Sequence[AbsorbingWall] = (),
+    rigid: tuple[Any, float] | None = None,
 ) -> StepEquations:
     """The residual of a step from z_n (and z_nm1) to z, ``states`` = (z, z_n, z_nm1), for
     the BDF coefficients ``bdf`` (see the module docstring); ``weight_factor`` multiplies the
     grains' weight rho g (a heavier or lighter intruder); ``absorbing``: walls that take up
-    T_g in proportion to it (diffusive T_g)."""
+    T_g in proportion to it (diffusive T_g); ``rigid``: (indicator, eta) of a rigid inclusion
+    (``conditions.inclusion``), the viscous stress -2 eta D(v) where the indicator is 1."""
     z, z_n, z_nm1 = states
     key = strain_key(domain, opts)
     # the scales enter as Constants: another pressure or size reuses the compiled forms
@@ -107,6 +109,9 @@ def step_equations(
     )
     if stages is not None:
         body = built * body - (1 - built) * stages.void_eta * vrate
+    if rigid is not None:
+        chi, eta = rigid
+        body = body - 2 * c_(eta) * chi * vrate
     mom = -domain.virtual_work(body, w) * dx - weight * rho * ufl.dot(gravity, w) * dx
     if opts.strain_gradient:
         # the gradient energies' work in a virtual displacement w, whose strain is eps(w) and
