@@ -7,12 +7,12 @@ above z_n and rises below, and a stop where the buoyancy balances (Archimedes) i
 speed at z_n that attracts from both sides. The mesh is fixed, so the intruder is not carried
 to z_n; its speed is read at each height of HEIGHTS (one run and its neutral twin each, 0.1
 rad/s, the scene's 0.008 turns, 1 rank). Read off: the zero of the speed (linear between the
-two heights around it) against z_n, and the speed over the local excess weight (the mobility:
-it falls towards the fixed base, as a drag grows near a wall). ``--rigid`` does the same with
-a rigid ring.
+two heights around it) against z_n, and the speed over the local excess weight as the mesh
+holds it (the mobility; cell by cell the intruder's weight differs from the exact ring's).
+``--rigid`` does the same with a rigid ring.
 
     python -m benchmarks.intruder_buoyancy [--rigid] [--nr 20]
-        -> results/benchmarks/intruder_buoyancy[_rigid].{csv,md,png}
+        [--reuse] -> results/benchmarks/intruder_buoyancy[_rigid].{csv,md,png}
 """
 
 from __future__ import annotations
@@ -32,22 +32,24 @@ S, EXCESS = 1.0, 0.1  # the packing's weight 1.5 rho g at the base to 0.5 at the
 HEIGHTS = (0.0032, 0.0036, 0.004, 0.0044, 0.0048, 0.0056, 0.0064)  # m: its centre (H = 10 mm)
 
 
-def one(z0: float, rigid: bool, nr: int) -> dict:
+def one(z0: float, rigid: bool, nr: int, reuse: bool) -> dict:
     name = f"intruder_buoyancy{'_rigid' if rigid else ''}"
     out = RESULTS / name / f"z{1e3 * z0:.2f}mm"
     cmd = [sys.executable, str(ROOT / "problems" / "intruder.py"), "--stratification", str(S)]
     cmd += ["--excess", str(EXCESS), "--intruder-z", str(z0), "--nr", str(nr), "--results", str(out)]
     cmd += ["--rigid"] if rigid else []
-    subprocess.run(cmd + ["--quiet", "--no-pictures"], check=False, capture_output=True)
+    if not (reuse and (out / "intruder" / "summary.json").exists()):
+        subprocess.run(cmd + ["--quiet", "--no-pictures"], check=False, capture_output=True)
     s = json.loads((out / "intruder" / "summary.json").read_text())
     r, run = s["results"], s["results"]["runs"][0]
-    v = run["excess_sinking_speed_late"]
+    v, cells = run["excess_sinking_speed_late"], run["local_excess_cells"]
     return {
         "z_mm": 1e3 * z0,
         "local_excess": r["local_excess"],
+        "local_excess_cells": cells,
         "status": s["status"],
         "sinking_speed": v,
-        "speed_over_local_excess": v / r["local_excess"] if r["local_excess"] else None,
+        "speed_over_local_excess_cells": v / cells if cells else float("nan"),
         "T_g_intruder": run["T_g_intruder_end"],
         "neutral_level_mm": 1e3 * r["neutral_level_z"],
     }
@@ -82,9 +84,10 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--rigid", action="store_true", help="a rigid ring instead of heavier grains")
     p.add_argument("--nr", type=int, default=20, help="cells across the gap")
+    p.add_argument("--reuse", action="store_true", help="read the runs of an earlier call where they exist")
     args = p.parse_args()
     with ThreadPoolExecutor(max_workers=2) as pool:  # two cores
-        rows = list(pool.map(lambda z: one(z, args.rigid, args.nr), HEIGHTS))
+        rows = list(pool.map(lambda z: one(z, args.rigid, args.nr, args.reuse), HEIGHTS))
     z = np.array([r["z_mm"] for r in rows])
     v = np.array([r["sinking_speed"] for r in rows])
     k = int(np.flatnonzero(np.diff(np.sign(v)) != 0)[0])  # the sign change nearest the base

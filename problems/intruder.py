@@ -174,6 +174,14 @@ def run_once(
     return pb, history, res
 
 
+def mesh_excess(dom, heavy: DynamicProblem, neutral: DynamicProblem, centre, a: float) -> float:
+    """The intruder's excess weight over the packing's as the mesh holds it (cell by cell, at
+    the cells' midpoints), over the volume of the exact ring: the local excess of the runs."""
+    form = fem.form((heavy.weight_factor - neutral.weight_factor) * dom.dx())
+    total = dom.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+    return float(total / (2 * math.pi * centre[0] * math.pi * a**2))
+
+
 def main(args, petsc, out):
     mat = scene.dynamic_material(args, args.rho0)
     centre = check(args)
@@ -191,8 +199,9 @@ def main(args, petsc, out):
     runs, status, curves = [], "ok", []
     for k, omega in enumerate(rates):
         label = "" if len(rates) == 1 else f"_{k}"
-        _, heavy, res = run_once(dom, mat, args, petsc, out, omega, args.excess, centre, label)
+        hp, heavy, res = run_once(dom, mat, args, petsc, out, omega, args.excess, centre, label)
         pb, neutral, res0 = run_once(dom, mat, args, petsc, out, omega, None, centre, f"{label}_neutral")
+        excess_cells = mesh_excess(dom, hp, pb, centre, args.intruder_radius)
         h, n = heavy.columns(), neutral.columns()
         t = h["t"][h["t"] <= n["t"][-1]]
         excess_speed = np.interp(t, n["t"], n["intruder_v_z"]) - h["intruder_v_z"][: len(t)]  # > 0: sinks
@@ -206,6 +215,7 @@ def main(args, petsc, out):
                 "background_v_z_late": float(np.mean(n["background_v_z"][n["t"] > 0.5 * t[-1]])),
                 "T_g_intruder_end": float(h["T_g_intruder"][-1]),
                 "local_excess": local_excess,
+                "local_excess_cells": excess_cells,
                 "excess_weight_stress": local_excess * args.rho0 * G * args.intruder_radius,
                 "t_compared": float(t[-1]),
                 **exports.run_block(res),
