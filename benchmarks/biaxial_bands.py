@@ -69,10 +69,18 @@ def folder_of(out: Path, variant: str, h: float) -> Path:
 
 
 def run_one(
-    h: float, variant: str, strain: float, out: Path, ranks: int, reuse: float, extra: tuple[str, ...] = ()
+    h: float,
+    variant: str,
+    strain: float,
+    out: Path,
+    ranks: int,
+    reuse: float,
+    extra: tuple[str, ...] = (),
+    label: str | None = None,
 ) -> None:
-    """One scene call; its wall time next to its results (wall.json)."""
-    folder = folder_of(out, variant, h)
+    """One scene call (its folder named by ``label``, default the variant); its wall time next
+    to its results (wall.json)."""
+    folder = folder_of(out, label or variant, h)
     cmd = ["mpirun", "-n", str(ranks), sys.executable, str(ROOT / "problems" / "biaxial.py")]
     cmd += ["--h", str(h), "--strain", str(strain), "--jacobian-reuse", str(reuse)]
     cmd += ["--results", str(folder), "--quiet", *VARIANTS[variant], *extra]
@@ -169,7 +177,7 @@ def draw(rows: list[dict], variants: list[str], strain: float, path: Path) -> No
 
 def length_run(length: float, scale: float, h_over_lg: float) -> tuple[str, float, tuple[str, ...]]:
     """The regularised run at gradient length ``length`` (grain diameters) on the sample scaled
-    by ``scale``: its variant label, mesh size and extra scene options."""
+    by ``scale``: its folder label, mesh size and extra scene options."""
     h = round(h_over_lg * length * D, 7)
     extra = ("--set", f"gradient_length={length:g}", "--width", f"{WIDTH * scale:.6g}")
     extra += ("--height", f"{HEIGHT * scale:.6g}", "--dent", f"{DENT * scale:.6g}")
@@ -181,14 +189,12 @@ def length_study(args: argparse.Namespace) -> None:
     scales = args.sample_scales or [length / 4 for length in args.lengths]
     if len(scales) != len(args.lengths):
         raise SystemExit(f"--sample-scales: one scale per length ({len(args.lengths)}), got {len(scales)}")
-    pairs = list(zip(args.lengths, scales, strict=True))
-    VARIANTS.update({f"lengths_L{L:g}_s{s:g}": VARIANTS["regularised"] for L, s in pairs})
     rows = []
-    for length, scale in pairs:
-        variant, h, extra = length_run(length, scale, args.h_over_lg)
+    for length, scale in zip(args.lengths, scales, strict=True):
+        label, h, extra = length_run(length, scale, args.h_over_lg)
         if not args.replot:
-            run_one(h, variant, args.strain, args.out, args.ranks, args.jacobian_reuse, extra)
-        row = read_one(h, variant, args.out)
+            run_one(h, "regularised", args.strain, args.out, args.ranks, args.jacobian_reuse, extra, label)
+        row = read_one(h, label, args.out)
         width = row["band_width_d"]
         row = {
             "gradient_length_d": length,
