@@ -269,7 +269,8 @@ def test_heavy_intruder_held_at_rest_sinks_with_the_remote_band_in_proportion_to
     """Nonlocal fluidization (intruder.py, a coarse cell): without rotation the heavy ring is
     held by the elastic stress (its excess speed < 1e-9 m/s); with the inner cylinder turning
     it sinks, at a speed proportional to the rotation rate (T_g at the intruder too: the seed's
-    viscosity of order 1/T_g). An intruder reaching out of the section is refused."""
+    viscosity of order 1/T_g). An intruder reaching out of the section, and a stratification
+    that would make the packing's weight negative, are refused."""
     from tests.test_dynamic_scenes import scene
 
     args = ("--nr", "10", "--rates", "0,0.1,0.2", "--turns", "0.004", "--time-at-rest", "0.2")
@@ -284,6 +285,8 @@ def test_heavy_intruder_held_at_rest_sinks_with_the_remote_band_in_proportion_to
     assert fast["T_g_intruder_end"] / slow["T_g_intruder_end"] == pytest.approx(2.0, rel=0.02)
     rc, s = scene("intruder", 1, tmp_path / "outside", "--intruder-r", "0.0605")
     assert rc == 2 and "must lie inside the section" in s["message"]
+    rc, s = scene("intruder", 1, tmp_path / "stratified", "--stratification", "2.5")
+    assert rc == 2 and "--stratification must lie in (-2, 2)" in s["message"]
 
 
 def test_an_agitated_intruder_sinks_above_the_level_of_equal_weight_and_rises_below(tmp_path):
