@@ -22,8 +22,8 @@ import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 
-from benchmarks.common import RESULTS, markdown, write_csv
-from benchmarks.incline_hstop import ROOT, bracket
+from benchmarks.common import RESULTS, ROOT, markdown, write_csv
+from benchmarks.incline_hstop import bracket
 from benchmarks.incline_phase import MARKS
 
 ANGLES = (22.8, 22.9, 23.0, 23.1)  # deg: where h_stop is finite and a local steady layer exists

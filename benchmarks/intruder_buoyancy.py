@@ -25,8 +25,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from benchmarks.common import RESULTS, markdown, write_csv
-from benchmarks.incline_hstop import ROOT
+from benchmarks.common import RESULTS, ROOT, markdown, write_csv
 
 S, EXCESS = 1.0, 0.1  # the packing's weight 1.5 rho g at the base to 0.5 at the lid; z_n = 4 mm
 HEIGHTS = (0.0032, 0.0036, 0.004, 0.0044, 0.0048, 0.0056, 0.0064)  # m: its centre (H = 10 mm)
