@@ -6,6 +6,7 @@ needs nothing. Every FEM module of gsh-fem imports this first.
 """
 
 import importlib.util
+import os
 
 if importlib.util.find_spec("dolfinx_solver") is not None:
     import dolfinx_solver  # noqa: F401
@@ -29,3 +30,10 @@ JIT_TIMEOUT_S = 900
 import dolfinx.jit  # noqa: E402
 
 dolfinx.jit.DOLFINX_DEFAULT_JIT_OPTIONS["timeout"] = (JIT_TIMEOUT_S, "Timeout for JIT compilation, s")
+
+# The C compiler's flags for the forms' kernels: ``$GSH_JIT_CFLAGS`` (default dolfinx's
+# "-O2 -g0"). -O0 compiles a GSH Jacobian about ten times faster (4 s instead of 45 s for the
+# largest) and runs it slower: the test suite, where compiling dominates, uses -O1
+# (tests/conftest.py; docs/performance.md). A dolfinx_jit_options.json still takes priority.
+JIT_CFLAGS = os.environ.get("GSH_JIT_CFLAGS", "-O2 -g0").split()
+dolfinx.jit.DOLFINX_DEFAULT_JIT_OPTIONS["cffi_extra_compile_args"] = (JIT_CFLAGS, "C compiler flags")

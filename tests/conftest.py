@@ -8,6 +8,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+# the forms' kernels compiled at -O1 (scenes the tests run inherit it): compiling dominates a cold
+# run, and -O1 compiles about 40% faster than -O2 and runs as fast (docs/performance.md)
+os.environ.setdefault("GSH_JIT_CFLAGS", "-O1 -g0")
 import gsh_fem.dolfinx_env  # noqa: E402, F401  (the MPI library dolfinx needs, before any test imports it)
 
 os.environ.setdefault("MPLBACKEND", "Agg")

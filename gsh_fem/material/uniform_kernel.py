@@ -10,15 +10,16 @@ components, tension positive): x = (u, rho, T_g, v), 14 numbers. The kernel retu
     J     = d(f, sigma, s_g)/dx                (15 x 14, exact)
 
 written once in sympy from the functions of ``law.py`` (the same expressions as the element
-test's NumPy path, ``element_test.ElementTest.derivatives``), differentiated symbolically,
-reduced to common subexpressions and compiled with the C compiler (``$CC``, else ``cc``) into a
-shared library. One call costs about a microsecond: the element test's Newton iterations use
-the exact Jacobian instead of 14 extra evaluations for a finite-difference one. The material is
-passed as numbers (``parameters``), so one library serves every material. The library is kept
-in the law's cache folder (``compiled.cache_dir``), keyed by the source of the law and of this
-file, the sympy version and the compiler; without a compiler ``load()`` returns None and the
-element test keeps its NumPy path. Outside the energy's domain (rho outside (rho_bar, rho_cp))
-the values are NaN; in tension (Delta <= 0) the elastic stress is zero, as in ``pointwise``.
+test's NumPy path, ``element_test.ElementTest.derivatives``), reduced to common subexpressions,
+differentiated along them (forward mode: ``_forward_jacobian``) and compiled with the C
+compiler (``$CC``, else ``cc``) into a shared library. One call costs about a microsecond: the
+element test's Newton iterations use the exact Jacobian instead of 14 extra evaluations for a
+finite-difference one. The material is passed as numbers (``parameters``), so one library
+serves every material. The library is kept in the law's cache folder (``compiled.cache_dir``),
+keyed by the source of the law and of this file, the sympy version and the compiler; without a
+compiler ``load()`` returns None and the element test keeps its NumPy path. Outside the
+energy's domain (rho outside (rho_bar, rho_cp)) the values are NaN; in tension (Delta <= 0) the
+elastic stress is zero, as in ``pointwise``.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from gsh_fem.material.compiled import cache_dir
+from gsh_fem.material.compiled import building, cache_dir
 from gsh_fem.material.parameters import Material
 
 VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
@@ -74,7 +75,7 @@ class _Symbolic(SimpleNamespace):
 
 
 def _expressions() -> tuple[list, list, list]:
-    """(inputs x, parameter symbols, outputs (f, sigma, s_g) then J row by row) in sympy."""
+    """(inputs x, parameter symbols, outputs (f, sigma, s_g)) in sympy."""
     import sympy as sp
 
     from gsh_fem.material import law
@@ -123,23 +124,60 @@ def _expressions() -> tuple[list, list, list]:
     outputs = (
         [du[i, j] for i, j in VOIGT] + [-rho * vll, ds] + [sigma[i, j] for i, j in VOIGT] + [b * rho * T]
     )
-    x = [*uc, rho, T, *vc]
-    jac = [sp.diff(f, xk) for f in outputs for xk in x]
-    return x, [sym[k] for k in PARAMETERS], outputs + jac
+    return [*uc, rho, T, *vc], [sym[k] for k in PARAMETERS], outputs
+
+
+def _forward_jacobian(outputs: list, x: list) -> tuple[list, list]:
+    """The outputs and their Jacobian d(outputs)/dx as a chain of assignments: the outputs reduced
+    to common subexpressions c_k (each a small expression of x, the parameters and earlier c's),
+    then d/dx carried forward along the chain, d c_k = sum_s (d c_k/d s) d s over the symbols s
+    of c_k, each nonzero entry a new symbol d_k (forward-mode differentiation). Linear in the
+    chain's length, where differentiating the whole expressions is quadratic: 1 s, not 18.
+    Returns (assignments [(symbol, expression)], outputs then Jacobian rows)."""
+    import sympy as sp
+
+    reps, reduced = sp.cse(outputs, symbols=sp.numbered_symbols("c_"), optimizations=None)
+    index = {s: k for k, s in enumerate(x)}
+    grad: dict[Any, list[tuple[int, Any]]] = {s: [(k, sp.S.One)] for s, k in index.items()}
+    names = sp.numbered_symbols("d_")
+
+    def gradient(e: Any) -> list:
+        g = [sp.S.Zero] * len(x)
+        for s in e.free_symbols & grad.keys():
+            partial = sp.diff(e, s)
+            for k, ds in grad[s]:
+                g[k] += partial * ds
+        return g
+
+    chain: list[tuple[Any, Any]] = []
+    for s, e in reps:
+        chain.append((s, e))
+        if isinstance(e, sp.logic.boolalg.Boolean):  # a Piecewise condition: no derivative
+            continue
+        entries = []
+        for k, gk in enumerate(gradient(e)):
+            if gk.is_Atom:  # a number or a symbol: no assignment needed
+                if gk != 0:
+                    entries.append((k, gk))
+                continue
+            d = next(names)
+            chain.append((d, gk))
+            entries.append((k, d))
+        grad[s] = entries
+    return chain, reduced + [gk for e in reduced for gk in gradient(e)]
 
 
 def c_source() -> str:
     """The kernel's C source: ``void gsh_uniform(const double *x, const double *p, double *out)``."""
-    import sympy as sp
     from sympy.printing.c import C99CodePrinter
 
-    x, params, exprs = _expressions()
-    reps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("c_"), optimizations=None)
+    x, params, outputs = _expressions()
+    chain, results = _forward_jacobian(outputs, x)
     pr = C99CodePrinter()
     lines = [f"  const double {pr.doprint(s)} = x[{k}];" for k, s in enumerate(x)]
     lines += [f"  const double {pr.doprint(s)} = p[{k}];" for k, s in enumerate(params)]
-    lines += [f"  const double {pr.doprint(s)} = {pr.doprint(e)};" for s, e in reps]
-    lines += [f"  out[{k}] = {pr.doprint(e)};" for k, e in enumerate(reduced)]
+    lines += [f"  const double {pr.doprint(s)} = {pr.doprint(e)};" for s, e in chain]
+    lines += [f"  out[{k}] = {pr.doprint(e)};" for k, e in enumerate(results)]
     head = "/* generated by gsh_fem.material.uniform_kernel; safe to delete */\n#include <math.h>\n"
     return (
         head
@@ -186,7 +224,8 @@ def _build(target: Path, compiler: list[str], extra: tuple[Path, ...]) -> None:
 @functools.lru_cache(maxsize=4)
 def library(extra: tuple[Path, ...] = ()) -> ctypes.CDLL | None:
     """The compiled law (``gsh_uniform``) linked with the C files ``extra`` that call it, from the
-    cache or built (~6 s); None without a C compiler or with ``GSH_UNIFORM_KERNEL=off``."""
+    cache or built (about 5 s, by one process at a time); None without a C compiler or with
+    ``GSH_UNIFORM_KERNEL=off``."""
     compiler = _compiler()
     if compiler is None or os.environ.get("GSH_UNIFORM_KERNEL") == "off":
         return None
@@ -197,7 +236,9 @@ def library(extra: tuple[Path, ...] = ()) -> ctypes.CDLL | None:
     target = folder / f"uniform-{_key(compiler, extra)}{suffix}"
     try:
         if not target.is_file():
-            _build(target, compiler, extra)
+            with building(target):
+                if not target.is_file():  # else built by another process while this one waited
+                    _build(target, compiler, extra)
         lib = ctypes.CDLL(str(target))
     except subprocess.CalledProcessError as failed:
         warnings.warn(
