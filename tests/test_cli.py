@@ -67,3 +67,18 @@ def test_help_shows_the_defaults(scene, shown):
     for s in shown:
         assert s in text, (s, r.stdout)
     assert "(default: [])" not in text and "(default: None)" not in text
+
+
+@pytest.mark.parametrize("flags, expected", [(None, ["-O2", "-g0"]), ("-O1 -g0", ["-O1", "-g0"])])
+def test_the_forms_compiler_flags_come_from_the_environment(flags, expected):
+    """GSH_JIT_CFLAGS sets the C compiler's flags of every compiled form (the tests use -O1);
+    without it, dolfinx's -O2 -g0."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "GSH_JIT_CFLAGS"}
+    if flags is not None:
+        env["GSH_JIT_CFLAGS"] = flags
+    probe = "import gsh_fem.dolfinx_env, dolfinx.jit as j; print(j.get_options()['cffi_extra_compile_args'])"
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == str(expected)

@@ -416,3 +416,26 @@ def test_the_compiled_law_is_cached_on_disk_and_identical(tmp_path):
     assert first["sympy_imported"] and not second["sympy_imported"] and off["sympy_imported"]
     for key in ("energy", "stress", "tangent", "one"):
         assert first[key] == second[key] == off[key], key
+
+
+@pytest.mark.slow  # two interpreters, one of them building the law with sympy
+def test_two_processes_starting_together_build_the_law_once(tmp_path):
+    """Two runs started at once on an empty cache (two ranks, two test workers): one builds the
+    law while the other waits on the lock and then loads it without sympy; both get the same
+    numbers and one file is left, no temporary one."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "GSH_CACHE": str(tmp_path)}
+    runs = [
+        subprocess.Popen([sys.executable, "-c", _CACHE_PROBE], stdout=subprocess.PIPE, text=True, env=env)
+        for _ in range(2)
+    ]
+    outs = [json.loads(r.communicate()[0].strip().splitlines()[-1]) for r in runs]
+    assert all(r.returncode == 0 for r in runs)
+    assert sorted(o["sympy_imported"] for o in outs) == [False, True]
+    assert outs[0]["stress"] == outs[1]["stress"]
+    assert sorted(p.name.split("-")[0] for p in tmp_path.glob("*.py")) == ["law", "stress"]
+    assert not list(tmp_path.glob("*.tmp"))
