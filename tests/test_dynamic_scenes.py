@@ -360,23 +360,24 @@ REGULARISED = ("--strain-gradient", "--yield-treatment", "plastic")  # l_g, c_rh
 
 
 def test_biaxial_scene_forms_one_band_at_roscoes_angle(tmp_path, pictures):
-    """The scene at its defaults but rtol 3e-5 (24 x 72 mm, dense 1570, 100 kPa, a dented side, h = l_g)
+    """The scene at its defaults but rtol 1e-4 (24 x 72 mm, dense 1570, 100 kPa, a dented side, h = l_g)
     with the gradient energies and the plastic continuation, on 1 rank (2 ranks agree to 4e-7 in
     the width: docs/dynamics.md; one rank keeps the parallel test run from oversubscribing the
     cores): it peaks at the uniform element test's q/p to 0.5% (a little earlier: the dent's
     region softens first), then one
     band forms, late (half of the shearing in 20% of the area at 7-10% strain), at 45 deg from
     the vertical to 1 deg (Roscoe's angle at the critical state's zero dilatancy; Coulomb's:
-    25 deg), 10-12 d wide (11.3 here at rtol 3e-5 and 1e-5, 11.1 / 10.7 d on 1.33 / 1 mm:
+    25 deg), 10-12 d wide (11.3 here at rtol 1e-4, 3e-5 and 1e-5, 11.1 / 10.7 d on 1.33 / 1 mm:
     benchmarks/biaxial_bands.py; measured 10-20 d50), and the sample softens faster than the
     uniform test. (Without the lengths and the continuation it stops at 0.55%; a 1:2 sample
     forms no single band.)"""
     from gsh_fem.homogeneous import soil_tests
     from gsh_fem.material import load_material
 
-    # rtol 3e-5 (default 1e-5): 207 steps instead of 283, the band to 0.3% in width and 0.5 deg;
-    # the Jacobian kept while Newton contracts by 0.3 (not 0.1): 0.78 of the time, the band to 1e-6
-    rc, s = scene("biaxial", 1, tmp_path, *REGULARISED, "--jacobian-reuse", "0.3", "--rtol", "3e-5")
+    # rtol 1e-4 (default 1e-5): 181 accepted steps instead of 207 at 3e-5 and 283 at 1e-5; the
+    # band 11.35 d wide at 45.6 deg over 26 rows (3e-5: 11.33 d); the Jacobian kept while Newton
+    # contracts by 0.3 (not 0.1): 0.78 of the time, the band to 1e-6
+    rc, s = scene("biaxial", 1, tmp_path, *REGULARISED, "--jacobian-reuse", "0.3", "--rtol", "1e-4")
     assert rc == 0 and s["status"] == "ok", s.get("message")
     r = s["results"]
     ref = soil_tests.drained_triaxial(load_material(), 1570.0, 1e5, 1e-3, 0.15, plane_strain=True)
