@@ -579,3 +579,21 @@ def test_creep_tail_decays_over_the_closed_form_length():
     for r in (lo, hi):
         assert 1.0 < r["fem_over_B_flux"] < 1.2
         assert r["B_fem"] > 1.35 * r["B_seed"]
+
+
+def test_materials_that_differ_in_their_numbers_share_the_compiled_forms():
+    """The forms read the material's numbers as Constants (fem/material_constants.py): the seed's
+    set, the default (calibrated) material and a variant with other transport numbers give one
+    residual (the same UFL signature: one compiled module); a term that a zero removed (the third
+    invariant C/B) gives another. That the numbers still act is what the closed-form tests of
+    both materials assert."""
+    from dataclasses import replace
+
+    def signature(mat):
+        return drained_box(1500.0, 1e-3, mat=mat)[0].F_ufl.signature()
+
+    default = load_material()
+    sheared = default.with_(transport=replace(default.require_transport(), eta1=0.1, lambda_=300.0))
+    base = signature(MAT)
+    assert signature(default) == base and signature(sheared) == base
+    assert signature(MAT.with_(C_over_B=0.3)) != base

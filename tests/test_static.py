@@ -336,3 +336,19 @@ def test_jacobian_reuse_gives_the_same_static_solution(mat):
     assert np.abs(sols[0.1] - sols[0.0]).max() < 1e-7 * scale
     with pytest.raises(InputError, match="jacobian_reuse"):
         StaticOptions(jacobian_reuse=0.1, jacobian_lag=2).validate()
+
+
+def test_materials_that_differ_in_their_numbers_share_the_compiled_energy():
+    """The static energy reads the material's numbers as Constants: the seed's set and the
+    default material give one form (one compiled module) and their own closed forms."""
+    from gsh_fem.material import load_material
+
+    forms, strains = [], []
+    for name in ("glass_beads_seed", "glass_beads"):
+        mat = load_material(name)
+        pb, res = uniaxial(mat, 1500.0, 2e4, n=2)
+        assert res.ok
+        forms.append(pb.energy_ufl.signature())
+        strains.append(pb.disp.x.array.min())
+    assert forms[0] == forms[1]
+    assert strains[0] != pytest.approx(strains[1], rel=0.1)  # another stiffness: another settlement

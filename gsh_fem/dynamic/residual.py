@@ -23,7 +23,7 @@ from gsh_fem.dynamic import forms as df
 from gsh_fem.dynamic.loading import TimeFunctions, traction_work
 from gsh_fem.dynamic.options import DynamicOptions
 from gsh_fem.dynamic.staging import Stages
-from gsh_fem.fem import geometry
+from gsh_fem.fem import geometry, material_constants
 from gsh_fem.fem import strain_gradient as sg
 from gsh_fem.fem.domain import Domain
 from gsh_fem.material import law
@@ -82,6 +82,9 @@ def step_equations(
     (``conditions.inclusion``), the viscous stress -2 eta D(v) where the indicator is 1."""
     z, z_n, z_nm1 = states
     key = strain_key(domain, opts)
+    # the forms read the material's numbers as Constants (another material reuses the compiled
+    # forms, fem/material_constants.py); Python decisions read the material itself
+    material, mat = mat, material_constants.constants(mat, domain.mesh)
     # the scales enter as Constants: another pressure or size reuses the compiled forms
     c_ = lambda x: fem.Constant(domain.mesh, default_scalar_type(x))  # noqa: E731
     Delta_s, rho_s, s_s = c_(scales.Delta), c_(scales.rho), c_(scales.s)
@@ -123,7 +126,7 @@ def step_equations(
         K, dK = sg.stiffness_and_slope(u, rho, mat, delta)
         q_u = built * (1 - law.softening(rho, df.positive(T), mat)[0]) * domain.strain(w)
         mom += sg.gradient_work(u, q_u, K, sg.strain_direction(dK, q_u), dx, dS, penalty, grad)
-        if mat.density_gradient > 0:
+        if material.density_gradient > 0:
             K_r, dK_r = sg.density_stiffness_and_slope(u, rho, mat, delta)
             q_r = -built * rho * ufl.tr(domain.strain(w))
             mom += sg.gradient_work(rho, q_r, K_r, dK_r * q_r, dx, dS, penalty, grad)

@@ -40,20 +40,20 @@ def elastic_energy(Delta: Expr, us2: Expr, ut3: Expr, B: Expr, mat: Any, m: Any)
     return w - mat.B0 * (mat.D1 * Delta**3 + mat.D2 * Delta * us2 + mat.D3 * us2**2)
 
 
-def plastic_coefficients(xi: float) -> tuple[float, float]:
+def plastic_coefficients(xi: Expr, m: Any = math) -> tuple[Expr, Expr]:
     """(a, b) of the perfectly plastic continuation B (a Delta + b u_s)^2.5 of the Drucker-Prager
     energy beyond its static yield ray u_s/Delta = sqrt(2 xi) [2b-3]: the C^1 match there of the
     degree-2.5 homogeneous function whose Hessian is degenerate (rank one in (Delta, u_s)), so
     that the continued energy stays convex and the stress ratio stays at pi_s/P = b/a =
     sqrt(2/xi), the static yield value: Hencky (deformation-theory) perfect plasticity at the
-    GSH yield surface."""
-    t = math.sqrt(2.0 * xi)
+    GSH yield surface. ``m``: the module of sqrt (math, or ufl for a Constant xi)."""
+    t = m.sqrt(2.0 * xi)
     g, dg = 2.0 / 5.0 + t * t / xi, 2.0 * t / xi
     b = dg / (2.5 * g**0.6)
     return g**0.4 - b * t, b
 
 
-def plastic_energy(Delta: Expr, us: Expr, B: Expr, mat: Any) -> Expr:
+def plastic_energy(Delta: Expr, us: Expr, B: Expr, mat: Any, m: Any = math) -> Expr:
     """B (a Delta + b u_s)^2.5: the energy beyond the static yield surface under the plastic
     treatment (see plastic_coefficients); equals w_Delta on the yield ray with its gradient."""
     if mat.C_over_B != 0 or mat.D1 != 0 or mat.D2 != 0 or mat.D3 != 0:
@@ -62,7 +62,7 @@ def plastic_energy(Delta: Expr, us: Expr, B: Expr, mat: Any) -> Expr:
         raise InputError(
             "the plastic yield treatment needs the Drucker-Prager energy (C_over_B = D1 = D2 = D3 = 0)"
         )
-    a, b = plastic_coefficients(mat.xi)
+    a, b = plastic_coefficients(mat.xi, m)
     return B * (a * Delta + b * us) ** 2.5
 
 

@@ -57,7 +57,7 @@ def elastic_energy(u: Any, B: Any, mat: Material, delta: Any = 0.0, plastic: boo
     if plastic:
         us = ufl.sqrt(us2 + 1e-300)
         beyond = ufl.gt(us, mat.yield_strain_ratio * D)
-        w = ufl.conditional(beyond, law.plastic_energy(D, us, B, mat), w)
+        w = ufl.conditional(beyond, law.plastic_energy(D, us, B, mat, ufl), w)
     if exact:  # grains apart: no energy (max_value above keeps the unused branch finite)
         return ufl.conditional(ufl.gt(Delta, 0), w, 0)
     return w

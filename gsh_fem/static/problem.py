@@ -38,7 +38,7 @@ from gsh_fem.conditions.boundary import Spring, Support, Traction, fixed, pressu
 from gsh_fem.conditions.constraints import Periodic, Slip, build_mpc
 from gsh_fem.conditions.contact import CoulombWall, FrictionNodes
 from gsh_fem.errors import InputError
-from gsh_fem.fem import geometry, solvers
+from gsh_fem.fem import geometry, material_constants, solvers
 from gsh_fem.fem.assembly import TransformedSystem, constrained_linear_solve, dirichlet_dofs
 from gsh_fem.fem.domain import Domain
 from gsh_fem.fem.pointfields import QuadratureProbe, yield_and_tension
@@ -143,8 +143,10 @@ class StaticProblem:
         self.gravity = fem.Constant(msh, np.array(g, dtype=PETSc.ScalarType))
         rho_mean = self._mean(self.rho)
         self.B_ref = float(law.B_of_rho(rho_mean, material))
+        # the material's numbers as Constants in the forms: another material reuses them
+        self.mat_forms = material_constants.constants(material, msh)
         B = (
-            forms.B_field(self.rho, material)
+            forms.B_field(self.rho, self.mat_forms)
             if isinstance(self.rho, fem.Function)
             else fem.Constant(msh, _SCALAR(law.B_of_rho(self.rho, material)))
         )
@@ -179,7 +181,7 @@ class StaticProblem:
         dxq, ds = domain.dx(self.opts.qdeg), domain.ds()  # weighted by 2 pi r when axisymmetric
         self.plastic = self.opts.yield_treatment == "plastic"
         w = active * forms.elastic_energy(
-            self.strain, B, material, delta, self.plastic
+            self.strain, B, self.mat_forms, delta, self.plastic
         ) + self.floor * forms.linear_energy(self.strain, self.K_lin, self.G_lin)
         work = self.load * active * rho_ufl * ufl.dot(self.gravity, self.disp) * domain.dx()
         if body_force is not None:  # a UFL expression of x, e.g. a manufactured solution's
@@ -197,7 +199,7 @@ class StaticProblem:
                 raise InputError(
                     f"strain_gradient: material '{material.name}' has no gradient_length and grain diameter d"
                 )
-            K, _ = stiffness_and_slope(self.strain, rho_ufl, material, delta)
+            K, _ = stiffness_and_slope(self.strain, rho_ufl, self.mat_forms, delta)
             dS = domain.dS(self.opts.qdeg)  # weighted, and the gradient's hoop part, when axisymmetric
             self.energy_ufl += gradient_energy(
                 self.strain, active * K, dxq, dS, self.opts.gradient_penalty, domain.gradient
@@ -626,7 +628,8 @@ class StaticProblem:
         (``nodal``: of ``nodal_strain``, for values at points that may lie on the axis)."""
         e = self.nodal_strain if nodal else self.strain
         floor = self.K_lin * ufl.tr(e) * ufl.Identity(3) + 2 * self.G_lin * ufl.dev(e)
-        return forms.elastic_stress(e, self.B, self.mat, self._delta_ufl, self.plastic) - self.floor * floor
+        pi = forms.elastic_stress(e, self.B, self.mat_forms, self._delta_ufl, self.plastic)
+        return pi - self.floor * floor
 
     def contact_report(self) -> dict[str, Any] | None:
         """The Coulomb walls' state at the current solution (stuck and slipping nodes, forces,
