@@ -132,7 +132,8 @@ def _forward_jacobian(outputs: list, x: list) -> tuple[list, list]:
     to common subexpressions c_k (each a small expression of x, the parameters and earlier c's),
     then d/dx carried forward along the chain, d c_k = sum_s (d c_k/d s) d s over the symbols s
     of c_k, each nonzero entry a new symbol d_k (forward-mode differentiation). Linear in the
-    chain's length, where differentiating the whole expressions is quadratic: 1 s, not 18.
+    chain's length, where differentiating the whole expressions grows faster: the source in 7 s,
+    not 18 (docs/performance.md).
     Returns (assignments [(symbol, expression)], outputs then Jacobian rows)."""
     import sympy as sp
 
@@ -224,7 +225,7 @@ def _build(target: Path, compiler: list[str], extra: tuple[Path, ...]) -> None:
 @functools.lru_cache(maxsize=4)
 def library(extra: tuple[Path, ...] = ()) -> ctypes.CDLL | None:
     """The compiled law (``gsh_uniform``) linked with the C files ``extra`` that call it, from the
-    cache or built (about 5 s, by one process at a time); None without a C compiler or with
+    cache or built (about 8 s, by one process at a time); None without a C compiler or with
     ``GSH_UNIFORM_KERNEL=off``."""
     compiler = _compiler()
     if compiler is None or os.environ.get("GSH_UNIFORM_KERNEL") == "off":
