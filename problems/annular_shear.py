@@ -3,13 +3,17 @@
 The (r, z) section of the gap, axisymmetric with swirl (a hoop velocity v_theta; GSH dynamics).
 The inner cylinder (radius ``--inner-radius``) turns at ``--rotation-rate``, the outer one
 (``--gap`` further out) is fixed; both are rough for the hoop velocity (the grains turn with
-them) and smooth along the axis; a frictionless lid carries ``--normal-stress`` on a smooth
-base, so nothing varies with z. The torque balance makes the shear stress fall as 1/r^2 across
-the gap (sigma_rt r^2 = torque / (2 pi H)): the grains shear in a band at the inner wall and
-creep beyond it, the creep rate and T_g decaying as exp(-x/B) ("Creep Motion"). ``--rates``
-sweeps rotation rates (torque against rate: rate independence, then Bagnold). Defaults:
-Henann & Kamrin's (2013) radii (60 mm, gap 20 mm). Results: history.csv, profiles.csv,
-annular_shear.png, fields.xdmf, summary.json. Docs: docs/dynamics.md, "The annular shear cell".
+them; ``--mu-wall``: they slip along the walls, in theta and z, with that Coulomb friction, the
+inner wall's speed reached over ``--friction-ramp``) and smooth along the axis; a frictionless
+lid carries ``--normal-stress`` on a smooth base, so nothing varies with z. The torque balance
+makes the shear stress fall as 1/r^2 across the gap (sigma_rt r^2 = torque / (2 pi H)): the
+grains shear in a band at the inner wall and creep beyond it, the creep rate and T_g decaying as
+exp(-x/B) ("Creep Motion"). ``--rates`` sweeps rotation rates (torque against rate: rate
+independence, then Bagnold). Defaults: Henann & Kamrin's (2013) radii (60 mm, gap 20 mm).
+``--gravity``: the grains weigh (g along -z, under the lid), starting at rest in the uniaxial
+state of the lid and their weight; the band is then also read at 0.2, 0.5 and 0.8 H
+(profiles_z<k>.csv). Results: history.csv, profiles.csv, annular_shear.png, fields.xdmf,
+summary.json. Docs: docs/dynamics.md, "The annular shear cell".
 
     mpirun -n 2 python problems/annular_shear.py [--rotation-rate 0.1] [--rates 0.01,0.1,1]
 """
@@ -25,7 +29,8 @@ import numpy as np
 import ufl
 from mpi4py import MPI
 
-from gsh_fem.conditions.boundary import Support, Traction
+from gsh_fem.conditions.boundary import FrictionWall, Support, Traction
+from gsh_fem.constants import G
 from gsh_fem.dynamic.fields import DynamicFields
 from gsh_fem.dynamic.problem import DynamicProblem, isotropic_state
 from gsh_fem.dynamic.stepping import run
@@ -43,6 +48,17 @@ def arguments():
     p.add_argument("--rotation-rate", type=float, default=0.1, help="omega of the inner cylinder, rad/s")
     p.add_argument("--rates", type=scene.float_list, default=None, help="a sweep of rotation rates, rad/s")
     p.add_argument("--normal-stress", type=scene.positive_float, default=1e5, help="on the lid, Pa")
+    p.add_argument("--gravity", action="store_true", help="the grains weigh (g along -z) under the lid")
+    p.add_argument(
+        "--mu-wall",
+        type=float,
+        default=0.0,
+        help="Coulomb friction of both walls (0: the grains turn with them)",
+    )
+    p.add_argument("--slip-speed", type=float, default=1e-3, help="friction walls: s0 / the wall's speed")
+    p.add_argument(
+        "--friction-ramp", type=scene.positive_float, default=0.2, help="friction walls: time to the speed, s"
+    )
     p.add_argument("--rho0", type=float, default=1500.0, help="initial density, kg/m^3")
     p.add_argument("--turns", type=scene.positive_float, default=0.05, help="rotation of each run, turns")
     p.add_argument("--nr", type=int, default=40, help="cells across the gap")
@@ -64,11 +80,46 @@ def cell_problem(dom, mat, args, petsc, omega: float) -> DynamicProblem:
     Ri, p = args.inner_radius, args.normal_stress
     rate = abs(omega) * Ri / (args.start_band * mat.required("d"))
     T0 = float(law.stationary_T_g(args.rho0, rate / math.sqrt(2), 0.0, mat))
-    walls = [Support("inner", (0, 2), (0.0, omega * Ri)), Support("outer", (0, 2))]
+    friction, v_wall = [], omega * Ri
+    if args.mu_wall > 0:  # the walls hold v_r; along them the grains slip with Coulomb friction
+        walls = [Support("inner", (0,)), Support("outer", (0,))]
+        ramp, s0 = args.friction_ramp, args.slip_speed * abs(v_wall)
+
+        def moving(t: float) -> float:  # from rest (a friction wall cannot start at speed)
+            return v_wall * math.sin(0.5 * math.pi * min(t / ramp, 1.0)) ** 2
+
+        friction = [
+            FrictionWall("inner", args.mu_wall, s0, (0.0, 0.0, moving)),
+            FrictionWall("outer", args.mu_wall, s0),
+        ]
+    else:
+        walls = [Support("inner", (0, 2), (0.0, v_wall)), Support("outer", (0, 2))]
     supports = [*walls, Support("bottom", (1,))]  # a smooth base: v_z = 0
     opts = scene.dynamic_options_from_args(args, petsc, lagrangian=False, swirl=True)
-    state = isotropic_state(mat, args.rho0, p, T0)
-    return DynamicProblem(dom, mat, state, supports, [Traction("top", pressure=p)], options=opts)
+    lid = [Traction("top", pressure=p)]
+    if not args.gravity:
+        state = isotropic_state(mat, args.rho0, p, T0)
+        return DynamicProblem(dom, mat, state, supports, lid, options=opts, friction=friction)
+    # under gravity: at rest in the uniaxial state of the lid and the grains' weight at T0,
+    # sigma_zz = p + rho0 g (H - z), sigma_rr = sigma_tt (the walls are smooth along z)
+    H = args.height
+    state = isotropic_state(mat, args.rho0, vertical_stress(args), T0)  # sets the equation scales
+    pb = DynamicProblem(dom, mat, state, supports, lid, gravity=(0.0, -G), options=opts, friction=friction)
+    z = np.linspace(0.0, H, 8 * dom.info["nz"] + 1)
+    N = p + args.rho0 * G * (H - z)
+    pb.set_profiles(
+        1, z, strain=np.array([closed_forms.uniaxial_strain_at_rest(mat, args.rho0, T0, n) for n in N])
+    )
+    return pb
+
+
+def vertical_stress(args) -> float:
+    """The lid's pressure, plus under gravity the grains' weight down to mid-height: what the
+    wall's shear stress is compared with (``mu_wall``)."""
+    return args.normal_stress + (args.rho0 * G * args.height / 2 if args.gravity else 0.0)
+
+
+LEVELS = (0.2, 0.5, 0.8)  # under gravity: the heights (fractions of H) where the band is read
 
 
 def readings(pb: DynamicProblem, args, omega: float) -> exports.History:
@@ -76,20 +127,23 @@ def readings(pb: DynamicProblem, args, omega: float) -> exports.History:
     Ri, H = args.inner_radius, args.height
 
     def read(p: DynamicProblem) -> dict[str, float]:
-        torque = p.reaction("inner")[2] * Ri  # what turns the inner cylinder (on the grains), N m
+        force = p.friction_force("inner") if args.mu_wall > 0 else p.reaction("inner")
+        torque = force[2] * Ri  # what turns the inner cylinder (on the grains), N m
         tau_w = torque / (2 * math.pi * Ri**2 * H)
         return {"t": p.t, "turns": omega * p.t / (2 * math.pi), "torque": torque, "tau_wall": tau_w}
 
     return exports.History(read)
 
 
-def across_the_gap(pb: DynamicProblem, args, mat) -> dict[str, np.ndarray]:
-    """Fields against r at mid-height: v_theta, T_g, rho, sigma_rt, P, the local decay length
-    -1/(d ln T_g/dr) and the creep closed form's B_flux at each r's state."""
+def across_the_gap(pb: DynamicProblem, args, mat, height: float = 0.5) -> dict[str, np.ndarray]:
+    """Fields against r at ``height`` (a fraction of H; in the middle of the row of cells
+    there, off the facets): v_theta, T_g, rho, sigma_rt, P, the local decay length -1/(d ln
+    T_g/dr) and the creep closed form's B_flux at each r's state."""
     Ri, gap = args.inner_radius, args.gap
     r = Ri + gap * (np.arange(8 * args.nr) + 0.5) / (8 * args.nr)
-    nz = pb.domain.info["nz"]  # mid-height: the middle of that row of cells (off the facets)
-    line = exports.Profile(pb.domain.mesh, r, 0, [0.0, (nz // 2 + 0.5) * args.height / nz])
+    nz = pb.domain.info["nz"]
+    row = min(int(height * nz), nz - 1)
+    line = exports.Profile(pb.domain.mesh, r, 0, [0.0, (row + 0.5) * args.height / nz])
     v = line(pb.velocity())[:, 2]
     T = line(pb.z.sub(3).collapse()) if pb.n_fields == 4 else np.full(len(r), np.nan)
     rho = line(pb.z.sub(2).collapse())
@@ -156,6 +210,22 @@ def band(prof: dict[str, np.ndarray], v_wall: float, d: float) -> dict[str, floa
     return out
 
 
+def lid_and_weight(pb: DynamicProblem, args) -> float:
+    """What the base must carry: the lid's force and, under gravity, the grains' weight."""
+    Ri, Ro = args.inner_radius, args.inner_radius + args.gap
+    lid = args.normal_stress * math.pi * (Ro**2 - Ri**2)
+    return lid + (G * pb.mass() if args.gravity else 0.0)
+
+
+def wall_torque_and_slip(pb: DynamicProblem, args, omega: float) -> dict[str, float]:
+    """The torque on the grains at the outer cylinder (it balances the inner one's without
+    inertia) and the grains' slip at the inner wall, 1 - <v_theta>/(omega R_i) over the wall."""
+    Ro = args.inner_radius + args.gap
+    force = pb.friction_force("outer") if args.mu_wall > 0 else pb.reaction("outer")
+    v_grains = pb.boundary_integral(pb.velocity()[2], "inner") / pb.boundary_measure("inner")
+    return {"torque_outer": force[2] * Ro, "slip_inner": 1 - v_grains / (omega * args.inner_radius)}
+
+
 def torque_balance(pb: DynamicProblem, args, torque: float) -> float:
     """Largest deviation of sigma_rt r^2 from torque / (2 pi H), relative, over ``nr`` strips
     of the gap (each the mean over its cells: the cell values themselves oscillate from
@@ -182,6 +252,10 @@ def main(args, petsc, out):
     mat = scene.dynamic_material(args, args.rho0)
     rates = args.rates or [args.rotation_rate]
     scene.require(all(w != 0 for w in rates), "--rotation-rate / --rates: a rate of zero shears nothing")
+    scene.require(0 <= args.mu_wall < 10, f"--mu-wall {args.mu_wall}: must be in [0, 10)")
+    scene.require(
+        args.slip_speed > 0, f"--slip-speed {args.slip_speed}: must be > 0 (a share of the wall's speed)"
+    )
 
     # geometry: the gap's (r, z) section
     dom = section(args)
@@ -206,15 +280,26 @@ def main(args, petsc, out):
         prof = across_the_gap(pb, args, mat)
         end = history.rows[-1]
         v_wall = omega * args.inner_radius
+        heights = []
+        for j, zf in enumerate(LEVELS if args.gravity else ()):  # near the base, mid-height, the top
+            at = across_the_gap(pb, args, mat, zf)
+            exports.write_table(out, f"profiles{label}_z{j}.csv", at)
+            P_wall = float(at["P"][0])
+            heights.append({"z_over_H": zf, "P_wall": P_wall, "mu_wall": float(at["sigma_rt"][0]) / P_wall})
+            heights[-1] |= band(at, v_wall, d)
         sweep.append(
             {
                 "rotation_rate": omega,
                 "wall_speed": v_wall,
                 "torque": end["torque"],
                 "tau_wall": end["tau_wall"],
-                "mu_wall": end["tau_wall"] / args.normal_stress,
+                "mu_wall": end["tau_wall"] / vertical_stress(args),
                 "torque_balance_deviation": torque_balance(pb, args, end["torque"]),
+                **wall_torque_and_slip(pb, args, omega),
                 "band": band(prof, v_wall, d),
+                **({"bands_by_height": heights} if heights else {}),
+                "base_force": pb.reaction("bottom")[1],
+                "lid_and_weight": lid_and_weight(pb, args),
                 "centripetal_over_g": v_wall**2 / args.inner_radius / 9.81,
                 **exports.run_block(res),
                 "message": res.message,
@@ -232,7 +317,9 @@ def main(args, petsc, out):
         exports.write_table(out, f"profiles{label}.csv", prof)
     results = {"runs": sweep, "profile": {k: v.tolist() for k, v in prof.items()}}
     title = f"GSH annular shear, R_i = {args.inner_radius * 1e3:g} mm, gap {args.gap * 1e3:g} mm, "
-    title += f"lid {args.normal_stress / 1e3:g} kPa"
+    title += f"lid {args.normal_stress / 1e3:g} kPa" + (
+        f", under gravity, H {H * 1e3:g} mm" if args.gravity else ""
+    )
     out.png("annular_shear.png", lambda path: annular_png(path, prof, sweep, H, title))
     mesh = {**dom.describe(), "dofs": pb.num_dofs()}
     return status, {"parameters": mat.as_dict(), "mesh": mesh, "results": results}

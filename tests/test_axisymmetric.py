@@ -229,6 +229,62 @@ def test_annular_shear_scene_band_at_the_inner_wall_and_the_creep_tail(tmp_path)
     assert rc == 2 and "a rate of zero" in s["message"]
 
 
+def test_grains_at_rest_under_their_weight_start_from_their_total_stress(mat):
+    """The uniaxial start of a cell under gravity carries N with the total stress [2c-2] at the
+    starting T_g, where alpha ~ alpha_bar softens the elastic stress (the strain 2.15 times that
+    of T_g = 0 at 1 kPa, 1450); at T_g = 0 it is the layer's strain at rest."""
+    from gsh_fem.material import closed_forms as cf
+    from gsh_fem.material import pointwise
+
+    u0 = cf.uniaxial_strain_at_rest(mat, 1450.0, 0.0, 1000.0)
+    assert np.allclose(u0, cf.layer_strain_at_rest(mat, 1450.0, 0.0, 1000.0), rtol=1e-12, atol=0)
+    u = cf.uniaxial_strain_at_rest(mat, 1450.0, 0.85, 1000.0)
+    s = pointwise.total_stress(u, 1450.0, 0.85, np.zeros((3, 3)), mat)
+    assert s[1, 1] == pytest.approx(1000.0, rel=1e-10) and s[0, 0] == pytest.approx(s[2, 2], rel=1e-12)
+    assert u[1, 1] / u0[1, 1] == pytest.approx(2.153, rel=1e-3)
+    with pytest.raises(ValueError, match="must exceed the seismic pressure"):
+        cf.uniaxial_strain_at_rest(mat, 1450.0, 1e3, 1.0)
+
+
+def test_annular_cell_under_gravity_rests_on_its_base_and_shears_at_one_friction_at_every_height(tmp_path):
+    """Henann & Kamrin's 15 mm of grains under gravity and a 1 kPa lid (``--gravity``; 1450, near
+    the critical density at 1 kPa, 1452): the base carries the lid and the weight (exactly), the
+    outer cylinder's torque balances the inner one's, and next to the turning wall the stress
+    ratio sigma_rt/P is nearly the same at 0.2, 0.5 and 0.8 H (0.538 / 0.546 / 0.554) while P
+    falls with height: rate-independent friction."""
+    from tests.test_dynamic_scenes import scene
+
+    cell = ("--gravity", "--normal-stress", "1000", "--height", "0.015", "--rho0", "1450")
+    rc, s = scene("annular_shear", 1, tmp_path, *cell, "--nr", "10", "--turns", "0.01")
+    assert rc == 0 and s["status"] == "ok", s.get("message")
+    run = s["results"]["runs"][0]
+    assert run["base_force"] == pytest.approx(run["lid_and_weight"], rel=1e-9)
+    assert run["torque_outer"] == pytest.approx(-run["torque"], rel=1e-9)
+    levels = run["bands_by_height"]
+    P, mu = [h["P_wall"] for h in levels], [h["mu_wall"] for h in levels]
+    assert P[0] > P[1] > P[2] > 1000.0 and max(mu) / min(mu) < 1.04
+
+
+def test_annular_walls_with_less_friction_than_the_grains_slip_instead_of_a_band(tmp_path):
+    """Coulomb walls (``--mu-wall``, the regularised FrictionWall, in theta and z) with mu_w = 0.3,
+    below the grains' critical tau/N (0.418): once the inner wall has reached its speed the grains
+    slip along it instead of forming a band (slip 0.894 of its speed at rtol 1e-4 and 1e-5), at
+    a wall stress ratio just under mu_w (0.284: the wall's sigma_rr is a little under the lid's
+    pressure); the outer cylinder's torque balances the inner one's (no inertia; 1e-11). With
+    no-slip walls (the test above) a band, the grains at the wall turning with it. A negative
+    friction is refused before the mesh is built."""
+    from tests.test_dynamic_scenes import scene
+
+    walls = ("--nr", "10", "--turns", "0.01", "--mu-wall", "0.3", "--rtol", "1e-4")
+    rc, s = scene("annular_shear", 1, tmp_path, *walls)
+    assert rc == 0 and s["status"] == "ok", s.get("message")
+    run = s["results"]["runs"][0]
+    assert run["slip_inner"] > 0.85 and 0.27 < run["mu_wall"] < 0.3
+    assert run["torque_outer"] == pytest.approx(-run["torque"], rel=1e-6)
+    rc, s = scene("annular_shear", 1, tmp_path / "bad", "--mu-wall", "-1")
+    assert rc == 2 and "--mu-wall -1.0: must be in [0, 10)" in s["message"]
+
+
 def test_annular_band_with_the_gradient_energies_is_grains_wide(tmp_path):
     """With the gradient energies (axisymmetric: the gradient's hoop part, docs/theory.md) the
     band at the turning wall is set by l_g = 4 d, not by the mesh: at nr 20 v_theta falls to

@@ -357,6 +357,56 @@ def test_a_rigid_inclusion_does_not_deform_up_to_its_penalty():
         drained_box(1500.0, 1e-3, rigid=RigidInclusion(lambda x: x[0] > 2.0))
 
 
+def sliding_layer(mu_wall, slip_speed, V=1e-3, N=1e5, L=0.01):
+    """A loose layer (1500, default material, 4 x 4 cells, L x L, periodic along x) under a lid
+    held along x carrying N; its base is a FrictionWall moving at V (reached over 0.1 s)."""
+    from gsh_fem.conditions.boundary import FrictionWall
+    from gsh_fem.conditions.constraints import Periodic
+
+    mat = load_material()
+    dom = box(MPI.COMM_WORLD, [L, L], [4, 4])
+    per = Periodic(lambda x: np.isclose(x[0], L), lambda x: np.vstack([x[0] - L, x[1], x[2]]))
+    moving = (lambda t: V * math.sin(0.5 * math.pi * min(t / 0.1, 1.0)) ** 2, 0.0)
+    base = FrictionWall("y0", mu_wall, slip_speed, moving)
+    state = isotropic_state(mat, 1500.0, N, 1e-2)  # T_g > 0: at T_g = 0 the entropy rows are singular
+    sup, lid = [Support("y0", (1,)), Support("y1", (0,))], [Traction("y1", pressure=N)]
+    opts = DynamicOptions(verbose=False)
+    pb = DynamicProblem(dom, mat, state, sup, lid, constraints=[per], options=opts, friction=[base])
+    assert run(pb, 2.0, 1e-4).status == "ok"
+    ratio = pb.friction_force("y0")[0] / (N * L)
+    balance = abs(pb.friction_force("y0")[0] + pb.reaction("y1")[0]) / (N * L)
+    slip = V - pb.boundary_integral(pb.velocity()[0], "y0") / L
+    return ratio, balance, slip
+
+
+def test_a_friction_wall_drags_the_grains_with_mu_sigma_n_or_holds_them_to_within_its_slip_speed():
+    """The regularised Coulomb wall t = -mu sigma_n s / sqrt(|s|^2 + s0^2) under a sheared layer.
+    mu = 0.2, below what the grains carry: the base slips under the creeping layer (the grains
+    at 0.33 V), and the traction is mu N s/sqrt(s^2 + s0^2) at the mean slip s (to 1e-9;
+    1.1e-4 below mu N at s0 = 1e-5 m/s, s = 0.67 V). mu = 0.8: the grains shear instead (tau/N
+    0.26) and the wall holds them to within a slip s set by the regularisation,
+    s / sqrt(s^2 + s0^2) = tau / (mu N) (measured to 1e-5). The wall's force balances the
+    lid's reaction exactly in both."""
+    from gsh_fem.conditions.boundary import FrictionWall
+
+    s0 = 1e-5
+    ratio, balance, slip = sliding_layer(0.2, s0)
+    assert ratio == pytest.approx(0.2 * slip / math.hypot(slip, s0), rel=1e-9)
+    assert ratio == pytest.approx(0.2, rel=2e-4) and 0.5e-3 < slip < 0.9e-3 and balance < 1e-9
+    ratio, balance, slip = sliding_layer(0.8, s0)
+    r = ratio / 0.8
+    assert 0.2 < ratio < 0.35 and balance < 1e-9
+    assert slip == pytest.approx(s0 * r / math.sqrt(1 - r * r), rel=1e-3)
+    with pytest.raises(InputError, match="mu = 12"):
+        FrictionWall("y0", 12.0, s0)
+    with pytest.raises(InputError, match="slip_speed must be > 0"):
+        FrictionWall("y0", 0.2, 0.0)
+    dom = box(MPI.COMM_WORLD, [1.0, 1.0], [2, 2])
+    state = isotropic_state(MAT, 1500.0, P0, 1e-2)
+    with pytest.raises(InputError, match="friction wall on 'y0': hold its normal velocity"):
+        DynamicProblem(dom, MAT, state, [Support("y0")], friction=[FrictionWall("y0", 0.2, s0)])
+
+
 @pytest.mark.parametrize("ramp", [None, 0.02])
 def test_inertia_free_fall_is_exact(ramp):
     """With inertia and no supports, a uniformly compressed sample (held by a pressure) falls freely:

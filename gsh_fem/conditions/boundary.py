@@ -64,6 +64,38 @@ class AbsorbingWall:
             )
 
 
+@dataclass(frozen=True)
+class FrictionWall:
+    """Dynamic problem: a rigid wall on ``boundary``, moving at ``velocity`` (m/s, one entry per
+    velocity component, each a number or a function of time; None: at rest), along which the
+    grains slip with Coulomb friction ``mu``. Its traction on the grains is
+
+        t = -mu sigma_n s / sqrt(|s|^2 + s0^2),
+
+    s the grains' tangential velocity relative to the wall, sigma_n >= 0 the compressive normal
+    stress of the grains there (zero where they pull), s0 = ``slip_speed`` (m/s) the
+    regularisation: slipping faster than s0 the grains feel mu sigma_n against the slip; slower,
+    a drag that grows with the slip (stuck to within s0). Where sigma_n -> 0 (at a free surface)
+    the wall can no longer drag the grains. The wall's normal velocity must be held by a
+    ``Support`` on its normal component. A law of sliding walls (shear cells): below s0 it is a
+    viscous drag, so grains that come to rest against it are held by no shear at all (a silo's
+    static wall friction is the static solver's ``contact.CoulombWall``)."""
+
+    boundary: str | int
+    mu: float
+    slip_speed: float
+    velocity: tuple[TimeValue, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.mu < 10.0):
+            raise InputError(f"FrictionWall on '{self.boundary}': mu = {self.mu!r} must be in [0, 10)")
+        if not (self.slip_speed > 0 and math.isfinite(self.slip_speed)):
+            raise InputError(
+                f"FrictionWall on '{self.boundary}': slip_speed must be > 0 m/s and finite, got "
+                f"{self.slip_speed!r}"
+            )
+
+
 def fixed(boundary: str | int) -> Support:
     """No-slip (rough) rigid boundary."""
     return Support(boundary)

@@ -1,5 +1,6 @@
 """What drives a DynamicProblem in time: prescribed velocities (``Support``), tractions
-(``Traction``), gravity, the agitation v_T, a prescribed T_g and the confinement p_c.
+(``Traction``), walls with friction (``FrictionWall``), gravity, the agitation v_T, a
+prescribed T_g and the confinement p_c.
 
 Every entry is a number or a function of time t; each becomes a dolfinx Constant that
 ``TimeFunctions.update(t)`` sets before a step, so the compiled forms never change.
@@ -17,7 +18,7 @@ import ufl
 from dolfinx import default_scalar_type, fem
 from dolfinx.mesh import Mesh
 
-from gsh_fem.conditions.boundary import HeldTemperature, Support, Traction, check_dynamic
+from gsh_fem.conditions.boundary import FrictionWall, HeldTemperature, Support, Traction, check_dynamic
 from gsh_fem.dynamic.options import Value, value_at
 from gsh_fem.errors import InputError
 from gsh_fem.fem import geometry
@@ -25,10 +26,14 @@ from gsh_fem.fem.domain import Domain
 
 
 def check(
-    domain: Domain, supports: Sequence[Support], tractions: Sequence[Traction], swirl: bool = False
+    domain: Domain,
+    supports: Sequence[Support],
+    tractions: Sequence[Traction],
+    swirl: bool = False,
+    friction: Sequence[FrictionWall] = (),
 ) -> None:
-    """InputError naming the boundary of a support or traction a dynamic problem cannot take
-    (``swirl``: the velocity has a third, hoop component)."""
+    """InputError naming the boundary of a support, traction or friction wall a dynamic problem
+    cannot take (``swirl``: the velocity has a third, hoop component)."""
     vdim = domain.gdim + int(swirl)
     check_dynamic(supports)
     for s in supports:
@@ -42,6 +47,16 @@ def check(
         domain.tag(t.boundary)
         if t.vector is not None and len(t.vector) != vdim:
             raise InputError(f"traction on '{t.boundary}' needs {vdim} vector components")
+    for f in friction:
+        domain.tag(f.boundary)
+        if f.velocity is not None and len(f.velocity) != vdim:
+            raise InputError(f"friction wall on '{f.boundary}': its velocity needs {vdim} components")
+        held = [s for s in supports if s.boundary == f.boundary]
+        if not held or any(s.components is None or len(s.components) == vdim for s in held):
+            raise InputError(
+                f"friction wall on '{f.boundary}': hold its normal velocity, and only that, by a "
+                "Support (e.g. Support(boundary, (normal component,)))"
+            )
     if domain.axisymmetric:
         geometry.check_axisymmetric_loads(None, tractions, swirl)
 
@@ -122,3 +137,20 @@ def traction_work(
             tvec = tvec + ufl.as_vector([clock.constant(e) for e in tr.vector])
         work = work + ufl.dot(tvec, w) * ds(domain.tag(tr.boundary))
     return work
+
+
+def friction_traction(wall: FrictionWall, sigma: Any, v: Any, domain: Domain, clock: TimeFunctions) -> Any:
+    """The traction t = -mu sigma_n s / sqrt(|s|^2 + s0^2) of a ``FrictionWall`` on the grains
+    (a UFL vector of the velocity's components): sigma_n = max(n.sigma.n, 0) from the grains'
+    total stress (3x3, compression positive), s the tangential part of v minus the wall's
+    velocity."""
+    vdim = v.ufl_shape[0]
+    n = ufl.FacetNormal(domain.mesh)
+    n3, nv = geometry.padded(n, 3), geometry.padded(n, vdim)
+    V = ufl.as_vector([clock.constant(e) for e in wall.velocity]) if wall.velocity else ufl.zero(vdim)
+    rel = v - V
+    s = rel - ufl.dot(rel, nv) * nv
+    sigma_n = ufl.max_value(ufl.dot(n3, ufl.dot(sigma, n3)), 0)
+    s0 = fem.Constant(domain.mesh, default_scalar_type(wall.slip_speed))
+    mu = fem.Constant(domain.mesh, default_scalar_type(wall.mu))
+    return -mu * sigma_n * s / ufl.sqrt(ufl.dot(s, s) + s0**2)

@@ -43,7 +43,7 @@ from dolfinx import default_scalar_type, fem
 from mpi4py import MPI
 
 from gsh_fem import bdf
-from gsh_fem.conditions.boundary import AbsorbingWall, HeldTemperature, Support, Traction
+from gsh_fem.conditions.boundary import AbsorbingWall, FrictionWall, HeldTemperature, Support, Traction
 from gsh_fem.conditions.constraints import Periodic
 from gsh_fem.conditions.inclusion import RigidInclusion
 from gsh_fem.dynamic import forms as df
@@ -74,7 +74,9 @@ class DynamicProblem:
     (its methods are also the problem's: ``mass()``, ``reaction(boundary)``, ...).
     ``weight``: the grains' weight relative to rho g as a function of x (1 by default; above 1
     in an intruder of heavier grains at the same packing), cell by cell. ``rigid``: a region
-    that moves rigidly (``RigidInclusion``, a penalty on its strain rate), cell by cell."""
+    that moves rigidly (``RigidInclusion``, a penalty on its strain rate), cell by cell.
+    ``friction``: ``FrictionWall``s, walls along which the grains slip with Coulomb friction
+    (their force: ``friction_force(boundary)``)."""
 
     def __init__(
         self,
@@ -92,6 +94,7 @@ class DynamicProblem:
         temperatures: Sequence[HeldTemperature | AbsorbingWall] = (),
         weight: Callable[[np.ndarray], np.ndarray] | None = None,
         rigid: RigidInclusion | None = None,
+        friction: Sequence[FrictionWall] = (),
     ):
         self.domain, self.mat = domain, material
         self.opts = opts = options or DynamicOptions()
@@ -117,7 +120,7 @@ class DynamicProblem:
             raise InputError(f"gravity needs {self.gdim} components, got {gravity!r}")
         if domain.axisymmetric:
             geometry.check_axisymmetric_loads(g)
-        loading.check(domain, supports, tractions, opts.swirl)
+        loading.check(domain, supports, tractions, opts.swirl, friction)
         if temperatures and opts.temperature != "diffusive":
             raise InputError(
                 f"a held T_g on '{temperatures[0].boundary}' needs temperature = 'diffusive' "
@@ -169,7 +172,9 @@ class DynamicProblem:
             self.weight_factor,
             absorbing,
             None if rigid is None else (self.rigid_cells, rigid.viscosity),
+            friction,
         )
+        self.friction_tractions = eq.friction
         self.F_ufl, self.J_ufl, self.dx = eq.F, eq.J, eq.dx
         self.sigma, self.vrate, self.u_ufl, self.rho_ufl, self.T_ufl = eq.sigma, eq.vrate, eq.u, eq.rho, eq.T
         self._set_initial(initial)
@@ -538,6 +543,12 @@ class DynamicProblem:
     def reaction(self, boundary: str | int) -> np.ndarray:
         """Force (N; N/m in plane strain) the boundary's supports exert on the body."""
         return self.observe.reaction(boundary)
+
+    def friction_force(self, boundary: str | int) -> np.ndarray:
+        """Force (N; N/m in plane strain) a ``FrictionWall`` exerts on the body: its traction
+        integrated over the boundary (the normal part is in ``reaction``)."""
+        t_f = self.friction_tractions[boundary]
+        return np.array([self.boundary_integral(t_f[i], boundary) for i in range(self.vdim)])
 
     def nodal_reactions(
         self, boundary: str | int, component: int

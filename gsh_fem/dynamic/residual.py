@@ -18,9 +18,9 @@ import gsh_fem.dolfinx_env  # noqa: F401
 import ufl
 from dolfinx import default_scalar_type, fem
 
-from gsh_fem.conditions.boundary import AbsorbingWall, Traction
+from gsh_fem.conditions.boundary import AbsorbingWall, FrictionWall, Traction
 from gsh_fem.dynamic import forms as df
-from gsh_fem.dynamic.loading import TimeFunctions, traction_work
+from gsh_fem.dynamic.loading import TimeFunctions, friction_traction, traction_work
 from gsh_fem.dynamic.options import DynamicOptions
 from gsh_fem.dynamic.staging import Stages
 from gsh_fem.fem import geometry, material_constants
@@ -44,6 +44,7 @@ class StepEquations:
     rho: Any
     T: Any
     momentum_scale: float  # factor of the momentum rows (length / p_scale)
+    friction: dict  # boundary -> the friction wall's traction on the grains (UFL vector)
 
 
 def split(z: fem.Function, key: int, T_prescribed: Any) -> tuple[Any, Any, Any, Any, Any]:
@@ -74,12 +75,15 @@ def step_equations(
     weight_factor: Any = 1.0,
     absorbing: Sequence[AbsorbingWall] = (),
     rigid: tuple[Any, float] | None = None,
+    friction: Sequence[FrictionWall] = (),
 ) -> StepEquations:
     """The residual of a step from z_n (and z_nm1) to z, ``states`` = (z, z_n, z_nm1), for
     the BDF coefficients ``bdf`` (see the module docstring); ``weight_factor`` multiplies the
     grains' weight rho g (a heavier or lighter intruder); ``absorbing``: walls that take up
     T_g in proportion to it (diffusive T_g); ``rigid``: (indicator, eta) of a rigid inclusion
-    (``conditions.inclusion``), the viscous stress -2 eta D(v) where the indicator is 1."""
+    (``conditions.inclusion``), the viscous stress -2 eta D(v) where the indicator is 1;
+    ``friction``: walls along which the grains slip with Coulomb friction (their tractions are
+    ``StepEquations.friction``, by boundary)."""
     z, z_n, z_nm1 = states
     key = strain_key(domain, opts)
     # the forms read the material's numbers as Constants (another material reuses the compiled
@@ -134,6 +138,9 @@ def step_equations(
         mom += built * rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
     if tractions:
         mom -= traction_work(tractions, domain, w, ds, clock)
+    walls = {f.boundary: friction_traction(f, sigma, v, domain, clock) for f in friction}
+    for boundary, t_f in walls.items():
+        mom -= ufl.dot(t_f, w) * ds(domain.tag(boundary))
     momentum_scale = scales.length / scales.p
     F = c_(momentum_scale) * mom
     rhs = built * df.strain_rate_rhs(u, rho, T, vrate, mat)
@@ -153,4 +160,5 @@ def step_equations(
             F += built * kappa * ufl.dot(ufl.grad(T), ufl.grad(th)) / s_s * dx
             for wall in absorbing:  # the flux kappa T_g / length out through the wall
                 F += kappa * T / c_(wall.length) * th / s_s * ds(domain.tag(wall.boundary))
-    return StepEquations(F, ufl.derivative(F, z), dx, sigma, vrate, u, rho, T, momentum_scale)
+    J = ufl.derivative(F, z)
+    return StepEquations(F, J, dx, sigma, vrate, u, rho, T, momentum_scale, walls)

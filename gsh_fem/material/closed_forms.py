@@ -251,6 +251,28 @@ def layer_strain_at_rest(mat: Material, rho: float, theta_deg: float, N: float) 
     return ray(g) * (N / s_unit) ** (2.0 / 3.0)
 
 
+def uniaxial_strain_at_rest(mat: Material, rho: float, T_g: float, N: float) -> np.ndarray:
+    """Elastic strain (3, 3) of grains at rest compressed along y only (u = -e e_y e_y, the
+    lateral strains zero: a layer or a column between smooth walls) whose total vertical stress
+    [2c-2] at T_g is N: (1 - alpha) pi_yy + P_T - alpha1 P_Delta u*_yy = N. At T_g > T_alpha
+    alpha is near alpha_bar, so the elastic stress alone (``layer_strain_at_rest``, T_g = 0)
+    is far from it (0.3 N with the default)."""
+    from scipy.optimize import brentq
+
+    PT = float(law.seismic_pressure(rho, T_g, mat))
+    if not (N > PT and math.isfinite(N)):
+        raise ValueError(f"N = {N} Pa must exceed the seismic pressure {PT:.3g} Pa at T_g = {T_g} /s")
+    ray, at_rest = np.diag([0.0, -1.0, 0.0]), np.zeros((3, 3))
+
+    def excess(e: float) -> float:
+        return float(pointwise.total_stress(e * ray, rho, T_g, at_rest, mat)[1, 1]) - N
+
+    hi = 1e-9
+    while excess(hi) < 0:
+        hi *= 2
+    return brentq(excess, 0.0, hi, xtol=1e-18, rtol=1e-14) * ray
+
+
 def layer_start_deg(mat: Material, rho: float = 1400.0) -> float:
     """The slope where a layer built in one go loses its elastic state: the largest friction
     -sigma_xy/sigma_yy along its strain ray (u_xx = u_zz = 0), reached past the yield ray of
