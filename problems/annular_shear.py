@@ -50,11 +50,12 @@ def arguments():
     p.add_argument("--normal-stress", type=scene.positive_float, default=1e5, help="on the lid, Pa")
     p.add_argument("--gravity", action="store_true", help="the grains weigh (g along -z) under the lid")
     p.add_argument(
-        "--mu-wall",
+        "--gravity-ramp",
         type=float,
         default=0.0,
-        help="Coulomb friction of both walls (0: the grains turn with them)",
+        help="gravity: weight ramped in over this time, s (0: at rest)",
     )
+    p.add_argument("--mu-wall", type=float, default=0.0, help="both walls' Coulomb friction (0: no slip)")
     p.add_argument("--slip-speed", type=float, default=1e-3, help="friction walls: s0 / the wall's speed")
     p.add_argument(
         "--friction-ramp", type=scene.positive_float, default=0.2, help="friction walls: time to the speed, s"
@@ -101,8 +102,14 @@ def cell_problem(dom, mat, args, petsc, omega: float) -> DynamicProblem:
         state = isotropic_state(mat, args.rho0, p, T0)
         return DynamicProblem(dom, mat, state, supports, lid, options=opts, friction=friction)
     # under gravity: at rest in the uniaxial state of the lid and the grains' weight at T0,
-    # sigma_zz = p + rho0 g (H - z), sigma_rr = sigma_tt (the walls are smooth along z)
-    H = args.height
+    # sigma_zz = p + rho0 g (H - z), sigma_rr = sigma_tt (the walls are smooth along z); with
+    # --gravity-ramp isotropic at the lid's pressure, the weight ramped in (the gradient
+    # energies' stress of the layered state is not at rest)
+    H, ramp = args.height, args.gravity_ramp
+    if ramp > 0:
+        state = isotropic_state(mat, args.rho0, p, T0)
+        weight = (0.0, lambda t: -G * math.sin(0.5 * math.pi * min(t / ramp, 1.0)) ** 2)
+        return DynamicProblem(dom, mat, state, supports, lid, gravity=weight, options=opts, friction=friction)
     state = isotropic_state(mat, args.rho0, vertical_stress(args), T0)  # sets the equation scales
     pb = DynamicProblem(dom, mat, state, supports, lid, gravity=(0.0, -G), options=opts, friction=friction)
     z = np.linspace(0.0, H, 8 * dom.info["nz"] + 1)
