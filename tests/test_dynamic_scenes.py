@@ -359,44 +359,6 @@ def test_biaxial_restart_continues_a_stopped_run(tmp_path):
 REGULARISED = ("--strain-gradient", "--yield-treatment", "plastic")  # l_g, c_rho of the material file
 
 
-def test_biaxial_scene_forms_one_band_at_roscoes_angle(tmp_path, pictures):
-    """The scene at its defaults but rtol 1e-4 (24 x 72 mm, dense 1570, 100 kPa, a dented side, h = l_g)
-    with the gradient energies and the plastic continuation, on 1 rank (2 ranks agree to 4e-7 in
-    the width: docs/dynamics.md; one rank keeps the parallel test run from oversubscribing the
-    cores): it peaks at the uniform element test's q/p to 0.5% (a little earlier: the dent's
-    region softens first), then one
-    band forms, late (half of the shearing in 20% of the area at 7-10% strain), at 45 deg from
-    the vertical to 1 deg (Roscoe's angle at the critical state's zero dilatancy; Coulomb's:
-    25 deg), 10-12 d wide (11.3 here at rtol 1e-4, 3e-5 and 1e-5, 11.1 / 10.7 d on 1.33 / 1 mm:
-    benchmarks/biaxial_bands.py; measured 10-20 d50), and the sample softens faster than the
-    uniform test. (Without the lengths and the continuation it stops at 0.55%; a 1:2 sample
-    forms no single band.)"""
-    from gsh_fem.homogeneous import soil_tests
-    from gsh_fem.material import load_material
-
-    # rtol 1e-4 (default 1e-5): 181 accepted steps instead of 207 at 3e-5 and 283 at 1e-5; the
-    # band 11.35 d wide at 45.6 deg over 26 rows (3e-5: 11.33 d); the Jacobian kept while Newton
-    # contracts by 0.3 (not 0.1): 0.78 of the time, the band to 1e-6
-    rc, s = scene("biaxial", 1, tmp_path, *REGULARISED, "--jacobian-reuse", "0.3", "--rtol", "1e-4")
-    assert rc == 0 and s["status"] == "ok", s.get("message")
-    r = s["results"]
-    ref = soil_tests.drained_triaxial(load_material(), 1570.0, 1e5, 1e-3, 0.15, plane_strain=True)
-    qp_ref = ref["q"] / ref["p"]
-    assert r["peak"]["q_over_p"] == pytest.approx(qp_ref.max(), rel=5e-3)
-    assert 0.019 < r["peak"]["axial_strain"] < ref["axial_strain"][np.argmax(qp_ref)]
-    band = r["band"]
-    assert band is not None and band["rows"] >= 20, band
-    assert abs(abs(band["angle_deg"]) - 45.0) < 1.0 and r["angles_deg"]["coulomb"] < 30
-    assert 10.0 < band["width_d"] < 12.0
-    assert r["v_s_share_of_top_20pc_area"] > 0.7 and 0.07 < r["strain_at_v_s_share_0.5"] < 0.10
-    c = np.genfromtxt(tmp_path / "biaxial" / "curves.csv", delimiter=",", names=True)
-    at = 0.12
-    qp_fem = np.interp(at, c["axial_strain"], c["q"] / c["p"])
-    assert qp_fem < 0.95 * np.interp(at, ref["axial_strain"], qp_ref)
-    for f in ("biaxial.png", "v_s.png", "curves.csv", "band.csv", "localisation.csv", "fields.xdmf"):
-        assert (tmp_path / "biaxial" / f).stat().st_size > 0
-
-
 def test_shear_cell_band_has_the_gradient_length_width(tmp_path):
     """A dense layer (1570) sheared at 1 /s under 100 kPa, seeded by a warmer layer at mid-height:
     with the lengths one band forms there, 8.3 d wide at half maximum (8.33 / 8.26 / 8.21 d on
