@@ -4,7 +4,7 @@ The (r, z) section of the gap, axisymmetric with swirl (a hoop velocity v_theta;
 The inner cylinder (radius ``--inner-radius``) turns at ``--rotation-rate``, the outer one
 (``--gap`` further out) is fixed; both are rough for the hoop velocity (the grains turn with
 them; ``--mu-wall``: they slip along the walls, in theta and z, with that Coulomb friction, the
-inner wall's speed reached over ``--friction-ramp``) and smooth along the axis; a frictionless
+inner wall's speed reached over ``--speed-ramp``) and smooth along the axis; a frictionless
 lid carries ``--normal-stress`` on a smooth base, so nothing varies with z. The torque balance
 makes the shear stress fall as 1/r^2 across the gap (sigma_rt r^2 = torque / (2 pi H)): the
 grains shear in a band at the inner wall and creep beyond it, the creep rate and T_g decaying as
@@ -12,8 +12,10 @@ exp(-x/B) ("Creep Motion"). ``--rates`` sweeps rotation rates (torque against ra
 independence, then Bagnold). Defaults: Henann & Kamrin's (2013) radii (60 mm, gap 20 mm).
 ``--gravity``: the grains weigh (g along -z, under the lid), starting at rest in the uniaxial
 state of the lid and their weight; the band is then also read at 0.2, 0.5 and 0.8 H
-(profiles_z<k>.csv). Results: history.csv, profiles.csv, annular_shear.png, fields.xdmf,
-summary.json. Docs: docs/dynamics.md, "The annular shear cell".
+(profiles_z<k>.csv). Quasi-static by default; ``--inertia``: the grains' acceleration with
+its centripetal and Coriolis terms (the summary's radial balance says how much of the
+centripetal force the walls carry). Results: history.csv, profiles.csv, annular_shear.png,
+fields.xdmf, summary.json. Docs: docs/dynamics.md, "The annular shear cell".
 
     mpirun -n 2 python problems/annular_shear.py [--rotation-rate 0.1] [--rates 0.01,0.1,1]
 """
@@ -58,7 +60,17 @@ def arguments():
     p.add_argument("--mu-wall", type=float, default=0.0, help="both walls' Coulomb friction (0: no slip)")
     p.add_argument("--slip-speed", type=float, default=1e-3, help="friction walls: s0 / the wall's speed")
     p.add_argument(
-        "--friction-ramp", type=scene.positive_float, default=0.2, help="friction walls: time to the speed, s"
+        "--speed-ramp",
+        "--friction-ramp",
+        dest="speed_ramp",
+        type=scene.positive_float,
+        default=0.2,
+        help="friction walls and --inertia: time to the wall's speed, s",
+    )
+    p.add_argument(
+        "--inertia",
+        action="store_true",
+        help="the grains' acceleration, with the centripetal one (v_theta^2/r); the wall speeds up",
     )
     p.add_argument("--rho0", type=float, default=1500.0, help="initial density, kg/m^3")
     p.add_argument("--turns", type=scene.positive_float, default=0.05, help="rotation of each run, turns")
@@ -81,22 +93,23 @@ def cell_problem(dom, mat, args, petsc, omega: float) -> DynamicProblem:
     Ri, p = args.inner_radius, args.normal_stress
     rate = abs(omega) * Ri / (args.start_band * mat.required("d"))
     T0 = float(law.stationary_T_g(args.rho0, rate / math.sqrt(2), 0.0, mat))
-    friction, v_wall = [], omega * Ri
+    friction, v_wall, speed_ramp = [], omega * Ri, args.speed_ramp
+
+    def moving(t: float) -> float:  # from rest: a friction wall cannot start at speed, nor
+        return v_wall * math.sin(0.5 * math.pi * min(t / speed_ramp, 1.0)) ** 2  # grains with mass
+
     if args.mu_wall > 0:  # the walls hold v_r; along them the grains slip with Coulomb friction
         walls = [Support("inner", (0,)), Support("outer", (0,))]
-        ramp, s0 = args.friction_ramp, args.slip_speed * abs(v_wall)
-
-        def moving(t: float) -> float:  # from rest (a friction wall cannot start at speed)
-            return v_wall * math.sin(0.5 * math.pi * min(t / ramp, 1.0)) ** 2
-
+        s0 = args.slip_speed * abs(v_wall)
         friction = [
             FrictionWall("inner", args.mu_wall, s0, (0.0, 0.0, moving)),
             FrictionWall("outer", args.mu_wall, s0),
         ]
     else:
-        walls = [Support("inner", (0, 2), (0.0, v_wall)), Support("outer", (0, 2))]
+        inner = (0.0, moving if args.inertia else v_wall)
+        walls = [Support("inner", (0, 2), inner), Support("outer", (0, 2))]
     supports = [*walls, Support("bottom", (1,))]  # a smooth base: v_z = 0
-    opts = scene.dynamic_options_from_args(args, petsc, lagrangian=False, swirl=True)
+    opts = scene.dynamic_options_from_args(args, petsc, lagrangian=False, swirl=True, inertia=args.inertia)
     lid = [Traction("top", pressure=p)]
     if not args.gravity:
         state = isotropic_state(mat, args.rho0, p, T0)
@@ -224,6 +237,26 @@ def lid_and_weight(pb: DynamicProblem, args) -> float:
     return lid + (G * pb.mass() if args.gravity else 0.0)
 
 
+def radial_balance(pb: DynamicProblem) -> dict[str, float]:
+    """The section's radial balance, the weak form's with w = e_r (radial, uniform): the walls'
+    radial forces on the grains are -int sigma_tt / r dV (the hoop stress, tension positive:
+    inward on a compressed ring) less the centripetal force int rho v_theta^2 / r dV, which
+    only the grains' acceleration carries (``--inertia``). The imbalance, over the centripetal
+    force, is 0 when the cell turns steadily with inertia and 1 without it."""
+    r = ufl.SpatialCoordinate(pb.domain.mesh)[0]
+    v = pb.velocity()
+    walls = float(pb.reaction("inner")[0] + pb.reaction("outer")[0])
+    hoop = pb.integral(pb.sigma[2, 2] / r)
+    centripetal = pb.integral(pb.rho_ufl * v[2] * v[2] / r)
+    imbalance = (walls + hoop + centripetal) / centripetal if centripetal > 0 else math.nan
+    return {
+        "radial_wall_force": walls,
+        "hoop_force": hoop,
+        "centripetal_force": centripetal,
+        "radial_imbalance_over_centripetal": imbalance,
+    }
+
+
 def wall_torque_and_slip(pb: DynamicProblem, args, omega: float) -> dict[str, float]:
     """The torque on the grains at the outer cylinder (it balances the inner one's without
     inertia) and the grains' slip at the inner wall, 1 - <v_theta>/(omega R_i) over the wall."""
@@ -303,6 +336,7 @@ def main(args, petsc, out):
                 "mu_wall": end["tau_wall"] / vertical_stress(args),
                 "torque_balance_deviation": torque_balance(pb, args, end["torque"]),
                 **wall_torque_and_slip(pb, args, omega),
+                **radial_balance(pb),
                 "band": band(prof, v_wall, d),
                 **({"bands_by_height": heights} if heights else {}),
                 "base_force": pb.reaction("bottom")[1],

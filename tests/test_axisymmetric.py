@@ -175,6 +175,26 @@ def _annular_section(nr=20):
     return module, module.section(SimpleNamespace(inner_radius=0.06, gap=0.02, height=0.002, nr=nr))
 
 
+def test_a_turning_ring_has_the_centripetal_and_coriolis_accelerations():
+    """geometry.hoop_acceleration of v = (a, 0, omega r) on the annular section: the radial
+    part integrates to the centripetal force per unit density, omega^2 2 pi H (R_o^3 - R_i^3)/3
+    (with the 2 pi r weight), the hoop part to the Coriolis a omega times the volume; none
+    without swirl."""
+    import ufl
+
+    _, dom = _annular_section()
+    Ri, Ro, Hs, omega, a = 0.06, 0.08, 0.002, 3.0, 0.01
+    x = ufl.SpatialCoordinate(dom.mesh)
+    v = ufl.as_vector([a, 0.0, omega * x[0]])
+    acc = geometry.hoop_acceleration(v, dom.mesh)
+    integral = lambda f: COMM.allreduce(fem.assemble_scalar(fem.form(f * dom.dx(4))))  # noqa: E731
+    volume = math.pi * (Ro**2 - Ri**2) * Hs
+    assert integral(acc[0]) == pytest.approx(-(omega**2) * 2 * math.pi * Hs * (Ro**3 - Ri**3) / 3, rel=1e-12)
+    assert integral(acc[2]) == pytest.approx(a * omega * volume, rel=1e-12)
+    assert integral(acc[1]) == 0.0
+    assert dom.hoop_acceleration(ufl.as_vector([a, 0.0])) is None
+
+
 def test_swirl_the_elastic_couette_profile_and_the_torque_balance():
     """The first, elastic response of the gap to the turning inner cylinder: v_theta = a r + b/r
     (the elastic Couette closed form, no shear strain rate in a rigid rotation), the inner
@@ -227,6 +247,29 @@ def test_annular_shear_scene_band_at_the_inner_wall_and_the_creep_tail(tmp_path)
     assert run["torque_balance_deviation"] < 2e-3  # sigma_rt r^2 = torque / (2 pi H), strip by strip
     rc, s = scene("annular_shear", 1, tmp_path / "zero", "--rotation-rate", "0")
     assert rc == 2 and "a rate of zero" in s["message"]
+
+
+def test_with_inertia_the_turning_grains_carry_their_centripetal_force_on_the_outer_wall(tmp_path):
+    """--inertia at 10 rad/s under the default 100 kPa lid (nr 10, 0.1 turns, the wall's
+    speed reached over 10 ms): the section's radial balance, the walls' radial forces against
+    the hoop stress and the centripetal force int rho v_theta^2 / r dV, holds to 0.8% of the
+    centripetal force (-0.0079: what the grains' radial acceleration still carries, measured);
+    without inertia the walls carry none of it (imbalance 1 to round-off). At 0.06 g the
+    torque hardly moves (1.65537 against 1.65460 N m, measured) and the outer torque balances
+    the inner one to 6.5e-5 (the grains' angular momentum still changing)."""
+    from tests.test_dynamic_scenes import scene
+
+    common = ("--nr", "10", "--rotation-rate", "10", "--turns", "0.1")
+    rc, quasi = scene("annular_shear", 1, tmp_path / "qs", *common)
+    assert rc == 0, quasi.get("message")
+    rc, inert = scene("annular_shear", 1, tmp_path / "in", *common, "--inertia", "--speed-ramp", "0.01")
+    assert rc == 0, inert.get("message")
+    q, i = quasi["results"]["runs"][0], inert["results"]["runs"][0]
+    assert q["radial_imbalance_over_centripetal"] == pytest.approx(1.0, abs=1e-9)
+    assert abs(i["radial_imbalance_over_centripetal"]) < 0.02
+    assert i["centripetal_force"] == pytest.approx(q["centripetal_force"], rel=0.01)
+    assert i["torque"] == pytest.approx(q["torque"], rel=2e-3)
+    assert i["torque_outer"] == pytest.approx(-i["torque"], rel=3e-4)
 
 
 def test_grains_at_rest_under_their_weight_start_from_their_total_stress(mat):

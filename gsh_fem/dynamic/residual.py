@@ -135,7 +135,10 @@ def step_equations(
             q_r = -built * rho * ufl.tr(domain.strain(w))
             mom += sg.gradient_work(rho, q_r, K_r, dK_r * q_r, dx, dS, penalty, grad)
     if opts.inertia:
-        mom += built * rho * ufl.dot(Dt(v, v_n, v_m), w) * dx
+        # with swirl the acceleration has the centripetal and Coriolis terms of the turning
+        # basis (geometry.hoop_acceleration), taken at the new velocity
+        accel, hoop = Dt(v, v_n, v_m), domain.hoop_acceleration(v)
+        mom += built * rho * ufl.dot(accel if hoop is None else accel + hoop, w) * dx
     if tractions:
         mom -= traction_work(tractions, domain, w, ds, clock)
     walls = {f.boundary: friction_traction(f, sigma, v, domain, clock) for f in friction}

@@ -64,6 +64,13 @@ class Domain:
         for values at points that may lie on the axis)."""
         return geometry.strain(vec, self.axisymmetric, nodal, self.mesh)
 
+    def hoop_acceleration(self, vec: Any) -> Any | None:
+        """The turning basis's part of the acceleration of a velocity with swirl
+        (``geometry.hoop_acceleration``); None for any other velocity."""
+        if not (self.axisymmetric and vec.ufl_shape[0] == 3):
+            return None
+        return geometry.hoop_acceleration(vec, self.mesh)
+
     def virtual_work(self, stress: Any, test: Any) -> Any:
         """sigma : grad w per unit volume (``geometry.virtual_work``)."""
         return geometry.virtual_work(stress, test, self.axisymmetric, self.mesh)

@@ -15,7 +15,9 @@ theta). The 3x3 tensors keep the plane-strain layout with the hoop direction as 
 With swirl (a hoop velocity v_theta: the annular shear cell) the strain rate also has
 v_rt = (d_r v_t - v_t / r)/2 and v_zt = d_z v_t / 2 (``swirl_strain``); the tensors' cylindrical
 components are advanced by their partial time derivative, which follows the basis as it turns
-about the axis with the grains (no change under a rigid rotation).
+about the axis with the grains (no change under a rigid rotation). The velocity's are not: its
+acceleration has the turning basis's centripetal and Coriolis terms, -v_t^2 / r radially and
+v_r v_t / r along the hoop (``hoop_acceleration``).
 
 so the law, the elastic strain's components (u_33 is u_theta_theta) and the stress are those of
 plane strain with the hoop strain in the 33 entry. The virtual work of a stress in a virtual
@@ -132,6 +134,18 @@ def swirl_strain(vec: Any, msh: dmesh.Mesh | None = None) -> Any:
     ert = 0.5 * (g[2, 0] - vec[2] / r)
     ezt = 0.5 * g[2, 1]
     return ufl.as_tensor([[g[0, 0], exy, ert], [exy, g[1, 1], ezt], [ert, ezt, vec[0] / r]])
+
+
+def hoop_acceleration(vec: Any, msh: dmesh.Mesh | None = None) -> Any:
+    """The part of the acceleration that the turning basis adds to the partial time derivative
+    of an axisymmetric velocity (v_r, v_z, v_theta) with swirl: (-v_t^2 / r, 0, v_r v_t / r),
+    the centripetal and the Coriolis term. It is there in any (r, z) frame, fixed or following
+    the grains in the section, as e_r and e_theta turn with theta; the in-plane convection
+    (v_r d_r + v_z d_z) v is not part of it."""
+    if msh is None:
+        msh = vec.ufl_function_space().mesh
+    r = ufl.SpatialCoordinate(msh)[0]
+    return ufl.as_vector([-vec[2] * vec[2] / r, 0, vec[0] * vec[2] / r])
 
 
 def virtual_work(stress: Any, test: Any, axisymmetric: bool, msh: dmesh.Mesh | None = None) -> Any:
