@@ -296,6 +296,12 @@ def main(args, petsc, out):
     scene.require(
         args.slip_speed > 0, f"--slip-speed {args.slip_speed}: must be > 0 (a share of the wall's speed)"
     )
+    if args.inertia or args.mu_wall > 0:  # the wall speeds up: it must get there within the run
+        shortest = args.turns * 2 * math.pi / max(abs(w) for w in rates)
+        scene.require(
+            args.speed_ramp < shortest,
+            f"--speed-ramp {args.speed_ramp:g} s: must be shorter than the shortest run ({shortest:.3g} s)",
+        )
 
     # geometry: the gap's (r, z) section
     dom = section(args)

@@ -326,6 +326,8 @@ def test_annular_walls_with_less_friction_than_the_grains_slip_instead_of_a_band
     assert run["torque_outer"] == pytest.approx(-run["torque"], rel=1e-6)
     rc, s = scene("annular_shear", 1, tmp_path / "bad", "--mu-wall", "-1")
     assert rc == 2 and "--mu-wall -1.0: must be in [0, 10)" in s["message"]
+    rc, s = scene("annular_shear", 1, tmp_path / "ramp", "--rotation-rate", "10", "--inertia")
+    assert rc == 2 and "--speed-ramp 0.2 s: must be shorter than the shortest run (0.0314 s)" in s["message"]
 
 
 def test_annular_band_with_the_gradient_energies_is_grains_wide(tmp_path):
