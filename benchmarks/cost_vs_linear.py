@@ -88,6 +88,15 @@ CASES = {
     "frozen LU, gmres EW": {
         "petsc_options": {"ksp_type": "gmres", "snes_ksp_ew": True, "snes_lag_preconditioner": -2}
     },
+    "P2 lag 3, rtol=1e-6": {"jacobian_lag": 3, "rtol": 1e-6},
+    "no P1 start, frozen LU, gmres 1e-4": {
+        "degree_sequencing": False,
+        "petsc_options": {"ksp_type": "gmres", "ksp_rtol": 1e-4, "snes_lag_preconditioner": -2},
+    },
+    "frozen LU, gmres 1e-4, rtol=1e-6": {
+        "rtol": 1e-6,
+        "petsc_options": {"ksp_type": "gmres", "ksp_rtol": 1e-4, "snes_lag_preconditioner": -2},
+    },
     "lagged-PC cg": {"petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-10, "snes_lag_preconditioner": -2}},
     "lagged-PC cg-1e-4": {
         "petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-4, "snes_lag_preconditioner": -2}
