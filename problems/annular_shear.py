@@ -89,7 +89,7 @@ def section(args):
 def cell_problem(dom, mat, args, petsc, omega: float) -> DynamicProblem:
     """The grains at rest under p, T_g at its stationary value for the shear rate of a band
     ``--start-band`` grain diameters wide at the inner wall; the wall turning at omega from the
-    start."""
+    start (with friction walls or inertia: reaching it over ``--speed-ramp``)."""
     Ri, p = args.inner_radius, args.normal_stress
     rate = abs(omega) * Ri / (args.start_band * mat.required("d"))
     T0 = float(law.stationary_T_g(args.rho0, rate / math.sqrt(2), 0.0, mat))
@@ -237,22 +237,26 @@ def lid_and_weight(pb: DynamicProblem, args) -> float:
     return lid + (G * pb.mass() if args.gravity else 0.0)
 
 
-def radial_balance(pb: DynamicProblem) -> dict[str, float]:
+def radial_balance(pb: DynamicProblem, args) -> dict[str, float]:
     """The section's radial balance, the weak form's with w = e_r (radial, uniform): the walls'
-    radial forces on the grains are -int sigma_tt / r dV (the hoop stress, tension positive:
-    inward on a compressed ring) less the centripetal force int rho v_theta^2 / r dV, which
-    only the grains' acceleration carries (``--inertia``). The imbalance, over the centripetal
-    force, is 0 when the cell turns steadily with inertia and 1 without it."""
+    radial forces on the grains are -int sigma_tt / r dV (the hoop stress, compression
+    positive: the walls push a compressed ring inward) less the centripetal force int rho
+    v_theta^2 / r dV, which only the grains' acceleration carries (``--inertia``); what is left
+    is int rho d_t v_r dV. The imbalance, over the centripetal force, is 0 when the cell turns
+    steadily with inertia and 1 without it (NaN with the gradient energies, whose work in e_r
+    it leaves out)."""
     r = ufl.SpatialCoordinate(pb.domain.mesh)[0]
     v = pb.velocity()
     walls = float(pb.reaction("inner")[0] + pb.reaction("outer")[0])
     hoop = pb.integral(pb.sigma[2, 2] / r)
     centripetal = pb.integral(pb.rho_ufl * v[2] * v[2] / r)
-    imbalance = (walls + hoop + centripetal) / centripetal if centripetal > 0 else math.nan
+    residue = walls + hoop + centripetal
+    imbalance = residue / centripetal if centripetal > 0 and not args.strain_gradient else math.nan
     return {
         "radial_wall_force": walls,
         "hoop_force": hoop,
         "centripetal_force": centripetal,
+        "radial_residue": residue,
         "radial_imbalance_over_centripetal": imbalance,
     }
 
@@ -342,7 +346,7 @@ def main(args, petsc, out):
                 "mu_wall": end["tau_wall"] / vertical_stress(args),
                 "torque_balance_deviation": torque_balance(pb, args, end["torque"]),
                 **wall_torque_and_slip(pb, args, omega),
-                **radial_balance(pb),
+                **radial_balance(pb, args),
                 "band": band(prof, v_wall, d),
                 **({"bands_by_height": heights} if heights else {}),
                 "base_force": pb.reaction("bottom")[1],

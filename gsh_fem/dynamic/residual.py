@@ -137,8 +137,8 @@ def step_equations(
     if opts.inertia:
         # with swirl the acceleration has the centripetal and Coriolis terms of the turning
         # basis (geometry.hoop_acceleration), taken at the new velocity
-        accel, hoop = Dt(v, v_n, v_m), domain.hoop_acceleration(v)
-        mom += built * rho * ufl.dot(accel if hoop is None else accel + hoop, w) * dx
+        accel, turning = Dt(v, v_n, v_m), domain.hoop_acceleration(v)
+        mom += built * rho * ufl.dot(accel if turning is None else accel + turning, w) * dx
     if tractions:
         mom -= traction_work(tractions, domain, w, ds, clock)
     walls = {f.boundary: friction_traction(f, sigma, v, domain, clock) for f in friction}
