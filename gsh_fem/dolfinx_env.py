@@ -31,6 +31,12 @@ import dolfinx.jit  # noqa: E402
 
 dolfinx.jit.DOLFINX_DEFAULT_JIT_OPTIONS["timeout"] = (JIT_TIMEOUT_S, "Timeout for JIT compilation, s")
 
+# A compile killed half-way (Ctrl-C, a kill) no longer makes the next run of that form wait the
+# whole timeout and fail: the compiling process holds a lock that dies with it (jit_lock.py).
+from gsh_fem import jit_lock  # noqa: E402
+
+jit_lock.install()
+
 # The C compiler's flags for the forms' kernels: ``$GSH_JIT_CFLAGS`` (default dolfinx's
 # "-O2 -g0"). -O0 compiles a GSH Jacobian about ten times faster (4 s instead of 45 s for the
 # largest) and runs it slower: the test suite, where compiling dominates, uses -O1

@@ -85,19 +85,26 @@ def layer_problem(dom, mat, args, petsc, rate: float) -> DynamicProblem:
 
 def band_across(pb, args, mat) -> dict | None:
     """The shear band in the rate dv_x/dy across the layer (gsh_fem.io.bands: half-maximum
-    width above the median; None without one), its density against the outside's and the
-    seed's rho_F = rho_cp/(1 + a) [5-8]."""
+    width above the median; None without one), inside the layer or against a plate (``wall``,
+    its width mirrored at the plate: ``bands.wall_reading``), its density against the outside's
+    and the seed's rho_F = rho_cp/(1 + a) [5-8]."""
     y = np.linspace(0, args.height, 16 * args.ny + 1)
     across = exports.Profile(pb.domain.mesh, y, 1, [args.length / 2])
-    rate = np.gradient(across(pb.velocity())[:, 0], y)
-    found = bands.row_reading(y, np.abs(rate))
+    rate = np.abs(np.gradient(across(pb.velocity())[:, 0], y))
+    found, wall = bands.row_reading(y, rate), None
     if found is None:
-        return None
-    centre, width, contrast = found
+        at_wall = bands.wall_reading(y, rate)
+        if at_wall is None:
+            return None
+        end, width, contrast = at_wall
+        wall, centre = ("bottom", 0.0) if end < 0 else ("top", float(y[-1]))
+    else:
+        centre, width, contrast = found
     rho = across(pb.z.sub(2).collapse())
     outside = np.abs(y - centre) > width
     return {
         "centre_m": centre,
+        "wall": wall,
         "width_m": width,
         "width_d": width / mat.required("d"),
         "contrast": contrast,

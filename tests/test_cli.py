@@ -82,3 +82,70 @@ def test_the_forms_compiler_flags_come_from_the_environment(flags, expected):
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip().splitlines()[-1] == str(expected)
+
+
+_COMPILE_A_FORM = """
+import sys, gsh_fem.dolfinx_env
+import ufl
+from dolfinx import fem, mesh
+from mpi4py import MPI
+msh = mesh.create_unit_interval(MPI.COMM_WORLD, 2)
+x = ufl.SpatialCoordinate(msh)
+form = fem.form(({k}.0 + x[0] ** 3) * ufl.dx, jit_options={{"cache_dir": sys.argv[1], "timeout": 20}})
+print(fem.assemble_scalar(form))
+"""
+
+
+def test_a_compile_killed_half_way_does_not_block_the_next_run(tmp_path):
+    """A scene killed while FFCx compiles a form leaves the form's C file without its 'compiled'
+    mark; the next run used to wait the whole JIT timeout for it and fail. Killed as soon as
+    the C file appears, the next process compiles the form at once (gsh_fem/jit_lock.py)."""
+    import signal
+    import time
+
+    k = time.time_ns() % 100000  # a form no cache holds
+    code = _COMPILE_A_FORM.format(k=k)
+    first = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)])
+    start = time.time()
+    while not list(tmp_path.glob("libffcx_forms_*.c")) and time.time() - start < 60:
+        time.sleep(0.005)
+    first.send_signal(signal.SIGKILL)
+    first.wait()
+    assert list(tmp_path.glob("libffcx_forms_*.c")) and not list(tmp_path.glob("*.c.cached"))
+    start = time.time()
+    r = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 0, r.stderr
+    assert float(r.stdout.split()[-1]) == pytest.approx(k + 0.25, rel=1e-12)
+    assert time.time() - start < 18  # not the 20 s timeout
+
+
+def test_a_form_another_process_compiles_is_waited_for(tmp_path):
+    """While a process holds the compile lock of a form (it compiles it), another waits for
+    the lock, then reads the compiled form instead of compiling it again."""
+    import fcntl
+    import time
+
+    from gsh_fem import jit_lock
+
+    holder = (
+        "import fcntl, sys, time, pathlib; d = pathlib.Path(sys.argv[1]); "
+        "f = open(d / 'm.compiling', 'w'); fcntl.flock(f, fcntl.LOCK_EX); (d / 'm.c').write_text(''); "
+        "print('held', flush=True); time.sleep(1.5); (d / 'm.c.cached').write_text('')"
+    )
+    p = subprocess.Popen([sys.executable, "-c", holder, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline().strip() == "held"
+    seen = []
+
+    def original(module_name, names, cache_dir, timeout):
+        seen.append((tmp_path / "m.c.cached").exists())
+        return ("compiled",), "module"
+
+    start = time.time()
+    assert jit_lock.cached_module(original, "m", [], tmp_path, 1) == (("compiled",), "module")
+    assert time.time() - start > 1.0 and seen == [True]
+    p.wait()
+    lock = open(tmp_path / "m.compiling", "w")
+    fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # released: a reader keeps no lock
+    lock.close()

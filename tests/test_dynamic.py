@@ -631,6 +631,27 @@ def test_creep_tail_decays_over_the_closed_form_length():
         assert r["B_fem"] > 1.35 * r["B_seed"]
 
 
+def test_at_given_volume_the_plates_dilate_at_the_plane_wave_rate():
+    """Why the shear cell's band goes to a plate at given volume: uniform simple shear at
+    constant volume is unstable to density waves normal to the layer, and between plates that
+    hold v_y = 0 its modes cos(n pi y/H) have their density extremes at the plates. The dense
+    layer's n = 2 mode (wavelength H, seeded by the symmetric hot layer) grows in the FEM as the
+    plane wave of that length at the uniform path's state of each time (benchmarks/
+    plate_dilation.py: 15.7 / 11.3 / 7.8 /s at 0.12 / 0.2 / 0.3 s, 2-4% below it, the same on 32
+    cells): amplified by e^3.02 from 0.1 to 0.42 s against e^3.11; the antisymmetric n = 1 mode
+    stays at round-off."""
+    from benchmarks.plate_dilation import compare
+
+    r = compare(load_material(), ny=16)
+    assert r["status"] == "ok"
+    assert r["fem_amplification"] == pytest.approx(r["predicted_amplification"], rel=0.05)
+    assert r["fem_amplification"] > 2.5  # the density difference grew twelvefold or more
+    for row in r["rows"]:
+        if 0.1 < row["t"] < 0.35:
+            assert row["fem_rate"] == pytest.approx(row["plane_wave_rate_H"], rel=0.05), row
+    assert r["antisymmetric_over_symmetric"] < 1e-3
+
+
 def test_materials_that_differ_in_their_numbers_share_the_compiled_forms():
     """The forms read the material's numbers as Constants (fem/material_constants.py): the seed's
     set, the default (calibrated) material and a variant with other transport numbers give one

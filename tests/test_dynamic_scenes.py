@@ -373,3 +373,21 @@ def test_shear_cell_band_has_the_gradient_length_width(tmp_path):
     assert band["width_d"] == pytest.approx(8.33, rel=0.03)
     assert band["centre_m"] == pytest.approx(0.01, abs=5e-4)
     assert band["rho_band"] < band["rho_outside"] - 15
+
+
+def test_at_given_volume_the_band_sits_at_a_plate_with_a_width_the_rate_leaves(tmp_path):
+    """The same layer between plates at a fixed gap: the band forms against a plate (fixed-volume
+    shear is unstable to density waves with their extremes at the plates: test_dynamic.py's
+    plate dilation), 7.54 d wide at 1 /s read as its mirror image (bands.wall_reading) and 7.05
+    d at 100 /s, where the shear stress has risen by a third (the seed: at given volume the
+    width stays, sigma_s grows with the rate; under pressure control the band widens instead)."""
+    layer = ("--degree", "2", "--ny", "16", "--height", "0.02", "--length", "0.00125", "--rho0", "1570")
+    layer += ("--hot-layer", "1", "--strain", "2", "--rates", "1,100", "--constant-volume")
+    rc, s = scene("shear_cell", 1, tmp_path / "volume", *layer, *REGULARISED)
+    assert rc == 0 and s["status"] == "ok", s.get("message")
+    slow, fast = s["results"]["runs"]
+    for run, width in ((slow, 7.54), (fast, 7.05)):
+        assert run["band"]["wall"] in ("bottom", "top")
+        assert run["band"]["width_d"] == pytest.approx(width, rel=0.03)
+        assert run["band"]["rho_band"] < run["band"]["rho_outside"] - 20
+    assert fast["sigma_s"] / slow["sigma_s"] == pytest.approx(1.328, rel=0.02)

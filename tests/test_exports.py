@@ -186,6 +186,26 @@ def test_straight_band_reads_angle_and_width_of_a_ridge():
     assert bands.straight_band(x, y, np.ones_like(X)) is None
 
 
+def test_a_band_against_a_wall_reads_as_its_mirror_image_inside():
+    """Half of a Gaussian band (centre on the wall) reads the width of the whole band inside
+    (2 sqrt(2 ln 2) s) at either end of the row; a band inside is not a wall band, nor is a
+    profile without a peak."""
+    from gsh_fem.io import bands
+
+    y = np.linspace(0.0, 0.02, 641)
+    s, half_max = 1.2e-3, 2 * math.sqrt(2 * math.log(2)) * 1.2e-3
+    for end, wall in ((-1, 0.0), (+1, 0.02)):
+        rate = 0.1 + 10 * np.exp(-0.5 * ((y - wall) / s) ** 2)
+        found = bands.wall_reading(y, rate)
+        assert found is not None and found[0] == end
+        assert found[1] == pytest.approx(half_max, rel=2e-3)
+        assert bands.row_reading(y, rate) is None
+    inside = 0.1 + 10 * np.exp(-0.5 * ((y - 0.01) / s) ** 2)
+    assert bands.wall_reading(y, inside) is None
+    assert bands.row_reading(y, inside)[1] == pytest.approx(half_max, rel=2e-3)
+    assert bands.wall_reading(y, np.ones_like(y)) is None
+
+
 @pytest.mark.parametrize("degree", [0, 1, 2])
 def test_fields_interpolated_together_equal_each_interpolated_alone(degree):
     """One compiled expression for several DG fields (scalar and tensor) gives each field's own

@@ -72,6 +72,28 @@ def row_reading(x: np.ndarray, v: np.ndarray, contrast: float = 3.0) -> tuple[fl
     return 0.5 * (left + right), right - left, float(v[k] / max(base, 1e-300))
 
 
+def wall_reading(x: np.ndarray, v: np.ndarray, contrast: float = 3.0) -> tuple[int, float, float] | None:
+    """A band against an end of the row (a wall): (which end, -1 at x[0] or +1 at x[-1]; its
+    width; peak/median), None when the peak does not stand out or the profile falls through
+    the half-maximum level on both sides of it (a band inside: ``row_reading``) or on neither.
+    A band at a wall where the strain's gradient has no double traction (du/dn = 0) is half of
+    a band inside the body mirrored at the wall, so its width is twice the distance from the
+    wall to the half-maximum crossing above the median: the same measure as ``row_reading``'s."""
+    x, v = np.asarray(x), np.asarray(v)
+    k = int(np.argmax(v))
+    base = float(np.median(v))
+    if not v[k] > contrast * max(base, 1e-300):
+        return None
+    level = 0.5 * (v[k] + base)
+    left, right = _crossing(x, v, k, level, -1), _crossing(x, v, k, level, +1)
+    peak = float(v[k] / max(base, 1e-300))
+    if left is None and right is not None:
+        return -1, 2 * (right - float(x[0])), peak
+    if right is None and left is not None:
+        return +1, 2 * (float(x[-1]) - left), peak
+    return None
+
+
 def straight_band(x: np.ndarray, y: np.ndarray, values: np.ndarray, contrast: float = 3.0) -> Band | None:
     """The band through the rows (``values`` of shape (len(y), len(x))), None if fewer than
     three rows see one. Rows whose peak stands out less than half as much as in the median row
