@@ -47,7 +47,11 @@ def cached_module(original: Callable, module_name: str, object_names: Any, cache
             continue
         if not ready.exists() and c_file.exists():  # its compile died: no one holds the lock
             c_file.unlink(missing_ok=True)
-        found = original(module_name, object_names, cache_dir, timeout)
+        try:
+            found = original(module_name, object_names, cache_dir, timeout)
+        except BaseException:
+            lock.close()
+            raise
         if found[0] is None:  # this process compiles: keep the lock until FFCx returns
             if not hasattr(_held, "locks"):
                 _held.locks = []
