@@ -53,23 +53,30 @@ def _crossing(x: np.ndarray, v: np.ndarray, k: int, level: float, step: int) -> 
     return None
 
 
+def _peak(x: np.ndarray, v: np.ndarray, contrast: float) -> tuple[float | None, float | None, float] | None:
+    """The peak's half-maximum crossings above the median on its left and right (None: not
+    before the row's end) and its peak/median; None when it does not stand out."""
+    k = int(np.argmax(v))
+    base = float(np.median(v))
+    if not v[k] > contrast * max(base, 1e-300):
+        return None
+    level = 0.5 * (v[k] + base)
+    return _crossing(x, v, k, level, -1), _crossing(x, v, k, level, +1), float(v[k] / max(base, 1e-300))
+
+
 def row_reading(x: np.ndarray, v: np.ndarray, contrast: float = 3.0) -> tuple[float, float, float] | None:
     """(centre, width along the row, peak/median) of the peak of one row, None without a band.
     Points where v is not finite (outside the body: a row of a bounding box across a bulged or
     dented sample) are left out."""
     inside = np.isfinite(v)
     x, v = np.asarray(x)[inside], np.asarray(v)[inside]
-    if len(v) < 3:
+    found = _peak(x, v, contrast) if len(v) >= 3 else None
+    if found is None:
         return None
-    k = int(np.argmax(v))
-    base = float(np.median(v))
-    if not v[k] > contrast * max(base, 1e-300):
-        return None
-    level = 0.5 * (v[k] + base)
-    left, right = _crossing(x, v, k, level, -1), _crossing(x, v, k, level, +1)
+    left, right, peak = found
     if left is None or right is None:
         return None
-    return 0.5 * (left + right), right - left, float(v[k] / max(base, 1e-300))
+    return 0.5 * (left + right), right - left, peak
 
 
 def wall_reading(x: np.ndarray, v: np.ndarray, contrast: float = 3.0) -> tuple[int, float, float] | None:
@@ -80,13 +87,10 @@ def wall_reading(x: np.ndarray, v: np.ndarray, contrast: float = 3.0) -> tuple[i
     a band inside the body mirrored at the wall, so its width is twice the distance from the
     wall to the half-maximum crossing above the median: the same measure as ``row_reading``'s."""
     x, v = np.asarray(x), np.asarray(v)
-    k = int(np.argmax(v))
-    base = float(np.median(v))
-    if not v[k] > contrast * max(base, 1e-300):
+    found = _peak(x, v, contrast)
+    if found is None:
         return None
-    level = 0.5 * (v[k] + base)
-    left, right = _crossing(x, v, k, level, -1), _crossing(x, v, k, level, +1)
-    peak = float(v[k] / max(base, 1e-300))
+    left, right, peak = found
     if left is None and right is not None:
         return -1, 2 * (right - float(x[0])), peak
     if right is None and left is not None:
