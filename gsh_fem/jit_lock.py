@@ -38,7 +38,10 @@ def cached_module(original: Callable, module_name: str, object_names: Any, cache
     c_file = cache_dir / f"{module_name}.c"
     ready = cache_dir / f"{module_name}.c.cached"
     while True:
-        lock = _lock_file(cache_dir, module_name)
+        try:
+            lock = _lock_file(cache_dir, module_name)
+        except OSError:  # a cache that cannot take the lock file: FFCx's own wait
+            return original(module_name, object_names, cache_dir, timeout)
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:  # another process compiles it: wait until it is done
