@@ -143,9 +143,32 @@ def test_a_form_another_process_compiles_is_waited_for(tmp_path):
         return ("compiled",), "module"
 
     start = time.time()
-    assert jit_lock.cached_module(original, "m", [], tmp_path, 1) == (("compiled",), "module")
-    assert time.time() - start > 1.0 and seen == [True]
+    assert jit_lock.cached_module(original, "m", [], tmp_path, 10) == (("compiled",), "module")
+    assert time.time() - start > 1.0 and seen == [True] and (tmp_path / "m.c").exists()
     p.wait()
     lock = open(tmp_path / "m.compiling", "w")
     fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # released: a reader keeps no lock
     lock.close()
+
+
+def test_a_c_file_without_the_lock_is_left_to_its_compiler_unless_older_than_the_timeout(tmp_path):
+    """A C file that a process without the compile lock is writing (no lock file) is left for
+    FFCx to wait on; one older than the JIT timeout is a dead compile and is removed; a form
+    already compiled is read without taking the lock."""
+    import os
+    import time
+
+    from gsh_fem import jit_lock
+
+    def original(module_name, names, cache_dir, timeout):
+        return ((tmp_path / f"{module_name}.c").exists(),), "module"
+
+    (tmp_path / "young.c").write_text("")
+    assert jit_lock.cached_module(original, "young", [], tmp_path, 60)[0] == (True,)
+    (tmp_path / "old.c").write_text("")
+    os.utime(tmp_path / "old.c", (time.time() - 120, time.time() - 120))
+    assert jit_lock.cached_module(original, "old", [], tmp_path, 60)[0] == (False,)
+    (tmp_path / "done.c").write_text("")
+    (tmp_path / "done.c.cached").write_text("")
+    assert jit_lock.cached_module(original, "done", [], tmp_path, 60)[0] == (True,)
+    assert not (tmp_path / "done.compiling").exists()
