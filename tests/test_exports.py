@@ -188,8 +188,8 @@ def test_straight_band_reads_angle_and_width_of_a_ridge():
 
 def test_a_band_against_a_wall_reads_as_its_mirror_image_inside():
     """Half of a Gaussian band (centre on the wall) reads the width of the whole band inside
-    (2 sqrt(2 ln 2) s) at either end of the row; a band inside is not a wall band, nor is a
-    profile without a peak."""
+    (2 sqrt(2 ln 2) s) at either end of the row; a band inside is not a wall band, nor is one
+    centred near the wall and cut by it, nor a profile without a peak."""
     from gsh_fem.io import bands
 
     y = np.linspace(0.0, 0.02, 641)
@@ -202,6 +202,8 @@ def test_a_band_against_a_wall_reads_as_its_mirror_image_inside():
         assert bands.row_reading(y, rate) is None
     inside = 0.1 + 10 * np.exp(-0.5 * ((y - 0.01) / s) ** 2)
     assert bands.wall_reading(y, inside) is None
+    cut = 0.1 + 10 * np.exp(-0.5 * ((y - 0.8 * s) / s) ** 2)  # centred near the wall, cut by it
+    assert bands.wall_reading(y, cut) is None and bands.row_reading(y, cut) is None
     assert bands.row_reading(y, inside)[1] == pytest.approx(half_max, rel=2e-3)
     assert bands.wall_reading(y, np.ones_like(y)) is None
 

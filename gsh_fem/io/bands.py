@@ -41,6 +41,9 @@ class Band:
         return asdict(self)
 
 
+AT_WALL = 0.9  # a wall band's value at the wall, at least this share of its peak
+
+
 def _crossing(x: np.ndarray, v: np.ndarray, k: int, level: float, step: int) -> float | None:
     """x where v falls through ``level`` walking from the peak k in direction step (None: not
     before the edge)."""
@@ -85,15 +88,19 @@ def wall_reading(x: np.ndarray, v: np.ndarray, contrast: float = 3.0) -> tuple[i
     the half-maximum level on both sides of it (a band inside: ``row_reading``) or on neither.
     A band at a wall where the strain's gradient has no double traction (du/dn = 0) is half of
     a band inside the body mirrored at the wall, so its width is twice the distance from the
-    wall to the half-maximum crossing above the median: the same measure as ``row_reading``'s."""
-    x, v = np.asarray(x), np.asarray(v)
-    found = _peak(x, v, contrast)
+    wall to the half-maximum crossing above the median: the same measure as ``row_reading``'s.
+    The band must peak at the wall (v there at least ``AT_WALL`` of the peak): a band centred
+    near the wall, cut by it, is not one."""
+    inside = np.isfinite(v)
+    x, v = np.asarray(x)[inside], np.asarray(v)[inside]
+    found = _peak(x, v, contrast) if len(v) >= 3 else None
     if found is None:
         return None
     left, right, peak = found
-    if left is None and right is not None:
+    top = float(v.max())
+    if left is None and right is not None and v[0] >= AT_WALL * top:
         return -1, 2 * (right - float(x[0])), peak
-    if right is None and left is not None:
+    if right is None and left is not None and v[-1] >= AT_WALL * top:
         return +1, 2 * (float(x[-1]) - left), peak
     return None
 
