@@ -6,12 +6,16 @@ mid-height) sheared at 1 /s between plates at a fixed gap. Uniform simple shear 
 volume is unstable to density waves normal to the layer (a dilatancy instability: the grains
 in one place dilate, those next to them compact; the layer's volume stays), with the growth
 rate s(q) of ``waves`` along the uniform path (``soil_tests.simple_shear(constant_volume=True)``:
-P climbs from 100 to 800 kPa). Between plates that hold v_y = 0, with no flux of T_g and no
-double traction, the modes are cos(n pi y/H) in rho, T_g and u (v_y ~ sin): every one has its
-density extremes at the plates. The mid-height seed is symmetric and excites the even ones;
-the slowest of them, n = 2 (wavelength H), grows fastest because the gradient energies damp the
-shorter ones. So the plates dilate and the middle compacts, and the band forms at a plate, not
-at the seed, whose own T_g excess has diffused away by t = 0.1 s.
+P climbs from 100 to 800 kPa). Between rough plates (v_x held, v_y = 0) with no flux of T_g and
+no double traction, the modes are cos(n pi y/H) in rho, T_g and u (v ~ sin): every one has its
+density extremes at the plates. The longest, n = 1 (wavelength 2H, one plate dilating, the
+other compacting), grows fastest, but the mid-height seed is symmetric and excites the even
+ones, of which n = 2 (wavelength H) grows fastest (shorter waves grow more slowly even without
+the gradient energies, which slow them further). So both plates dilate and the middle
+compacts, and the band forms at a plate, not at the seed, whose own T_g excess has diffused
+away by t = 0.1 s; n = 1, seeded only by the mesh's asymmetry (2.6e-5 of n = 2 at 0.45 s),
+later picks the plate. The FEM run is quasi-static and the plane waves' rate is taken with
+inertia: here the two agree to 1e-5.
 
 Measured: the amplitude a(t) = (2/H) int rho cos(2 pi y/H) dy of the FEM layer, its growth
 rate d ln|a|/dt against s at wavelength H at the uniform state of the same time, and the
@@ -80,7 +84,8 @@ def plate_modes(mat: Material, ny: int = 16, t_end: float = 0.45, every: float =
 
     def on_step(p: DynamicProblem) -> bool:
         if marks and p.t >= marks[0] - 1e-12:
-            marks.pop(0)
+            while marks and p.t >= marks[0] - 1e-12:
+                marks.pop(0)
             rho = across(p.z.sub(2).collapse())
             a_H = 2 / H * np.trapezoid(rho * np.cos(2 * np.pi * y / H), y)
             a_2H = 2 / H * np.trapezoid(rho * np.cos(np.pi * y / H), y)

@@ -637,9 +637,9 @@ def test_at_given_volume_the_plates_dilate_at_the_plane_wave_rate():
     hold v_y = 0 its modes cos(n pi y/H) have their density extremes at the plates. The dense
     layer's n = 2 mode (wavelength H, seeded by the symmetric hot layer) grows in the FEM as the
     plane wave of that length at the uniform path's state of each time (benchmarks/
-    plate_dilation.py: 15.7 / 11.3 / 7.8 /s at 0.12 / 0.2 / 0.3 s, 2-4% below it, the same on 32
-    cells): amplified by e^3.02 from 0.1 to 0.42 s against e^3.11; the antisymmetric n = 1 mode
-    stays at round-off."""
+    plate_dilation.py: 15.7 / 11.3 / 7.8 /s at 0.116 / 0.195 / 0.292 s against 16.0 / 11.5 /
+    8.1, the same on 32 cells): amplified by e^3.02 from 0.1 to 0.42 s against e^3.11; the
+    antisymmetric n = 1 mode, seeded only by the mesh's asymmetry, stays at 2.6e-5 of it."""
     from benchmarks.plate_dilation import compare
 
     r = compare(load_material(), ny=16)
@@ -649,7 +649,7 @@ def test_at_given_volume_the_plates_dilate_at_the_plane_wave_rate():
     for row in r["rows"]:
         if 0.1 < row["t"] < 0.35:
             assert row["fem_rate"] == pytest.approx(row["plane_wave_rate_H"], rel=0.05), row
-    assert r["antisymmetric_over_symmetric"] < 1e-3
+    assert r["antisymmetric_over_symmetric"] < 1e-4
 
 
 def test_materials_that_differ_in_their_numbers_share_the_compiled_forms():
