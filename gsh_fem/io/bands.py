@@ -56,29 +56,31 @@ def _crossing(x: np.ndarray, v: np.ndarray, k: int, level: float, step: int) -> 
     return None
 
 
-def _peak(x: np.ndarray, v: np.ndarray, contrast: float) -> tuple[float | None, float | None, float] | None:
-    """The peak's half-maximum crossings above the median on its left and right (None: not
-    before the row's end) and its peak/median; None when it does not stand out."""
+def _peak(x: np.ndarray, v: np.ndarray, contrast: float) -> tuple | None:
+    """The row's finite points (x, v), the peak's half-maximum crossings above the median on its
+    left and right (None: not before the row's end) and its peak/median; None when it does not
+    stand out (or fewer than three points are finite)."""
+    inside = np.isfinite(v)
+    x, v = np.asarray(x)[inside], np.asarray(v)[inside]
+    if len(v) < 3:
+        return None
     k = int(np.argmax(v))
     base = float(np.median(v))
     if not v[k] > contrast * max(base, 1e-300):
         return None
     level = 0.5 * (v[k] + base)
-    return _crossing(x, v, k, level, -1), _crossing(x, v, k, level, +1), float(v[k] / max(base, 1e-300))
+    peak = float(v[k] / max(base, 1e-300))
+    return x, v, _crossing(x, v, k, level, -1), _crossing(x, v, k, level, +1), peak
 
 
 def row_reading(x: np.ndarray, v: np.ndarray, contrast: float = 3.0) -> tuple[float, float, float] | None:
     """(centre, width along the row, peak/median) of the peak of one row, None without a band.
     Points where v is not finite (outside the body: a row of a bounding box across a bulged or
     dented sample) are left out."""
-    inside = np.isfinite(v)
-    x, v = np.asarray(x)[inside], np.asarray(v)[inside]
-    found = _peak(x, v, contrast) if len(v) >= 3 else None
-    if found is None:
+    found = _peak(x, v, contrast)
+    if found is None or found[2] is None or found[3] is None:
         return None
-    left, right, peak = found
-    if left is None or right is None:
-        return None
+    _, _, left, right, peak = found
     return 0.5 * (left + right), right - left, peak
 
 
@@ -91,12 +93,10 @@ def wall_reading(x: np.ndarray, v: np.ndarray, contrast: float = 3.0) -> tuple[i
     wall to the half-maximum crossing above the median: the same measure as ``row_reading``'s.
     The band must peak at the wall (v there at least ``AT_WALL`` of the peak): a band centred
     near the wall, cut by it, is not one."""
-    inside = np.isfinite(v)
-    x, v = np.asarray(x)[inside], np.asarray(v)[inside]
-    found = _peak(x, v, contrast) if len(v) >= 3 else None
+    found = _peak(x, v, contrast)
     if found is None:
         return None
-    left, right, peak = found
+    x, v, left, right, peak = found
     top = float(v.max())
     if left is None and right is not None and v[0] >= AT_WALL * top:
         return -1, 2 * (right - float(x[0])), peak
