@@ -439,3 +439,81 @@ def test_two_processes_starting_together_build_the_law_once(tmp_path):
     assert outs[0]["stress"] == outs[1]["stress"]
     assert sorted(p.name.split("-")[0] for p in tmp_path.glob("*.py")) == ["law", "stress"]
     assert not list(tmp_path.glob("*.tmp"))
+
+
+# --- The loose bound of the critical line (law.loose_factor) ---------------------------------
+
+
+def _loose(mat, rho_l=1440.0, w=10.0, cap=1e4):
+    import dataclasses
+
+    return dataclasses.replace(
+        mat, transport=dataclasses.replace(mat.transport, rho_loose=rho_l, loose_width=w, loose_cap=cap)
+    )
+
+
+def test_the_loose_bound_lowers_the_critical_pressure_by_its_factor_and_keeps_the_friction(mat):
+    """With the common factor F_l of lambda, lambda1, alpha1_bar the reduced-stress critical
+    pressure is the default's times F_l^-1.5 [3b-4] at every density, exactly, and the critical
+    friction of the full stress is unchanged (F_l leaves the ratios lambda1/alpha1_bar and
+    alpha1_bar/lambda alone) wherever the elastic stress carries it (at 1250, P_c = 3e-5 Pa and
+    the unscaled rate terms shift it by 0.4%); F_l is 1.036 three widths above rho_l and
+    saturates at 1 + cap."""
+    from gsh_fem.material import closed_forms as cf
+
+    loose = _loose(mat)
+    v = cf.rate_tensor("simple_shear", 1e-2)
+    for rho in (1250.0, 1350.0, 1400.0, 1440.0, 1480.0, 1550.0):
+        F = float(law.loose_factor(rho, loose))
+        ref = cf.critical_state(mat, rho, v, "reduced")
+        new = cf.critical_state(loose, rho, v, "reduced")
+        assert new.P / ref.P == pytest.approx(F**-1.5, rel=1e-10)
+        if rho < 1300:
+            continue
+        full_ref, full_new = cf.critical_state(mat, rho, v), cf.critical_state(loose, rho, v)
+        mu_ref = full_ref.sigma[0, 1] / full_ref.sigma[1, 1]
+        assert full_new.sigma[0, 1] / full_new.sigma[1, 1] == pytest.approx(mu_ref, rel=2e-4)
+    x = (mat.rho_cp - 1470.0) / (mat.rho_cp - 1440.0)
+    assert float(law.loose_factor(1470.0, loose)) - 1 == pytest.approx(1e4 * x**16 / (1e4 + x**16), rel=1e-12)
+    assert 0.03 < float(law.loose_factor(1470.0, loose)) - 1 < 0.05
+    assert float(law.loose_factor(mat.rho_bar + 1.0, loose)) == pytest.approx(1 + 1e4, rel=1e-4)
+    assert law.loose_factor(1300.0, mat) == 1.0
+
+
+def test_the_loose_bound_puts_the_critical_packing_of_slow_flows_in_the_measured_range(mat):
+    """Validation (GDR MiDi 2004; Forterre & Pouliquen 2008: slow glass-bead flows at 0.57-0.60):
+    the bundled glass_beads_loose_bound keeps the critical packing of the default at 10 and 100
+    kPa (0.606, 0.620) and lifts it at 10 / 100 Pa from 0.469 / 0.538 to 0.566 / 0.573; its
+    steepest steady shear at 10 Pa is Pouliquen's theta2 = 32.8 deg (the value loose_width was
+    chosen for), against 23.4 deg for the default."""
+    from gsh_fem.material import closed_forms as cf
+    from gsh_fem.material import load_material
+
+    loose = load_material("glass_beads_loose_bound")
+    v = cf.rate_tensor("simple_shear", 1e-2)
+
+    def phi(m, p):
+        return cf.critical_density(m, p, v) / m.rho_g
+
+    for p in (1e4, 1e5):
+        assert phi(loose, p) == pytest.approx(phi(mat, p), abs=2e-5)
+    assert phi(mat, 10.0) == pytest.approx(0.4693, abs=2e-4)
+    assert phi(loose, 10.0) == pytest.approx(0.5659, abs=2e-4)
+    assert phi(loose, 100.0) == pytest.approx(0.5727, abs=2e-4)
+    assert 0.565 < phi(loose, 10.0) < phi(loose, 100.0) < phi(loose, 1e3) < 0.60
+    theta = math.degrees(math.atan(cf.largest_steady_friction(loose, 10.0)[0]))
+    assert theta == pytest.approx(32.78, abs=0.05)
+    assert math.degrees(math.atan(cf.largest_steady_friction(mat, 10.0)[0])) == pytest.approx(23.42, abs=0.05)
+
+
+def test_a_loose_bound_outside_the_packings_is_refused(mat):
+    import dataclasses
+
+    for kw, culprit in (
+        ({"rho_loose": mat.rho_cp}, "rho_loose"),
+        ({"rho_loose": 1000.0}, "rho_loose"),
+        ({"rho_loose": 1440.0, "loose_width": 0.0}, "loose_width"),
+        ({"rho_loose": 1440.0, "loose_cap": 0.5}, "loose_cap"),
+    ):
+        with pytest.raises(InputError, match=culprit):
+            dataclasses.replace(mat, transport=dataclasses.replace(mat.transport, **kw))

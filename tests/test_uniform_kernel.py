@@ -12,6 +12,7 @@ from gsh_fem.material import load_material, uniform_kernel
 
 MAT = load_material()
 SEED = load_material("glass_beads_seed")
+LOOSE = load_material("glass_beads_loose_bound")
 LAW = uniform_kernel.load(MAT, 0.3, (RUN_C,))
 pytestmark = pytest.mark.skipif(LAW is None, reason="no C compiler: the element test runs on NumPy")
 
@@ -23,12 +24,15 @@ def random_state(rng, Delta=2e-4, T=0.3):
 
 
 @pytest.mark.parametrize(
-    "mat", [MAT, SEED.with_(C_over_B=0.3, D1=0.02, D2=0.01, D3=0.01)], ids=["default", "full"]
+    "mat",
+    [MAT, SEED.with_(C_over_B=0.3, D1=0.02, D2=0.01, D3=0.01), LOOSE],
+    ids=["default", "full", "loose_bound"],
 )
 def test_kernel_equals_the_numpy_law(mat):
     """Balance equations and total stress of the kernel = the NumPy expressions (the same
     functions of law.py, once through sympy and C) to round-off, with shear, rates and T_g,
-    also for the full energy (third invariant and caps)."""
+    also for the full energy (third invariant and caps) and the loose bound of the critical line
+    (densities 1400-1550 straddle its rho_l = 1440)."""
     rng = np.random.default_rng(1)
     compiled = ElementTest(mat, [("rate", 0.0)] * 6, v_T=0.05, kernel="compiled")
     numpy = ElementTest(mat, [("rate", 0.0)] * 6, v_T=0.05, kernel="python")

@@ -117,19 +117,40 @@ def _scaled(value: float, n: float, rho: Expr, mat: Material) -> Expr:
     return value * ((mat.rho_cp - rho) / (mat.rho_cp - t.rho_ref)) ** n
 
 
-def relaxation_rates(rho: Expr, mat: Material) -> tuple[Expr, Expr]:
-    """(lambda, lambda1): relaxation of u* and Delta is lambda T_g, lambda1 T_g [2c-7xx, 2c-8]."""
+def loose_factor(rho: Expr, mat: Material) -> Expr:
+    """F_l = 1 + c x^q/(c + x^q), x = (rho_cp - rho)/(rho_cp - rho_l), q = (rho_cp - rho_l)/w:
+    the common factor of lambda, lambda1 and alpha1_bar that lowers the critical line towards a
+    loose bound rho_l = ``rho_loose`` (not the seed's; docs/theory.md, "The loose bound").
+
+    F_l - 1 ~ exp(-(rho - rho_l)/w) near rho_l (x^q with x = 1 - (rho - rho_l)/(rho_cp - rho_l)),
+    so above rho_l + 3 w it is within 5% of 1, and below rho_l it grows e-fold every w until it
+    saturates at 1 + c (c = ``loose_cap``). The critical pressure P_c ~ (alpha1_bar/(lambda
+    lambda1))^1.5 [3b-4] then falls by e^1.5 every w below rho_l (by at most c^-1.5), while the
+    ratios lambda1/alpha1_bar and alpha1_bar/lambda that set the critical friction stay as they
+    are. ``rho_loose = 0``: F_l = 1 (the default)."""
     t = mat.require_transport()
-    return (_scaled(t.lambda_, t.n_lambda, rho, mat), _scaled(t.lambda1, t.n_lambda1, rho, mat))
+    if isinstance(t.rho_loose, (int, float)) and t.rho_loose == 0:
+        return 1.0
+    xq = ((mat.rho_cp - rho) / (mat.rho_cp - t.rho_loose)) ** ((mat.rho_cp - t.rho_loose) / t.loose_width)
+    return 1 + t.loose_cap * xq / (t.loose_cap + xq)
+
+
+def relaxation_rates(rho: Expr, mat: Material) -> tuple[Expr, Expr]:
+    """(lambda, lambda1): relaxation of u* and Delta is lambda T_g, lambda1 T_g [2c-7xx, 2c-8];
+    both carry the loose bound ``loose_factor`` (1 unless ``rho_loose`` is set)."""
+    t = mat.require_transport()
+    f = loose_factor(rho, mat)
+    return (_scaled(t.lambda_, t.n_lambda, rho, mat) * f, _scaled(t.lambda1, t.n_lambda1, rho, mat) * f)
 
 
 def softening(rho: Expr, T_g: Expr, mat: Material) -> tuple[Expr, Expr]:
-    """(alpha, alpha1) = (alpha_bar, alpha1_bar) T_g/(T_alpha + T_g) [2c-3]."""
+    """(alpha, alpha1) = (alpha_bar, alpha1_bar) T_g/(T_alpha + T_g) [2c-3]; alpha1_bar carries
+    the loose bound ``loose_factor`` (1 unless ``rho_loose`` is set)."""
     t = mat.require_transport()
     s = T_g / (t.T_alpha + T_g)
     return (
         _scaled(t.alpha_bar, t.n_alpha_bar, rho, mat) * s,
-        _scaled(t.alpha1_bar, t.n_alpha1_bar, rho, mat) * s,
+        _scaled(t.alpha1_bar, t.n_alpha1_bar, rho, mat) * loose_factor(rho, mat) * s,
     )
 
 

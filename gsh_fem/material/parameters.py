@@ -30,6 +30,8 @@ class Transport:
     and n = -1 for gamma1 and eta1 (their inverses are proportional to rho_cp - rho).
     Units (T_g measured in 1/s): lambda, lambda1, alpha_bar, alpha1_bar dimensionless;
     eta1, zeta1, gamma1 in Pa s^2; gamma0 in Pa; kappa1 in Pa s m^2; T_alpha in 1/s.
+    ``rho_loose`` (kg/m^3, 0: off), ``loose_width`` (kg/m^3) and ``loose_cap`` shape the loose
+    bound of lambda (``law.loose_factor``; docs/theory.md, "The loose bound").
     """
 
     rho_ref: float
@@ -51,6 +53,9 @@ class Transport:
     n_gamma1: float = -1.0
     n_zeta1: float = 0.0
     n_kappa1: float = 0.0
+    rho_loose: float = 0.0
+    loose_width: float = 5.0
+    loose_cap: float = 1e4
 
 
 @dataclass(frozen=True)
@@ -195,6 +200,18 @@ def _validate_transport(t: Transport, m: Material) -> None:
     for k in ("zeta1", "kappa1", "gamma0", "alpha1_bar"):
         if getattr(t, k) < 0:
             raise InputError(f"transport parameter '{k}' = {getattr(t, k)!r} must be >= 0")
+    if t.rho_loose != 0 and not m.rho_bar < t.rho_loose < m.rho_cp:
+        raise InputError(
+            f"transport parameter 'rho_loose' = {t.rho_loose!r} must be 0 (off) or in (rho_bar, rho_cp) = "
+            f"({m.rho_bar:.6g}, {m.rho_cp}) kg/m^3"
+        )
+    if not 0 < t.loose_width <= m.rho_cp - m.rho_bar:
+        raise InputError(
+            f"transport parameter 'loose_width' = {t.loose_width!r} must be in (0, rho_cp - rho_bar] = "
+            f"(0, {m.rho_cp - m.rho_bar:.6g}] kg/m^3"
+        )
+    if not t.loose_cap >= 1:
+        raise InputError(f"transport parameter 'loose_cap' = {t.loose_cap!r} must be >= 1")
     if not 0 <= t.alpha_bar < 1:
         raise InputError(f"transport parameter 'alpha_bar' = {t.alpha_bar!r} must be in [0, 1)")
     a_lp = t.alpha_bar * ((m.rho_cp - m.rho_lp) / (m.rho_cp - t.rho_ref)) ** t.n_alpha_bar

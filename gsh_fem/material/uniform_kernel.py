@@ -50,6 +50,7 @@ _TRANSPORT = (
     *("rho_ref", "lambda_", "lambda1", "alpha_bar", "alpha1_bar", "T_alpha"),
     *("eta1", "zeta1", "kappa1", "gamma0", "gamma1"),
     *("n_lambda", "n_lambda1", "n_alpha_bar", "n_alpha1_bar", "n_eta1", "n_gamma1", "n_zeta1", "n_kappa1"),
+    *("rho_loose", "loose_width", "loose_cap"),
 )
 PARAMETERS = (*_MATERIAL, *_TRANSPORT, "v_T")
 _HERE = Path(__file__).resolve().parent
