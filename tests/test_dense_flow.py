@@ -171,3 +171,19 @@ def test_seed_set_critical_friction_lies_outside_its_static_cone():
     assert s.sigma_s_red / s.P == pytest.approx(0.63788, abs=2e-5)
     e1, e2 = cf.bagnold_coefficients(mat, rho)
     assert e2 / e1 == pytest.approx(52.8461, abs=1e-3)
+
+
+def test_with_the_loose_bound_steady_shear_at_given_pressure_is_stable_from_I_0_117():
+    """Plane waves normal to a layer in steady simple shear at 100 Pa (waves.shear_layer_growth,
+    with inertia): with the loose bound the uniform flow is unstable at small I (the dilatancy
+    instability, stronger than the default's) and stable from I = 0.117 (25.88 deg) to the
+    steepest steady shear, 34.32 deg: a window of 8.4 deg, against 0.5 deg for the default
+    (24.72-25.24 deg, from I = 0.169). Measured flows are steady from 20.9 to 32.8 deg."""
+    from benchmarks.incline_loose_bound import stability_window
+
+    theta, I, theta_max = stability_window(100.0)
+    assert theta == pytest.approx(25.877, abs=0.01) and I == pytest.approx(0.1172, abs=5e-4)
+    assert theta_max == pytest.approx(34.316, abs=0.01)
+    theta, I, theta_max = stability_window(100.0, material="glass_beads")
+    assert theta == pytest.approx(24.724, abs=0.01) and I == pytest.approx(0.1695, abs=5e-4)
+    assert theta_max == pytest.approx(25.240, abs=0.01)

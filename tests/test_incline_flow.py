@@ -189,6 +189,27 @@ def test_the_gradient_energies_keep_an_incline_flow_from_localizing(tmp_path):
     assert run["u_surface"] == pytest.approx(0.1945, rel=2e-3)
 
 
+def test_with_the_loose_bound_a_layer_flows_steadily_at_28_deg_with_bagnold_s_profile(tmp_path):
+    """glass_beads_loose_bound (docs/validation.md, "The loose bound"): at 28 deg, 5 deg above the
+    jamming angle and inside the stable window of its steady shear (from I = 0.117, 25.9 deg at
+    100 Pa, to 34.3 deg), a 1 cm layer is the local rheology's steady layer: Fr 1.228 against
+    1.225, the shear rate growing as N^0.45 (Bagnold: 0.5), packing 0.572 (slow glass-bead
+    flows: 0.57-0.60). The default material has no steady flow there (it accelerates until it
+    dilates to rho_bar: steepest local flow 23.4-25.2 deg)."""
+    layer = ("--material", "glass_beads_loose_bound", "--angles", "28", "--thicknesses", "0.01", "--ny", "8")
+    opts = ("--degree", "2", "--strain-gradient", "--surface-load", "10", "--time", "0.5", "--no-pictures")
+    rc, s = scene("incline_flow", 1, tmp_path, *layer, *opts, "--jacobian-reuse", "0.3")
+    assert rc == 0, s.get("message")
+    run = s["results"]["runs"][0]
+    assert run["outcome"] == "steady" and abs(run["mass_change"]) < 1e-5
+    assert run["Fr"] == pytest.approx(run["local_Fr"], rel=5e-3)
+    assert run["Fr"] == pytest.approx(1.2277, rel=2e-3)
+    assert run["bagnold_beta"] == pytest.approx(run["local_bagnold_beta"], abs=0.01)
+    assert abs(run["bagnold_beta"] - 0.5) < 0.06
+    assert run["rho"] / 2500 == pytest.approx(0.572, abs=0.001)
+    assert s["results"]["steepest_local_flow_deg"] > 33.0
+
+
 def test_a_cold_base_holds_T_g_at_zero(tmp_path):
     rc, s = scene(
         "incline_flow", 1, tmp_path, "--angles", "23.0", "--ny", "4", "--time", "0.004", "--base-T", "cold"

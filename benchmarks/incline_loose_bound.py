@@ -1,0 +1,183 @@
+"""Flows down an incline of the loose-bound glass beads (``glass_beads_loose_bound``), FEM.
+
+With the loose bound (docs/theory.md, "The loose bound") steady uniform shear exists from the
+jamming angle 22.71 deg to 33.5-35.1 deg at 30-300 Pa, and is linearly stable from I = 0.117
+(25.7-26.2 deg) up (``stability_window``, mesh-free; the default material: from I = 0.16-0.18,
+within 0.2-1.3 deg of its steepest steady shear, 23.7-27.5 deg). Here layers of THICKNESSES
+at ANGLES run for 4 s from the local rheology's steady layer (``problems/incline_flow.py``, one
+rank, 16 cells, P2 with the gradient energies, a surface load of 10 grain diameters, adiabatic
+base and surface), as a user runs them.
+Each run's outcome, Froude number, packing, Bagnold exponent (the shear rate against depth,
+gamma_dot ~ N^beta, Bagnold: 0.5) and its local-rheology counterpart are tabulated; steady
+runs give mu = |sigma_xy|/sigma_yy against I = gamma_dot d/sqrt(sigma_yy/rho_g) at every depth.
+Measured (0.5 mm glass beads): steady flows between theta1 = 20.9 and theta2 = 32.8 deg, Fr =
+0.136 h/h_stop(theta) with h_stop = L d (tan theta2 - tan theta)/(tan theta - tan theta1),
+L ~ 1-2 (Pouliquen 1999; GDR MiDi 2004), packing ~0.57-0.60, mu(I) of Jop et al. (2006).
+Writes results/benchmarks/incline_loose_bound.{csv,png}.
+
+    python -m benchmarks.incline_loose_bound [--reuse]   (about 20 minutes on two cores)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from benchmarks.common import RESULTS, ROOT, markdown, write_csv
+from gsh_fem.calibration import targets as tg
+from gsh_fem.homogeneous import waves
+from gsh_fem.material import closed_forms as cf
+from gsh_fem.material import load_material
+
+MATERIAL = "glass_beads_loose_bound"
+ANGLES = (25.0, 26.0, 27.0, 28.0, 30.0, 32.0)  # deg
+THICKNESSES = (0.001, 0.002, 0.003, 0.005, 0.01, 0.02)  # m
+LOAD = 10.0  # grain diameters of surface load
+BETA, THETA1, THETA2 = 0.136, 20.9, 32.8  # Pouliquen (1999)
+OUT = RESULTS / "incline_loose_bound"
+KEYS = ("outcome", "t", "Fr", "local_Fr", "rho", "bagnold_beta", "local_bagnold_beta", "seconds")
+
+
+def stability_window(N: float, points: int = 25, material: str = MATERIAL) -> tuple[float, float, float]:
+    """(theta where steady shear at normal stress N becomes linearly stable, its inertial
+    number, the steepest steady shear theta_max), deg: plane waves normal to the layer of 0.5-8
+    cm (``waves.shear_layer_growth``), the first sign change of the largest growth rate in the
+    shear rate, refined by bisection in log rate."""
+    from scipy.optimize import brentq
+
+    mat = load_material(material)
+    mu_max, rate_max = cf.largest_steady_friction(mat, N)
+
+    def growth(lg: float) -> float:
+        s = cf.simple_shear_at_normal_stress(mat, N, 10**lg)
+        return max(waves.shear_layer_growth(mat, s.u, s.rho, s.T_g, 10**lg, L) for L in (0.005, 0.02, 0.08))
+
+    lgs = np.linspace(0.0, math.log10(rate_max), points)
+    g = [growth(x) for x in lgs]
+    k = next(i for i in range(points - 1) if g[i] > 0 >= g[i + 1])
+    lg = brentq(growth, lgs[k], lgs[k + 1], xtol=1e-4)
+    s = cf.simple_shear_at_normal_stress(mat, N, 10**lg)
+    theta = math.degrees(math.atan(abs(s.sigma[0, 1]) / s.sigma[1, 1]))
+    return theta, cf.inertial_number(mat, 10**lg, N), math.degrees(math.atan(mu_max))
+
+
+def one(theta: float, h: float, reuse: bool) -> dict:
+    out = OUT / f"t{theta:g}_h{h:g}"
+    summary = out / "incline_flow" / "summary.json"
+    if not (reuse and summary.is_file()):
+        cmd = [sys.executable, str(ROOT / "problems" / "incline_flow.py"), "--material", MATERIAL]
+        cmd += ["--strain-gradient", "--degree", "2", "--surface-load", str(LOAD), "--time", "4"]
+        cmd += ["--jacobian-reuse", "0.1", "--angles", str(theta), "--thicknesses", str(h)]
+        cmd += ["--write-every", "0", "--results", str(out), "--quiet", "--no-pictures"]
+        subprocess.run(cmd, check=False, capture_output=True)
+    run = json.loads(summary.read_text())["results"]["runs"][0]
+    row = {"theta_deg": theta, "h_mm": 1e3 * h} | {k: run.get(k, float("nan")) for k in KEYS}
+    row["phi"] = row.pop("rho") / 2500.0
+    t, t1, t2 = (math.tan(math.radians(a)) for a in (theta, THETA1, THETA2))
+    row["pouliquen_Fr_L1"] = BETA * h / (0.0005 * (t2 - t) / (t - t1)) if theta < THETA2 else float("inf")
+    if run["outcome"] == "diverged":
+        row["where"] = run["message"][run["message"].find("smallest Delta") :].split(",")[0]
+    else:
+        row["where"] = ""
+    return row
+
+
+def mu_of_I_points(rows: list[dict]) -> list[tuple[float, float]]:
+    """(I, mu) at every depth of every steady run's profile (5% of the layer off each edge)."""
+    pts = []
+    for r in rows:
+        if r["outcome"] != "steady":
+            continue
+        path = OUT / f"t{r['theta_deg']:g}_h{r['h_mm'] / 1e3:g}" / "incline_flow" / "profiles.csv"
+        p = np.genfromtxt(path, delimiter=",", names=True)
+        y, v, s_xy, s_yy = p["y"], p["v_x"], p["sigma_xy"], p["sigma_yy"]
+        rate = np.gradient(v, y)
+        keep = (y > 0.05 * y.max()) & (y < 0.95 * y.max()) & (s_yy > 0)
+        I_loc = rate[keep] * 0.0005 / np.sqrt(s_yy[keep] / 2500.0)
+        pts += list(zip(I_loc, np.abs(s_xy[keep]) / s_yy[keep], strict=True))
+    return pts
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reuse", action="store_true", help="read the runs of an earlier call")
+    args = ap.parse_args()
+    cases = [(a, h) for a in ANGLES for h in THICKNESSES]
+    with ThreadPoolExecutor(max_workers=2) as pool:  # two cores
+        rows = list(pool.map(lambda c: one(*c, args.reuse), cases))
+    write_csv(RESULTS / "incline_loose_bound.csv", rows)
+    print(markdown(rows, list(rows[0]), {k: ".4g" for k in rows[0]}))
+    windows = {N: stability_window(N) for N in (30.0, 100.0, 300.0)}
+    for N, (th, I, th_max) in windows.items():
+        print(
+            f"steady shear at {N:g} Pa: stable from {th:.2f} deg (I = {I:.3f}) to theta_max {th_max:.2f} deg"
+        )
+    pts = mu_of_I_points(rows)
+    if pts:
+        I, mu = np.array(pts).T
+        dev = mu - tg.jop_mu(I)
+        span = f"{len(I)} depths, I {I.min():.3f}-{I.max():.3f}"
+        print(f"mu(I) at {span}: mu - Jop {dev.mean():+.4f} (mean), {dev.min():+.4f}..{dev.max():+.4f}")
+    draw(rows, windows, pts)
+    return 0
+
+
+def draw(rows: list[dict], windows: dict, pts: list) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from benchmarks.incline_phase import MARKS
+
+    fig, (a0, a1, a2) = plt.subplots(1, 3, figsize=(14, 4.2))
+    for r in rows:
+        a0.plot(r["theta_deg"], r["h_mm"], MARKS.get(r["outcome"], "k."), ms=7)
+    for outcome, m in MARKS.items():
+        if any(r["outcome"] == outcome for r in rows):
+            a0.plot([], [], m, label=outcome)
+    th, _, th_max = windows[100.0]
+    a0.axvline(22.71, color="k", ls=":", label="jamming 22.71")
+    a0.axvline(th, color="g", ls="--", label=f"stable from {th:.1f} (100 Pa)")
+    a0.axvline(th_max, color="r", ls="--", label=f"theta_max {th_max:.1f} (100 Pa)")
+    a0.axvspan(THETA1, THETA2, color="0.9", label="measured 20.9-32.8")
+    a0.set_yscale("log")
+    a0.set_xlabel("slope (deg)")
+    a0.set_ylabel("h (mm)")
+    a0.legend(fontsize=6)
+    for theta in ANGLES:
+        rr = [r for r in rows if r["theta_deg"] == theta and r["outcome"] == "steady"]
+        if rr:
+            (ln,) = a1.plot([r["h_mm"] for r in rr], [r["Fr"] for r in rr], "o-", label=f"{theta:g} deg")
+            a1.plot(
+                [r["h_mm"] for r in rr], [r["pouliquen_Fr_L1"] / 1.5 for r in rr], ":", color=ln.get_color()
+            )
+    a1.set_xscale("log")
+    a1.set_yscale("log")
+    a1.set_xlabel("h (mm)")
+    a1.set_ylabel("Fr = u/sqrt(g h cos theta)")
+    a1.set_title("steady runs (dotted: Pouliquen, L = 1.5)", fontsize=8)
+    a1.legend(fontsize=7)
+    if pts:
+        I, mu = np.array(pts).T
+        a2.plot(I, mu, ".", ms=2, label="FEM, every depth")
+        Ig = np.geomspace(max(I.min(), 1e-3), I.max(), 50)
+        a2.plot(Ig, tg.jop_mu(Ig), "k-", label="Jop et al. 2006")
+        a2.set_xscale("log")
+        a2.set_xlabel("I")
+        a2.set_ylabel("mu = |sigma_xy|/sigma_yy")
+        a2.legend(fontsize=7)
+    fig.suptitle(f"{MATERIAL}: flows down an incline (4 s, 16 cells, P2, gradient energies)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(RESULTS / "incline_loose_bound.png", dpi=110)
+    print(f"wrote {RESULTS / 'incline_loose_bound.csv'} and .png")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
