@@ -46,7 +46,12 @@ def at_rho_bar(pb, mat) -> bool:
 
 def arguments():
     p = scene.dynamic_parser(__doc__.split("\n")[0])
-    p.add_argument("--mode", default="steady", choices=("steady", "tilt"))
+    p.add_argument(
+        "--mode",
+        default="steady",
+        choices=("steady", "tilt", "stop"),
+        help="steady layers; tilt: start (tilted up from rest) and stop (tilted back); stop: only the latter",
+    )
     p.add_argument("--dim", type=int, default=2, choices=(2, 3))
     p.add_argument("--angles", type=scene.float_list, default=[22.9], help="steady: slopes, deg")
     p.add_argument("--thicknesses", type=scene.float_list, default=[0.01], help="layer thicknesses h, m")
@@ -243,6 +248,25 @@ def run_start(mat, args, petsc, how: str) -> dict:
     return {"row": row, "history": history}
 
 
+def stop_only(mat, args, petsc, out, results: dict) -> tuple[str, dict]:
+    """``--mode stop``: the tilted-back flow of ``run_stop`` alone, without the start tests."""
+    down = run_stop(mat, args, petsc, out)
+    b = down["row"]
+    scene.say(args, f"tilted back: {'stops at' if b['stopped'] else 'still flowing at'} {b['t']:.4g} s")
+    if b["stopped"]:
+        scene.say(args, f"stopped at {b['stop_angle_deg']:.4f} deg")
+    elif b["status"] == "diverged" or b["rho_bar_reached"]:
+        scene.say(args, b["message"])
+    down["history"].write(out, "history_down.csv")
+    exports.write_table(out, "profiles.csv", down["profile"])
+    if down["restart_history"] is not None:
+        down["restart_history"].write(out, "history_restart.csv")
+    results["stop"] = b
+    mesh = {**down["problem"].domain.describe(), "dofs": down["problem"].num_dofs()}
+    ok = b["status"] != "diverged" and (b["restart"] is None or b["restart"]["started"])
+    return ("ok" if ok else "diverged"), {"parameters": mat.as_dict(), "mesh": mesh, "results": results}
+
+
 def run_stop(mat, args, petsc, out) -> dict:
     """The local rheology's steady flow at --top tilted back at --tilt-rate (with inertia) to
     --tilt-from and held (at most --hold): where and when its surface slows below --flowing;
@@ -315,7 +339,7 @@ def main(args, petsc, out):
         args, "time", "tilt_rate", "flowing", "surface_load", "hold", "rest", "wall_length"
     )
     if args.ny is None:
-        args.ny = 8 if args.mode == "tilt" else 16
+        args.ny = 8 if args.mode in ("tilt", "stop") else 16
     scene.require(args.ny >= 2, f"--ny must be >= 2, got {args.ny}")
     scene.require(args.temperature == "diffusive", "incline_flow needs --temperature diffusive")
     for a in args.angles + [args.tilt_from, args.top]:
@@ -329,10 +353,13 @@ def main(args, petsc, out):
     results = {"jamming_angle_deg": repose_angle_deg(mat), "yield_angle_deg": phi_S}
     results["start_angle_closed_form_deg"] = cf.layer_start_deg(mat, args.rho0)
 
-    if args.mode == "tilt":
+    if args.mode in ("tilt", "stop"):
         scene.require(
             args.tilt_from < phi_S, f"--tilt-from ({args.tilt_from}) must lie below {phi_S:.3f} deg"
         )
+    if args.mode == "stop":
+        return stop_only(mat, args, petsc, out, results)
+    if args.mode == "tilt":
         ups = {how: run_start(mat, args, petsc, how) for how in ("one-go", "filled")}
         down = run_stop(mat, args, petsc, out)
         a, f, b = ups["one-go"]["row"], ups["filled"]["row"], down["row"]
