@@ -139,6 +139,7 @@ def run_scene(args, tmp_path):
         (["--h", "1e-9"], "would give about"),
         (["--density", "1200"], "outside the static range"),
         (["--set", "B0=-3"], "'B0' = -3.0 must be > 0"),
+        (["--set", "rho_loose=5000"], "'rho_loose' = 5000.0 must be 0 (off) or in (rho_bar, rho_cp)"),
         (["--material", "nope.toml"], "does not exist"),
         (["--msh", "nope.msh"], "does not exist"),
     ],

@@ -517,3 +517,13 @@ def test_a_loose_bound_outside_the_packings_is_refused(mat):
     ):
         with pytest.raises(InputError, match=culprit):
             dataclasses.replace(mat, transport=dataclasses.replace(mat.transport, **kw))
+
+
+def test_set_reaches_the_transport_table():
+    """``--set`` (load_material's overrides) takes [transport] keys too: the loose bound can be
+    tried on any material file without editing it."""
+    from gsh_fem.material import load_material
+
+    m = load_material(None, rho_loose=1430.0, loose_width=8.0, B0=9e9)
+    assert (m.transport.rho_loose, m.transport.loose_width, m.B0) == (1430.0, 8.0, 9e9)
+    assert m.transport.lambda_ == load_material().transport.lambda_

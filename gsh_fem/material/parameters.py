@@ -289,7 +289,8 @@ def load_material(path: str | Path | None = None, **overrides: Any) -> Material:
         raise InputError(f"material file '{p}' is not valid TOML: {exc}") from None
     mat = material_from_dict(data, str(p))
     if overrides:
-        known = {f.name for f in fields(Material)} - {"transport", "source"}
+        top = {f.name for f in fields(Material)} - {"transport", "source"}
+        known = top | set(_TRANSPORT_KEYS)
         for k in overrides:
             if k not in known:
                 hint = difflib.get_close_matches(k, sorted(known), n=1)
@@ -297,5 +298,11 @@ def load_material(path: str | Path | None = None, **overrides: Any) -> Material:
                 raise InputError(
                     f"unknown material parameter '{k}'{extra}; --set takes: {', '.join(sorted(known))}"
                 )
+        moved = {k: v for k, v in overrides.items() if k in _TRANSPORT_KEYS}
+        if moved:  # [transport] keys (e.g. rho_loose) go to the Transport table
+            t = mat.require_transport()
+            overrides = {k: v for k, v in overrides.items() if k not in moved} | {
+                "transport": replace(t, **moved)
+            }
         mat = mat.with_(**overrides)
     return mat
