@@ -15,7 +15,8 @@ Measured (0.5 mm glass beads): steady flows between theta1 = 20.9 and theta2 = 3
 L ~ 1-2 (Pouliquen 1999; GDR MiDi 2004), packing ~0.57-0.60, mu(I) of Jop et al. (2006).
 Writes results/benchmarks/incline_loose_bound.{csv,png}.
 
-    python -m benchmarks.incline_loose_bound [--reuse]   (about 20 minutes on two cores)
+    python -m benchmarks.incline_loose_bound [--reuse] [--local]
+        (13 minutes on two cores; --local: P1 without the gradient energies, 2 minutes)
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ THICKNESSES = (0.001, 0.002, 0.003, 0.005, 0.01, 0.02)  # m
 LOAD = 10.0  # grain diameters of surface load
 BETA, THETA1, THETA2 = 0.136, 20.9, 32.8  # Pouliquen (1999)
 OUT = RESULTS / "incline_loose_bound"
+OUT_LOCAL = RESULTS / "incline_loose_bound_local"
 KEYS = ("outcome", "t", "Fr", "local_Fr", "rho", "bagnold_beta", "local_bagnold_beta", "seconds")
 
 
@@ -67,12 +69,13 @@ def stability_window(N: float, points: int = 25, material: str = MATERIAL) -> tu
     return theta, cf.inertial_number(mat, 10**lg, N), math.degrees(math.atan(mu_max))
 
 
-def one(theta: float, h: float, reuse: bool) -> dict:
-    out = OUT / f"t{theta:g}_h{h:g}"
+def one(theta: float, h: float, reuse: bool, local: bool = False) -> dict:
+    out = (OUT_LOCAL if local else OUT) / f"t{theta:g}_h{h:g}"
     summary = out / "incline_flow" / "summary.json"
     if not (reuse and summary.is_file()):
         cmd = [sys.executable, str(ROOT / "problems" / "incline_flow.py"), "--material", MATERIAL]
-        cmd += ["--strain-gradient", "--degree", "2", "--surface-load", str(LOAD), "--time", "4"]
+        cmd += [] if local else ["--strain-gradient", "--degree", "2"]
+        cmd += ["--surface-load", str(LOAD), "--time", "4"]
         cmd += ["--jacobian-reuse", "0.1", "--angles", str(theta), "--thicknesses", str(h)]
         cmd += ["--write-every", "0", "--results", str(out), "--quiet", "--no-pictures"]
         subprocess.run(cmd, check=False, capture_output=True)
@@ -88,13 +91,14 @@ def one(theta: float, h: float, reuse: bool) -> dict:
     return row
 
 
-def mu_of_I_points(rows: list[dict]) -> list[tuple[float, float]]:
+def mu_of_I_points(rows: list[dict], local: bool = False) -> list[tuple[float, float]]:
     """(I, mu) at every depth of every steady run's profile (5% of the layer off each edge)."""
     pts = []
     for r in rows:
         if r["outcome"] != "steady":
             continue
-        path = OUT / f"t{r['theta_deg']:g}_h{r['h_mm'] / 1e3:g}" / "incline_flow" / "profiles.csv"
+        where = OUT_LOCAL if local else OUT
+        path = where / f"t{r['theta_deg']:g}_h{r['h_mm'] / 1e3:g}" / "incline_flow" / "profiles.csv"
         p = np.genfromtxt(path, delimiter=",", names=True)
         y, v, s_xy, s_yy = p["y"], p["v_x"], p["sigma_xy"], p["sigma_yy"]
         rate = np.gradient(v, y)
@@ -107,32 +111,35 @@ def mu_of_I_points(rows: list[dict]) -> list[tuple[float, float]]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reuse", action="store_true", help="read the runs of an earlier call")
+    ap.add_argument("--local", action="store_true", help="P1 without the gradient energies")
     args = ap.parse_args()
     cases = [(a, h) for a in ANGLES for h in THICKNESSES]
     with ThreadPoolExecutor(max_workers=2) as pool:  # two cores
-        rows = list(pool.map(lambda c: one(*c, args.reuse), cases))
-    write_csv(RESULTS / "incline_loose_bound.csv", rows)
+        rows = list(pool.map(lambda c: one(*c, args.reuse, args.local), cases))
+    name = "incline_loose_bound" + ("_local" if args.local else "")
+    write_csv(RESULTS / f"{name}.csv", rows)
     print(markdown(rows, list(rows[0]), {k: ".4g" for k in rows[0]}))
     windows = {N: stability_window(N) for N in (30.0, 100.0, 300.0)}
     for N, (th, I, th_max) in windows.items():
         print(
             f"steady shear at {N:g} Pa: stable from {th:.2f} deg (I = {I:.3f}) to theta_max {th_max:.2f} deg"
         )
-    pts = mu_of_I_points(rows)
+    pts = mu_of_I_points(rows, args.local)
     if pts:
         I, mu = np.array(pts).T
         dev = mu - tg.jop_mu(I)
         span = f"{len(I)} depths, I {I.min():.3f}-{I.max():.3f}"
         print(f"mu(I) at {span}: mu - Jop {dev.mean():+.4f} (mean), {dev.min():+.4f}..{dev.max():+.4f}")
-    draw(rows, windows, pts)
+    draw(rows, windows, pts, name)
     return 0
 
 
-def draw(rows: list[dict], windows: dict, pts: list) -> None:
+def draw(rows: list[dict], windows: dict, pts: list, name: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     from benchmarks.incline_phase import MARKS
 
@@ -170,13 +177,15 @@ def draw(rows: list[dict], windows: dict, pts: list) -> None:
         Ig = np.geomspace(max(I.min(), 1e-3), I.max(), 50)
         a2.plot(Ig, tg.jop_mu(Ig), "k-", label="Jop et al. 2006")
         a2.set_xscale("log")
+        a2.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         a2.set_xlabel("I")
         a2.set_ylabel("mu = |sigma_xy|/sigma_yy")
         a2.legend(fontsize=7)
-    fig.suptitle(f"{MATERIAL}: flows down an incline (4 s, 16 cells, P2, gradient energies)", fontsize=9)
+    how = "P1, no gradient energies" if name.endswith("_local") else "P2, gradient energies"
+    fig.suptitle(f"{MATERIAL}: flows down an incline (4 s, 16 cells, {how})", fontsize=9)
     fig.tight_layout()
-    fig.savefig(RESULTS / "incline_loose_bound.png", dpi=110)
-    print(f"wrote {RESULTS / 'incline_loose_bound.csv'} and .png")
+    fig.savefig(RESULTS / f"{name}.png", dpi=110)
+    print(f"wrote {RESULTS / name}.csv and .png")
 
 
 if __name__ == "__main__":
