@@ -210,6 +210,20 @@ def test_with_the_loose_bound_a_layer_flows_steadily_at_28_deg_with_bagnold_s_pr
     assert s["results"]["steepest_local_flow_deg"] > 33.0
 
 
+def test_with_the_loose_bound_the_steady_flow_of_a_3d_slab_on_two_ranks_is_the_2d_one(tmp_path):
+    """P1 without the gradient energies, 28 deg, 1 cm, 8 cells, 0.5 s: the 3D slab periodic
+    across the slope on 2 ranks gives the 2D layer's Fr on 1 rank to 1e-5 (1.25245: 2.2% above
+    the local rheology's 1.2255, T_g diffusion)."""
+    args = ("--material", "glass_beads_loose_bound", "--surface-load", "10", "--time", "0.5")
+    args += ("--jacobian-reuse", "0.1", "--angles", "28", "--ny", "8", "--no-pictures")
+    runs = [scene("incline_flow", n, tmp_path / d, *args, "--dim", d) for n, d in ((1, "2"), (2, "3"))]
+    assert all(rc == 0 for rc, _ in runs), [s.get("message") for _, s in runs]
+    r2, r3 = (s["results"]["runs"][0] for _, s in runs)
+    assert r2["outcome"] == r3["outcome"] == "steady"
+    assert r3["Fr"] == pytest.approx(r2["Fr"], rel=1e-5) and r2["Fr"] == pytest.approx(1.25245, rel=1e-4)
+    assert r3["rho"] == pytest.approx(r2["rho"], rel=1e-6)
+
+
 def test_with_the_loose_bound_a_thin_flow_tilted_back_stops_at_the_jamming_angle(tmp_path):
     """--mode stop, glass_beads_loose_bound: a 2 mm layer (held steady by the gradient energies
     below 26 deg) flowing at 28 deg, tilted back at 2 deg/s, stops (surface below 1 mm/s) at
