@@ -8,12 +8,15 @@ L2 error of the displacement against the closed form.
 
     mpirun -n 1 python -m benchmarks.cost_vs_linear [--ny 208] [--solver direct]
     mpirun -n 2 python -m benchmarks.cost_vs_linear --ny 208
+    python -m benchmarks.cost_vs_linear --ny 240 --cases "reuse 0.1, rtol=1e-6" --profile
 Writes results/benchmarks/cost_vs_linear_<ranks>.csv and prints a markdown table.
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import pstats
 import time
 
 import gsh_fem.dolfinx_env  # noqa: F401
@@ -109,6 +112,7 @@ def main() -> None:
     p.add_argument("--ny", type=int, default=208, help="cells along the height (nx = ny/4)")
     p.add_argument("--solver", default="direct", choices=("direct", "iterative"))
     p.add_argument("--cases", default=";".join(CASES), help="case names separated by ;")
+    p.add_argument("--profile", action="store_true", help="print where each GSH solve's time goes (cProfile)")
     args = p.parse_args()
     comm = MPI.COMM_WORLD
     mat = load_material()
@@ -122,10 +126,17 @@ def main() -> None:
         pb = column_problem(comm, mat, args.ny // 4, args.ny, linear_solver=args.solver, **CASES[name])
         t_le = min(linear_elastic_seconds(pb) for _ in range(2))
         comm.Barrier()
+        prof = cProfile.Profile() if args.profile else None
         t0 = time.perf_counter()
+        if prof is not None:
+            prof.enable()
         res = pb.solve()
+        if prof is not None:
+            prof.disable()
         comm.Barrier()
         t_gsh = time.perf_counter() - t0
+        if prof is not None and comm.rank == 0:
+            pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
         rows.append(
             {
                 "case": name,
