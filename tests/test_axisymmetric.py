@@ -308,6 +308,26 @@ def test_annular_cell_under_gravity_rests_on_its_base_and_shears_at_one_friction
     assert P[0] > P[1] > P[2] > 1000.0 and max(mu) / min(mu) < 1.04
 
 
+def test_with_the_loose_bound_the_annular_cell_runs_under_a_top_of_1_4_grains(tmp_path):
+    """Henann & Kamrin's 15 mm of grains under gravity with 10 Pa on top (1.4 grain diameters of
+    their weight: nearly their free top). glass_beads_loose_bound (rho0 1430, the critical
+    density at 100 Pa) shears to 0.05 turns with one wall friction at 0.2, 0.5 and 0.8 H (0.359,
+    within 1e-3; 0.357 on 20 cells) while P falls from 175 to 45 Pa, its base carrying the
+    weight. The default material stops at once (6e-5 s): its critical density at 30 Pa is 1265
+    (docs/dynamics.md)."""
+    from tests.test_dynamic_scenes import scene
+
+    cell = ("--gravity", "--normal-stress", "10", "--height", "0.015", "--rho0", "1430", "--nr", "10")
+    rc, s = scene("annular_shear", 1, tmp_path, *cell, "--material", "glass_beads_loose_bound")
+    assert rc == 0 and s["status"] == "ok", s.get("message")
+    run = s["results"]["runs"][0]
+    assert run["base_force"] == pytest.approx(run["lid_and_weight"], rel=1e-9)
+    levels = run["bands_by_height"]
+    P, mu = [h["P_wall"] for h in levels], [h["mu_wall"] for h in levels]
+    assert P[0] > 3 * P[2] and P[2] > 10.0
+    assert max(mu) / min(mu) < 1.002 and mu[1] == pytest.approx(0.3589, abs=1e-3)
+
+
 def test_annular_walls_with_less_friction_than_the_grains_slip_instead_of_a_band(tmp_path):
     """Coulomb walls (``--mu-wall``, the regularised FrictionWall, in theta and z) with mu_w = 0.3,
     below the grains' critical tau/N (0.418): once the inner wall has reached its speed the grains
