@@ -251,6 +251,15 @@ def run_start(mat, args, petsc, how: str) -> dict:
 def stop_only(mat, args, petsc, out, results: dict) -> tuple[str, dict]:
     """``--mode stop``: the tilted-back flow of ``run_stop`` alone, without the start tests."""
     down = run_stop(mat, args, petsc, out)
+    b = report_stop(args, out, down)
+    results["stop"] = b
+    mesh = {**down["problem"].domain.describe(), "dofs": down["problem"].num_dofs()}
+    ok = b["status"] != "diverged" and (b["restart"] is None or b["restart"]["started"])
+    return ("ok" if ok else "diverged"), {"parameters": mat.as_dict(), "mesh": mesh, "results": results}
+
+
+def report_stop(args, out, down: dict) -> dict:
+    """Say how the tilted-back flow ended and write its history, profile and restart; its row."""
     b = down["row"]
     scene.say(args, f"tilted back: {'stops at' if b['stopped'] else 'still flowing at'} {b['t']:.4g} s")
     if b["stopped"]:
@@ -261,10 +270,7 @@ def stop_only(mat, args, petsc, out, results: dict) -> tuple[str, dict]:
     exports.write_table(out, "profiles.csv", down["profile"])
     if down["restart_history"] is not None:
         down["restart_history"].write(out, "history_restart.csv")
-    results["stop"] = b
-    mesh = {**down["problem"].domain.describe(), "dofs": down["problem"].num_dofs()}
-    ok = b["status"] != "diverged" and (b["restart"] is None or b["restart"]["started"])
-    return ("ok" if ok else "diverged"), {"parameters": mat.as_dict(), "mesh": mesh, "results": results}
+    return b
 
 
 def run_stop(mat, args, petsc, out) -> dict:
@@ -375,16 +381,11 @@ def main(args, petsc, out):
                     lost = r["lost_static_state_deg"]
                     at += f" ({r['how'] or 'failed'}: the quasi-static state lost at {lost:.4f} deg)"
                 scene.say(args, f"tilted up, {what}: starts at {at}")
-        scene.say(args, f"tilted back: {'stops at' if b['stopped'] else 'still flowing at'} {b['t']:.4g} s")
-        if b["rho_bar_reached"]:
-            scene.say(args, b["message"])
+        report_stop(args, out, down)
         for k, up in ups.items():
             up["history"].write(out, f"history_up_{k}.csv")
-        down["history"].write(out, "history_down.csv")
-        exports.write_table(out, "profiles.csv", down["profile"])
         curves = {f"from rest ({k})": up["history"] for k, up in ups.items()}
         if down["restart_history"] is not None:
-            down["restart_history"].write(out, "history_restart.csv")
             curves[f"stopped by a flow, rested {args.rest:g} s"] = down["restart_history"]
         out.png("incline_flow.png", lambda path: incline_flow_png(path, [], curves, down["history"]))
         results |= {"start": a, "start_filled": f, "stop": b}
