@@ -15,8 +15,9 @@ Measured (0.5 mm glass beads): steady flows between theta1 = 20.9 and theta2 = 3
 L ~ 1-2 (Pouliquen 1999; GDR MiDi 2004), packing ~0.57-0.60, mu(I) of Jop et al. (2006).
 Writes results/benchmarks/incline_loose_bound.{csv,png}.
 
-    python -m benchmarks.incline_loose_bound [--reuse] [--local]
-        (13 minutes on two cores; --local: P1 without the gradient energies, 2 minutes)
+    python -m benchmarks.incline_loose_bound [--reuse] [--local] [--scan]
+        (13 minutes on two cores; --local: P1 without the gradient energies, 4 minutes;
+        --scan: the stable window against the bound's rho_l and w, mesh-free, 15 s)
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from gsh_fem.calibration import targets as tg
 from gsh_fem.homogeneous import waves
 from gsh_fem.material import closed_forms as cf
 from gsh_fem.material import load_material
+from gsh_fem.material.parameters import Material
 
 MATERIAL = "glass_beads_loose_bound"
 ANGLES = (25.0, 26.0, 27.0, 28.0, 30.0, 32.0)  # deg
@@ -46,14 +48,16 @@ OUT_LOCAL = RESULTS / "incline_loose_bound_local"
 KEYS = ("outcome", "t", "Fr", "local_Fr", "rho", "bagnold_beta", "local_bagnold_beta", "seconds")
 
 
-def stability_window(N: float, points: int = 25, material: str = MATERIAL) -> tuple[float, float, float]:
+def stability_window(
+    N: float, points: int = 25, material: str | Material = MATERIAL
+) -> tuple[float, float, float]:
     """(theta where steady shear at normal stress N becomes linearly stable, its inertial
     number, the steepest steady shear theta_max), deg: plane waves normal to the layer of 0.5-8
     cm (``waves.shear_layer_growth``), the first sign change of the largest growth rate in the
-    shear rate, refined by bisection in log rate."""
+    shear rate, refined by bisection in log rate. ``material``: a bundled name or a Material."""
     from scipy.optimize import brentq
 
-    mat = load_material(material)
+    mat = material if isinstance(material, Material) else load_material(material)
     mu_max, rate_max = cf.largest_steady_friction(mat, N)
 
     def growth(lg: float) -> float:
@@ -67,6 +71,25 @@ def stability_window(N: float, points: int = 25, material: str = MATERIAL) -> tu
     s = cf.simple_shear_at_normal_stress(mat, N, 10**lg)
     theta = math.degrees(math.atan(abs(s.sigma[0, 1]) / s.sigma[1, 1]))
     return theta, cf.inertial_number(mat, 10**lg, N), math.degrees(math.atan(mu_max))
+
+
+BOUNDS = ((1440.0, 5.0), (1440.0, 10.0), (1440.0, 20.0), (1420.0, 10.0), (1420.0, 20.0), (1400.0, 20.0))
+
+
+def window_scan() -> list[dict]:
+    """The stable window at 100 Pa and the 10 Pa critical packing for loose bounds (rho_l, w)
+    of BOUNDS on the default material: which end of the window the bound moves."""
+    import dataclasses
+
+    base, rows = load_material(), []
+    for rho_l, w in BOUNDS:
+        t = dataclasses.replace(base.transport, rho_loose=rho_l, loose_width=w)
+        mat = dataclasses.replace(base, transport=t)
+        theta, I, theta_max = stability_window(100.0, material=mat)
+        phi = cf.critical_density(mat, 10.0, cf.rate_tensor("simple_shear", 1e-2)) / mat.rho_g
+        rows.append({"rho_l": rho_l, "w": w, "stable_from_deg": theta, "I_c": I, "theta_max_deg": theta_max})
+        rows[-1]["phi_c_10Pa"] = phi
+    return rows
 
 
 def one(theta: float, h: float, reuse: bool, local: bool = False) -> dict:
@@ -112,7 +135,14 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reuse", action="store_true", help="read the runs of an earlier call")
     ap.add_argument("--local", action="store_true", help="P1 without the gradient energies")
+    ap.add_argument(
+        "--scan", action="store_true", help="only the stable window against (rho_l, w), mesh-free"
+    )
     args = ap.parse_args()
+    if args.scan:
+        rows = window_scan()
+        print(markdown(rows, list(rows[0]), {k: ".4g" for k in rows[0]}))
+        return 0
     cases = [(a, h) for a in ANGLES for h in THICKNESSES]
     with ThreadPoolExecutor(max_workers=2) as pool:  # two cores
         rows = list(pool.map(lambda c: one(*c, args.reuse, args.local), cases))
