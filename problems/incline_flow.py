@@ -25,7 +25,7 @@ import numpy as np
 from gsh_fem.calibration.targets import left_layer_stability_deg, repose_angle_deg
 from gsh_fem.constants import G
 from gsh_fem.dynamic import inclined_layer as il
-from gsh_fem.dynamic.fields import DynamicFields, yield_ratio
+from gsh_fem.dynamic.fields import DynamicFields, contact_extremes, yield_ratio
 from gsh_fem.dynamic.stepping import run
 from gsh_fem.homogeneous.waves import shear_layer_growth
 from gsh_fem.io import exports, scene
@@ -157,6 +157,7 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
     row = {"theta_deg": theta, "h": h, "outcome": outcome(history, fit, args.flowing), "status": res.status}
     if res.status == "diverged":  # the state the solver stopped in is kept apart
         row |= {"outcome": "diverged", "state_when_stopped": row["outcome"]}
+        row["lost_contact_at_y"] = contact_extremes(pb)["at_Delta"][1]
     elif res.status == "stopped":  # dilated to rho_bar: the end of the dense branch
         k = int(np.argmin(prof["rho"]))
         row |= {
@@ -170,6 +171,11 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
     row["density_range"] = float(np.ptp(prof["rho"][fit["interior"]]))
     row |= {"steps": res.steps, "seconds": res.seconds, "surface_load_Pa": N_s, "note": note}
     row["message"] = res.message
+    if res.status == "diverged" and row["lost_contact_at_y"] > last["h"] * (1 - 1.5 / args.ny):
+        row["message"] += (
+            f"; the top row lost contact under {args.surface_load:g} d of surface load: "
+            "a larger --surface-load holds it (docs/dynamics.md)"
+        )
     if local is not None:
         k = len(local.depth) // 2
         row |= {"local_u_surface": float(local.velocity[0]), "local_Fr": local_froude(local, theta)}
@@ -414,6 +420,8 @@ def main(args, petsc, out):
                 f"u_surface {s['u_surface']:.4g} m/s, Fr {s['Fr']:.4g}, "
                 f"shear-rate spread {s['rate_spread']:.3g}",
             )
+            if s["status"] == "diverged":
+                scene.say(args, s["message"])
             status = "diverged" if s["status"] == "diverged" else status
     # what the local rheology allows: flow above the jamming angle, below atan(mu_max(N)) at the surface
     N_s = layer_of(args, max(args.thicknesses)).surface_load(mat, max(args.angles))

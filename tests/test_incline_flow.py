@@ -224,6 +224,18 @@ def test_with_the_loose_bound_the_steady_flow_of_a_3d_slab_on_two_ranks_is_the_2
     assert r3["rho"] == pytest.approx(r2["rho"], rel=1e-6)
 
 
+def test_a_top_row_that_loses_contact_names_the_surface_load(tmp_path):
+    """glass_beads_loose_bound under the default 2 d of surface load: the 1 cm layer at 28 deg
+    loses contact in its top row within 4 ms (5 d holds it, docs/dynamics.md); the run says so
+    and names the option, with the height where Delta went through zero."""
+    args = ("--material", "glass_beads_loose_bound", "--angles", "28", "--time", "0.1", "--no-pictures")
+    rc, s = scene("incline_flow", 1, tmp_path, *args, "--jacobian-reuse", "0.1")
+    assert rc == 1 and s["status"] == "diverged"
+    run = s["results"]["runs"][0]
+    assert run["t"] < 0.01 and run["lost_contact_at_y"] > 0.0094
+    assert "the top row lost contact under 2 d of surface load: a larger --surface-load" in run["message"]
+
+
 def test_with_the_loose_bound_a_thin_flow_tilted_back_stops_at_the_jamming_angle(tmp_path):
     """--mode stop, glass_beads_loose_bound: a 2 mm layer (held steady by the gradient energies
     below 26 deg) flowing at 28 deg, tilted back at 2 deg/s, stops (surface below 1 mm/s) at

@@ -8,6 +8,7 @@ definition for both, with the cap terms (C/B, D1, D2, D3) of the energy the stre
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
@@ -30,10 +31,10 @@ def yield_ratio(problem: DynamicProblem) -> float:
     return float(problem.comm.allreduce(local, op=MPI.MAX))
 
 
-def state_report(problem: DynamicProblem) -> str:
-    """Where the state is extreme, for a failure message: the largest yield ratio Y and the
-    smallest compression Delta = -tr u (at the strain's nodes, with their cells' midpoints),
-    the smallest density (against rho_bar) and T_g. Collective."""
+def contact_extremes(problem: DynamicProblem) -> dict[str, Any]:
+    """The largest yield ratio Y and the smallest compression Delta = -tr u (at the strain's
+    nodes), each with the midpoint of its cell: ``{"Y", "at_Y", "Delta", "at_Delta"}``.
+    Collective."""
     from dolfinx.mesh import compute_midpoints
 
     u, rho = problem.observe.strain_at_nodes()
@@ -54,12 +55,19 @@ def state_report(problem: DynamicProblem) -> str:
 
     Y, at_Y = extreme(np.asarray(pointwise.yield_ratio(u, rho, problem.mat)), True)
     D, at_D = extreme(-np.trace(u, axis1=1, axis2=2), False)
-    gdim = problem.gdim
+    return {"Y": Y, "at_Y": at_Y, "Delta": D, "at_Delta": at_D}
+
+
+def state_report(problem: DynamicProblem) -> str:
+    """Where the state is extreme, for a failure message: ``contact_extremes`` (Y and Delta),
+    the smallest density (against rho_bar) and T_g. Collective."""
+    c, gdim = contact_extremes(problem), problem.gdim
 
     def where(x: list[float]) -> str:
-        return "(" + ", ".join(f"{c:.4g}" for c in x[:gdim]) + ")"
+        return "(" + ", ".join(f"{v:.4g}" for v in x[:gdim]) + ")"
 
-    parts = [f"largest Y {Y:.3g} at {where(at_Y)}", f"smallest Delta {D:.3g} at {where(at_D)}"]
+    parts = [f"largest Y {c['Y']:.3g} at {where(c['at_Y'])}"]
+    parts.append(f"smallest Delta {c['Delta']:.3g} at {where(c['at_Delta'])}")
     parts.append(f"smallest rho {problem.field_range(2)[0]:.5g} kg/m^3 (rho_bar {problem.mat.rho_bar:g})")
     if problem.n_fields == 4:
         parts.append(f"smallest T_g {problem.field_range(3)[0]:.3g} /s")
