@@ -79,12 +79,9 @@ BOUNDS = ((1440.0, 5.0), (1440.0, 10.0), (1440.0, 20.0), (1420.0, 10.0), (1420.0
 def window_scan() -> list[dict]:
     """The stable window at 100 Pa and the 10 Pa critical packing for loose bounds (rho_l, w)
     of BOUNDS on the default material: which end of the window the bound moves."""
-    import dataclasses
-
     base, rows = load_material(), []
     for rho_l, w in BOUNDS:
-        t = dataclasses.replace(base.transport, rho_loose=rho_l, loose_width=w)
-        mat = dataclasses.replace(base, transport=t)
+        mat = base.with_(rho_loose=rho_l, loose_width=w)
         theta, I, theta_max = stability_window(100.0, material=mat)
         phi = cf.critical_density(mat, 10.0, cf.rate_tensor("simple_shear", 1e-2)) / mat.rho_g
         rows.append({"rho_l": rho_l, "w": w, "stable_from_deg": theta, "I_c": I, "theta_max_deg": theta_max})

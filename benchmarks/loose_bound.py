@@ -19,7 +19,6 @@ Writes results/benchmarks/loose_bound.{csv,png} and loose_bound_targets.csv.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -38,9 +37,7 @@ SLOW = cf.rate_tensor("simple_shear", 1e-2)
 
 def materials() -> dict[str, Material]:
     base = load_material()
-    seed_lp = dataclasses.replace(
-        base, transport=dataclasses.replace(base.transport, rho_loose=base.rho_lp, loose_width=10.0)
-    )
+    seed_lp = base.with_(rho_loose=base.rho_lp, loose_width=10.0)
     return {
         "default": base,
         "bound at rho_lp": seed_lp,

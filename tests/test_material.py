@@ -445,11 +445,7 @@ def test_two_processes_starting_together_build_the_law_once(tmp_path):
 
 
 def _loose(mat, rho_l=1440.0, w=10.0, cap=1e4):
-    import dataclasses
-
-    return dataclasses.replace(
-        mat, transport=dataclasses.replace(mat.transport, rho_loose=rho_l, loose_width=w, loose_cap=cap)
-    )
+    return mat.with_(rho_loose=rho_l, loose_width=w, loose_cap=cap)
 
 
 def test_the_loose_bound_lowers_the_critical_pressure_by_its_factor_and_keeps_the_friction(mat):
@@ -507,8 +503,6 @@ def test_the_loose_bound_puts_the_critical_packing_of_slow_flows_in_the_measured
 
 
 def test_a_loose_bound_outside_the_packings_is_refused(mat):
-    import dataclasses
-
     for kw, culprit in (
         ({"rho_loose": mat.rho_cp}, "rho_loose"),
         ({"rho_loose": 1000.0}, "rho_loose"),
@@ -516,7 +510,7 @@ def test_a_loose_bound_outside_the_packings_is_refused(mat):
         ({"rho_loose": 1440.0, "loose_cap": 0.5}, "loose_cap"),
     ):
         with pytest.raises(InputError, match=culprit):
-            dataclasses.replace(mat, transport=dataclasses.replace(mat.transport, **kw))
+            mat.with_(**kw)
 
 
 def test_set_reaches_the_transport_table():
@@ -526,4 +520,7 @@ def test_set_reaches_the_transport_table():
 
     m = load_material(None, rho_loose=1430.0, loose_width=8.0, B0=9e9)
     assert (m.transport.rho_loose, m.transport.loose_width, m.B0) == (1430.0, 8.0, 9e9)
+    assert m == load_material().with_(rho_loose=1430.0, loose_width=8.0, B0=9e9)
+    with pytest.raises(InputError, match="lacks transport"):
+        load_material().with_(transport=None).with_(rho_loose=1430.0)
     assert m.transport.lambda_ == load_material().transport.lambda_

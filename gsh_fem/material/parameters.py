@@ -31,7 +31,8 @@ class Transport:
     Units (T_g measured in 1/s): lambda, lambda1, alpha_bar, alpha1_bar dimensionless;
     eta1, zeta1, gamma1 in Pa s^2; gamma0 in Pa; kappa1 in Pa s m^2; T_alpha in 1/s.
     ``rho_loose`` (kg/m^3, 0: off), ``loose_width`` (kg/m^3) and ``loose_cap`` shape the loose
-    bound of lambda (``law.loose_factor``; docs/theory.md, "The loose bound").
+    bound of lambda, lambda1 and alpha1_bar (``law.loose_factor``; docs/theory.md, "The loose
+    bound").
     """
 
     rho_ref: float
@@ -130,7 +131,15 @@ class Material:
         return math.sqrt(2.0 * self.xi)
 
     def with_(self, **changes: Any) -> Material:
-        """A copy with some parameters changed (validated again)."""
+        """A copy with some parameters changed (validated again); keys of the [transport] table
+        (``rho_loose``, ``lambda_``, ...) change the Transport."""
+        moved = {k: changes.pop(k) for k in list(changes) if k in _TRANSPORT_KEYS}
+        if moved:
+            t = changes.get("transport", self.transport)
+            if t is None:
+                self.require("transport")
+            assert t is not None
+            changes["transport"] = replace(t, **moved)
         return replace(self, **changes)
 
     def as_dict(self) -> dict[str, Any]:
@@ -298,11 +307,5 @@ def load_material(path: str | Path | None = None, **overrides: Any) -> Material:
                 raise InputError(
                     f"unknown material parameter '{k}'{extra}; --set takes: {', '.join(sorted(known))}"
                 )
-        moved = {k: v for k, v in overrides.items() if k in _TRANSPORT_KEYS}
-        if moved:  # [transport] keys (e.g. rho_loose) go to the Transport table
-            t = mat.require_transport()
-            overrides = {k: v for k, v in overrides.items() if k not in moved} | {
-                "transport": replace(t, **moved)
-            }
         mat = mat.with_(**overrides)
     return mat
