@@ -6,7 +6,7 @@ jamming angle 22.71 deg to 33.5-35.1 deg at 30-300 Pa, and is linearly stable fr
 within 0.2-1.3 deg of its steepest steady shear, 23.7-27.5 deg). Here layers of THICKNESSES
 at ANGLES run for 4 s from the local rheology's steady layer (``problems/incline_flow.py``, one
 rank, 16 cells, P2 with the gradient energies, a surface load of 10 grain diameters, adiabatic
-base and surface), as a user runs them.
+base and surface whose double tractions hold the starting layer's gradients), as a user runs them.
 Each run's outcome, Froude number, packing, Bagnold exponent (the shear rate against depth,
 gamma_dot ~ N^beta, Bagnold: 0.5) and its local-rheology counterpart are tabulated; steady
 runs give mu = |sigma_xy|/sigma_yy against I = gamma_dot d/sqrt(sigma_yy/rho_g) at every depth.
@@ -15,8 +15,9 @@ Measured (0.5 mm glass beads): steady flows between theta1 = 20.9 and theta2 = 3
 L ~ 1-2 (Pouliquen 1999; GDR MiDi 2004), packing ~0.57-0.60, mu(I) of Jop et al. (2006).
 Writes results/benchmarks/incline_loose_bound.{csv,png}.
 
-    python -m benchmarks.incline_loose_bound [--reuse] [--local] [--scan]
+    python -m benchmarks.incline_loose_bound [--reuse] [--local | --natural-walls] [--scan]
         (13 minutes on two cores; --local: P1 without the gradient energies, 4 minutes;
+        --natural-walls: no double traction at base and surface, 13 minutes;
         --scan: the stable window against the bound's rho_l and w, mesh-free, 15 s)
 """
 
@@ -45,6 +46,7 @@ LOAD = 10.0  # grain diameters of surface load
 BETA, THETA1, THETA2 = 0.136, 20.9, 32.8  # Pouliquen (1999)
 OUT = RESULTS / "incline_loose_bound"
 OUT_LOCAL = RESULTS / "incline_loose_bound_local"
+OUT_NATURAL = RESULTS / "incline_loose_bound_natural"
 KEYS = ("outcome", "t", "Fr", "local_Fr", "rho", "bagnold_beta", "local_bagnold_beta", "seconds")
 
 
@@ -89,12 +91,17 @@ def window_scan() -> list[dict]:
     return rows
 
 
-def one(theta: float, h: float, reuse: bool, local: bool = False) -> dict:
-    out = (OUT_LOCAL if local else OUT) / f"t{theta:g}_h{h:g}"
+def where(local: bool, natural: bool):
+    return OUT_LOCAL if local else (OUT_NATURAL if natural else OUT)
+
+
+def one(theta: float, h: float, reuse: bool, local: bool = False, natural: bool = False) -> dict:
+    out = where(local, natural) / f"t{theta:g}_h{h:g}"
     summary = out / "incline_flow" / "summary.json"
     if not (reuse and summary.is_file()):
         cmd = [sys.executable, str(ROOT / "problems" / "incline_flow.py"), "--material", MATERIAL]
         cmd += [] if local else ["--strain-gradient", "--degree", "2"]
+        cmd += ["--gradient-walls", "natural"] if natural else []
         cmd += ["--surface-load", str(LOAD), "--time", "4"]
         cmd += ["--jacobian-reuse", "0.1", "--angles", str(theta), "--thicknesses", str(h)]
         cmd += ["--write-every", "0", "--results", str(out), "--quiet", "--no-pictures"]
@@ -104,21 +111,23 @@ def one(theta: float, h: float, reuse: bool, local: bool = False) -> dict:
     row["phi"] = row.pop("rho") / 2500.0
     t, t1, t2 = (math.tan(math.radians(a)) for a in (theta, THETA1, THETA2))
     row["pouliquen_Fr_L1"] = BETA * h / (0.0005 * (t2 - t) / (t - t1)) if theta < THETA2 else float("inf")
-    if run["outcome"] == "diverged":
-        row["where"] = run["message"][run["message"].find("smallest Delta") :].split(",")[0]
-    else:
-        row["where"] = ""
+    y = run.get("lost_contact_at_y") if run["outcome"] == "diverged" else None
+    row["lost_contact_at_y_mm"] = 1e3 * y if y is not None else float("nan")
     return row
 
 
-def mu_of_I_points(rows: list[dict], local: bool = False) -> list[tuple[float, float]]:
+def mu_of_I_points(rows: list[dict], local: bool = False, natural: bool = False) -> list[tuple[float, float]]:
     """(I, mu) at every depth of every steady run's profile (5% of the layer off each edge)."""
     pts = []
     for r in rows:
         if r["outcome"] != "steady":
             continue
-        where = OUT_LOCAL if local else OUT
-        path = where / f"t{r['theta_deg']:g}_h{r['h_mm'] / 1e3:g}" / "incline_flow" / "profiles.csv"
+        path = (
+            where(local, natural)
+            / f"t{r['theta_deg']:g}_h{r['h_mm'] / 1e3:g}"
+            / "incline_flow"
+            / "profiles.csv"
+        )
         p = np.genfromtxt(path, delimiter=",", names=True)
         y, v, s_xy, s_yy = p["y"], p["v_x"], p["sigma_xy"], p["sigma_yy"]
         rate = np.gradient(v, y)
@@ -133,6 +142,11 @@ def main() -> int:
     ap.add_argument("--reuse", action="store_true", help="read the runs of an earlier call")
     ap.add_argument("--local", action="store_true", help="P1 without the gradient energies")
     ap.add_argument(
+        "--natural-walls",
+        action="store_true",
+        help="the gradient energies' natural condition at base and surface (no double traction)",
+    )
+    ap.add_argument(
         "--scan", action="store_true", help="only the stable window against (rho_l, w), mesh-free"
     )
     args = ap.parse_args()
@@ -142,8 +156,8 @@ def main() -> int:
         return 0
     cases = [(a, h) for a in ANGLES for h in THICKNESSES]
     with ThreadPoolExecutor(max_workers=2) as pool:  # two cores
-        rows = list(pool.map(lambda c: one(*c, args.reuse, args.local), cases))
-    name = "incline_loose_bound" + ("_local" if args.local else "")
+        rows = list(pool.map(lambda c: one(*c, args.reuse, args.local, args.natural_walls), cases))
+    name = "incline_loose_bound" + ("_local" if args.local else ("_natural" if args.natural_walls else ""))
     write_csv(RESULTS / f"{name}.csv", rows)
     print(markdown(rows, list(rows[0]), {k: ".4g" for k in rows[0]}))
     windows = {N: stability_window(N) for N in (30.0, 100.0, 300.0)}
@@ -151,7 +165,7 @@ def main() -> int:
         print(
             f"steady shear at {N:g} Pa: stable from {th:.2f} deg (I = {I:.3f}) to theta_max {th_max:.2f} deg"
         )
-    pts = mu_of_I_points(rows, args.local)
+    pts = mu_of_I_points(rows, args.local, args.natural_walls)
     if pts:
         I, mu = np.array(pts).T
         dev = mu - tg.jop_mu(I)

@@ -82,7 +82,23 @@ def arguments():
         "--rest", type=float, default=5.0, help="tilt: time a stopped layer rests before it is tilted up, s"
     )
     p.add_argument("--flowing", type=float, default=1e-3, help="surface speed that counts as flow, m/s")
+    p.add_argument(
+        "--gradient-walls",
+        default="held",
+        choices=("held", "natural"),
+        help="steady mode with --strain-gradient: base and surface hold the starting layer's normal "
+        "gradients of u and rho (held), or none (natural: they flatten u and rho over l_g; the tilt "
+        "and stop modes, whose angle changes, always)",
+    )
     return p
+
+
+def gradient_walls(args, profile: il.Profile) -> tuple:
+    """The base's and surface's double tractions of the gradient energies (``il.held_gradients``
+    of ``profile``), or none (the natural condition, or no gradient energies)."""
+    if args.strain_gradient and args.gradient_walls == "held":
+        return il.held_gradients(profile)
+    return ()
 
 
 def outcome(history, fit, flowing: float) -> str:
@@ -134,11 +150,13 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
         local = cf.local_layer_flow(mat, theta0, h, N_s, n=LOCAL_DEPTHS)
         if theta0 != theta:
             note = f"no local steady flow at {theta} deg: started from the one at {theta0:.3f} deg"
-    pb = layer.problem(dom, mat, lambda t: theta, options(args, petsc), N_s)
+    rest = min(theta, cf.incline_stability_deg(mat, strict=False) - 0.01)
+    start = il.flowing_profile(local) if local is not None else il.rest_profile(mat, layer, rest, N_s)
+    walls = gradient_walls(args, start)
+    pb = layer.problem(dom, mat, lambda t: theta, options(args, petsc), N_s, gradient_walls=walls)
     if local is not None:
         il.start_flowing(pb, local)
     else:
-        rest = min(theta, cf.incline_stability_deg(mat, strict=False) - 0.01)
         il.start_at_rest(pb, mat, layer, rest, N_s, args.kick)
     history = exports.LayerReadings(pb, L, lambda t: theta)
     history(pb)

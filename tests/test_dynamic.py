@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from gsh_fem.conditions.boundary import Support, Traction
+from gsh_fem.conditions.boundary import GradientWall, Support, Traction
 from gsh_fem.dynamic import checkpoint
 from gsh_fem.dynamic.history import Accepted
 from gsh_fem.dynamic.problem import DynamicOptions, DynamicProblem, isotropic_state
@@ -329,6 +329,14 @@ def test_bad_input_is_refused_early():
     pb, _ = drained_box(1500.0, 1e-3)
     with pytest.raises(InputError, match="dt0"):
         run(pb, 1.0, 1e-14)
+    with pytest.raises(InputError, match="strain_gradient must be a finite symmetric 3x3"):
+        GradientWall("y0", ((0.0, 1.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    with pytest.raises(InputError, match="density_gradient must be finite"):
+        GradientWall("y0", ((0.0,) * 3,) * 3, math.nan)
+    dom = box(MPI.COMM_WORLD, [1.0, 1.0], [1, 1])
+    wall = GradientWall("y0", ((0.0,) * 3,) * 3)
+    with pytest.raises(InputError, match="gradient wall on 'y0' needs the gradient energies"):
+        DynamicProblem(dom, MAT, isotropic_state(MAT, 1500.0, P0), gradient_walls=[wall])
 
 
 def test_a_rigid_inclusion_does_not_deform_up_to_its_penalty():

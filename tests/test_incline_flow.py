@@ -177,37 +177,69 @@ def test_an_absorbing_base_stops_a_thin_layer_above_the_jamming_angle(tmp_path):
 
 def test_the_gradient_energies_keep_an_incline_flow_from_localizing(tmp_path):
     """With the strain- and density-gradient energies (l_g = 4 d, c_rho = 10; P2, 16 cells; a
-    surface load of 20 d: at 2 d the gradient stress pulls the free surface into tension) the
-    1 cm layer at 22.9 deg keeps a smooth profile (shear-rate spread 1.57, density within 10
-    kg/m^3; steady by 3 s, docs/dynamics.md), where without them it forms a dilated basal band
-    (spread 6 after 0.5 s); the surface speed is that of 32 cells to 1e-3."""
+    surface load of 20 d; walls holding the starting layer's gradients) the 1 cm layer at 22.9
+    deg of the default material shears uniformly (shear-rate spread 1.004, density range 25
+    kg/m^3 against the local layer's 36), where without them it forms a dilated basal band
+    (spread 6 after 0.5 s); the surface speed is that of 32 cells to 2e-4 (0.2514; the local
+    layer's 0.2034, unstable at this angle: docs/dynamics.md)."""
     layer = ("--degree", "2", "--ny", "16", "--surface-load", "20", "--time", "0.5", "--no-pictures")
     rc, s = scene("incline_flow", 1, tmp_path, *layer, "--strain-gradient", "--jacobian-reuse", "0.3")
     assert rc == 0, s.get("message")
     run = s["results"]["runs"][0]
-    assert run["rate_spread"] < 1.7 and run["density_range"] < 12
-    assert run["u_surface"] == pytest.approx(0.1945, rel=2e-3)
+    assert run["rate_spread"] < 1.05 and run["density_range"] < 30
+    assert run["u_surface"] == pytest.approx(0.25144, rel=1e-3)
 
 
 def test_with_the_loose_bound_a_layer_flows_steadily_at_28_deg_with_bagnold_s_profile(tmp_path):
     """glass_beads_loose_bound (docs/validation.md, "The loose bound"): at 28 deg, 5 deg above the
     jamming angle and inside the stable window of its steady shear (from I = 0.117, 25.9 deg at
-    100 Pa, to 34.3 deg), a 1 cm layer is the local rheology's steady layer: Fr 1.228 against
-    1.225, the shear rate growing as N^0.45 (Bagnold: 0.5), packing 0.572 (slow glass-bead
-    flows: 0.57-0.60). The default material has no steady flow there (it accelerates until it
-    dilates to rho_bar: steepest local flow 23.4-25.2 deg)."""
+    100 Pa, to 34.3 deg), a 1 cm layer flows steadily with the gradient energies as without them
+    (Fr 1.2520 against P1's 1.25245 on the same cells, 2.2% above the local rheology's 1.2255:
+    T_g diffusion), the shear rate growing as N^0.575 (P1: 0.568; Bagnold: 0.5), packing 0.572 (slow
+    glass-bead flows: 0.57-0.60). The default material has no steady flow there (it accelerates
+    until it dilates to rho_bar: steepest local flow 23.4-25.2 deg)."""
     layer = ("--material", "glass_beads_loose_bound", "--angles", "28", "--thicknesses", "0.01", "--ny", "8")
     opts = ("--degree", "2", "--strain-gradient", "--surface-load", "10", "--time", "0.5", "--no-pictures")
     rc, s = scene("incline_flow", 1, tmp_path, *layer, *opts, "--jacobian-reuse", "0.3")
     assert rc == 0, s.get("message")
     run = s["results"]["runs"][0]
     assert run["outcome"] == "steady" and abs(run["mass_change"]) < 1e-5
-    assert run["Fr"] == pytest.approx(run["local_Fr"], rel=5e-3)
-    assert run["Fr"] == pytest.approx(1.2277, rel=2e-3)
-    assert run["bagnold_beta"] == pytest.approx(run["local_bagnold_beta"], abs=0.01)
-    assert abs(run["bagnold_beta"] - 0.5) < 0.06
+    assert run["Fr"] == pytest.approx(run["local_Fr"], rel=0.03)
+    assert run["Fr"] == pytest.approx(1.25245, rel=1e-3)
+    assert run["bagnold_beta"] == pytest.approx(0.575, abs=0.015)  # P1, 16 cells, 4 s: 0.568
     assert run["rho"] / 2500 == pytest.approx(0.572, abs=0.001)
     assert s["results"]["steepest_local_flow_deg"] > 33.0
+
+
+def test_a_wall_without_double_traction_carries_rho_g_l_g_of_the_weight_and_held_gradients_do_not(tmp_path):
+    """The gradient energies' natural condition at a wall, n.grad u = 0, flattens u and rho over
+    about l_g against the gradient gravity needs: in a 3 mm layer at 28 deg (glass_beads_loose_bound,
+    l_g = 2 mm, 10 d of surface load, P2, 8 cells, 0.1 s) the local sigma_yy at the surface / base
+    is off the weight above by +0.73 / -0.82 w, w = rho g cos(theta) l_g = 25 Pa, and the layer
+    runs 12% slower than the local rheology's (docs/theory.md, "Gradient energies at a wall").
+    Walls that hold the starting layer's normal gradients (``--gradient-walls held``, the
+    default) leave it at +0.15 / +0.13 w, and Fr within 0.8% of the local layer's."""
+    layer = ("--material", "glass_beads_loose_bound", "--angles", "28", "--thicknesses", "0.003")
+    opts = ("--degree", "2", "--strain-gradient", "--surface-load", "10", "--time", "0.1", "--ny", "8")
+    ends, fr = {}, {}
+    for walls in ("held", "natural"):
+        rc, s = scene(
+            "incline_flow", 1, tmp_path / walls, *layer, *opts, "--gradient-walls", walls, "--no-pictures"
+        )
+        assert rc == 0, s.get("message")
+        run = s["results"]["runs"][0]
+        with open(tmp_path / walls / "incline_flow" / "profiles.csv") as f:
+            rows = list(csv.DictReader(f))
+        y, rho, s_yy = (np.array([float(r[k]) for r in rows]) for k in ("y", "rho", "sigma_yy"))
+        c = math.cos(math.radians(28.0))
+        above = [run["surface_load_Pa"] + G * c * np.trapezoid(rho[y >= yk], y[y >= yk]) for yk in y]
+        w = rho.mean() * G * c * 0.002
+        ends[walls] = ((s_yy[-1] - above[-1]) / w, (s_yy[0] - above[0]) / w)
+        fr[walls] = run["Fr"] / run["local_Fr"] - 1
+    (top_h, base_h), (top_n, base_n) = ends["held"], ends["natural"]
+    assert abs(top_h) < 0.25 and abs(base_h) < 0.25, ends
+    assert top_n > 0.5 and base_n < -0.6, ends
+    assert abs(fr["held"]) < 0.02 and fr["natural"] < -0.08, fr
 
 
 def test_with_the_loose_bound_the_steady_flow_of_a_3d_slab_on_two_ranks_is_the_2d_one(tmp_path):

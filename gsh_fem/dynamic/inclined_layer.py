@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from mpi4py import MPI
 
-from gsh_fem.conditions.boundary import AbsorbingWall, HeldTemperature, Support, Traction
+from gsh_fem.conditions.boundary import AbsorbingWall, GradientWall, HeldTemperature, Support, Traction
 from gsh_fem.conditions.constraints import Periodic
 from gsh_fem.constants import G
 from gsh_fem.dynamic.options import DynamicOptions, UniformState, isotropic_state
@@ -107,11 +107,14 @@ class Layer:
         N_s: float,
         fill_time: float = 0.0,
         initial: UniformState | None = None,
+        gradient_walls: tuple[GradientWall, ...] = (),
     ) -> DynamicProblem:
         """The layer on the rough plane at angle(t), its surface load N_s (Pa) the weight of
         grains resting on it. ``fill_time`` > 0: gravity (and the load) ramped up from zero
         over that time (a layer built by the dynamics); ``initial``: the uniform start (else
-        that of the mid-depth at rest, overwritten by a ``start_*``)."""
+        that of the mid-depth at rest, overwritten by a ``start_*``); ``gradient_walls``: the
+        double tractions of the gradient energies at base and surface (``held_gradients``;
+        none: the natural condition)."""
         dim = self.dim
 
         def on(t: float) -> float:  # the share of gravity at t
@@ -139,29 +142,68 @@ class Layer:
             mid = cf.layer_strain_at_rest(mat, self.rho0, 0.0, N_s + self.rho0 * G * self.h / 2)  # the scales
             initial = UniformState(mid, self.rho0, 0.0)
         return DynamicProblem(
-            dom, mat, initial, [Support("bottom")], [top], periodic, g, options=options, temperatures=held
+            dom,
+            mat,
+            initial,
+            [Support("bottom")],
+            [top],
+            periodic,
+            g,
+            options=options,
+            temperatures=held,
+            gradient_walls=gradient_walls,
         )
 
 
-def start_at_rest(
-    pb: DynamicProblem, mat: Material, layer: Layer, theta: float, N_s: float, T_g: float
-) -> None:
-    """The layer built in one go at rest at theta (closed_forms.layer_strain_at_rest), at its
-    rho0, with the uniform T_g."""
+Profile = tuple[np.ndarray, np.ndarray, np.ndarray]  # y (ascending, m), u (n, 3, 3), rho (n)
+
+
+def rest_profile(mat: Material, layer: Layer, theta: float, N_s: float) -> Profile:
+    """The layer built in one go at rest at theta (closed_forms.layer_strain_at_rest) at its
+    rho0, against the height y above the base."""
     y = np.linspace(0.0, layer.h, 81)
     c = math.cos(math.radians(theta))
     u = np.array(
         [cf.layer_strain_at_rest(mat, layer.rho0, theta, N_s + layer.rho0 * G * c * (layer.h - s)) for s in y]
     )
-    pb.set_profiles(1, y, strain=u, rho=np.full_like(y, layer.rho0), T_g=np.full_like(y, T_g))
+    return y, u, np.full_like(y, layer.rho0)
+
+
+def flowing_profile(local: cf.LayerFlow) -> Profile:
+    """The local rheology's steady layer against the height y above the base."""
+    return (local.depth[-1] - local.depth)[::-1], local.u[::-1], local.rho[::-1]
+
+
+def held_gradients(profile: Profile) -> tuple[GradientWall, GradientWall]:
+    """Base and surface holding the normal gradients of u and rho of ``profile`` (second-order
+    one-sided differences): the gradient energies then leave that state undisturbed at the
+    walls, where the natural condition (n.grad u = 0) would flatten it over l_g and carry
+    about rho g cos(theta) l_g of its weight in the gradient stress (docs/theory.md)."""
+    y, u, rho = profile
+    du, drho = np.gradient(u, y, axis=0, edge_order=2), np.gradient(rho, y, edge_order=2)
+
+    def wall(name: str, k: int, n: float) -> GradientWall:  # n: the outward normal's y
+        G = n * 0.5 * (du[k] + du[k].T)
+        rows = tuple((float(a), float(b), float(c)) for a, b, c in G)
+        return GradientWall(name, rows, float(n * drho[k]))
+
+    return wall("bottom", 0, -1.0), wall("top", -1, 1.0)
+
+
+def start_at_rest(
+    pb: DynamicProblem, mat: Material, layer: Layer, theta: float, N_s: float, T_g: float
+) -> None:
+    """The layer built in one go at rest at theta (``rest_profile``), with the uniform T_g."""
+    y, u, rho = rest_profile(mat, layer, theta, N_s)
+    pb.set_profiles(1, y, strain=u, rho=rho, T_g=np.full_like(y, T_g))
 
 
 def start_flowing(pb: DynamicProblem, local: cf.LayerFlow) -> None:
     """The local rheology's steady layer (profiles against depth -> against y)."""
-    y = (local.depth[-1] - local.depth)[::-1]
+    y, u, rho = flowing_profile(local)
     v = np.zeros((len(y), pb.gdim))
     v[:, 0] = local.velocity[::-1]
-    pb.set_profiles(1, y, velocity=v, strain=local.u[::-1], rho=local.rho[::-1], T_g=local.T_g[::-1])
+    pb.set_profiles(1, y, velocity=v, strain=u, rho=rho, T_g=local.T_g[::-1])
 
 
 @dataclass(frozen=True)

@@ -43,7 +43,14 @@ from dolfinx import default_scalar_type, fem
 from mpi4py import MPI
 
 from gsh_fem import bdf
-from gsh_fem.conditions.boundary import AbsorbingWall, FrictionWall, HeldTemperature, Support, Traction
+from gsh_fem.conditions.boundary import (
+    AbsorbingWall,
+    FrictionWall,
+    GradientWall,
+    HeldTemperature,
+    Support,
+    Traction,
+)
 from gsh_fem.conditions.constraints import Periodic
 from gsh_fem.conditions.inclusion import RigidInclusion
 from gsh_fem.dynamic import forms as df
@@ -76,7 +83,8 @@ class DynamicProblem:
     in an intruder of heavier grains at the same packing), cell by cell. ``rigid``: a region
     that moves rigidly (``RigidInclusion``, a penalty on its strain rate), cell by cell.
     ``friction``: ``FrictionWall``s, walls along which the grains slip with Coulomb friction
-    (their force: ``friction_force(boundary)``)."""
+    (their force: ``friction_force(boundary)``). ``gradient_walls``: ``GradientWall``s, the
+    double tractions of the gradient energies (``strain_gradient`` options; elsewhere none)."""
 
     def __init__(
         self,
@@ -95,6 +103,7 @@ class DynamicProblem:
         weight: Callable[[np.ndarray], np.ndarray] | None = None,
         rigid: RigidInclusion | None = None,
         friction: Sequence[FrictionWall] = (),
+        gradient_walls: Sequence[GradientWall] = (),
     ):
         self.domain, self.mat = domain, material
         self.opts = opts = options or DynamicOptions()
@@ -128,6 +137,13 @@ class DynamicProblem:
             )
         for held in temperatures:
             domain.tag(held.boundary)
+        if gradient_walls and not opts.strain_gradient:
+            raise InputError(
+                f"a gradient wall on '{gradient_walls[0].boundary}' needs the gradient energies "
+                "(strain_gradient = True, --strain-gradient)"
+            )
+        for wall in gradient_walls:
+            domain.tag(wall.boundary)
         if staged and (callable(confinement) or not confinement > 0):
             raise InputError(
                 f"a staged problem needs a constant confinement p_c > 0 Pa (the stress its "
@@ -173,6 +189,7 @@ class DynamicProblem:
             absorbing,
             None if rigid is None else (self.rigid_cells, rigid.viscosity),
             friction,
+            gradient_walls,
         )
         self.friction_tractions = eq.friction
         self.F_ufl, self.J_ufl, self.dx = eq.F, eq.J, eq.dx

@@ -15,10 +15,11 @@ from typing import Any
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
+import numpy as np
 import ufl
 from dolfinx import default_scalar_type, fem
 
-from gsh_fem.conditions.boundary import AbsorbingWall, FrictionWall, Traction
+from gsh_fem.conditions.boundary import AbsorbingWall, FrictionWall, GradientWall, Traction
 from gsh_fem.dynamic import forms as df
 from gsh_fem.dynamic.loading import TimeFunctions, friction_traction, traction_work
 from gsh_fem.dynamic.options import DynamicOptions
@@ -76,6 +77,7 @@ def step_equations(
     absorbing: Sequence[AbsorbingWall] = (),
     rigid: tuple[Any, float] | None = None,
     friction: Sequence[FrictionWall] = (),
+    gradient_walls: Sequence[GradientWall] = (),
 ) -> StepEquations:
     """The residual of a step from z_n (and z_nm1) to z, ``states`` = (z, z_n, z_nm1), for
     the BDF coefficients ``bdf`` (see the module docstring); ``weight_factor`` multiplies the
@@ -83,7 +85,8 @@ def step_equations(
     T_g in proportion to it (diffusive T_g); ``rigid``: (indicator, eta) of a rigid inclusion
     (``conditions.inclusion``), the viscous stress -2 eta D(v) where the indicator is 1;
     ``friction``: walls along which the grains slip with Coulomb friction (their tractions are
-    ``StepEquations.friction``, by boundary)."""
+    ``StepEquations.friction``, by boundary); ``gradient_walls``: the double tractions of the
+    gradient energies (``GradientWall``; elsewhere none)."""
     z, z_n, z_nm1 = states
     key = strain_key(domain, opts)
     # the forms read the material's numbers as Constants (another material reuses the compiled
@@ -134,6 +137,14 @@ def step_equations(
             K_r, dK_r = sg.density_stiffness_and_slope(u, rho, mat, delta)
             q_r = -built * rho * ufl.tr(domain.strain(w))
             mom += sg.gradient_work(rho, q_r, K_r, dK_r * q_r, dx, dS, penalty, grad)
+        for held in gradient_walls:
+            # a held normal gradient G = n.grad u: the boundary term -int K_g G : q ds of
+            # int pi_g : q = -int K_g grad u : grad q + int K_g (n.grad u) : q ds
+            ds_w = ds(domain.tag(held.boundary))
+            G_u = fem.Constant(domain.mesh, np.asarray(held.strain_gradient, dtype=default_scalar_type))
+            mom -= K * ufl.inner(G_u, q_u) * ds_w
+            if material.density_gradient > 0:
+                mom -= K_r * c_(held.density_gradient) * q_r * ds_w
     if opts.inertia:
         # with swirl the acceleration has the centripetal and Coriolis terms of the turning
         # basis (geometry.hoop_acceleration), taken at the new velocity
