@@ -86,9 +86,10 @@ def arguments():
         "--gradient-walls",
         default="held",
         choices=("held", "natural"),
-        help="steady mode with --strain-gradient: base and surface hold the starting layer's normal "
-        "gradients of u and rho (held), or none (natural: they flatten u and rho over l_g; the tilt "
-        "and stop modes, whose angle changes, always)",
+        help="with --strain-gradient: base and surface hold the normal gradients of u and rho of the "
+        "starting layer (steady mode) or of the local steady layer at the slope's angle (a flow "
+        "tilted back and up again), or none (natural: they flatten u and rho over l_g; the tilt "
+        "mode's starts from rest always)",
     )
     return p
 
@@ -297,6 +298,27 @@ def report_stop(args, out, down: dict) -> dict:
     return b
 
 
+def following_walls(mat, args, layer: il.Layer, slope: il.Slope, N_s: float) -> tuple:
+    """``gradient_walls`` for a layer whose angle changes: the local steady layers' gradients
+    every degree from the jamming angle to the steepest local flow, interpolated at the slope's
+    angle (held at the ends: below the jamming angle those of the slowest flow)."""
+    if not (args.strain_gradient and args.gradient_walls == "held"):
+        return ()
+    c_top = math.cos(math.radians(args.top))
+    N_at = lambda th: N_s * math.cos(math.radians(th)) / c_top  # noqa: E731  the load follows the slope
+    lo = repose_angle_deg(mat) + 0.02
+    N_b = N_s + layer.rho0 * G * c_top * layer.h
+    hi = steepest(mat, N_s, N_b) - 0.15
+    table = []
+    for th in list(np.arange(lo, hi, 1.0)) + [hi]:
+        try:
+            local = cf.local_layer_flow(mat, th, layer.h, N_at(th), n=LOCAL_DEPTHS)
+        except ValueError:  # past the steepest flow under the lighter load of a steeper slope
+            break
+        table.append((th, il.flowing_profile(local)))
+    return il.held_gradients_along(slope, table)
+
+
 def run_stop(mat, args, petsc, out) -> dict:
     """The local rheology's steady flow at --top tilted back at --tilt-rate (with inertia) to
     --tilt-from and held (at most --hold): where and when its surface slows below --flowing;
@@ -306,7 +328,8 @@ def run_stop(mat, args, petsc, out) -> dict:
     slope = il.Slope(args.top)
     t_back = slope.ramp(args.tilt_from, args.tilt_rate)
     N_s = layer.surface_load(mat, args.top)
-    pb = layer.problem(layer.domain(), mat, slope, options(args, petsc), N_s)
+    walls = following_walls(mat, args, layer, slope, N_s)
+    pb = layer.problem(layer.domain(), mat, slope, options(args, petsc), N_s, gradient_walls=walls)
     il.start_flowing(pb, cf.local_layer_flow(mat, args.top, layer.h, N_s, n=LOCAL_DEPTHS))
     history = exports.LayerReadings(pb, layer.period, slope)
     history(pb)
@@ -339,7 +362,7 @@ def run_stop(mat, args, petsc, out) -> dict:
         return out_row
     # rests, then is tilted up again, now without inertia (a kink in theta(t) would ring the
     # undamped elastic layer: steps of 1e-4 s for the whole tilt)
-    qs = layer.problem(pb.domain, mat, slope, options(args, petsc, inertia=False), N_s)
+    qs = layer.problem(pb.domain, mat, slope, options(args, petsc, inertia=False), N_s, gradient_walls=walls)
     qs.continue_from(pb)
     again = exports.LayerReadings(qs, layer.period, slope)
     again(qs)
@@ -353,7 +376,7 @@ def run_stop(mat, args, petsc, out) -> dict:
             slope,
             args,
             jammed + 3.0,
-            lambda: layer.problem(pb.domain, mat, slope, options(args, petsc), N_s),
+            lambda: layer.problem(pb.domain, mat, slope, options(args, petsc), N_s, gradient_walls=walls),
         )
     else:
         row["restart"] = {"status": res.status, "message": res.message, "started": False}

@@ -270,20 +270,22 @@ def test_a_top_row_that_loses_contact_names_the_surface_load(tmp_path):
 
 def test_with_the_loose_bound_a_thin_flow_tilted_back_stops_at_the_jamming_angle(tmp_path):
     """--mode stop, glass_beads_loose_bound: a 2 mm layer (held steady by the gradient energies
-    below 26 deg) flowing at 28 deg, tilted back at 2 deg/s, stops (surface below 1 mm/s) at
-    22.79 deg, 0.08 deg above the jamming angle tan^-1(sigma_c/(sqrt 2 P_c)) = 22.71 deg; left
-    0.5 s, then tilted up again, it restarts at 29.42 deg, against the 29.20 deg at which the
-    mesh-free layer that crept to rest loses its static state (hysteresis 6.6 deg; measured 1-5,
-    Daerr & Douady 1999). A 1 cm layer loses contact at 25.8 deg instead, where its steady
-    shear turns unstable (docs/dynamics.md)."""
+    below 26 deg; base and surface holding the local steady layer's gradients at the slope's
+    angle) flowing at 28 deg, tilted back at 2 deg/s, stops (surface below 1 mm/s) at 22.59
+    deg, 0.13 deg past the jamming angle tan^-1(sigma_c/(sqrt 2 P_c)) = 22.71 deg, below which no
+    steady flow exists (with the natural wall condition: at 22.79 deg, before it); left 0.5 s,
+    then tilted up again, it restarts at 29.40 deg, against the 29.20 deg at which the mesh-free
+    layer that crept to rest loses its static state (hysteresis 6.8 deg; measured 1-5, Daerr &
+    Douady 1999). A 1 cm layer loses contact at 25.4 deg instead, where its steady shear turns
+    unstable (docs/dynamics.md)."""
     layer = ("--material", "glass_beads_loose_bound", "--mode", "stop", "--thicknesses", "0.002", "--ny", "8")
     tilt = ("--top", "28", "--tilt-from", "22.5", "--tilt-rate", "2", "--hold", "3", "--rest", "0.5")
     opts = ("--degree", "2", "--strain-gradient", "--surface-load", "10", "--jacobian-reuse", "0.3")
     rc, s = scene("incline_flow", 1, tmp_path, *layer, *tilt, *opts, "--no-pictures")
     assert rc == 0, s.get("message")
     stop, jam = s["results"]["stop"], s["results"]["jamming_angle_deg"]
-    assert stop["stopped"] and jam < stop["stop_angle_deg"] < jam + 0.2
-    assert stop["stop_angle_deg"] == pytest.approx(22.792, abs=0.02)
+    assert stop["stopped"] and abs(stop["stop_angle_deg"] - jam) < 0.2
+    assert stop["stop_angle_deg"] == pytest.approx(22.586, abs=0.02)
     again = stop["restart"]
     assert again["started"] and again["start_angle_deg"] == pytest.approx(
         again["mesh_free_crept_deg"], abs=0.4

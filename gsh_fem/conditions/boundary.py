@@ -186,24 +186,29 @@ class GradientWall:
     """Dynamic problem with the gradient energies: the double traction a wall exerts on them,
     phi_ijk n_k = K_g G_ij for the strain [GSE3] and K_rho g for the density, where
     ``strain_gradient`` G = n.grad u (3x3, 1/m) and ``density_gradient`` g = n.grad rho (kg/m^4)
-    are the normal gradients the wall holds (n its outward normal). A boundary without one has
-    no double traction (n.grad u = 0: the natural condition), which flattens u and rho over
-    about l_g next to it, against any gradient the body needs there (gravity's: an error of
-    about rho g l_g in the stress; docs/theory.md, "Gradient energies at a wall"). Holding the
-    gradients of the state the wall should not disturb removes that boundary layer."""
+    are the normal gradients the wall holds (n its outward normal), each entry a number or a
+    function of time t (s). A boundary without one has no double traction (n.grad u = 0: the
+    natural condition), which flattens u and rho over about l_g next to it, against any
+    gradient the body needs there (gravity's: an error of about rho g l_g in the stress;
+    docs/theory.md, "Gradient energies at a wall"). Holding the gradients of the state the wall
+    should not disturb removes that boundary layer."""
 
     boundary: str | int
-    strain_gradient: tuple[tuple[float, float, float], ...]
-    density_gradient: float = 0.0
+    strain_gradient: tuple[tuple[TimeValue, TimeValue, TimeValue], ...]
+    density_gradient: TimeValue = 0.0
 
-    def __post_init__(self) -> None:
-        G = np.asarray(self.strain_gradient, dtype=float)
+    def __post_init__(self) -> None:  # checked at t = 0
+        at0 = lambda v: v(0.0) if callable(v) else v  # noqa: E731
+        try:
+            G = np.array([[at0(e) for e in row] for row in self.strain_gradient], dtype=float)
+        except (TypeError, ValueError):
+            G = np.full(1, np.nan)
         if G.shape != (3, 3) or not np.all(np.isfinite(G)) or not np.allclose(G, G.T):
             raise InputError(
                 f"gradient wall '{self.boundary}': strain_gradient must be a finite symmetric 3x3 "
-                f"tensor (1/m), got {self.strain_gradient!r}"
+                f"tensor (1/m; entries numbers or functions of t), got {self.strain_gradient!r}"
             )
-        if not math.isfinite(self.density_gradient):
+        if not math.isfinite(at0(self.density_gradient)):
             raise InputError(
                 f"gradient wall '{self.boundary}': density_gradient must be finite (kg/m^4), "
                 f"got {self.density_gradient}"

@@ -24,12 +24,20 @@ from dataclasses import dataclass
 import numpy as np
 from mpi4py import MPI
 
-from gsh_fem.conditions.boundary import AbsorbingWall, GradientWall, HeldTemperature, Support, Traction
+from gsh_fem.conditions.boundary import (
+    AbsorbingWall,
+    GradientWall,
+    HeldTemperature,
+    Support,
+    TimeValue,
+    Traction,
+)
 from gsh_fem.conditions.constraints import Periodic
 from gsh_fem.constants import G
 from gsh_fem.dynamic.options import DynamicOptions, UniformState, isotropic_state
 from gsh_fem.dynamic.problem import DynamicProblem
 from gsh_fem.dynamic.stepping import RunResult, run
+from gsh_fem.errors import InputError
 from gsh_fem.fem.domain import Domain, box
 from gsh_fem.material import closed_forms as cf
 from gsh_fem.material.parameters import Material
@@ -179,15 +187,43 @@ def held_gradients(profile: Profile) -> tuple[GradientWall, GradientWall]:
     one-sided differences): the gradient energies then leave that state undisturbed at the
     walls, where the natural condition (n.grad u = 0) would flatten it over l_g and carry
     about rho g cos(theta) l_g of its weight in the gradient stress (docs/theory.md)."""
+    (Gb, gb), (Gt, gt) = _normal_gradients(profile)
+    return _wall("bottom", Gb, gb), _wall("top", Gt, gt)
+
+
+def _normal_gradients(profile: Profile) -> tuple[tuple[np.ndarray, float], tuple[np.ndarray, float]]:
+    """((n.grad u, n.grad rho) at the base, the same at the surface) of ``profile``."""
     y, u, rho = profile
     du, drho = np.gradient(u, y, axis=0, edge_order=2), np.gradient(rho, y, edge_order=2)
+    at = lambda k, n: (n * 0.5 * (du[k] + du[k].T), float(n * drho[k]))  # noqa: E731  n: the normal's y
+    return at(0, -1.0), at(-1, 1.0)
 
-    def wall(name: str, k: int, n: float) -> GradientWall:  # n: the outward normal's y
-        G = n * 0.5 * (du[k] + du[k].T)
-        rows = tuple((float(a), float(b), float(c)) for a, b, c in G)
-        return GradientWall(name, rows, float(n * drho[k]))
 
-    return wall("bottom", 0, -1.0), wall("top", -1, 1.0)
+def _wall(name: str, G: np.ndarray | list, g: TimeValue) -> GradientWall:
+    rows = tuple((G[i][0], G[i][1], G[i][2]) for i in range(3))
+    return GradientWall(name, rows, g)
+
+
+def held_gradients_along(
+    angle: Callable[[float], float], table: list[tuple[float, Profile]]
+) -> tuple[GradientWall, GradientWall]:
+    """``held_gradients`` that follow the slope: at each time the gradients of the table's
+    profiles (theta ascending, deg) interpolated linearly at angle(t), held at the table's ends
+    outside it."""
+    thetas = np.array([th for th, _ in table])
+    if len(thetas) < 2 or np.any(np.diff(thetas) <= 0):
+        raise InputError(f"held_gradients_along: need >= 2 ascending angles, got {thetas.tolist()}")
+    ends = [_normal_gradients(p) for _, p in table]  # per angle: (base, top), each (G, g)
+
+    def along(values: list[float]) -> Callable[[float], float]:
+        v = np.array(values)
+        return lambda t: float(np.interp(angle(t), thetas, v))
+
+    def wall(name: str, k: int) -> GradientWall:
+        G = [[along([float(e[k][0][i, j]) for e in ends]) for j in range(3)] for i in range(3)]
+        return _wall(name, G, along([e[k][1] for e in ends]))
+
+    return wall("bottom", 0), wall("top", 1)
 
 
 def start_at_rest(

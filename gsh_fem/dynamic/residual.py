@@ -15,7 +15,6 @@ from typing import Any
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
-import numpy as np
 import ufl
 from dolfinx import default_scalar_type, fem
 
@@ -141,10 +140,10 @@ def step_equations(
             # a held normal gradient G = n.grad u: the boundary term -int K_g G : q ds of
             # int pi_g : q = -int K_g grad u : grad q + int K_g (n.grad u) : q ds
             ds_w = ds(domain.tag(held.boundary))
-            G_u = fem.Constant(domain.mesh, np.asarray(held.strain_gradient, dtype=default_scalar_type))
+            G_u = ufl.as_matrix([[clock.constant(e) for e in row] for row in held.strain_gradient])
             mom -= K * ufl.inner(G_u, q_u) * ds_w
             if material.density_gradient > 0:
-                mom -= K_r * c_(held.density_gradient) * q_r * ds_w
+                mom -= K_r * clock.constant(held.density_gradient) * q_r * ds_w
     if opts.inertia:
         # with swirl the acceleration has the centripetal and Coriolis terms of the turning
         # basis (geometry.hoop_acceleration), taken at the new velocity
