@@ -242,6 +242,24 @@ def test_a_wall_without_double_traction_carries_rho_g_l_g_of_the_weight_and_held
     assert abs(fr["held"]) < 0.02 and fr["natural"] < -0.08, fr
 
 
+def test_the_gradient_energies_give_an_h_stop_near_the_jamming_angle(tmp_path):
+    """glass_beads_loose_bound with the gradient energies (l_g = 2 mm), adiabatic base, 8 cells:
+    a 1 mm layer at 23 deg, where the local rheology flows (Fr 0.063), stops within 0.5 s
+    (h_stop 2.4-3.1 mm at 16 cells; Pouliquen: 2.6-5.2 mm for L = 1-2), while at 25 deg it
+    flows steadily at Fr 0.1826 against the local layer's 0.1793 (h_stop below one grain there;
+    Pouliquen 1.05-2.1 mm): `benchmarks/incline_hstop_lengths.py`, docs/dynamics.md."""
+    layer = ("--material", "glass_beads_loose_bound", "--thicknesses", "0.001", "--ny", "8")
+    opts = ("--degree", "2", "--strain-gradient", "--surface-load", "10", "--time", "0.5", "--no-pictures")
+    runs = {}
+    for theta in ("23", "25"):
+        rc, s = scene("incline_flow", 1, tmp_path / theta, *layer, *opts, "--angles", theta)
+        assert rc == 0, s.get("message")
+        runs[theta] = s["results"]["runs"][0]
+    assert runs["23"]["outcome"] == "stopped" and runs["23"]["local_Fr"] > 0.06
+    assert runs["25"]["outcome"] == "steady"
+    assert runs["25"]["Fr"] == pytest.approx(0.1826, rel=3e-3)
+
+
 def test_with_the_loose_bound_the_steady_flow_of_a_3d_slab_on_two_ranks_is_the_2d_one(tmp_path):
     """P1 without the gradient energies, 28 deg, 1 cm, 8 cells, 0.5 s: the 3D slab periodic
     across the slope on 2 ranks gives the 2D layer's Fr on 1 rank to 1e-5 (1.25245: 2.2% above
