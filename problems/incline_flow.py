@@ -189,6 +189,7 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
     row |= {"bagnold_beta": fit["beta"], "rate_spread": fit["rate_spread"]}
     row["density_range"] = float(np.ptp(prof["rho"][fit["interior"]]))
     row |= {"steps": res.steps, "seconds": res.seconds, "surface_load_Pa": N_s, "note": note}
+    row["gradient_walls"] = wall_condition(args, walls)
     row["message"] = res.message
     if res.status == "diverged" and row["lost_contact_at_y"] > last["h"] * (1 - 1.5 / args.ny):
         row["message"] += (
@@ -298,6 +299,11 @@ def report_stop(args, out, down: dict) -> dict:
     return b
 
 
+def wall_condition(args, walls: tuple) -> str | None:
+    """What the gradient energies had at base and surface: 'held', 'natural', or None (none)."""
+    return ("held" if walls else "natural") if args.strain_gradient else None
+
+
 def following_walls(mat, args, layer: il.Layer, slope: il.Slope, N_s: float) -> tuple:
     """``gradient_walls`` for a layer whose angle changes: the local steady layers' gradients
     every degree from the jamming angle to the steepest local flow, interpolated at the slope's
@@ -344,6 +350,7 @@ def run_stop(mat, args, petsc, out) -> dict:
     dilated = res.status == "stopped" and at_rho_bar(pb, mat)
     stopped = res.status == "stopped" and not dilated
     row = {"status": res.status, "message": res.message, "stopped": stopped, "t": pb.t}
+    row["gradient_walls"] = wall_condition(args, walls)
     if dilated:
         row["message"] = (
             f"the layer dilated to rho_bar (the end of the dense branch) at t = {pb.t:.4g} s: the run ends"

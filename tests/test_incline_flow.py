@@ -228,6 +228,7 @@ def test_a_wall_without_double_traction_carries_rho_g_l_g_of_the_weight_and_held
         )
         assert rc == 0, s.get("message")
         run = s["results"]["runs"][0]
+        assert run["gradient_walls"] == walls
         with open(tmp_path / walls / "incline_flow" / "profiles.csv") as f:
             rows = list(csv.DictReader(f))
         y, rho, s_yy = (np.array([float(r[k]) for r in rows]) for k in ("y", "rho", "sigma_yy"))
