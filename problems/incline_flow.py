@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Callable
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
@@ -94,11 +95,12 @@ def arguments():
     return p
 
 
-def gradient_walls(args, profile: il.Profile) -> tuple:
+def gradient_walls(args, profile: Callable[[], il.Profile]) -> tuple:
     """The base's and surface's double tractions of the gradient energies (``il.held_gradients``
-    of ``profile``), or none (the natural condition, or no gradient energies)."""
+    of ``profile()``, built only if held), or none (the natural condition, or no gradient
+    energies)."""
     if args.strain_gradient and args.gradient_walls == "held":
-        return il.held_gradients(profile)
+        return il.held_gradients(profile())
     return ()
 
 
@@ -152,8 +154,10 @@ def run_steady(mat, args, petsc, out, theta: float, h: float, label: str) -> dic
         if theta0 != theta:
             note = f"no local steady flow at {theta} deg: started from the one at {theta0:.3f} deg"
     rest = min(theta, cf.incline_stability_deg(mat, strict=False) - 0.01)
-    start = il.flowing_profile(local) if local is not None else il.rest_profile(mat, layer, rest, N_s)
-    walls = gradient_walls(args, start)
+    walls = gradient_walls(
+        args,
+        lambda: il.flowing_profile(local) if local is not None else il.rest_profile(mat, layer, rest, N_s),
+    )
     pb = layer.problem(dom, mat, lambda t: theta, options(args, petsc), N_s, gradient_walls=walls)
     if local is not None:
         il.start_flowing(pb, local)
