@@ -2,7 +2,8 @@
 
 2D gravity column (P2, frictionless walls: uniaxial closed form), same linear solver for both.
 Levers, each varied alone from the default: the quadrature degree of the energy, the predictor
-of the first Newton iterate, and the Newton tolerance (how many steps). Reported per case:
+of the first Newton iterate, the Newton tolerance (how many steps), and the nonlinear method
+(L-BFGS on one factorisation, the default, or Newton: the cases named after it). Reported per case:
 Newton and linear iterations, GSH solve seconds, one LE solve's seconds, their ratio, and the
 L2 error of the displacement against the closed form.
 
@@ -33,8 +34,9 @@ from benchmarks.common import (
 )
 from gsh_fem.material import load_material
 
-CASES = {
-    "default": {},
+# Newton's method, the static default until 2026-12-25 (each case as measured then)
+NEWTON_CASES = {
+    "newton": {},
     "qdeg=3": {"quadrature_degree": 3},
     "qdeg=4": {"quadrature_degree": 4},
     "qdeg=6": {"quadrature_degree": 6},
@@ -76,6 +78,7 @@ CASES = {
     "reuse 0.1": {"jacobian_reuse": 0.1},
     "reuse 0.3": {"jacobian_reuse": 0.3},
     "reuse 0.1, rtol=1e-6": {"jacobian_reuse": 0.1, "rtol": 1e-6},
+    "P1 1e-6, reuse 0.5, rtol=1e-6": {"p1_start_rtol": 1e-6, "jacobian_reuse": 0.5, "rtol": 1e-6},
     "frozen LU, gmres 1e-8": {
         "petsc_options": {"ksp_type": "gmres", "ksp_rtol": 1e-8, "snes_lag_preconditioner": -2}
     },
@@ -104,6 +107,13 @@ CASES = {
     "lagged-PC cg-1e-4": {
         "petsc_options": {"ksp_type": "cg", "ksp_rtol": 1e-4, "snes_lag_preconditioner": -2}
     },
+}
+CASES = {
+    # the default since 2026-12-25: L-BFGS on the factorised Jacobian of the P1 start
+    "default": {},
+    "default, rtol=1e-6": {"rtol": 1e-6},
+    "default, P1 rtol=1e-6": {"p1_start_rtol": 1e-6},
+    **{name: {"method": "newton", **case} for name, case in NEWTON_CASES.items()},
 }
 
 
@@ -145,6 +155,7 @@ def main() -> None:
                 "solver": args.solver,
                 "status": res.status,
                 "newton": res.newton_iterations,
+                "jacobians": res.jacobians,
                 "p1_newton": res.snes_summary()["p1_start_newton_iterations"],
                 "linear": res.linear_iterations,
                 "gsh_seconds": t_gsh,
@@ -167,7 +178,7 @@ def main() -> None:
                     "dofs",
                     "p1_newton",
                     "newton",
-                    "linear",
+                    "jacobians",
                     "gsh_seconds",
                     "le_seconds",
                     "ratio",

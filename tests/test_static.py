@@ -98,7 +98,7 @@ def test_manufactured_solution_orders(mat, dim, degree, ns):
     slack = 0.15 if dim == 2 else 0.35  # the 3D meshes are coarse (pre-asymptotic)
     assert l2[-1] > degree + 1 - slack, l2
     assert h1[-1] > degree - slack, h1
-    assert all(r["newton"] <= 6 for r in rows)
+    assert all(r["newton"] <= 7 for r in rows)  # L-BFGS on one factorisation (Newton: 2-3 steps)
 
 
 def gravity_column(mat, floor, n=16, degree=2, walls="frictionless", rho=1500.0, **kw):
@@ -244,6 +244,31 @@ def test_iterative_matches_direct(mat):
     assert np.linalg.norm(d1 - d2) / np.linalg.norm(d1) < 1e-7
 
 
+def test_lbfgs_is_newtons_solution_on_one_factorisation(mat):
+    """L-BFGS (the default with a direct solver and no walls) converges to Newton's state
+    within the tolerance, assembling (and factorising) one Jacobian where Newton takes one
+    per step; the P1 start of both is the same."""
+    pn, rn = gravity_column(mat, 1e-8, n=32, method="newton")
+    pl, rl = gravity_column(mat, 1e-8, n=32)
+    assert rn.ok and rl.ok
+    assert (rn.method, rl.method) == ("newton", "lbfgs")
+    assert rl.jacobians == 1 and rn.jacobians == rn.newton_iterations >= 3
+    assert rl.lbfgs_fallbacks == 0
+    d1, d2 = pn.disp.x.array, pl.disp.x.array
+    assert np.linalg.norm(d1 - d2) / np.linalg.norm(d1) < 1e-8
+
+
+def test_a_failed_lbfgs_solve_is_redone_by_newton(mat):
+    """Four iterations are too few for L-BFGS from the P1 start, enough for Newton: the solve
+    still converges, by Newton from the same start, and says so."""
+    pn, rn = gravity_column(mat, 1e-8, n=32, method="newton", max_newton=4)
+    pl, rl = gravity_column(mat, 1e-8, n=32, max_newton=4)
+    assert rn.ok and rl.ok and rl.lbfgs_fallbacks == 1
+    assert rl.newton_iterations == 4 + rn.newton_iterations
+    d1, d2 = pn.disp.x.array, pl.disp.x.array
+    assert np.linalg.norm(d1 - d2) / np.linalg.norm(d1) < 1e-12
+
+
 def test_homogeneous_predictor_is_exact(mat):
     """w is homogeneous of degree 2.5: after the first step every further load step is solved
     by the lam^(2/3) predictor (no Newton iteration) when there is no stiffness floor."""
@@ -321,19 +346,21 @@ def test_jacobian_reuse_gives_the_same_static_solution(mat):
     """StaticOptions.jacobian_reuse = 0.1 (the Jacobian kept while Newton divides the residual by
     10): the gravity column's displacement equals the fresh-Newton one to the Newton tolerance;
     an option clash with jacobian_lag is refused."""
-    sols = {}
+    sols, jacobians = {}, {}
     for reuse in (0.0, 0.1):
         pb = StaticProblem(
             box(MPI.COMM_WORLD, [0.2, 1.0], [4, 20]),
             mat,
             1500.0,
             supports=[roller("y0", 1), roller("x0", 0), roller("x1", 0)],
-            options=StaticOptions(verbose=False, jacobian_reuse=reuse),
+            options=StaticOptions(verbose=False, jacobian_reuse=reuse, method="newton"),
         )
-        assert pb.solve().ok
-        sols[reuse] = pb.disp.x.array.copy()
+        res = pb.solve()
+        assert res.ok
+        sols[reuse], jacobians[reuse] = pb.disp.x.array.copy(), res.jacobians
     scale = np.abs(sols[0.0]).max()
     assert np.abs(sols[0.1] - sols[0.0]).max() < 1e-7 * scale
+    assert jacobians[0.1] < jacobians[0.0]
     with pytest.raises(InputError, match="jacobian_reuse"):
         StaticOptions(jacobian_reuse=0.1, jacobian_lag=2).validate()
 

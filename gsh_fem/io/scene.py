@@ -28,6 +28,7 @@ from gsh_fem.fem import solvers
 from gsh_fem.io.cli_types import SceneParser, dimension, float_list, mesh_dim, positive_float  # noqa: F401  (the scenes' types)
 from gsh_fem.io.output import SceneOutput
 from gsh_fem.material.parameters import Material, load_material
+from gsh_fem.static.options import METHODS
 from gsh_fem.static.problem import StaticOptions
 
 
@@ -74,6 +75,13 @@ def parser(description: str) -> argparse.ArgumentParser:
         choices=solvers.STATIC_LINEAR_SOLVERS,
         help="MUMPS (direct), CG+GAMG (iterative) or by size (auto: iterative for symmetric 3D "
         f"problems from {solvers.AUTO_ITERATIVE_DOFS} unknowns; a dynamic filling: direct)",
+    )
+    p.add_argument(
+        "--nonlinear-solver",
+        default=StaticOptions.method,
+        choices=METHODS,
+        help="the static solve: Newton, L-BFGS on one factorisation (falls back to Newton), or auto "
+        "(L-BFGS with a direct solver and no Coulomb walls), default %(default)s",
     )
     _jacobian_reuse_argument(p, "static Newton and dynamic filling: ")
     _gradient_arguments(p, StaticOptions.gradient_penalty, " (the static solve; a dynamic filling: without)")
@@ -191,6 +199,7 @@ def options_from_args(args: argparse.Namespace, petsc: dict) -> StaticOptions:
         degree=args.degree,
         quadrature_degree=args.quadrature_degree,
         linear_solver=args.linear_solver,
+        method=args.nonlinear_solver,
         stiffness_floor=args.stiffness_floor,
         jacobian_reuse=args.jacobian_reuse,
         strain_gradient=args.strain_gradient,

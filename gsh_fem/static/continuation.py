@@ -294,7 +294,12 @@ class Continuation:
     def _start(self) -> dict[str, float]:
         self.steps = []
         self._p1_seconds = 0.0
-        return {"t": time.perf_counter(), **self.problem.timers}
+        return {
+            "t": time.perf_counter(),
+            "jacobians": self.problem.jacobian_assemblies,
+            "fallbacks": self.problem.lbfgs_fallbacks,
+            **self.problem.timers,
+        }
 
     def _result(
         self, status: str, message: str, lam: float, report: dict[str, Any], clock: dict[str, float]
@@ -310,6 +315,7 @@ class Continuation:
             "total_solve": total,
         }
         self._say(f"  status: {status}: {message}")
+        pb = self.problem
         return StaticResult(
             status,
             message,
@@ -319,4 +325,7 @@ class Continuation:
             sum(st["linear"] for st in fine),
             report,
             timings,
+            pb.method,
+            pb.jacobian_assemblies - int(clock["jacobians"]),
+            pb.lbfgs_fallbacks - int(clock["fallbacks"]),
         )

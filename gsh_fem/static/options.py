@@ -10,6 +10,7 @@ from gsh_fem.errors import InputError
 from gsh_fem.fem import solvers
 
 STATUSES = ("ok", "yield", "tension", "diverged", "error")
+METHODS = ("auto", "newton", "lbfgs")
 
 
 @dataclass
@@ -53,6 +54,13 @@ class StaticOptions:
     # than r (|F_k| > r |F_k-1|), as the dynamics' option; 0: off
     jacobian_reuse: float = 0.0
     linesearch: str = "cp"
+    # "newton": Newton's method (line search ``linesearch``); "lbfgs": limited-memory BFGS whose
+    # first inverse Hessian is the factorised Jacobian of the starting iterate, so one
+    # factorisation per solve (falls back to Newton from the same start if it fails); "auto":
+    # lbfgs with a direct linear solver where the Jacobian is symmetric (no Coulomb walls) and
+    # there is no plastic continuation, Newton elsewhere. 116k dofs: 1.7x faster
+    # (docs/performance.md)
+    method: str = "auto"
     strain_gradient: bool = False  # the material's gradient energy [GSE3] (fem/strain_gradient.py)
     gradient_penalty: float = 10.0  # its interior-penalty beta
     petsc_options: dict[str, Any] = field(default_factory=dict)
@@ -95,6 +103,7 @@ class StaticOptions:
         need(0 < self.min_step <= self.first_step <= 1, "first_step", "in [min_step, 1]")
         need(self.growth >= 1, "growth", ">= 1")
         need(self.predictor in ("homogeneous", "previous"), "predictor", "'homogeneous' or 'previous'")
+        need(self.method in METHODS, "method", f"one of {METHODS}")
         need(self.linesearch in ("bt", "basic", "cp", "l2"), "linesearch", "one of bt, basic, cp, l2")
         need(self.yield_treatment in ("none", "plastic"), "yield_treatment", "'none' or 'plastic'")
         need(0 <= self.plastic_volume_limit <= 1, "plastic_volume_limit", "in [0, 1]")
@@ -109,7 +118,8 @@ class StaticOptions:
 @dataclass
 class StaticResult:
     """Outcome of StaticProblem.solve(): ``status`` is one of STATUSES; ``message`` says why
-    and where; ``load`` is the load factor of the returned state."""
+    and where; ``load`` is the load factor of the returned state; ``jacobians`` counts the
+    Jacobian assemblies (with the direct solver: factorisations)."""
 
     status: str
     message: str
@@ -119,6 +129,9 @@ class StaticResult:
     linear_iterations: int
     diagnostics: dict[str, Any]
     timings: dict[str, float]
+    method: str = "newton"  # of the SNES (StaticOptions.method resolved)
+    jacobians: int = 0  # Jacobian assemblies of the solve (P1 start not counted)
+    lbfgs_fallbacks: int = 0  # L-BFGS solves that failed and were redone by Newton
 
     @property
     def ok(self) -> bool:
@@ -133,6 +146,9 @@ class StaticResult:
             "newton_iterations": self.newton_iterations,
             "linear_iterations": self.linear_iterations,
             "p1_start_newton_iterations": sum(s["newton"] for s in p1),
+            "method": self.method,
+            "jacobians": self.jacobians,
+            "lbfgs_fallbacks": self.lbfgs_fallbacks,
             "steps": self.steps,
         }
 

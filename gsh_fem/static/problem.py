@@ -85,6 +85,15 @@ class NewtonOutcome:
 
 _SCALAR: Any = PETSc.ScalarType  # the real type of this PETSc build (float64)
 
+# L-BFGS scaled by the Jacobian of its first iterate (SNESQN): never restarted, so the one
+# factorisation serves the whole solve (its line search is the problem's, as Newton's)
+_LBFGS_OPTIONS = {
+    "snes_type": "qn",
+    "snes_qn_type": "lbfgs",
+    "snes_qn_scale_type": "jacobian",
+    "snes_qn_restart_type": "none",
+}
+
 
 class StaticProblem:
     """Static GSH equilibrium on a Domain. Knows nothing of a particular scene. ``solve()`` and
@@ -353,6 +362,12 @@ class StaticProblem:
         }
         if self.opts.jacobian_lag > 1:
             opts["snes_lag_jacobian"] = self.opts.jacobian_lag
+        direct = self.opts.linear_solver == "direct"  # the one factorisation is what L-BFGS saves
+        auto_lbfgs = symmetric and direct and self.opts.yield_treatment == "none"
+        lbfgs = self.opts.method == "lbfgs" or (self.opts.method == "auto" and auto_lbfgs)
+        self.method = "lbfgs" if lbfgs else "newton"  # the SNES's method (StaticOptions.method)
+        if self.method == "lbfgs":
+            opts.update(_LBFGS_OPTIONS)
         self._prefix = solvers.unique_prefix("gsh_static")
         opts, extra = solvers.stage_user_options(self._prefix, opts, self.opts.petsc_options)
         self.nonlinear = NonlinearProblem(
@@ -362,6 +377,8 @@ class StaticProblem:
         # options read when the factorisation is first set up (-mat_mumps_*) wait for it
         self._setup_options = solvers.SetupOptions(self._prefix, opts, extra)
         self.unused_petsc_options: list[str] = []
+        self.lbfgs_fallbacks = 0  # L-BFGS solves that failed and were redone by Newton
+        self.jacobian_assemblies = 0  # each one a factorisation with the direct solver
         snes = self.nonlinear.solver
         self.nonlinear.A.setOption(PETSc.Mat.Option.SYMMETRIC, symmetric)  # type: ignore[arg-type]
         fixed = dirichlet_dofs(self.bcs)
@@ -415,6 +432,7 @@ class StaticProblem:
             t0 = time.perf_counter()
             jac_fn(s, x, A, P)
             self.timers["assembly"] += time.perf_counter() - t0
+            self.jacobian_assemblies += 1
 
         def monitor(s, it, fnorm):
             if it == 0:
@@ -569,6 +587,41 @@ class StaticProblem:
         return self.friction.limit_by_grains(self.wall_stress(), self.mat.xi, self.opts.wall_mu_rtol, F)
 
     def _newton_once(self, max_it: int | None = None) -> NewtonOutcome:
+        """One SNES solve from the current iterate; an L-BFGS solve that fails is repeated by
+        Newton from the same start (its iterations are counted in both)."""
+        if self.method != "lbfgs":
+            return self._snes_solve(max_it)
+        start = self.disp.x.array.copy()
+        out = self._snes_solve(max_it)
+        if out.converged:
+            return out
+        self.disp.x.array[:] = start
+        self.disp.x.scatter_forward()
+        self._set_snes_type("newton")
+        try:
+            again = self._snes_solve(max_it)
+        finally:
+            self._set_snes_type("lbfgs")
+        self.lbfgs_fallbacks += 1
+        return replace(
+            again,
+            iterations=out.iterations + again.iterations,
+            linear_iterations=out.linear_iterations + again.linear_iterations,
+        )
+
+    def _set_snes_type(self, method: str) -> None:
+        """Switch the SNES between Newton (with this problem's line search) and L-BFGS."""
+        snes = self.nonlinear.solver
+        chosen = _LBFGS_OPTIONS if method == "lbfgs" else {"snes_type": "newtonls"}
+        db = PETSc.Options()
+        for k, v in chosen.items():
+            db.setValue(f"{self._prefix}{k}", v)
+        snes.setFromOptions()
+        for k in chosen:
+            db.delValue(f"{self._prefix}{k}")
+        snes.getLineSearch().setType(self.opts.linesearch)
+
+    def _snes_solve(self, max_it: int | None = None) -> NewtonOutcome:
         snes = self.nonlinear.solver
         fnorm_ext = self.force_scale()
         atol = self.opts.rtol * max(fnorm_ext, 1e-300)
