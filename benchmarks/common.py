@@ -46,18 +46,18 @@ def dense_triaxial(ranks: int, h: float, strain: float, options: list[str]) -> d
 
 
 def column_problem(
-    comm, mat, nx: int, ny: int, width=0.25, height=1.0, rho=1500.0, **options
+    comm, mat, nx: int, ny: int, width=0.25, height=1.0, rho=1500.0, dim: int = 2, **options
 ) -> StaticProblem:
-    """Gravity column between frictionless walls on a rigid base (uniaxial closed form)."""
-    dom = box(comm, [width, height], [nx, ny])
+    """Gravity column between frictionless walls on a rigid base (uniaxial closed form); in 3D
+    a square column of nx x nx x ny cells, the height along z."""
+    if dim == 2:
+        dom = box(comm, [width, height], [nx, ny])
+        supports = [roller("y0", 1), roller("x0", 0), roller("x1", 0)]
+    else:
+        dom = box(comm, [width, width, height], [nx, nx, ny])
+        supports = [roller("z0", 2)] + [roller(f"{a}{e}", i) for i, a in enumerate("xy") for e in "01"]
     options.setdefault("verbose", False)
-    return StaticProblem(
-        dom,
-        mat,
-        rho,
-        supports=[roller("y0", 1), roller("x0", 0), roller("x1", 0)],
-        options=StaticOptions(**options),
-    )
+    return StaticProblem(dom, mat, rho, supports=supports, options=StaticOptions(**options))
 
 
 def column_error(problem: StaticProblem, mat, rho=1500.0, height=1.0) -> float:
@@ -68,8 +68,9 @@ def column_error(problem: StaticProblem, mat, rho=1500.0, height=1.0) -> float:
     c0 = pointwise.stress(up, rho, mat)[2, 2]
     k = (rho * G / c0) ** (2.0 / 3.0)
     x = ufl.SpatialCoordinate(problem.domain.mesh)
-    uy = 0.6 * k * ((height - x[1]) ** (5.0 / 3.0) - height ** (5.0 / 3.0))
-    exact = ufl.as_vector([0.0, uy])
+    dim = problem.domain.gdim
+    uy = 0.6 * k * ((height - x[dim - 1]) ** (5.0 / 3.0) - height ** (5.0 / 3.0))
+    exact = ufl.as_vector([0.0] * (dim - 1) + [uy])
     e = problem.disp - exact
     dx = ufl.dx(metadata={"quadrature_degree": 8})
     comm = problem.comm

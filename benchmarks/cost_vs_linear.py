@@ -1,13 +1,13 @@
 """Cost of one GSH static solve relative to one linear-elastic solve on the same mesh.
 
-2D gravity column (P2, frictionless walls: uniaxial closed form), same linear solver for both.
+2D (or 3D) gravity column (P2, frictionless walls: uniaxial closed form), same linear solver for both.
 Levers, each varied alone from the default: the quadrature degree of the energy, the predictor
 of the first Newton iterate, the Newton tolerance (how many steps), and the nonlinear method
 (L-BFGS on one factorisation, the default, or Newton: the cases named after it). Reported per case:
 Newton and linear iterations, GSH solve seconds, one LE solve's seconds, their ratio, and the
 L2 error of the displacement against the closed form.
 
-    mpirun -n 1 python -m benchmarks.cost_vs_linear [--ny 208] [--solver direct]
+    mpirun -n 1 python -m benchmarks.cost_vs_linear [--ny 208] [--solver direct] [--dim 3]
     mpirun -n 2 python -m benchmarks.cost_vs_linear --ny 208
     python -m benchmarks.cost_vs_linear --ny 240 --cases "reuse 0.1, rtol=1e-6" --profile
 Writes results/benchmarks/cost_vs_linear_<ranks>.csv and prints a markdown table.
@@ -120,6 +120,7 @@ CASES = {
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--ny", type=int, default=208, help="cells along the height (nx = ny/4)")
+    p.add_argument("--dim", type=int, default=2, choices=(2, 3), help="3: a square column, nx x nx x ny")
     p.add_argument("--solver", default="direct", choices=("direct", "iterative"))
     p.add_argument("--cases", default=";".join(CASES), help="case names separated by ;")
     p.add_argument("--profile", action="store_true", help="print where each GSH solve's time goes (cProfile)")
@@ -128,12 +129,14 @@ def main() -> None:
     mat = load_material()
     # warm the JIT caches so that compile time is not counted
     for name in args.cases.split(";"):
-        warm = column_problem(comm, mat, 2, 8, linear_solver=args.solver, **CASES[name])
+        warm = column_problem(comm, mat, 2, 8, dim=args.dim, linear_solver=args.solver, **CASES[name])
         warm.solve()
         linear_elastic_seconds(warm)
     rows = []
     for name in args.cases.split(";"):
-        pb = column_problem(comm, mat, args.ny // 4, args.ny, linear_solver=args.solver, **CASES[name])
+        pb = column_problem(
+            comm, mat, args.ny // 4, args.ny, dim=args.dim, linear_solver=args.solver, **CASES[name]
+        )
         t_le = min(linear_elastic_seconds(pb) for _ in range(2))
         comm.Barrier()
         prof = cProfile.Profile() if args.profile else None
@@ -168,7 +171,7 @@ def main() -> None:
         if comm.rank == 0:
             print(rows[-1], flush=True)
     if comm.rank == 0:
-        write_csv(RESULTS / f"cost_vs_linear_{args.solver}_{comm.size}.csv", rows)
+        write_csv(RESULTS / f"cost_vs_linear_{args.dim}d_{args.solver}_{comm.size}.csv", rows)
         print(
             markdown(
                 rows,

@@ -320,9 +320,10 @@ def test_a_mumps_option_reaches_the_factorisation(mat, ordering):
 
 
 def test_auto_linear_solver_follows_the_measured_crossover(mat):
-    """The choice "auto" takes CG+GAMG only for symmetric 3D problems from AUTO_ITERATIVE_DOFS unknowns
-    (docs/performance.md), MUMPS otherwise; an explicit choice is kept; a small 3D problem
-    resolves to MUMPS and records it in its options."""
+    """The choice "auto" takes CG+GAMG only for symmetric 3D problems from AUTO_ITERATIVE_DOFS
+    unknowns (solved by Newton) or AUTO_ITERATIVE_DOFS_LBFGS (by L-BFGS; docs/performance.md),
+    MUMPS otherwise; an explicit choice is kept; a small 3D problem resolves to MUMPS and
+    records it in its options."""
     from gsh_fem.fem import solvers
 
     n = solvers.AUTO_ITERATIVE_DOFS
@@ -332,6 +333,9 @@ def test_auto_linear_solver_follows_the_measured_crossover(mat):
     assert solvers.choose_linear_solver("auto", 2, 10 * n, True) == "direct"
     assert solvers.choose_linear_solver("direct", 3, 10 * n, True) == "direct"
     assert solvers.choose_linear_solver("iterative", 2, 10, True) == "iterative"
+    m = solvers.AUTO_ITERATIVE_DOFS_LBFGS  # L-BFGS on one factorisation: direct up to larger sizes
+    assert solvers.choose_linear_solver("auto", 3, m - 1, True, lbfgs=True) == "direct"
+    assert solvers.choose_linear_solver("auto", 3, m, True, lbfgs=True) == "iterative"
     pb = StaticProblem(
         box(MPI.COMM_WORLD, [0.2, 0.2, 1.0], [2, 2, 8]),
         mat,

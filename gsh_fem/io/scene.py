@@ -74,7 +74,8 @@ def parser(description: str) -> argparse.ArgumentParser:
         default="auto",
         choices=solvers.STATIC_LINEAR_SOLVERS,
         help="MUMPS (direct), CG+GAMG (iterative) or by size (auto: iterative for symmetric 3D "
-        f"problems from {solvers.AUTO_ITERATIVE_DOFS} unknowns; a dynamic filling: direct)",
+        f"problems from {solvers.AUTO_ITERATIVE_DOFS_LBFGS} unknowns, {solvers.AUTO_ITERATIVE_DOFS} "
+        "when solved by Newton; a dynamic filling: direct)",
     )
     p.add_argument(
         "--nonlinear-solver",

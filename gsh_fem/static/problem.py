@@ -2,7 +2,8 @@
 
     Pi[d] = int w_Delta(eps(d)) dx - lam int rho g.d dx - lam int t.d ds      [2a-1, 2b-2]
 
-is minimised over displacements d (SNES Newton, symmetric Jacobian = Hessian of Pi); how the
+is minimised over displacements d (SNES: L-BFGS on the factorised Jacobian of its first iterate,
+or Newton; symmetric Jacobian = Hessian of Pi, ``StaticOptions.method``); how the
 minimum is reached (continuation, predictors, the homotopy on failure, diagnosis) lives in
 ``continuation.py``. This module sets the problem up from a ``StaticSpec`` (density, gravity and
 the conditions): spaces, supports and loads, the energy with its named regularisations; it
@@ -237,7 +238,9 @@ class StaticProblem:
         # "auto" becomes the measured faster solver for this size (the P1 start chooses its own)
         self.requested_linear_solver = self.opts.linear_solver
         dofs = self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
-        chosen = solvers.choose_linear_solver(self.opts.linear_solver, domain.gdim, dofs, not walls)
+        # L-BFGS keeps one factorisation: the direct solver pays off up to larger 3D problems
+        lbfgs = self.opts.method != "newton" and not walls and self.opts.yield_treatment == "none"
+        chosen = solvers.choose_linear_solver(self.opts.linear_solver, domain.gdim, dofs, not walls, lbfgs)
         self.opts = replace(self.opts, linear_solver=chosen)
         self._build_snes(F, J, constraints, walls)
         self.probe = QuadratureProbe(msh, self.strain, self.rho, self.opts.qdeg, domain.axisymmetric)
