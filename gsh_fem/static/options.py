@@ -58,8 +58,8 @@ class StaticOptions:
     # first inverse Hessian is the factorised Jacobian of the starting iterate, so one
     # factorisation per solve (falls back to Newton from the same start if it fails); "auto":
     # lbfgs with a direct linear solver where the Jacobian is symmetric (no Coulomb walls) and
-    # there is no plastic continuation, Newton elsewhere. 116k dofs: 1.7x faster
-    # (docs/performance.md)
+    # there is no plastic continuation, Newton elsewhere. Gravity column at 1e5 dofs: 1.5x faster
+    # in 2D, 3.3x in 3D (docs/performance.md)
     method: str = "auto"
     strain_gradient: bool = False  # the material's gradient energy [GSE3] (fem/strain_gradient.py)
     gradient_penalty: float = 10.0  # its interior-penalty beta
