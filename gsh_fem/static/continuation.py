@@ -97,6 +97,9 @@ def classify(
     return "diverged", f"Newton diverged at load factor {lam:.4g} with no yield or tension found{ctx}"
 
 
+_METHOD_LABEL = {"newton": "Newton", "lbfgs": "L-BFGS"}
+
+
 class Continuation:
     """The solve strategy of one StaticProblem (see the module docstring). Its state is the log
     of the current solve's steps and the P1 problem of the degree sequencing, built once."""
@@ -155,7 +158,7 @@ class Continuation:
         res = self._coarse.solve(lam)
         self._p1_seconds += time.perf_counter() - t0
         self._log("p1 start", lam, res.newton_iterations, res.linear_iterations, res.ok, math.nan, 0, t0)
-        self._say(f"  p1 start: {res.status}, Newton its {res.newton_iterations}")
+        self._say(f"  p1 start: {res.status}, {_METHOD_LABEL[res.method]} its {res.newton_iterations}")
         if not res.ok:
             return False
         pb.interpolate_from(self._coarse)
@@ -179,7 +182,11 @@ class Continuation:
     def _attempt(self, kind: str, lam: float, max_it: int | None = None) -> bool:
         """One Newton solve from the current iterate, logged as a step."""
         t0 = time.perf_counter()
+        fallbacks = self.problem.lbfgs_fallbacks
         out = self.problem.newton(max_it)
+        method = _METHOD_LABEL[self.problem.method]
+        if self.problem.lbfgs_fallbacks > fallbacks:
+            method = "L-BFGS failed, Newton from its start: all"
         self._log(
             kind, lam, out.iterations, out.linear_iterations, out.converged, out.residual, out.reason, t0
         )
@@ -187,7 +194,8 @@ class Continuation:
         label = f"load factor {lam:.4g}" if kind == "load" else f"floor eps {eps:.1e}"
         n = sum(st["kind"] != "p1 start" for st in self.steps)
         self._say(
-            f"  {kind} step {n:3d}: {label}  Newton its {out.iterations:2d}  |F|/|f| = {out.residual:.2e}  "
+            f"  {kind} step {n:3d}: {label}  {method} its {out.iterations:2d}  "
+            f"|F|/|f| = {out.residual:.2e}  "
             f"{'ok' if out.converged else f'FAILED (reason {out.reason})'}"
         )
         return out.converged
