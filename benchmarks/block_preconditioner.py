@@ -22,6 +22,18 @@ VARIANTS = {
     "MUMPS": ["--linear-solver", "direct"],
     "Schur, GAMG": ["--linear-solver", "schur"],
     "Schur, MUMPS on S_p": ["--linear-solver", "schur", "-fieldsplit_1_pc_type", "lu"],
+    "MUMPS, reuse 0.1": ["--linear-solver", "direct", "--jacobian-reuse", "0.1"],
+    "Schur, GAMG, reuse 0.1": ["--linear-solver", "schur", "--jacobian-reuse", "0.1"],
+    **{
+        f"Schur, GAMG, PC lag {lag}": [
+            "--linear-solver",
+            "schur",
+            "-snes_lag_preconditioner",
+            str(lag),
+            "-snes_lag_preconditioner_persists",
+        ]
+        for lag in (3, 10)
+    },
 }
 
 

@@ -1,6 +1,7 @@
 """Static solver on small meshes: closed forms, convergence orders, regularisation, extremes."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -236,7 +237,7 @@ def test_extreme_cases_keep_closed_form(both, case):
 
 def test_iterative_matches_direct(mat):
     """CG + GAMG (rigid-body near-nullspace) gives the direct solution."""
-    pd, rd = gravity_column(mat, 1e-8, n=12)
+    pd, rd = gravity_column(mat, 1e-8, n=12, method="newton")
     pi, ri = gravity_column(mat, 1e-8, n=12, linear_solver="iterative")
     assert rd.ok and ri.ok
     assert ri.linear_iterations > ri.newton_iterations  # really iterative
@@ -260,13 +261,37 @@ def test_lbfgs_is_newtons_solution_on_one_factorisation(mat):
 
 def test_a_failed_lbfgs_solve_is_redone_by_newton(mat):
     """Four iterations are too few for L-BFGS from the P1 start, enough for Newton: the solve
-    still converges, by Newton from the same start, and says so."""
+    still converges, by Newton from the same start, and says so. The SNES is L-BFGS again
+    afterwards, with the line search's scale-free tolerances, and so is the next solve."""
     pn, rn = gravity_column(mat, 1e-8, n=32, method="newton", max_newton=4)
     pl, rl = gravity_column(mat, 1e-8, n=32, max_newton=4)
     assert rn.ok and rl.ok and rl.lbfgs_fallbacks == 1
     assert rl.newton_iterations == 4 + rn.newton_iterations
     d1, d2 = pn.disp.x.array, pl.disp.x.array
     assert np.linalg.norm(d1 - d2) / np.linalg.norm(d1) < 1e-12
+    snes = pl.nonlinear.solver
+    assert snes.getType() == "qn" and snes.getLineSearch().getType() == "cp"
+    assert snes.getLineSearch().getTolerances()[3:5] == (0.0, 1e-12)  # atol, ltol
+    pl.opts = replace(pl.opts, max_newton=30)
+    again = pl.solve()
+    assert again.ok and again.method == "lbfgs" and again.lbfgs_fallbacks == 0 and again.jacobians == 1
+    assert np.linalg.norm(pl.disp.x.array - d1) / np.linalg.norm(d1) < 1e-8
+
+
+def test_auto_keeps_newton_where_its_options_or_the_users_ask_for_it(mat):
+    """ "auto" is L-BFGS only on the plain problem: a Jacobian reuse or lag, the plastic
+    continuation, a user's -snes_type or an iterative -ksp_type keep Newton."""
+    _, plain = gravity_column(mat, 1e-8, n=8)
+    assert plain.method == "lbfgs" and plain.linear_iterations == plain.newton_iterations
+    for kw in (
+        {"jacobian_reuse": 0.1},
+        {"jacobian_lag": 2},
+        {"yield_treatment": "plastic"},
+        {"petsc_options": {"snes_type": "newtonls"}},
+        {"petsc_options": {"ksp_type": "cg", "pc_type": "gamg"}},
+    ):
+        _, res = gravity_column(mat, 1e-8, n=8, **kw)
+        assert res.ok and res.method == "newton", kw
 
 
 def test_homogeneous_predictor_is_exact(mat):

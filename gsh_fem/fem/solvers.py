@@ -19,13 +19,14 @@ from gsh_fem.errors import InputError
 LINEAR_SOLVERS = ("direct", "iterative")
 STATIC_LINEAR_SOLVERS = ("auto", *LINEAR_SOLVERS)
 # "auto": CG + GAMG from this many unknowns on for symmetric 3D problems, MUMPS below and in 2D
-# (docs/performance.md, 3D P2 column). Solved by Newton (a factorisation per step), 1 rank:
-# MUMPS 14.3 / 44.9 s, CG+GAMG 16.0 / 31.9 s at 62k / 111k dofs; 2 ranks at 111k 28.0 / 16.8 s.
-# By L-BFGS (one factorisation per solve), 1 rank: MUMPS 14.9 / 41.8 s, CG+GAMG (Newton) 22.6 /
-# 46.2 s at 111k / 208k; 2 ranks at 111k 8.8 / 10.2 s. 2D: MUMPS 2.4x faster; Coulomb walls:
-# GMRES+GAMG 2.6x slower at 16k dofs
+# (docs/performance.md, 3D P2 column). Solved by Newton (a factorisation per step; 2026-12-18),
+# 1 rank: MUMPS 14.3 / 44.9 s, CG+GAMG 16.0 / 31.9 s at 62k / 111k dofs; 2 ranks at 111k 28.0 /
+# 16.8 s. By L-BFGS (one factorisation per solve; 2026-12-25, a faster machine), 1 rank: MUMPS
+# 14.9 / 41.8 s against CG+GAMG (Newton) 22.6 / 46.2 s at 111k / 208k; 2 ranks at 111k 8.8 /
+# 10.2 s; at 374k 113.7 s (9.6 GB) against 84.8 s (1.4 GB). 2D: MUMPS 2.4x faster; Coulomb
+# walls: GMRES+GAMG 2.6x slower at 16k dofs
 AUTO_ITERATIVE_DOFS = 80_000
-AUTO_ITERATIVE_DOFS_LBFGS = 200_000
+AUTO_ITERATIVE_DOFS_LBFGS = 240_000  # parity, log-interpolated between 208k and 374k
 
 
 def choose_linear_solver(kind: str, gdim: int, dofs: int, symmetric: bool, lbfgs: bool = False) -> str:

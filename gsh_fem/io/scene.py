@@ -84,7 +84,9 @@ def parser(description: str) -> argparse.ArgumentParser:
         help="the static solve: Newton, L-BFGS on one factorisation (falls back to Newton), or auto "
         "(L-BFGS with a direct solver and no Coulomb walls), default %(default)s",
     )
-    _jacobian_reuse_argument(p, "static Newton and dynamic filling: ")
+    _jacobian_reuse_argument(
+        p, "static Newton (so --nonlinear-solver auto takes Newton) and dynamic filling: "
+    )
     _gradient_arguments(p, StaticOptions.gradient_penalty, " (the static solve; a dynamic filling: without)")
     p.add_argument(
         "--stiffness-floor",

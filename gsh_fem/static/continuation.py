@@ -98,6 +98,9 @@ def classify(
 
 
 _METHOD_LABEL = {"newton": "Newton", "lbfgs": "L-BFGS"}
+# a load step that took at most this many iterations lets the next one grow (L-BFGS needs about
+# twice Newton's: 8-9 against 4 at rtol 1e-9 on the gravity column, docs/performance.md)
+_EASY_STEP = {"newton": 4, "lbfgs": 10}
 
 
 class Continuation:
@@ -275,7 +278,7 @@ class Continuation:
             if not conv or status != "ok":
                 break
             lam, d_old = lam_new, pb.state()
-            if self.steps[-1]["newton"] <= 4:
+            if self.steps[-1]["newton"] <= _EASY_STEP[pb.method]:
                 step = min(step * o.growth, target)
         if status == "ok":
             n = sum(st["kind"] != "p1 start" for st in self.steps)

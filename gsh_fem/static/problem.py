@@ -73,7 +73,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class NewtonOutcome:
-    """One Newton solve (with Coulomb walls: the whole active-set loop): converged, iteration
+    """One Newton (or L-BFGS) solve (with Coulomb walls: the whole active-set loop): converged, iteration
     counts, residual relative to the force scale, and SNES's reason (-100: the active set did
     not settle)."""
 
@@ -239,9 +239,10 @@ class StaticProblem:
         self.requested_linear_solver = self.opts.linear_solver
         dofs = self.V.dofmap.index_map.size_global * self.V.dofmap.index_map_bs
         # L-BFGS keeps one factorisation: the direct solver pays off up to larger 3D problems
-        lbfgs = self.opts.method != "newton" and not walls and self.opts.yield_treatment == "none"
+        lbfgs = self._lbfgs_candidate(walls)
         chosen = solvers.choose_linear_solver(self.opts.linear_solver, domain.gdim, dofs, not walls, lbfgs)
         self.opts = replace(self.opts, linear_solver=chosen)
+        self.method = "lbfgs" if lbfgs and (self.opts.method == "lbfgs" or chosen == "direct") else "newton"
         self._build_snes(F, J, constraints, walls)
         self.probe = QuadratureProbe(msh, self.strain, self.rho, self.opts.qdeg, domain.axisymmetric)
 
@@ -365,14 +366,20 @@ class StaticProblem:
         }
         if self.opts.jacobian_lag > 1:
             opts["snes_lag_jacobian"] = self.opts.jacobian_lag
-        direct = self.opts.linear_solver == "direct"  # the one factorisation is what L-BFGS saves
-        auto_lbfgs = symmetric and direct and self.opts.yield_treatment == "none"
-        lbfgs = self.opts.method == "lbfgs" or (self.opts.method == "auto" and auto_lbfgs)
-        self.method = "lbfgs" if lbfgs else "newton"  # the SNES's method (StaticOptions.method)
         if self.method == "lbfgs":
             opts.update(_LBFGS_OPTIONS)
+        # what a switch of method between Newton and L-BFGS sets again (_set_snes_type): the
+        # line search (PETSc makes a new one) and the user's options for either
+        user = self.opts.petsc_options
+        self._switch_options: dict[str, Any] = {
+            k: v for k, v in opts.items() if k.startswith("snes_linesearch_")
+        }
+        self._switch_options |= {
+            k: v for k, v in user.items() if k.startswith(("snes_linesearch_", "snes_qn_"))
+        }
         self._prefix = solvers.unique_prefix("gsh_static")
         opts, extra = solvers.stage_user_options(self._prefix, opts, self.opts.petsc_options)
+        self.method = "lbfgs" if opts["snes_type"] == "qn" else "newton"  # a user's -snes_type wins
         self.nonlinear = NonlinearProblem(
             F, self.disp, bcs=self.bcs, petsc_options_prefix=self._prefix, petsc_options=opts
         )
@@ -612,17 +619,30 @@ class StaticProblem:
             linear_iterations=out.linear_iterations + again.linear_iterations,
         )
 
+    def _lbfgs_candidate(self, walls: Sequence) -> bool:
+        """Whether StaticOptions.method allows L-BFGS here: asked for, or "auto" on a symmetric
+        Jacobian (no Coulomb walls) without the plastic continuation, Jacobian lag or reuse
+        (Newton's options), and with the PETSc options leaving SNES and the direct solve be."""
+        o = self.opts
+        if o.method != "auto":
+            return o.method == "lbfgs"
+        user = o.petsc_options
+        plain = not walls and o.yield_treatment == "none" and o.jacobian_lag == 1 and o.jacobian_reuse == 0
+        return plain and "snes_type" not in user and user.get("ksp_type", "preonly") == "preonly"
+
     def _set_snes_type(self, method: str) -> None:
-        """Switch the SNES between Newton (with this problem's line search) and L-BFGS."""
+        """Switch the SNES between Newton and L-BFGS, with this problem's line search."""
         snes = self.nonlinear.solver
-        chosen = _LBFGS_OPTIONS if method == "lbfgs" else {"snes_type": "newtonls"}
+        chosen = {
+            **(_LBFGS_OPTIONS if method == "lbfgs" else {"snes_type": "newtonls"}),
+            **self._switch_options,
+        }
         db = PETSc.Options()
         for k, v in chosen.items():
-            db.setValue(f"{self._prefix}{k}", v)
+            db.setValue(f"{self._prefix}{k}", "" if v is None else v)
         snes.setFromOptions()
         for k in chosen:
             db.delValue(f"{self._prefix}{k}")
-        snes.getLineSearch().setType(self.opts.linesearch)
 
     def _snes_solve(self, max_it: int | None = None) -> NewtonOutcome:
         snes = self.nonlinear.solver
@@ -640,6 +660,8 @@ class StaticProblem:
             self.system.set_state(self.nonlinear.x)
         reason = int(snes.getConvergedReason())  # type: ignore[call-overload]
         its, lin = snes.getIterationNumber(), snes.getLinearSolveIterations()
+        if snes.getType() == "qn" and snes.getKSP().getType() == "preonly":
+            lin = its  # SNESQN does not count its solves: one triangular solve an iteration
         fnorm = snes.getFunctionNorm()
         converged = reason > 0 and math.isfinite(fnorm) and fnorm <= 10 * atol
         if reason <= 0:  # a failed factorisation would fail every later solve: start afresh
