@@ -86,8 +86,13 @@ class NewtonOutcome:
 
 _SCALAR: Any = PETSc.ScalarType  # the real type of this PETSc build (float64)
 
-# L-BFGS scaled by the Jacobian of its first iterate (SNESQN): never restarted, so the one
-# factorisation serves the whole solve (its line search is the problem's, as Newton's)
+# L-BFGS scaled by the Jacobian of its first iterate (SNESQN). The step is d_k = -H_k F(x_k),
+# where H_k approximates the inverse Hessian of Pi: it starts from H_0 = J(x_0)^-1 (the one
+# factorisation) and is corrected by the last m pairs s_i = x_(i+1) - x_i, y_i = F(x_(i+1)) -
+# F(x_i) so that H y_i = s_i (the secant condition; the two-loop recursion, 4m vector
+# operations and one triangular solve a step). For a symmetric positive definite Hessian close
+# to J(x_0) it converges superlinearly. Never restarted, so the factorisation serves the whole
+# solve; its line search is the problem's, as Newton's.
 _LBFGS_OPTIONS = {
     "snes_type": "qn",
     "snes_qn_type": "lbfgs",
