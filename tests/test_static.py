@@ -261,8 +261,8 @@ def test_lbfgs_is_newtons_solution_on_one_factorisation(mat):
 
 def test_a_failed_lbfgs_solve_is_redone_by_newton(mat):
     """Four iterations are too few for L-BFGS from the P1 start, enough for Newton: the solve
-    still converges, by Newton from the same start, and says so. The SNES is L-BFGS again
-    afterwards, with the line search's scale-free tolerances, and so is the next solve."""
+    still converges, by Newton from the same start, and says so; Newton stays for the rest of
+    that solve. The next solve is L-BFGS again, with the line search's scale-free tolerances."""
     pn, rn = gravity_column(mat, 1e-8, n=32, method="newton", max_newton=4)
     pl, rl = gravity_column(mat, 1e-8, n=32, max_newton=4)
     assert rn.ok and rl.ok and rl.lbfgs_fallbacks == 1
@@ -270,11 +270,12 @@ def test_a_failed_lbfgs_solve_is_redone_by_newton(mat):
     d1, d2 = pn.disp.x.array, pl.disp.x.array
     assert np.linalg.norm(d1 - d2) / np.linalg.norm(d1) < 1e-12
     snes = pl.nonlinear.solver
-    assert snes.getType() == "qn" and snes.getLineSearch().getType() == "cp"
-    assert snes.getLineSearch().getTolerances()[3:5] == (0.0, 1e-12)  # atol, ltol
+    assert snes.getType() == "newtonls" and pl.active_method == "newton"
     pl.opts = replace(pl.opts, max_newton=30)
     again = pl.solve()
     assert again.ok and again.method == "lbfgs" and again.lbfgs_fallbacks == 0 and again.jacobians == 1
+    assert snes.getType() == "qn" and snes.getLineSearch().getType() == "cp"
+    assert snes.getLineSearch().getTolerances()[3:5] == (0.0, 1e-12)  # atol, ltol
     assert np.linalg.norm(pl.disp.x.array - d1) / np.linalg.norm(d1) < 1e-8
 
 

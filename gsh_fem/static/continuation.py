@@ -187,9 +187,9 @@ class Continuation:
         t0 = time.perf_counter()
         fallbacks = self.problem.lbfgs_fallbacks
         out = self.problem.newton(max_it)
-        method = _METHOD_LABEL[self.problem.method]
+        method = _METHOD_LABEL[self.problem.active_method]
         if self.problem.lbfgs_fallbacks > fallbacks:
-            method = "L-BFGS failed, Newton from its start: all"
+            method = "L-BFGS failed, Newton from its start (and for the rest of the solve): all"
         self._log(
             kind, lam, out.iterations, out.linear_iterations, out.converged, out.residual, out.reason, t0
         )
@@ -278,7 +278,7 @@ class Continuation:
             if not conv or status != "ok":
                 break
             lam, d_old = lam_new, pb.state()
-            if self.steps[-1]["newton"] <= _EASY_STEP[pb.method]:
+            if self.steps[-1]["newton"] <= _EASY_STEP[pb.active_method]:
                 step = min(step * o.growth, target)
         if status == "ok":
             n = sum(st["kind"] != "p1 start" for st in self.steps)
@@ -305,6 +305,7 @@ class Continuation:
     def _start(self) -> dict[str, float]:
         self.steps = []
         self._p1_seconds = 0.0
+        self.problem.restore_method()
         return {
             "t": time.perf_counter(),
             "jacobians": self.problem.jacobian_assemblies,

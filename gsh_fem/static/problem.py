@@ -393,6 +393,7 @@ class StaticProblem:
         self._setup_options = solvers.SetupOptions(self._prefix, opts, extra)
         self.unused_petsc_options: list[str] = []
         self.lbfgs_fallbacks = 0  # L-BFGS solves that failed and were redone by Newton
+        self._lbfgs_off = False  # Newton after an L-BFGS failure, until restore_method()
         self.jacobian_assemblies = 0  # each one a factorisation with the direct solver
         snes = self.nonlinear.solver
         self.nonlinear.A.setOption(PETSc.Mat.Option.SYMMETRIC, symmetric)  # type: ignore[arg-type]
@@ -601,10 +602,24 @@ class StaticProblem:
             return 0
         return self.friction.limit_by_grains(self.wall_stress(), self.mat.xi, self.opts.wall_mu_rtol, F)
 
+    @property
+    def active_method(self) -> str:
+        """The method the next SNES solve uses: ``method``, or Newton after an L-BFGS failure
+        until ``restore_method``."""
+        return "newton" if self._lbfgs_off else self.method
+
+    def restore_method(self) -> None:
+        """L-BFGS again after a fallback (the continuation calls it when a solve starts)."""
+        if self._lbfgs_off:
+            self._set_snes_type("lbfgs")
+            self._lbfgs_off = False
+
     def _newton_once(self, max_it: int | None = None) -> NewtonOutcome:
-        """One SNES solve from the current iterate; an L-BFGS solve that fails is repeated by
-        Newton from the same start (its iterations are counted in both)."""
-        if self.method != "lbfgs":
+        """One SNES solve from the current iterate. An L-BFGS solve that fails is repeated by
+        Newton from the same start (its iterations are counted in both), and Newton stays for
+        the rest of that continuation: a problem hard enough to fail L-BFGS once (yield, the
+        floor homotopy) would fail it again and pay twice."""
+        if self.active_method != "lbfgs":
             return self._snes_solve(max_it)
         start = self.disp.x.array.copy()
         out = self._snes_solve(max_it)
@@ -613,10 +628,8 @@ class StaticProblem:
         self.disp.x.array[:] = start
         self.disp.x.scatter_forward()
         self._set_snes_type("newton")
-        try:
-            again = self._snes_solve(max_it)
-        finally:
-            self._set_snes_type("lbfgs")
+        self._lbfgs_off = True
+        again = self._snes_solve(max_it)
         self.lbfgs_fallbacks += 1
         return replace(
             again,
