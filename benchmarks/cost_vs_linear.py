@@ -113,6 +113,7 @@ CASES = {
     "default": {},
     "default, rtol=1e-6": {"rtol": 1e-6},
     "default, P1 rtol=1e-6": {"p1_start_rtol": 1e-6},
+    "default, basic line search": {"linesearch": "basic"},
     **{name: {"method": "newton", **case} for name, case in NEWTON_CASES.items()},
 }
 
