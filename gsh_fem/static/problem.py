@@ -247,8 +247,8 @@ class StaticProblem:
         lbfgs = self._lbfgs_candidate(walls)
         chosen = solvers.choose_linear_solver(self.opts.linear_solver, domain.gdim, dofs, not walls, lbfgs)
         self.opts = replace(self.opts, linear_solver=chosen)
-        self.method = "lbfgs" if lbfgs and (self.opts.method == "lbfgs" or chosen == "direct") else "newton"
-        self._build_snes(F, J, constraints, walls)
+        wanted = "lbfgs" if lbfgs and (self.opts.method == "lbfgs" or chosen == "direct") else "newton"
+        self._build_snes(F, J, constraints, walls, wanted)
         self.probe = QuadratureProbe(msh, self.strain, self.rho, self.opts.qdeg, domain.axisymmetric)
 
     @classmethod
@@ -356,7 +356,7 @@ class StaticProblem:
         D = self._max_prescribed() / float(np.max(hi - lo))
         return self.B_ref * D**1.5, D
 
-    def _build_snes(self, F: Any, J: Any, constraints: Sequence, walls: Sequence) -> None:
+    def _build_snes(self, F: Any, J: Any, constraints: Sequence, walls: Sequence, method: str) -> None:
         symmetric = not walls  # friction rows make the Jacobian non-symmetric
         # line-search tolerances must be scale free: dot(F, dx) is an energy, tiny in SI for
         # strains ~1e-4, and PETSc's absolute default (1e-15) would stop Newton at its start
@@ -371,7 +371,7 @@ class StaticProblem:
         }
         if self.opts.jacobian_lag > 1:
             opts["snes_lag_jacobian"] = self.opts.jacobian_lag
-        if self.method == "lbfgs":
+        if method == "lbfgs":
             opts.update(_LBFGS_OPTIONS)
         # what a switch of method between Newton and L-BFGS sets again (_set_snes_type): the
         # line search (PETSc makes a new one) and the user's options for either
