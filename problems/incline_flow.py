@@ -22,6 +22,7 @@ from collections.abc import Callable
 import gsh_fem.dolfinx_env  # noqa: F401
 
 import numpy as np
+from mpi4py import MPI
 
 from gsh_fem.calibration.targets import left_layer_stability_deg, repose_angle_deg
 from gsh_fem.constants import G
@@ -35,6 +36,7 @@ from gsh_fem.material import closed_forms as cf
 
 LOCALIZED = 3.0  # largest / smallest shear rate inside a localized layer (the local state: 1.1-1.3)
 LOCAL_DEPTHS = 21  # depths of the local rheology's steady layer (linear in between)
+SETTLE_TIME = 1e-2  # s: the one-go layer settles over this (T_g of the jump ~ 4e-10 /s on 5 mm, loose bound)
 # a run ends where the density falls below RHO_BAR_MARGIN rho_bar somewhere: the end of GSH's
 # dense branch (no elastic or seismic stress below rho_bar), where the solver is lost
 RHO_BAR_MARGIN = 1.005
@@ -88,9 +90,10 @@ def arguments():
         default="held",
         choices=("held", "natural"),
         help="with --strain-gradient: base and surface hold the normal gradients of u and rho of the "
-        "starting layer (steady mode) or of the local steady layer at the slope's angle (a flow "
-        "tilted back and up again), or none (natural: they flatten u and rho over l_g; the tilt "
-        "mode's starts from rest always)",
+        "starting layer (steady mode), of the layer at rest at the slope's angle (tilt mode, built "
+        "in one go) or of the local steady layer at the slope's angle (a flow tilted back and up "
+        "again), or none (natural: they flatten u and rho over l_g; the layer built by the dynamics "
+        "always, as it was filled)",
     )
     return p
 
@@ -255,27 +258,46 @@ def tilt_up(pb, history, slope: il.Slope, args, top: float, inertial) -> dict:
 
 
 def run_start(mat, args, petsc, how: str) -> dict:
-    """A layer at rest at --tilt-from, built in one go (T_g = 0; the static solver's state) or
-    by the dynamics (``il.fill``), tilted up without inertia (it is static while a static state
-    exists): the angle where its surface passes --flowing, against closed_forms.layer_start_deg
-    (one go)."""
+    """A layer at rest at --tilt-from, built in one go (T_g = 0; the static solver's state,
+    settled into the discrete equilibrium: ``settle``) or by the dynamics (``il.fill``), tilted
+    up without inertia (it is static while a static state exists): the angle where its surface
+    passes --flowing, against closed_forms.layer_start_deg (one go)."""
     layer = layer_of(args, args.thicknesses[0])
     slope = il.Slope(args.tilt_from)
     opts = options(args, petsc, inertia=False)
     N_s = layer.surface_load(mat, args.tilt_from)
-    filled = {}
+    filled: dict = {}
+    walls: tuple = ()
     if how == "one-go":
-        pb = layer.problem(layer.domain(), mat, slope, opts, N_s)
+        walls = resting_walls(mat, args, layer, slope, N_s)
+        pb = layer.problem(layer.domain(), mat, slope, opts, N_s, gradient_walls=walls)
         il.start_at_rest(pb, mat, layer, args.tilt_from, N_s, 0.0)
+        filled = settle(pb)
     else:
         pb, res, static = il.fill(layer.domain(), mat, layer, args.tilt_from, opts, slope=slope)
         filled = {"filled_static": static, "filled_at_s": pb.t, "filling_steps": res.steps}
         filled |= {"filling_seconds": res.seconds, "filled_rho": pb.mean(pb.rho_ufl)}
     history = exports.LayerReadings(pb, layer.period, slope)
     history(pb)
-    inertial = lambda: layer.problem(pb.domain, mat, slope, options(args, petsc), N_s)  # noqa: E731
+    if not filled.get("settled", True):
+        return {"row": filled | {"status": "diverged", "started": False}, "history": history}
+    inertial = lambda: layer.problem(pb.domain, mat, slope, options(args, petsc), N_s, gradient_walls=walls)  # noqa: E731
+    filled["gradient_walls"] = wall_condition(args, walls)
     row = filled | tilt_up(pb, history, slope, args, cf.layer_start_deg(mat, args.rho0) + 8.0, inertial)
     return {"row": row, "history": history}
+
+
+def settle(pb) -> dict:
+    """Let the layer built in one go settle into the discrete equilibrium before the tilt
+    (``DynamicProblem.settle`` over SETTLE_TIME): how far it moved, and the T_g it made."""
+    u0 = pb.field_array(1).copy()
+    rep = pb.settle(SETTLE_TIME)
+    row = {"settled": rep.converged, "settle_time_s": SETTLE_TIME, "settle_newton": rep.newton}
+    if not rep.converged:
+        return row | {"message": f"the layer built in one go did not settle: {rep.reason}"}
+    change = pb.comm.allreduce(float(np.abs(pb.field_array(1) - u0).max(initial=0.0)), op=MPI.MAX)
+    size = pb.comm.allreduce(float(np.abs(u0).max(initial=0.0)), op=MPI.MAX)
+    return row | {"settle_strain_change": change / size, "settle_T_g_max": pb.field_range(3)[1]}
 
 
 def stop_only(mat, args, petsc, out, results: dict) -> tuple[str, dict]:
@@ -326,6 +348,21 @@ def following_walls(mat, args, layer: il.Layer, slope: il.Slope, N_s: float) -> 
         except ValueError:  # past the steepest flow under the lighter load of a steeper slope
             break
         table.append((th, il.flowing_profile(local)))
+    return il.held_gradients_along(slope, table)
+
+
+def resting_walls(mat, args, layer: il.Layer, slope: il.Slope, N_s: float) -> tuple:
+    """``gradient_walls`` for a layer at rest tilted up: the gradients of the layer at rest
+    (``il.rest_profile``) every degree from --tilt-from to the yield angle, interpolated at the
+    slope's angle (held at the ends)."""
+    if not (args.strain_gradient and args.gradient_walls == "held"):
+        return ()
+    c0 = math.cos(math.radians(args.tilt_from))
+    N_at = lambda th: N_s * math.cos(math.radians(th)) / c0  # noqa: E731  the load follows the slope
+    hi = cf.incline_stability_deg(mat, strict=False) - 0.01
+    table = [
+        (th, il.rest_profile(mat, layer, th, N_at(th))) for th in [*np.arange(args.tilt_from, hi, 1.0), hi]
+    ]
     return il.held_gradients_along(slope, table)
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from gsh_fem.constants import G
+from gsh_fem.errors import InputError
 from gsh_fem.material import closed_forms as cf
 from gsh_fem.material import pointwise
 from tests.test_dynamic_scenes import scene
@@ -333,3 +334,49 @@ def test_a_cold_base_holds_T_g_at_zero(tmp_path):
 def test_incline_flow_refuses_bad_input(tmp_path, extra, message):
     rc, s = scene("incline_flow", 1, tmp_path, *extra)
     assert rc == 2 and message in s["message"]
+
+
+def _one_go_layer(ny: int = 4):
+    """A 5 mm loose-bound layer built in one go at 22.5 deg, P2 with the gradient energies and
+    the natural condition, quasi-static (the tilt mode's start from rest)."""
+    from gsh_fem.dynamic import inclined_layer as il
+    from gsh_fem.dynamic.options import DynamicOptions
+    from gsh_fem.material import load_material
+
+    loose = load_material("glass_beads_loose_bound")
+    layer = il.Layer(0.005, ny, 2, 1400.0, 10.0)
+    opts = DynamicOptions(degree=2, strain_gradient=True, lagrangian=True, frame_axes=(1,), verbose=False)
+    N_s = layer.surface_load(loose, 22.5)
+    pb = layer.problem(layer.domain(), loose, lambda t: 22.5, opts, N_s)
+    il.start_at_rest(pb, loose, layer, 22.5, N_s, 0.0)
+    return pb
+
+
+def test_a_layer_built_in_one_go_settles_into_the_gradient_energies_equilibrium():
+    """The closed-form layer at rest ignores the gradient stress: without inertia its first
+    step jumps, by the same strain whatever its size: Newton fails, or the error control
+    shrinks the step, down to dt_min. ``settle`` takes that jump alone: the settled strain is
+    the same for steps of 1e-2 and 1e-1 s (to the 1/dt share of the T_g it makes), and from it
+    the layer at rest steps on in steps of its own time scale (before: 1e-8 s steps)."""
+    from gsh_fem.dynamic.stepping import run
+
+    pb = _one_go_layer()
+    res = run(pb, 0.1, 1e-3)
+    assert res.status == "diverged" and pb.t == 0.0 and "fell below dt_min" in res.message
+    u0 = _one_go_layer().field_array(1)
+    settled = {}
+    for dt in (1e-2, 1e-1):
+        pb = _one_go_layer()
+        rep = pb.settle(dt)
+        assert rep.converged and pb.t == dt and len(pb.history) == 1
+        settled[dt] = (pb.field_array(1), pb.field_range(3)[1])
+    (u_a, T_a), (u_b, T_b) = settled[1e-2], settled[1e-1]
+    jump = np.abs(u_b - u0).max() / np.abs(u0).max()
+    assert jump == pytest.approx(0.139, abs=0.01)  # the closed form's distance from equilibrium
+    assert np.abs(u_a - u_b).max() < 1e-3 * np.abs(u_b - u0).max()
+    assert T_a < 1e-9 and T_b == pytest.approx(T_a / 10, rel=0.02)  # the jump's velocity makes it: 1/dt
+    res = run(pb, pb.t + 1.0, 1e-3)
+    assert res.status == "ok" and res.steps < 20
+    assert np.abs(pb.field_array(1) - u_b).max() < 1e-4 * np.abs(u_b - u0).max()  # at rest
+    with pytest.raises(InputError, match="only a start"):
+        pb.settle(1e-2)

@@ -526,6 +526,26 @@ class DynamicProblem:
         )
         self.restore()
 
+    def settle(self, dt: float) -> StepReport:
+        """Consistent initialisation of a quasi-static start: one backward-Euler step of dt,
+        kept without an error estimate, the history restarted from it.
+
+        Without inertia the fields must satisfy equilibrium at every instant. A start that is
+        not an equilibrium of the discrete equations (a closed-form profile, which ignores the
+        gradient energies' stress) jumps to one in its first step, by the same displacement w
+        whatever the step's size: the error control cannot resolve that and shrinks the step
+        without end. The jump's velocity w/dt produces T_g of order (w/dt)^2: dt should be long
+        enough for that to be negligible (and short enough for Newton)."""
+        if self.opts.inertia:
+            raise InputError("settle: a start with inertia has no jump to settle (it rings instead)")
+        if len(self.history) != 1:
+            raise InputError("settle: only a start (no step taken yet) is settled")
+        rep = self.advance(dt)
+        if rep.converged:
+            self.accept()
+            self.history.restart(self.history.newest)
+        return rep
+
     def undo_last(self) -> None:
         """Forget the last accepted step (the start-up error check of stepping.run)."""
         self.history.drop_newest()
