@@ -10,6 +10,8 @@ base and surface whose double tractions hold the starting layer's gradients), as
 Each run's outcome, Froude number, packing, Bagnold exponent (the shear rate against depth,
 gamma_dot ~ N^beta, Bagnold: 0.5) and its local-rheology counterpart are tabulated; steady
 runs give mu = |sigma_xy|/sigma_yy against I = gamma_dot d/sqrt(sigma_yy/rho_g) at every depth.
+Each run also gets Bagnold's flow rule at GSH's inertial number of the slope and at Jop et
+al.'s (``flow_rule``: columns I_gsh, bagnold_Fr, I_jop; mesh-free, also with --reuse).
 Measured (0.5 mm glass beads): steady flows between theta1 = 20.9 and theta2 = 32.8 deg, Fr =
 0.136 h/h_stop(theta) with h_stop = L d (tan theta2 - tan theta)/(tan theta - tan theta1),
 L ~ 1-2 (Pouliquen 1999; GDR MiDi 2004), packing ~0.57-0.60, mu(I) of Jop et al. (2006).
@@ -31,9 +33,11 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from scipy.optimize import brentq
 
 from benchmarks.common import RESULTS, ROOT, markdown, write_csv
 from gsh_fem.calibration import targets as tg
+from gsh_fem.constants import G
 from gsh_fem.homogeneous import waves
 from gsh_fem.material import closed_forms as cf
 from gsh_fem.material import load_material
@@ -113,7 +117,27 @@ def one(theta: float, h: float, reuse: bool, local: bool = False, natural: bool 
     row["pouliquen_Fr_L1"] = BETA * h / (0.0005 * (t2 - t) / (t - t1)) if theta < THETA2 else float("inf")
     y = run.get("lost_contact_at_y") if run["outcome"] == "diverged" else None
     row["lost_contact_at_y_mm"] = 1e3 * y if y is not None else float("nan")
-    return row
+    return row | flow_rule(theta, h, row["phi"])
+
+
+def flow_rule(theta: float, h: float, phi: float) -> dict:
+    """Bagnold's flow rule (``closed_forms.bagnold_layer_froude``) at GSH's inertial number of
+    the slope (steady shear at the layer's mid-depth normal stress) and at Jop et al.'s: the
+    Froude numbers the run's would have with either mu(I)."""
+    mat, c = load_material(MATERIAL), math.cos(math.radians(theta))
+    d, mu = mat.required("d"), math.tan(math.radians(theta))
+    N_s = LOAD * d * 1400.0 * G * c  # the scene's surface load (grains at its rho0)
+    I_jop = brentq(lambda I: tg.jop_mu(I) - mu, 1e-6, 1e6) if mu < tg.jop_mu(1e6) else math.inf
+    out = {"I_gsh": math.nan, "bagnold_Fr": math.nan, "I_jop": I_jop}
+    if not math.isfinite(phi):
+        return out
+    N_mid, h_s = N_s + phi * mat.rho_g * G * c * h / 2, N_s / (phi * mat.rho_g * G * c)
+    try:
+        s = cf.local_rate_of_friction(mat, N_mid, mu)
+    except ValueError:  # no steady shear at this slope and pressure
+        return out
+    I = cf.inertial_number(mat, 2 * s.v[0, 1], N_mid)
+    return out | {"I_gsh": I, "bagnold_Fr": cf.bagnold_layer_froude(I, phi, h, h_s, d)}
 
 
 def mu_of_I_points(rows: list[dict], local: bool = False, natural: bool = False) -> list[tuple[float, float]]:
@@ -165,6 +189,16 @@ def main() -> int:
         print(
             f"steady shear at {N:g} Pa: stable from {th:.2f} deg (I = {I:.3f}) to theta_max {th_max:.2f} deg"
         )
+    steady = [r for r in rows if r["outcome"] == "steady" and math.isfinite(r["bagnold_Fr"])]
+    if steady:
+        dev = [r["Fr"] / r["bagnold_Fr"] - 1 for r in steady]
+        print(
+            f"flow rule: Fr / Bagnold's at GSH's I, {len(dev)} steady runs: {min(dev):+.4f}..{max(dev):+.4f}"
+        )
+        for a in sorted({r["theta_deg"] for r in steady}):
+            I = [r["I_gsh"] for r in steady if r["theta_deg"] == a]
+            jop = next(r["I_jop"] for r in steady if r["theta_deg"] == a)
+            print(f"  {a:g} deg: I {min(I):.3f}-{max(I):.3f}, Jop et al. {jop:.3f}: {max(I) / jop:.2f} of it")
     pts = mu_of_I_points(rows, args.local, args.natural_walls)
     if pts:
         I, mu = np.array(pts).T

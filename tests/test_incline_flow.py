@@ -380,3 +380,63 @@ def test_a_layer_built_in_one_go_settles_into_the_gradient_energies_equilibrium(
     assert np.abs(pb.field_array(1) - u_b).max() < 1e-4 * np.abs(u_b - u0).max()  # at rest
     with pytest.raises(InputError, match="only a start"):
         pb.settle(1e-2)
+
+
+@pytest.mark.parametrize(("material", "I_end"), [("glass_beads", 0.354), ("glass_beads_loose_bound", 0.354)])
+def test_steady_shear_never_passes_the_largest_inertial_number(material, I_end):
+    """sigma_yy >= the T_g pressure e1 gamma_dot^2/2, so I <= d sqrt(2 rho_g/e1(rho)); the
+    loose end of the steady states at 100 Pa, where the elastic part vanishes, reaches it."""
+    from gsh_fem.material import load_material
+
+    m = load_material(material)
+
+    def ratio(rate: float) -> tuple[float, float] | None:  # (I/I_max, I_max), None past the end
+        try:
+            s = cf.simple_shear_at_normal_stress(m, 100.0, rate)
+        except ValueError:
+            return None
+        I_max = cf.largest_inertial_number(m, s.rho)
+        return cf.inertial_number(m, rate, 100.0) / I_max, I_max
+
+    rates = np.geomspace(1.0, 3000.0, 40)
+    ratios = [r for r in map(ratio, rates) if r is not None]
+    assert max(r for r, _ in ratios) <= 1.0 + 1e-6 and ratios[0][0] < 0.05  # (1e-6: the solve)
+    lo, hi = rates[len(ratios) - 1], rates[len(ratios)]
+    for _ in range(25):  # to the loose end of the branch
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if ratio(mid) is not None else (lo, mid)
+    end, I_max = ratio(lo)
+    assert end == pytest.approx(1.0, abs=3e-3)
+    assert I_max == pytest.approx(I_end, abs=0.002)  # Jop et al.'s mu(I) still rises there (I_0 0.279)
+
+
+@pytest.mark.parametrize(("theta", "I_gsh"), [(27.0, 0.136), (28.0, 0.152), (30.0, 0.182)])
+def test_a_thick_local_layer_follows_bagnold_s_flow_rule_at_gsh_s_inertial_number(theta, I_gsh):
+    """Under the loose bound a steady layer's I hardly depends on the pressure, so the layer
+    has Bagnold's profile and Fr = bagnold_layer_froude(I(theta)): Pouliquen's flow rule, but
+    with GSH's I(theta), 0.41-0.52 of Jop et al.'s at 27-28 deg and 0.22 at 30 deg (the FEM
+    grid of benchmarks/incline_loose_bound follows the same formula to 0.6-1.7% at 10-20 mm)."""
+    from gsh_fem.calibration.targets import jop_mu
+    from gsh_fem.material import load_material
+
+    m = load_material("glass_beads_loose_bound")
+    d, c = m.required("d"), math.cos(math.radians(theta))
+    N_s = 10 * d * 1400.0 * G * c  # the benchmark's surface load of 10 grains
+    for h in (0.01, 0.02):
+        f = cf.local_layer_flow(m, theta, h, N_s, n=21)
+        Fr = np.trapezoid(f.velocity, f.depth) / h / math.sqrt(G * h * c)
+        phi = float(np.mean(f.rho)) / m.rho_g
+        I = float(f.I[len(f.I) // 2])
+        assert I == pytest.approx(I_gsh, abs=0.004)
+        assert Fr == pytest.approx(
+            cf.bagnold_layer_froude(I, phi, h, N_s / (phi * m.rho_g * G * c), d), rel=0.015
+        )
+    mu = math.tan(math.radians(theta))
+    I_jop = float(brentq_inverse(jop_mu, mu))
+    assert I_gsh / I_jop < 0.55  # the flow rule's slope is GSH's mu(I), not the measured one
+
+
+def brentq_inverse(f, y: float) -> float:
+    from scipy.optimize import brentq
+
+    return brentq(lambda x: f(x) - y, 1e-6, 1e3)

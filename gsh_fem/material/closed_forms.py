@@ -467,6 +467,29 @@ def steepest_layer_flow_deg(mat: Material, N_top: float, N_base: float, n: int =
     )
 
 
+def largest_inertial_number(mat: Material, rho: float) -> float:
+    """The largest I = gamma_dot d/sqrt(sigma_yy/rho_g) of steady simple shear at density rho:
+    sigma_yy holds the T_g pressure e1 v_s^2 = e1 gamma_dot^2/2 [3b-17a] and an elastic part
+    that is not negative, so I <= d sqrt(2 rho_g/e1(rho)). It is reached where the grains lose
+    elastic contact: the loose end of the steady states at a given normal stress (0.30-0.35 at
+    30-1000 Pa for glass beads), where mu(I) of Jop et al. still rises (their I_0 = 0.279)."""
+    e1 = bagnold_coefficients(mat, rho)[0]
+    return mat.required("d") * math.sqrt(2 * mat.rho_g / e1)
+
+
+def bagnold_layer_froude(I: float, phi: float, h: float, h_s: float, d: float, g: float = G) -> float:
+    """Fr = u_mean/sqrt(g h cos theta) of a layer of thickness h whose every depth flows at the
+    inertial number I (a local rheology mu(I) on a plane at tan theta = mu): gamma_dot =
+    (I/d) sqrt(phi g cos theta (z + h_s)) at depth z under a surcharge of h_s of grains at the
+    packing phi, so u(z) = (2/3)(I/d) sqrt(phi g cos theta) ((h + h_s)^1.5 - (z + h_s)^1.5)
+    (Bagnold's profile). Without surcharge Fr = (2/5) I sqrt(phi) h/d: Pouliquen's flow rule
+    Fr = beta h/h_stop(theta) is this with Jop et al.'s I(theta) (Forterre & Pouliquen 2008);
+    cos theta cancels."""
+    H = h + h_s
+    mean = (2.0 / 3.0) * (I / d) * math.sqrt(phi * g) * (H**1.5 - 0.4 * (H**2.5 - h_s**2.5) / h)
+    return mean / math.sqrt(g * h)
+
+
 def creep_decay_lengths(mat: Material, u: np.ndarray, rho: float, T: float) -> dict[str, float]:
     """Decay length of T_g (and of the creep rate) into a solid held below its critical stress
     next to a shear band ("Creep Motion"): the stationary balance div(kappa1 T grad T) =
