@@ -31,6 +31,8 @@ import math
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import brentq
@@ -48,9 +50,27 @@ ANGLES = (25.0, 26.0, 27.0, 28.0, 30.0, 32.0)  # deg
 THICKNESSES = (0.001, 0.002, 0.003, 0.005, 0.01, 0.02)  # m
 LOAD = 10.0  # grain diameters of surface load
 BETA, THETA1, THETA2 = 0.136, 20.9, 32.8  # Pouliquen (1999)
-OUT = RESULTS / "incline_loose_bound"
-OUT_LOCAL = RESULTS / "incline_loose_bound_local"
-OUT_NATURAL = RESULTS / "incline_loose_bound_natural"
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Which grid: the material, and P1 without the gradient energies (local) or their natural
+    condition at the walls (natural); its name names its results."""
+
+    material: str = MATERIAL
+    local: bool = False
+    natural: bool = False
+
+    @property
+    def name(self) -> str:
+        base = "incline_loose_bound" if self.material == MATERIAL else f"incline_{self.material}"
+        return base + ("_local" if self.local else ("_natural" if self.natural else ""))
+
+    @property
+    def out(self) -> Path:
+        return RESULTS / self.name
+
+
 KEYS = ("outcome", "t", "Fr", "local_Fr", "rho", "bagnold_beta", "local_bagnold_beta", "seconds")
 
 
@@ -95,17 +115,13 @@ def window_scan() -> list[dict]:
     return rows
 
 
-def where(local: bool, natural: bool):
-    return OUT_LOCAL if local else (OUT_NATURAL if natural else OUT)
-
-
-def one(theta: float, h: float, reuse: bool, local: bool = False, natural: bool = False) -> dict:
-    out = where(local, natural) / f"t{theta:g}_h{h:g}"
+def one(theta: float, h: float, reuse: bool, grid: Grid) -> dict:
+    out = grid.out / f"t{theta:g}_h{h:g}"
     summary = out / "incline_flow" / "summary.json"
     if not (reuse and summary.is_file()):
-        cmd = [sys.executable, str(ROOT / "problems" / "incline_flow.py"), "--material", MATERIAL]
-        cmd += [] if local else ["--strain-gradient", "--degree", "2"]
-        cmd += ["--gradient-walls", "natural"] if natural else []
+        cmd = [sys.executable, str(ROOT / "problems" / "incline_flow.py"), "--material", grid.material]
+        cmd += [] if grid.local else ["--strain-gradient", "--degree", "2"]
+        cmd += ["--gradient-walls", "natural"] if grid.natural else []
         cmd += ["--surface-load", str(LOAD), "--time", "4"]
         cmd += ["--jacobian-reuse", "0.1", "--angles", str(theta), "--thicknesses", str(h)]
         cmd += ["--write-every", "0", "--results", str(out), "--quiet", "--no-pictures"]
@@ -117,14 +133,14 @@ def one(theta: float, h: float, reuse: bool, local: bool = False, natural: bool 
     row["pouliquen_Fr_L1"] = BETA * h / (0.0005 * (t2 - t) / (t - t1)) if theta < THETA2 else float("inf")
     y = run.get("lost_contact_at_y") if run["outcome"] == "diverged" else None
     row["lost_contact_at_y_mm"] = 1e3 * y if y is not None else float("nan")
-    return row | flow_rule(theta, h, row["phi"])
+    return row | flow_rule(theta, h, row["phi"], grid.material)
 
 
-def flow_rule(theta: float, h: float, phi: float) -> dict:
+def flow_rule(theta: float, h: float, phi: float, material: str = MATERIAL) -> dict:
     """Bagnold's flow rule (``closed_forms.bagnold_layer_froude``) at GSH's inertial number of
     the slope (steady shear at the layer's mid-depth normal stress) and at Jop et al.'s: the
     Froude numbers the run's would have with either mu(I)."""
-    mat, c = load_material(MATERIAL), math.cos(math.radians(theta))
+    mat, c = load_material(material), math.cos(math.radians(theta))
     d, mu = mat.required("d"), math.tan(math.radians(theta))
     N_s = LOAD * d * 1400.0 * G * c  # the scene's surface load (grains at its rho0)
     I_jop = brentq(lambda I: tg.jop_mu(I) - mu, 1e-6, 1e6) if mu < tg.jop_mu(1e6) else math.inf
@@ -140,18 +156,13 @@ def flow_rule(theta: float, h: float, phi: float) -> dict:
     return out | {"I_gsh": I, "bagnold_Fr": cf.bagnold_layer_froude(I, phi, h, h_s, d)}
 
 
-def mu_of_I_points(rows: list[dict], local: bool = False, natural: bool = False) -> list[tuple[float, float]]:
+def mu_of_I_points(rows: list[dict], grid: Grid) -> list[tuple[float, float]]:
     """(I, mu) at every depth of every steady run's profile (5% of the layer off each edge)."""
     pts = []
     for r in rows:
         if r["outcome"] != "steady":
             continue
-        path = (
-            where(local, natural)
-            / f"t{r['theta_deg']:g}_h{r['h_mm'] / 1e3:g}"
-            / "incline_flow"
-            / "profiles.csv"
-        )
+        path = grid.out / f"t{r['theta_deg']:g}_h{r['h_mm'] / 1e3:g}" / "incline_flow" / "profiles.csv"
         p = np.genfromtxt(path, delimiter=",", names=True)
         y, v, s_xy, s_yy = p["y"], p["v_x"], p["sigma_xy"], p["sigma_yy"]
         rate = np.gradient(v, y)
@@ -173,18 +184,19 @@ def main() -> int:
     ap.add_argument(
         "--scan", action="store_true", help="only the stable window against (rho_l, w), mesh-free"
     )
+    ap.add_argument("--material", default=MATERIAL, help="a bundled material (e.g. glass_beads_flow)")
     args = ap.parse_args()
+    grid = Grid(args.material, args.local, args.natural_walls)
     if args.scan:
         rows = window_scan()
         print(markdown(rows, list(rows[0]), {k: ".4g" for k in rows[0]}))
         return 0
     cases = [(a, h) for a in ANGLES for h in THICKNESSES]
     with ThreadPoolExecutor(max_workers=2) as pool:  # two cores
-        rows = list(pool.map(lambda c: one(*c, args.reuse, args.local, args.natural_walls), cases))
-    name = "incline_loose_bound" + ("_local" if args.local else ("_natural" if args.natural_walls else ""))
-    write_csv(RESULTS / f"{name}.csv", rows)
+        rows = list(pool.map(lambda c: one(*c, args.reuse, grid), cases))
+    write_csv(RESULTS / f"{grid.name}.csv", rows)
     print(markdown(rows, list(rows[0]), {k: ".4g" for k in rows[0]}))
-    windows = {N: stability_window(N) for N in (30.0, 100.0, 300.0)}
+    windows = {N: stability_window(N, material=grid.material) for N in (30.0, 100.0, 300.0)}
     for N, (th, I, th_max) in windows.items():
         print(
             f"steady shear at {N:g} Pa: stable from {th:.2f} deg (I = {I:.3f}) to theta_max {th_max:.2f} deg"
@@ -199,17 +211,17 @@ def main() -> int:
             I = [r["I_gsh"] for r in steady if r["theta_deg"] == a]
             jop = next(r["I_jop"] for r in steady if r["theta_deg"] == a)
             print(f"  {a:g} deg: I {min(I):.3f}-{max(I):.3f}, Jop et al. {jop:.3f}: {max(I) / jop:.2f} of it")
-    pts = mu_of_I_points(rows, args.local, args.natural_walls)
+    pts = mu_of_I_points(rows, grid)
     if pts:
         I, mu = np.array(pts).T
         dev = mu - tg.jop_mu(I)
         span = f"{len(I)} depths, I {I.min():.3f}-{I.max():.3f}"
         print(f"mu(I) at {span}: mu - Jop {dev.mean():+.4f} (mean), {dev.min():+.4f}..{dev.max():+.4f}")
-    draw(rows, windows, pts, name)
+    draw(rows, windows, pts, grid)
     return 0
 
 
-def draw(rows: list[dict], windows: dict, pts: list, name: str) -> None:
+def draw(rows: list[dict], windows: dict, pts: list, grid: Grid) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -256,11 +268,11 @@ def draw(rows: list[dict], windows: dict, pts: list, name: str) -> None:
         a2.set_xlabel("I")
         a2.set_ylabel("mu = |sigma_xy|/sigma_yy")
         a2.legend(fontsize=7)
-    how = "P1, no gradient energies" if name.endswith("_local") else "P2, gradient energies"
-    fig.suptitle(f"{MATERIAL}: flows down an incline (4 s, 16 cells, {how})", fontsize=9)
+    how = "P1, no gradient energies" if grid.local else "P2, gradient energies"
+    fig.suptitle(f"{grid.material}: flows down an incline (4 s, 16 cells, {how})", fontsize=9)
     fig.tight_layout()
-    fig.savefig(RESULTS / f"{name}.png", dpi=110)
-    print(f"wrote {RESULTS / name}.csv and .png")
+    fig.savefig(RESULTS / f"{grid.name}.png", dpi=110)
+    print(f"wrote {RESULTS / grid.name}.csv and .png")
 
 
 if __name__ == "__main__":

@@ -212,6 +212,32 @@ def test_with_the_loose_bound_a_layer_flows_steadily_at_28_deg_with_bagnold_s_pr
     assert s["results"]["steepest_local_flow_deg"] > 33.0
 
 
+def test_a_layer_of_the_flow_material_at_28_deg_flows_inside_pouliquen_s_band(tmp_path):
+    """Validation: glass_beads_flow (the loose bound with T_g's stresses / 4, fitted to Jop et
+    al.'s I at 27 deg, docs/validation.md): a 1 cm layer at 28 deg flows steadily with Fr 2.506,
+    Bagnold's rule at GSH's I (0.31) to 1.5%, and inside Pouliquen's (1999) Fr = 0.136 h/h_stop
+    for L = 1-2 (1.81-3.62); the loose bound's layer has 1.252, below the band."""
+    layer = ("--material", "glass_beads_flow", "--angles", "28", "--thicknesses", "0.01")
+    rc, s = scene("incline_flow", 1, tmp_path, *layer, "--surface-load", "10", "--time", "1", "--no-pictures")
+    assert rc == 0, s.get("message")
+    run = s["results"]["runs"][0]
+    assert run["outcome"] == "steady" and abs(run["mass_change"]) < 1e-6
+    assert run["Fr"] == pytest.approx(2.5061, rel=1e-3)
+    phi, d, c = run["rho"] / 2500, 0.0005, math.cos(math.radians(28))
+    N_s = 10 * d * 1400.0 * G * c
+    N_mid = N_s + run["rho"] * G * c * 0.005
+    from gsh_fem.material import load_material
+
+    m = load_material("glass_beads_flow")
+    st = cf.local_rate_of_friction(m, N_mid, math.tan(math.radians(28)))
+    I = cf.inertial_number(m, 2 * st.v[0, 1], N_mid)
+    bagnold = cf.bagnold_layer_froude(I, phi, 0.01, N_s / (phi * 2500 * G * c), d)
+    assert I == pytest.approx(0.306, abs=0.005) and run["Fr"] == pytest.approx(bagnold, rel=0.015)
+    t, t1, t2 = (math.tan(math.radians(a)) for a in (28.0, 20.9, 32.8))
+    pouliquen = [0.136 * 0.01 / (L * d * (t2 - t) / (t - t1)) for L in (2.0, 1.0)]
+    assert pouliquen[0] < run["Fr"] < pouliquen[1]
+
+
 def test_a_wall_without_double_traction_carries_rho_g_l_g_of_the_weight_and_held_gradients_do_not(tmp_path):
     """The gradient energies' natural condition at a wall, n.grad u = 0, flattens u and rho over
     about l_g against the gradient gravity needs: in a 3 mm layer at 28 deg (glass_beads_loose_bound,

@@ -524,3 +524,38 @@ def test_set_reaches_the_transport_table():
     with pytest.raises(InputError, match="lacks transport"):
         load_material().with_(transport=None).with_(rho_loose=1430.0)
     assert m.transport.lambda_ == load_material().transport.lambda_
+
+
+def test_the_flow_material_scales_the_granular_temperature_s_stresses_and_nothing_else():
+    """glass_beads_flow is the loose bound with b0, eta1, gamma1, gamma0, zeta1, kappa1 over
+    F = 4: the T_g balance [2c-4] scales as a whole, so its relaxation time (at a given
+    density), the creep length and the slow critical states stay; P_T and the viscous stresses
+    fall by F, so steady shear of a given friction runs at sqrt(F) = 2 times the inertial
+    number (27 deg: 0.275, Jop et al. 2006: 0.266), and mu at I = 0.1, 1 kPa falls from 0.484
+    to 0.435 (Jop: 0.451)."""
+    from gsh_fem.calibration import targets as tg
+    from gsh_fem.material import closed_forms as cf
+    from gsh_fem.material import load_material
+
+    loose, flow = load_material("glass_beads_loose_bound"), load_material("glass_beads_flow")
+    for name in ("b0", "eta1", "gamma1", "gamma0", "zeta1", "kappa1"):
+        a, b = (getattr(m, name, None) or getattr(m.transport, name) for m in (loose, flow))
+        assert b == pytest.approx(a / 4, rel=1e-12), name
+    for f in (tg.creep_length, lambda m: tg.critical_packing(m, 1e3)):
+        assert f(flow) == pytest.approx(f(loose), rel=1e-9)
+    # at 1 kPa and 100 /s: the density there moves with P_T, and b with it
+    assert tg.relaxation_time_dense_flow(flow) == pytest.approx(
+        tg.relaxation_time_dense_flow(loose), rel=0.03
+    )
+    e1, e2 = cf.bagnold_coefficients(loose, 1420.0)
+    assert cf.bagnold_coefficients(flow, 1420.0) == pytest.approx((e1 / 4, e2 / 4), rel=1e-12)
+
+    def I_at(m, theta):
+        s = cf.local_rate_of_friction(m, 100.0, math.tan(math.radians(theta)))
+        return cf.inertial_number(m, 2 * s.v[0, 1], 100.0)
+
+    for theta in (27.0, 28.0):
+        assert I_at(flow, theta) == pytest.approx(2 * I_at(loose, theta), rel=5e-3)
+    assert I_at(flow, 27.0) == pytest.approx(0.275, abs=0.002)
+    assert tg.mu_of_I(flow, 0.1) == pytest.approx(0.4354, abs=5e-4)
+    assert tg.mu_of_I(loose, 0.1) == pytest.approx(0.4840, abs=5e-4)
