@@ -266,24 +266,24 @@ def run_start(mat, args, petsc, how: str) -> dict:
     slope = il.Slope(args.tilt_from)
     opts = options(args, petsc, inertia=False)
     N_s = layer.surface_load(mat, args.tilt_from)
-    filled: dict = {}
+    built: dict = {}  # how the layer at rest was made
     walls: tuple = ()
     if how == "one-go":
         walls = resting_walls(mat, args, layer, slope, N_s)
         pb = layer.problem(layer.domain(), mat, slope, opts, N_s, gradient_walls=walls)
         il.start_at_rest(pb, mat, layer, args.tilt_from, N_s, 0.0)
-        filled = settle(pb)
+        built = settle(pb)
     else:
         pb, res, static = il.fill(layer.domain(), mat, layer, args.tilt_from, opts, slope=slope)
-        filled = {"filled_static": static, "filled_at_s": pb.t, "filling_steps": res.steps}
-        filled |= {"filling_seconds": res.seconds, "filled_rho": pb.mean(pb.rho_ufl)}
+        built = {"filled_static": static, "filled_at_s": pb.t, "filling_steps": res.steps}
+        built |= {"filling_seconds": res.seconds, "filled_rho": pb.mean(pb.rho_ufl)}
     history = exports.LayerReadings(pb, layer.period, slope)
     history(pb)
-    if not filled.get("settled", True):
-        return {"row": filled | {"status": "diverged", "started": False}, "history": history}
+    if not built.get("settled", True):
+        return {"row": built | {"status": "diverged", "started": False}, "history": history}
     inertial = lambda: layer.problem(pb.domain, mat, slope, options(args, petsc), N_s, gradient_walls=walls)  # noqa: E731
-    filled["gradient_walls"] = wall_condition(args, walls)
-    row = filled | tilt_up(pb, history, slope, args, cf.layer_start_deg(mat, args.rho0) + 8.0, inertial)
+    built["gradient_walls"] = wall_condition(args, walls)
+    row = built | tilt_up(pb, history, slope, args, cf.layer_start_deg(mat, args.rho0) + 8.0, inertial)
     return {"row": row, "history": history}
 
 
@@ -360,6 +360,8 @@ def resting_walls(mat, args, layer: il.Layer, slope: il.Slope, N_s: float) -> tu
     c0 = math.cos(math.radians(args.tilt_from))
     N_at = lambda th: N_s * math.cos(math.radians(th)) / c0  # noqa: E731  the load follows the slope
     hi = cf.incline_stability_deg(mat, strict=False) - 0.01
+    if hi <= args.tilt_from:  # at the yield angle already: hold that layer's gradients
+        return il.held_gradients(il.rest_profile(mat, layer, args.tilt_from, N_s))
     table = [
         (th, il.rest_profile(mat, layer, th, N_at(th))) for th in [*np.arange(args.tilt_from, hi, 1.0), hi]
     ]
