@@ -18,6 +18,7 @@ L ~ 1-2 (Pouliquen 1999; GDR MiDi 2004), packing ~0.57-0.60, mu(I) of Jop et al.
 Writes results/benchmarks/incline_loose_bound.{csv,png}.
 
     python -m benchmarks.incline_loose_bound [--reuse] [--local | --natural-walls] [--scan]
+        [--material glass_beads_flow]   (results named incline_<material>[_local|_natural])
         (13 minutes on two cores; --local: P1 without the gradient energies, 4 minutes;
         --natural-walls: no double traction at base and surface, 13 minutes;
         --scan: the stable window against the bound's rho_l and w, mesh-free, 15 s)
@@ -143,7 +144,10 @@ def flow_rule(theta: float, h: float, phi: float, material: str = MATERIAL) -> d
     mat, c = load_material(material), math.cos(math.radians(theta))
     d, mu = mat.required("d"), math.tan(math.radians(theta))
     N_s = LOAD * d * 1400.0 * G * c  # the scene's surface load (grains at its rho0)
-    I_jop = brentq(lambda I: tg.jop_mu(I) - mu, 1e-6, 1e6) if mu < tg.jop_mu(1e6) else math.inf
+    if mu <= tg.jop_mu(1e-6):  # at or below Jop et al.'s mu_s: no flow
+        I_jop = math.nan
+    else:
+        I_jop = brentq(lambda I: tg.jop_mu(I) - mu, 1e-6, 1e6) if mu < tg.jop_mu(1e6) else math.inf
     out = {"I_gsh": math.nan, "bagnold_Fr": math.nan, "I_jop": I_jop}
     if not math.isfinite(phi):
         return out
@@ -182,7 +186,9 @@ def main() -> int:
         help="the gradient energies' natural condition at base and surface (no double traction)",
     )
     ap.add_argument(
-        "--scan", action="store_true", help="only the stable window against (rho_l, w), mesh-free"
+        "--scan",
+        action="store_true",
+        help="only the loose bound's stable window against (rho_l, w), mesh-free",
     )
     ap.add_argument("--material", default=MATERIAL, help="a bundled material (e.g. glass_beads_flow)")
     args = ap.parse_args()
@@ -210,7 +216,8 @@ def main() -> int:
         for a in sorted({r["theta_deg"] for r in steady}):
             I = [r["I_gsh"] for r in steady if r["theta_deg"] == a]
             jop = next(r["I_jop"] for r in steady if r["theta_deg"] == a)
-            print(f"  {a:g} deg: I {min(I):.3f}-{max(I):.3f}, Jop et al. {jop:.3f}: {max(I) / jop:.2f} of it")
+            of = f": {max(I) / jop:.2f} of it" if math.isfinite(jop) else ""
+            print(f"  {a:g} deg: I {min(I):.3f}-{max(I):.3f}, Jop et al. {jop:.3f}{of}")
     pts = mu_of_I_points(rows, grid)
     if pts:
         I, mu = np.array(pts).T

@@ -36,7 +36,7 @@ from gsh_fem.material import closed_forms as cf
 
 LOCALIZED = 3.0  # largest / smallest shear rate inside a localized layer (the local state: 1.1-1.3)
 LOCAL_DEPTHS = 21  # depths of the local rheology's steady layer (linear in between)
-SETTLE_TIME = 1e-2  # s: the one-go layer settles over this (T_g of the jump ~ 4e-10 /s on 5 mm, loose bound)
+SETTLE_TIME = 1e-2  # s: the one-go layer settles over this (its T_g: 5e-12 / 4e-10 /s held / natural, 5 mm)
 # a run ends where the density falls below RHO_BAR_MARGIN rho_bar somewhere: the end of GSH's
 # dense branch (no elastic or seismic stress below rho_bar), where the solver is lost
 RHO_BAR_MARGIN = 1.005

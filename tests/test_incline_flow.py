@@ -440,7 +440,7 @@ def test_steady_shear_never_passes_the_largest_inertial_number(material, I_end):
 def test_a_thick_local_layer_follows_bagnold_s_flow_rule_at_gsh_s_inertial_number(theta, I_gsh):
     """Under the loose bound a steady layer's I hardly depends on the pressure, so the layer
     has Bagnold's profile and Fr = bagnold_layer_froude(I(theta)): Pouliquen's flow rule, but
-    with GSH's I(theta), 0.41-0.52 of Jop et al.'s at 27-28 deg and 0.22 at 30 deg (the FEM
+    with GSH's I(theta), 0.42-0.53 of Jop et al.'s at 27-28 deg and 0.23 at 30 deg (the FEM
     grid of benchmarks/incline_loose_bound follows the same formula to 0.6-1.7% at 10-20 mm)."""
     from gsh_fem.calibration.targets import jop_mu
     from gsh_fem.material import load_material
@@ -457,9 +457,8 @@ def test_a_thick_local_layer_follows_bagnold_s_flow_rule_at_gsh_s_inertial_numbe
         assert Fr == pytest.approx(
             cf.bagnold_layer_froude(I, phi, h, N_s / (phi * m.rho_g * G * c), d), rel=0.015
         )
-    mu = math.tan(math.radians(theta))
-    I_jop = float(brentq_inverse(jop_mu, mu))
-    assert I_gsh / I_jop < 0.55  # the flow rule's slope is GSH's mu(I), not the measured one
+    I_jop = float(brentq_inverse(jop_mu, math.tan(math.radians(theta))))
+    assert I / I_jop < 0.55  # the flow rule's slope is GSH's mu(I), not the measured one
 
 
 def brentq_inverse(f, y: float) -> float:

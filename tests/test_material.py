@@ -538,9 +538,15 @@ def test_the_flow_material_scales_the_granular_temperature_s_stresses_and_nothin
     from gsh_fem.material import load_material
 
     loose, flow = load_material("glass_beads_loose_bound"), load_material("glass_beads_flow")
-    for name in ("b0", "eta1", "gamma1", "gamma0", "zeta1", "kappa1"):
+    scaled = ("b0", "eta1", "gamma1", "gamma0", "zeta1", "kappa1")
+    for name in scaled:
         a, b = (getattr(m, name, None) or getattr(m.transport, name) for m in (loose, flow))
         assert b == pytest.approx(a / 4, rel=1e-12), name
+    rest = [
+        {k: v for k, v in _flat(m.as_dict()).items() if k not in (*scaled, "name", "source")}
+        for m in (loose, flow)
+    ]
+    assert rest[0] == rest[1]
     for f in (tg.creep_length, lambda m: tg.critical_packing(m, 1e3)):
         assert f(flow) == pytest.approx(f(loose), rel=1e-9)
     # at 1 kPa and 100 /s: the density there moves with P_T, and b with it
@@ -559,3 +565,14 @@ def test_the_flow_material_scales_the_granular_temperature_s_stresses_and_nothin
     assert I_at(flow, 27.0) == pytest.approx(0.275, abs=0.002)
     assert tg.mu_of_I(flow, 0.1) == pytest.approx(0.4354, abs=5e-4)
     assert tg.mu_of_I(loose, 0.1) == pytest.approx(0.4840, abs=5e-4)
+
+
+def _flat(d: dict, out: dict | None = None) -> dict:
+    """A nested parameter dict flattened to its leaf keys."""
+    out = {} if out is None else out
+    for k, v in d.items():
+        if isinstance(v, dict):
+            _flat(v, out)
+        else:
+            out[k] = v
+    return out

@@ -439,7 +439,8 @@ class DynamicProblem:
         if not out.converged:
             self.restore()
             return StepReport(False, its, lits, None, out.reason, out.reused)
-        if not np.all(np.isfinite(self.z.x.array)):
+        finite = bool(np.all(np.isfinite(self.z.x.array)))
+        if not self.comm.allreduce(finite, op=MPI.LAND):  # every rank takes the same branch
             self.restore()
             self.solver.renew_jacobian()
             return StepReport(False, its, lits, None, "non-finite state", out.reused)
@@ -534,11 +535,12 @@ class DynamicProblem:
         not an equilibrium of the discrete equations (a closed-form profile, which ignores the
         gradient energies' stress) jumps to one in its first step, by the same displacement w
         whatever the step's size: the error control cannot resolve that and shrinks the step
-        without end. The jump's velocity w/dt produces T_g of order (w/dt)^2: dt should be long
-        enough for that to be negligible (and short enough for Newton)."""
+        without end. The jump's velocity w/dt heats the grains to T_g ~ eta1 (w/dt)^2 dt/(b rho)
+        = eta1 w^2/(b rho dt) [2c-4]: dt should be long enough for that to be negligible (and
+        short enough for Newton)."""
         if self.opts.inertia:
             raise InputError("settle: a start with inertia has no jump to settle (it rings instead)")
-        if len(self.history) != 1:
+        if len(self.history) != 1 or self.steps != 0:
             raise InputError("settle: only a start (no step taken yet) is settled")
         rep = self.advance(dt)
         if rep.converged:

@@ -470,7 +470,8 @@ def steepest_layer_flow_deg(mat: Material, N_top: float, N_base: float, n: int =
 def largest_inertial_number(mat: Material, rho: float) -> float:
     """The largest I = gamma_dot d/sqrt(sigma_yy/rho_g) of steady simple shear at density rho:
     sigma_yy holds the T_g pressure e1 v_s^2 = e1 gamma_dot^2/2 [3b-17a] and an elastic part
-    that is not negative, so I <= d sqrt(2 rho_g/e1(rho)). It is reached where the grains lose
+    that is not negative, so I <= d sqrt(2 rho_g/e1(rho)) (to gamma0/(gamma1 T_g), ~1e-8, where
+    T_g falls short of its hypoplastic v_s sqrt(eta1/gamma1)). It is reached where the grains lose
     elastic contact: the loose end of the steady states at a given normal stress (0.30-0.35 at
     30-1000 Pa for glass beads), where mu(I) of Jop et al. still rises (their I_0 = 0.279)."""
     e1 = bagnold_coefficients(mat, rho)[0]

@@ -29,7 +29,7 @@ class Transport:
     the glass-bead choice of the paper is n = +1 for lambda, lambda1, alpha_bar, alpha1_bar
     and n = -1 for gamma1 and eta1 (their inverses are proportional to rho_cp - rho).
     Units (T_g measured in 1/s): lambda, lambda1, alpha_bar, alpha1_bar dimensionless;
-    eta1, zeta1, gamma1 in Pa s^2; gamma0 in Pa; kappa1 in Pa s m^2; T_alpha in 1/s.
+    eta1, zeta1, gamma1 in Pa s^2; gamma0 in Pa; kappa1 in Pa s^2 m^2; T_alpha in 1/s.
     ``rho_loose`` (kg/m^3, 0: off), ``loose_width`` (kg/m^3) and ``loose_cap`` shape the loose
     bound of lambda, lambda1 and alpha1_bar (``law.loose_factor``; docs/theory.md, "The loose
     bound").
