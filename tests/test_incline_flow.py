@@ -362,7 +362,7 @@ def test_incline_flow_refuses_bad_input(tmp_path, extra, message):
     assert rc == 2 and message in s["message"]
 
 
-def _one_go_layer(ny: int = 4):
+def _one_go_layer(ny: int = 4, jacobian_reuse: float = 0.0):
     """A 5 mm loose-bound layer built in one go at 22.5 deg, P2 with the gradient energies and
     the natural condition, quasi-static (the tilt mode's start from rest)."""
     from gsh_fem.dynamic import inclined_layer as il
@@ -371,11 +371,33 @@ def _one_go_layer(ny: int = 4):
 
     loose = load_material("glass_beads_loose_bound")
     layer = il.Layer(0.005, ny, 2, 1400.0, 10.0)
-    opts = DynamicOptions(degree=2, strain_gradient=True, lagrangian=True, frame_axes=(1,), verbose=False)
+    opts = DynamicOptions(
+        degree=2,
+        strain_gradient=True,
+        lagrangian=True,
+        frame_axes=(1,),
+        verbose=False,
+        jacobian_reuse=jacobian_reuse,
+    )
     N_s = layer.surface_load(loose, 22.5)
     pb = layer.problem(layer.domain(), loose, lambda t: 22.5, opts, N_s)
     il.start_at_rest(pb, loose, layer, 22.5, N_s, 0.0)
     return pb
+
+
+@pytest.mark.parametrize("reuse", [0.0, 0.1])
+def test_a_dropped_time_stepped_problem_is_freed_with_its_solver(reuse):
+    """The SNES holds the Newton solver's convergence test and (with Jacobian reuse) its
+    Jacobian weakly: a problem no longer referenced is freed on one rank (before, never)."""
+    import gc
+    import weakref
+
+    pb = _one_go_layer(jacobian_reuse=reuse)
+    assert pb.settle(1e-2).converged
+    gone = [weakref.ref(pb), weakref.ref(pb.solver), weakref.ref(pb.z.function_space.mesh)]
+    del pb
+    gc.collect()
+    assert [g() for g in gone] == [None, None, None]
 
 
 def test_a_layer_built_in_one_go_settles_into_the_gradient_energies_equilibrium():

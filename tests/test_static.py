@@ -409,3 +409,22 @@ def test_materials_that_differ_in_their_numbers_share_the_compiled_energy():
         strains.append(pb.disp.x.array.min())
     assert forms[0] == forms[1]
     assert strains[0] != pytest.approx(strains[1], rel=0.1)  # another stiffness: another settlement
+
+
+def test_a_dropped_problem_is_freed_with_its_solver(mat):
+    """The SNES's callbacks hold the problem weakly and, on one rank, the collector runs as a
+    solver is made: a problem no longer referenced is freed, and with it its mesh's duplicated
+    communicators. Before (2026-12-25), the PyPI wheel's petsc4py hid the callbacks' cycle from
+    the collector, so every problem lived to the end, and a test worker that had made some 200
+    ran out of MPICH's 2048 communicators and aborted."""
+    import gc
+    import weakref
+
+    dom = box(MPI.COMM_SELF, [0.25, 1.0], [2, 4])
+    walls = [fixed("y0"), roller("x0", 0), roller("x1", 0)]
+    pb = StaticProblem(dom, mat, 1500.0, supports=walls, options=StaticOptions(verbose=False))
+    assert pb.solve().status == "ok"
+    gone = weakref.ref(pb)
+    del pb
+    gc.collect()
+    assert gone() is None

@@ -129,7 +129,7 @@ class NewtonSolver:
             J_mat, P_mat, stored = self.snes.getJacobian()
             build, args, kargs = cast(Any, stored)  # petsc4py keeps (function, args, kargs)
             self._build = lambda snes, x, J, P: build(snes, x, J, P, *(args or ()), **(kargs or {}))
-            self.snes.setJacobian(self._jacobian, J_mat, P_mat)
+            self.snes.setJacobian(solvers.weak_callback(self._jacobian), J_mat, P_mat)
 
     @property
     def residual_form(self) -> fem.Form:
@@ -141,10 +141,10 @@ class NewtonSolver:
     def _set_convergence_test(self, inv: np.ndarray, max_it: int) -> None:
         self._inv, self._max_it = inv, max_it
         self._atol = self.snes.getTolerances()[1]
-        # The SNES holds this bound method: a reference cycle, which some petsc4py builds show
-        # to the garbage collector. Freeing the MUMPS factorisation is collective, so the solver
-        # is kept until exit (solvers.keep_until_exit), never freed by the collector on one rank.
-        self.snes.setConvergenceTest(self._converged)
+        # The SNES holds this method weakly (no cycle through petsc4py, which may hide it from
+        # the collector). Freeing the MUMPS factorisation is collective, so on several ranks the
+        # solver is kept until exit (solvers.keep_until_exit), never freed by the collector.
+        self.snes.setConvergenceTest(solvers.weak_callback(self._converged))
 
     def renew_jacobian(self) -> None:
         """Rebuild the Jacobian at the next iteration (the state it was built at was rejected)."""

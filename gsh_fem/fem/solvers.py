@@ -5,8 +5,11 @@ the rigid-body near-nullspace that GAMG needs for elasticity, and the lifetime o
 from __future__ import annotations
 
 import atexit
+import gc
 import sys
-from collections.abc import Mapping, Sequence
+import weakref
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import gsh_fem.dolfinx_env  # noqa: F401
 
@@ -127,12 +130,33 @@ def keep_until_exit(problem: NonlinearProblem) -> None:
     does not), rank 0 then waits in MUMPS inside a plot while rank 1 waits in a barrier,
     forever; at exit the leftover cycles are freed in an order that can differ between ranks.
     Kept here, a solver is never freed by the collector on one rank alone. On one rank nothing
-    is collective: the solver is left to Python."""
+    is collective: the solver is left to Python, and the collector is run here, as a new
+    solver is made. A solver that is no longer used is a cycle, freed only by a full
+    collection, which Python runs rarely; until then its meshes, spaces and matrices hold
+    their duplicated communicators. MPICH has 2048 of them per process, and a test worker
+    that made some 200 problems (tests/test_static.py, test_dynamic.py, then
+    test_axisymmetric.py, 2026-12-25) ran out of them and aborted ("Too many communicators")."""
     if problem.solver.getComm().getSize() == 1:
+        gc.collect()
         return
     if not _KEPT:
         atexit.register(_free_factorisations)
     _KEPT.append(problem)
+
+
+def weak_callback(method: Callable[..., Any]) -> Callable[..., Any]:
+    """A bound method that a PETSc object may hold as its callback without keeping the method's
+    object alive: the PyPI wheel's petsc4py hides its callbacks from the garbage collector, so
+    an object whose SNES calls back into it (a convergence test, a Jacobian) would never be
+    freed, and its meshes would hold their communicators for good (``keep_until_exit``). Called
+    after the object is gone (never, in a solve that it runs), it does nothing."""
+    ref = weakref.WeakMethod(method)
+
+    def call(*args: Any) -> Any:
+        bound = ref()
+        return None if bound is None else bound(*args)
+
+    return call
 
 
 def _free_factorisations() -> None:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, replace
 from typing import Any, cast
@@ -433,10 +434,14 @@ class StaticProblem:
         if self.opts.linear_solver == "iterative":
             matrix.setNearNullSpace(solvers.rigid_body_modes(self.V))
 
+        me = weakref.ref(self)  # the SNES holds these closures: no cycle back to the problem
+
         def residual(s, x, b):
             t0 = time.perf_counter()
             res_fn(s, x, b)
-            self.timers["assembly"] += time.perf_counter() - t0
+            pb = me()
+            if pb is not None:
+                pb.timers["assembly"] += time.perf_counter() - t0
 
         fnorms: list[float] = []  # this solve's residual norms (jacobian_reuse)
         reuse = self.opts.jacobian_reuse
@@ -447,8 +452,10 @@ class StaticProblem:
                 return  # the factorised Jacobian still contracts: keep it (no new factorisation)
             t0 = time.perf_counter()
             jac_fn(s, x, A, P)
-            self.timers["assembly"] += time.perf_counter() - t0
-            self.jacobian_assemblies += 1
+            pb = me()
+            if pb is not None:
+                pb.timers["assembly"] += time.perf_counter() - t0
+                pb.jacobian_assemblies += 1
 
         def monitor(s, it, fnorm):
             if it == 0:
@@ -459,7 +466,7 @@ class StaticProblem:
         snes.setJacobian(jacobian, matrix, None)
         if reuse > 0:
             snes.setMonitor(monitor)
-        # the closures hold self: a cycle; freed collectively at exit, never by the GC
+        # on several ranks freed collectively at exit, never by the collector
         solvers.keep_until_exit(self.nonlinear)
 
     # --- the state the continuation drives --------------------------------------------
