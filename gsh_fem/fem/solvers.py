@@ -115,6 +115,8 @@ def unique_prefix(name: str) -> str:
 
 
 _KEPT: list[NonlinearProblem] = []  # the parallel solvers, in the order they were made
+_SERIAL = [0]  # one-rank solvers made
+COLLECT_EVERY = 8  # one-rank solvers between two full collections (a few communicators each)
 
 
 def keep_until_exit(problem: NonlinearProblem) -> None:
@@ -130,14 +132,17 @@ def keep_until_exit(problem: NonlinearProblem) -> None:
     does not), rank 0 then waits in MUMPS inside a plot while rank 1 waits in a barrier,
     forever; at exit the leftover cycles are freed in an order that can differ between ranks.
     Kept here, a solver is never freed by the collector on one rank alone. On one rank nothing
-    is collective: the solver is left to Python, and the collector is run here, as a new
-    solver is made. A solver that is no longer used is a cycle, freed only by a full
-    collection, which Python runs rarely; until then its meshes, spaces and matrices hold
-    their duplicated communicators. MPICH has 2048 of them per process, and a test worker
-    that made some 200 problems (tests/test_static.py, test_dynamic.py, then
-    test_axisymmetric.py, 2026-12-25) ran out of them and aborted ("Too many communicators")."""
+    is collective: the solver is left to Python, and every COLLECT_EVERY-th new one runs the
+    collector. A problem that is no longer used may sit in a cycle (its continuation refers
+    back to it), freed only by a full collection, which Python runs rarely; until then its
+    meshes, spaces and matrices hold their duplicated communicators. MPICH has 2048 of them per
+    process, and a test worker that made some 200 problems (tests/test_static.py,
+    test_dynamic.py, then test_axisymmetric.py, 2026-12-25) ran out of them and aborted ("Too
+    many communicators")."""
     if problem.solver.getComm().getSize() == 1:
-        gc.collect()
+        _SERIAL[0] += 1
+        if _SERIAL[0] % COLLECT_EVERY == 0:
+            gc.collect()
         return
     if not _KEPT:
         atexit.register(_free_factorisations)
