@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import math
 
-from scipy.optimize import brentq
-
 from benchmarks.common import markdown
 from benchmarks.incline_loose_bound import stability_window
 from gsh_fem.calibration import targets as tg
@@ -45,11 +43,6 @@ def inertial_number(m: Material, theta: float) -> float:
     return cf.inertial_number(m, 2 * s.v[0, 1], N)
 
 
-def jop_inertial_number(theta: float) -> float:
-    mu = math.tan(math.radians(theta))
-    return brentq(lambda I: tg.jop_mu(I) - mu, 1e-6, 1e6)
-
-
 def main() -> int:
     rows, status = [], {}
     for F in FACTORS:
@@ -65,7 +58,8 @@ def main() -> int:
         status[F] = {
             t.name: t.met(v) for t, v in zip(tg.GLASS_BEADS, evaluate(m, tg.GLASS_BEADS), strict=True)
         }
-    rows.append({"F": "Jop et al."} | {f"I({a:g} deg)": jop_inertial_number(a) for a in SLOPES})
+    jop = {f"I({a:g} deg)": tg.jop_inertial_number(math.tan(math.radians(a))) for a in SLOPES}
+    rows.append({"F": "Jop et al."} | jop)
     keys = list(rows[0])
     print(markdown([{k: r.get(k, "") for k in keys} for r in rows], keys, {k: ".4g" for k in keys}))
     for F in FACTORS[1:]:

@@ -82,7 +82,6 @@ def stability_window(
     number, the steepest steady shear theta_max), deg: plane waves normal to the layer of 0.5-8
     cm (``waves.shear_layer_growth``), the first sign change of the largest growth rate in the
     shear rate, refined by bisection in log rate. ``material``: a bundled name or a Material."""
-    from scipy.optimize import brentq
 
     mat = material if isinstance(material, Material) else load_material(material)
     mu_max, rate_max = cf.largest_steady_friction(mat, N)
@@ -144,10 +143,7 @@ def flow_rule(theta: float, h: float, phi: float, material: str = MATERIAL) -> d
     mat, c = load_material(material), math.cos(math.radians(theta))
     d, mu = mat.required("d"), math.tan(math.radians(theta))
     N_s = LOAD * d * 1400.0 * G * c  # the scene's surface load (grains at its rho0)
-    if mu <= tg.jop_mu(1e-6):  # at or below Jop et al.'s mu_s: no flow
-        I_jop = math.nan
-    else:
-        I_jop = brentq(lambda I: tg.jop_mu(I) - mu, 1e-6, 1e6) if mu < tg.jop_mu(1e6) else math.inf
+    I_jop = tg.jop_inertial_number(mu)
     out = {"I_gsh": math.nan, "bagnold_Fr": math.nan, "I_jop": I_jop}
     if not math.isfinite(phi):
         return out

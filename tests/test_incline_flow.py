@@ -464,7 +464,7 @@ def test_a_thick_local_layer_follows_bagnold_s_flow_rule_at_gsh_s_inertial_numbe
     has Bagnold's profile and Fr = bagnold_layer_froude(I(theta)): Pouliquen's flow rule, but
     with GSH's I(theta), 0.42-0.53 of Jop et al.'s at 27-28 deg and 0.23 at 30 deg (the FEM
     grid of benchmarks/incline_loose_bound follows the same formula to 0.6-1.7% at 10-20 mm)."""
-    from gsh_fem.calibration.targets import jop_mu
+    from gsh_fem.calibration.targets import jop_inertial_number, jop_mu
     from gsh_fem.material import load_material
 
     m = load_material("glass_beads_loose_bound")
@@ -479,11 +479,6 @@ def test_a_thick_local_layer_follows_bagnold_s_flow_rule_at_gsh_s_inertial_numbe
         assert Fr == pytest.approx(
             cf.bagnold_layer_froude(I, phi, h, N_s / (phi * m.rho_g * G * c), d), rel=0.015
         )
-    I_jop = float(brentq_inverse(jop_mu, math.tan(math.radians(theta))))
+    I_jop = jop_inertial_number(math.tan(math.radians(theta)))
+    assert jop_mu(I_jop) == pytest.approx(math.tan(math.radians(theta)), rel=1e-12)
     assert I / I_jop < 0.55  # the flow rule's slope is GSH's mu(I), not the measured one
-
-
-def brentq_inverse(f, y: float) -> float:
-    from scipy.optimize import brentq
-
-    return brentq(lambda x: f(x) - y, 1e-6, 1e3)

@@ -196,6 +196,15 @@ def jop_mu(I: float | np.ndarray) -> float | np.ndarray:
     return mu_s + (mu_2 - mu_s) / (I0 / np.asarray(I) + 1)
 
 
+def jop_inertial_number(mu: float) -> float:
+    """The inverse of ``jop_mu``: I = I_0 (mu - mu_s)/(mu_2 - mu); nan at or below mu_s (no
+    flow), inf at or above mu_2 (no steady flow)."""
+    mu_s, mu_2, I0 = math.tan(math.radians(20.9)), math.tan(math.radians(32.76)), 0.279
+    if mu <= mu_s:
+        return math.nan
+    return I0 * (mu - mu_s) / (mu_2 - mu) if mu < mu_2 else math.inf
+
+
 def wave_exponent(mat: Material) -> float:
     """d ln c_s / d ln p between 10 kPa and 1 MPa at fixed density (1/6 for the degree-2.5
     energy)."""
