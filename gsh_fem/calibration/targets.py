@@ -189,17 +189,21 @@ def mu_of_I(mat: Material, I: float, p: float = P_FLOW) -> float:
     return critical_simple_shear(mat, p, cf.shear_rate_of_I(mat, I, p)).mu
 
 
+# Jop, Forterre & Pouliquen (2006), 0.5 mm glass beads: (mu_s, mu_2, I_0)
+JOP_2006 = (math.tan(math.radians(20.9)), math.tan(math.radians(32.76)), 0.279)
+
+
 def jop_mu(I: float | np.ndarray) -> float | np.ndarray:
     """Jop, Forterre & Pouliquen (2006), 0.5 mm glass beads: mu = mu_s + (mu_2 - mu_s)/(I_0/I + 1),
     mu_s = tan 20.9 deg, mu_2 = tan 32.76 deg, I_0 = 0.279."""
-    mu_s, mu_2, I0 = math.tan(math.radians(20.9)), math.tan(math.radians(32.76)), 0.279
+    mu_s, mu_2, I0 = JOP_2006
     return mu_s + (mu_2 - mu_s) / (I0 / np.asarray(I) + 1)
 
 
 def jop_inertial_number(mu: float) -> float:
     """The inverse of ``jop_mu``: I = I_0 (mu - mu_s)/(mu_2 - mu); nan at or below mu_s (no
     flow), inf at or above mu_2 (no steady flow)."""
-    mu_s, mu_2, I0 = math.tan(math.radians(20.9)), math.tan(math.radians(32.76)), 0.279
+    mu_s, mu_2, I0 = JOP_2006
     if mu <= mu_s:
         return math.nan
     return I0 * (mu - mu_s) / (mu_2 - mu) if mu < mu_2 else math.inf
