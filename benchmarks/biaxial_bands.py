@@ -28,6 +28,13 @@ same width for one L on two sample sizes, say that l_g sets the band.
 
     python -m benchmarks.biaxial_bands --lengths 4 4 6 8 --sample-scales 1 1.5 1.5 2
         -> results/benchmarks/biaxial_lengths.{csv,md}
+
+The band on finer meshes (``--h-band``): the regularised variant with h = 2 mm outside and
+h_band in a 14 mm strip along the band (the scene's ``--h-band``: the strip through the dent
+at -39 deg in the sample as built, where the h = 2 mm band lies); the row's h is the strip's.
+
+    python -m benchmarks.biaxial_bands --h-band 0.00133 0.001 0.00067 0.0005
+        -> results/benchmarks/biaxial_bands_strip_h2.00mm.{csv,png}
 """
 
 from __future__ import annotations
@@ -214,6 +221,30 @@ def length_study(args: argparse.Namespace) -> None:
     (RESULTS / "biaxial_lengths.md").write_text(markdown(rows, cols))
 
 
+def strip_study(args: argparse.Namespace) -> None:
+    """The regularised band with h = ``--h`` (its first value) outside and each h_band in the
+    strip along the band (module docstring); the uniform run at ``--h`` first."""
+    coarse = args.h[0]
+    rows = []
+    for hb in [coarse, *args.h_band]:
+        label = "regularised" if hb == coarse else f"strip{hb * 1e3:.2f}"
+        extra = () if hb == coarse else ("--h-band", str(hb))
+        if not args.replot:
+            reuse = args.jacobian_reuse
+            run_one(coarse, "regularised", args.strain, args.out, args.ranks, reuse, extra, label)
+        row = read_one(coarse, label, args.out)
+        row = {**row, "variant": "regularised", "h_mm": hb * 1e3, "h_outside_mm": coarse * 1e3}
+        rows.append(row)
+        print(json.dumps({k: v for k, v in row.items() if k != "curve"}), flush=True)
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    name = f"biaxial_bands_strip_h{coarse * 1e3:.2f}mm"
+    with open(RESULTS / f"{name}.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=[k for k in rows[0] if k != "curve"])
+        w.writeheader()
+        w.writerows({k: v for k, v in r.items() if k != "curve"} for r in rows)
+    draw(rows, ["regularised"], args.strain, RESULTS / f"{name}.png")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--h", type=float, nargs="+", default=[0.002, 0.00133, 0.001, 0.00067])
@@ -226,9 +257,13 @@ def main() -> None:
     p.add_argument("--lengths", type=float, nargs="+", help="the length study: l_g values, grain diameters")
     p.add_argument("--sample-scales", type=float, nargs="+", help="its sample scales (default L/4 each)")
     p.add_argument("--h-over-lg", type=float, default=1.0, help="its mesh size over l_g")
+    p.add_argument("--h-band", type=float, nargs="+", help="strip study: cell sizes in the strip, m")
     args = p.parse_args()
     if args.lengths:
         length_study(args)
+        return
+    if args.h_band:
+        strip_study(args)
         return
     rows = []
     for variant in args.variants:

@@ -45,3 +45,35 @@ def test_biaxial_scene_forms_one_band_at_roscoes_angle(tmp_path, pictures):
     assert qp_fem < 0.95 * np.interp(at, ref["axial_strain"], qp_ref)
     for f in ("biaxial.png", "v_s.png", "curves.csv", "band.csv", "localisation.csv", "fields.xdmf"):
         assert (tmp_path / "biaxial" / f).stat().st_size > 0
+
+
+def test_a_band_strip_meshes_finer_along_the_line_through_the_dent_only():
+    """``BandStrip``: cells within the strip's half width of the line through the dent at -45 deg
+    have its size (the median longest edge to 5%, none 30% above it), those beyond the strip
+    and its graded margin the sample's h; bad strips are refused."""
+    from mpi4py import MPI
+
+    from gsh_fem.errors import InputError
+    from gsh_fem.meshes.biaxial import GROWTH, BandStrip, biaxial_sample
+
+    W, H, h = 0.024, 0.072, 0.002
+    strip = BandStrip(0.0005, -45.0, 0.004)
+    dom = biaxial_sample(MPI.COMM_WORLD, W, H, h, dent=4e-4, strip=strip)
+    mesh = dom.mesh
+    tdim = mesh.topology.dim
+    n = mesh.topology.index_map(tdim).size_local
+    sizes = mesh.h(tdim, np.arange(n, dtype=np.int32))  # longest edge
+    mid = mesh.geometry.x[mesh.geometry.dofmaps[0][:n]].mean(axis=1)
+    a = np.radians(strip.angle_deg)
+    dist = np.abs(mid[:, 0] * np.cos(a) - (mid[:, 1] - H / 2) * np.sin(a))
+    inside = dist < strip.half_width - h
+    outside = dist > strip.half_width + (h - strip.h) / GROWTH + h
+    assert inside.sum() > 500 and outside.sum() > 200
+    assert np.median(sizes[inside]) == pytest.approx(strip.h, rel=0.05)
+    assert sizes[inside].max() < 1.3 * strip.h
+    assert np.median(sizes[outside]) == pytest.approx(h, rel=0.05)
+    assert dom.describe()["band_strip"] == {"h": 0.0005, "angle_deg": -45.0, "half_width": 0.004}
+    with pytest.raises(InputError, match="cell size 0.003 must be below the mesh size"):
+        biaxial_sample(MPI.COMM_WORLD, W, H, h, strip=BandStrip(0.003))
+    with pytest.raises(InputError, match="half width 0.03 must be at most W"):
+        biaxial_sample(MPI.COMM_WORLD, W, H, h, strip=BandStrip(0.001, half_width=0.03))

@@ -233,3 +233,27 @@ def test_bad_input_is_refused():
         waves.modes(MAT, ISO, 1650.0, 0.0, Q)
     with pytest.raises(InputError, match="gradient_length"):
         waves.modes(MAT, ISO, RHO, 0.0, Q, gradient=True)
+
+
+def test_the_dense_plane_strain_path_amplifies_perturbations_per_strain_not_per_time(mat):
+    """``path_amplification`` along the biaxial sample's uniform path (1570, 100 kPa, plane
+    strain, gradient energies): nothing grows until the path first turns unstable (within its
+    first 0.5%), ln A then rises monotonically, and it is a function of the strain alone: ten
+    times the rate gives the same ln A at 5% to 1% (hypoplastic: every growth rate scales with
+    the loading rate). So the band's late onset in strain (docs/dynamics.md) holds at any slow
+    rate, and a deeper seed can only bring it forward by ln(seed ratio) e-folds."""
+    from gsh_fem.errors import InputError
+    from gsh_fem.homogeneous import soil_tests
+
+    lam, at = 11.3e-3, 0.05
+    ln_a = {}
+    for rate in (1e-3, 1e-2):
+        path = soil_tests.drained_triaxial(mat, 1570.0, 1e5, rate, 0.08, plane_strain=True)
+        a = waves.path_amplification(mat, path, lam, angles=19)
+        eps = path["axial_strain"]
+        assert np.all(np.diff(a) >= 0) and a[eps < 0.002].max() == 0.0
+        assert a[-1] > 2.0  # several e-folds by 8%
+        ln_a[rate] = float(np.interp(at, eps, a))
+    assert ln_a[1e-2] == pytest.approx(ln_a[1e-3], rel=1e-2)
+    with pytest.raises(InputError, match="wavelength -1 must be > 0"):
+        waves.path_amplification(mat, path, -1)

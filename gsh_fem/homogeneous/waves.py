@@ -261,6 +261,33 @@ def path_stability(mat: Material, path: Mapping[str, np.ndarray], q_norm: float,
     }
 
 
+def path_amplification(
+    mat: Material,
+    path: Mapping[str, np.ndarray],
+    wavelength: float,
+    inertia: bool = True,
+    gradient: bool = True,
+    angles: int = 37,
+) -> np.ndarray:
+    """How much a small perturbation of one ``wavelength`` (m) has grown along an element-test
+    path (``path``: t, u, rho, T_g, rate, e.g. ``soil_tests``' curves), frozen coefficients:
+    ln A(t) = int_0^t max(s, 0) dt' with s the largest growth rate over the directions
+    (``max_growth``), trapezoidal between the path's states. Where a non-uniform mode must grow
+    by a factor A0 from its seed to show, ln A = ln A0 says when (the biaxial band's onset:
+    docs/dynamics.md); a larger seed shows earlier by ln(seed ratio)."""
+    if not wavelength > 0:
+        raise InputError(f"path_amplification: wavelength {wavelength!r} must be > 0 m")
+    q = 2 * math.pi / wavelength
+    s = np.array(
+        [
+            max_growth(mat, u, rho, T, v, q, inertia=inertia, angles=angles, gradient=gradient)[0]
+            for u, rho, T, v in zip(path["u"], path["rho"], path["T_g"], path["rate"], strict=True)
+        ]
+    )
+    grow = np.maximum(s, 0.0)
+    return np.concatenate([[0.0], np.cumsum(0.5 * (grow[1:] + grow[:-1]) * np.diff(path["t"]))])
+
+
 def instability_note(stability: Mapping[str, float | None]) -> str:
     """The sentence a failed run's message gets when ``path_stability`` found the uniform states
     unstable ("" when they are stable): a non-uniform mode took over (localisation)."""
