@@ -8,15 +8,16 @@ slender, H = 3 W (24 x 72 mm, 48 x 144 grain diameters): a band leaving the dent
 then runs out through the opposite side; in a 1:2 sample it would end in a platen's corner,
 and a wedge of two conjugate bands under the top platen forms instead (docs/dynamics.md);
 ``--strain-gradient`` switches the material's gradient energy on (its length:
-``gradient_length`` grain diameters). The band is read off the shear rate v_s at
-the end (gsh_fem.io.bands): angle from the vertical against Coulomb (45 - phi/2) and Roscoe
-(45 - psi/2), width in grain diameters. Results: curves.csv, band.csv, localisation.csv (the
-share of the shearing in the 20% of the area that shears most, along the run), biaxial.png,
-v_s.png (the band drawn over it), fields.xdmf, summary.json. Docs: docs/dynamics.md, "Shear
+``gradient_length`` grain diameters; ``--h-band`` meshes a strip along the band finer). The
+band is read off the shear rate v_s at the end (gsh_fem.io.bands): angle from the vertical
+against Coulomb (45 - phi/2) and Roscoe (45 - psi/2), width in grain diameters. Results:
+curves.csv, band.csv, localisation.csv (the share of the shearing in the 20% of the area that
+shears most, along the run), biaxial.png, v_s.png (the band drawn over it), fields.xdmf,
+summary.json. Docs: docs/dynamics.md, "Shear
 bands (biaxial.py)".
 
     mpirun -n 2 python problems/biaxial.py --strain-gradient --yield-treatment plastic \
-        --jacobian-reuse 0.1 [--h 0.00133]
+        --jacobian-reuse 0.1 [--h 0.00133] [--h-band 0.0005]
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from gsh_fem.fem.domain import read_msh
 from gsh_fem.homogeneous import soil_tests
 from gsh_fem.io import bands, exports, scene
 from gsh_fem.io.plots import triaxial_png
-from gsh_fem.meshes.biaxial import BOUNDARIES, biaxial_sample
+from gsh_fem.meshes.biaxial import BOUNDARIES, BandStrip, biaxial_sample
 
 
 def arguments():
@@ -56,6 +57,21 @@ def arguments():
         "--quasi-static", action="store_true", help="no inertia (the band's onset then has no time scale)"
     )
     p.add_argument("--dent", type=float, default=4e-4, help="depth of the dent, m (0: none)")
+    p.add_argument(
+        "--h-band",
+        type=scene.positive_float,
+        help="mesh size in a strip along the expected band (below --h; default: none, a uniform mesh)",
+    )
+    p.add_argument(
+        "--band-angle",
+        type=float,
+        default=-39.0,
+        help="the strip's angle from the vertical through the dent in the sample as built, deg "
+        "(negative: down to the right; -39: the band of the h = 2 mm run)",
+    )
+    p.add_argument(
+        "--band-half-width", type=scene.positive_float, default=0.007, help="the strip's half width, m"
+    )
     return p
 
 
@@ -103,6 +119,11 @@ def main(args, petsc, out):
     mat.require("transport", "d")
     scene.require_density(mat, args.rho0, "--rho0")
     scene.require(0 <= args.dent < args.width / 10, f"--dent must lie in [0, W/10), got {args.dent}")
+    if args.h_band is not None:
+        scene.require(args.h_band < args.h, f"--h-band = {args.h_band} must lie below --h = {args.h} m")
+        scene.require(
+            abs(args.band_angle) < 80, f"--band-angle = {args.band_angle} must lie in (-80, 80) deg"
+        )
     scene.require(args.strain < 0.5, f"--strain must be < 0.5 (a log strain), got {args.strain}")
     ck = out.dir / "checkpoint.npz"
     scene.require_checkpoint(args, out.dir, ck.name)
@@ -122,7 +143,8 @@ def main(args, petsc, out):
     if args.msh:
         dom = read_msh(args.msh, MPI.COMM_WORLD, 2, required=BOUNDARIES, shared_facets=True)
     else:
-        dom = biaxial_sample(MPI.COMM_WORLD, W, H, args.h, dent=args.dent)
+        strip = BandStrip(args.h_band, args.band_angle, args.band_half_width) if args.h_band else None
+        dom = biaxial_sample(MPI.COMM_WORLD, W, H, args.h, dent=args.dent, strip=strip)
 
     # material state: isotropic at p0, with the drained plane-strain T_g of the coming rate
     T0 = soil_tests.triaxial_T_g(mat, args.rho0, args.p0, args.rate, plane_strain=True)
