@@ -109,6 +109,7 @@ def read_one(h: float, variant: str, out: Path) -> dict:
         for e in (0.04, 0.08, 0.12)
     }
     band = r.get("band") or {}
+    at_12 = (r.get("bands_along", {}).get("0.12") or {}).get("band") or {}
     timing = folder / "wall.json"
     return {
         "variant": variant,
@@ -123,6 +124,8 @@ def read_one(h: float, variant: str, out: Path) -> dict:
         "strain_at_share_half": r.get("strain_at_v_s_share_0.5"),
         "band_angle_deg": band.get("angle_deg"),
         "band_width_d": band.get("width_d"),
+        "band_angle_deg_at_0.12": at_12.get("angle_deg"),
+        "band_width_d_at_0.12": at_12.get("width_d"),
         "steps": r["steps"],
         "dynamics_s": r["seconds"],
         "wall_s": json.loads(timing.read_text())["wall_s"] if timing.exists() else None,
@@ -130,9 +133,11 @@ def read_one(h: float, variant: str, out: Path) -> dict:
     }
 
 
-def draw(rows: list[dict], variants: list[str], strain: float, path: Path) -> None:
+def draw(rows: list[dict], variants: list[str], strain: float, path: Path, at: float | None = None) -> None:
     """q/p against strain; the band width against h; the width's and q/p's distance from the
-    finest mesh's against the run time (error against run time)."""
+    finest mesh's against the run time (error against run time). The width at the end, or as
+    read along the run at the strain ``at``."""
+    key = "band_width_d" if at is None else f"band_width_d_at_{at:g}"
     import matplotlib
 
     matplotlib.use("Agg")
@@ -154,15 +159,15 @@ def draw(rows: list[dict], variants: list[str], strain: float, path: Path) -> No
     ax.legend(fontsize=8)
     ax.set_title("GSH biaxial, rho0 1570, 100 kPa: mesh sequence")
     for variant in variants:
-        done = [r for r in rows if r["variant"] == variant and r["band_width_d"] is not None]
+        done = [r for r in rows if r["variant"] == variant and r[key] is not None]
         if not done:
             continue
-        aw.plot([r["h_mm"] for r in done], [r["band_width_d"] for r in done], "o-", label=variant)
+        aw.plot([r["h_mm"] for r in done], [r[key] for r in done], "o-", label=variant)
         finest = min(done, key=lambda r: r["h_mm"])
         coarser = [r for r in done if r is not finest]
         if coarser:
             t = [r["wall_s"] or r["dynamics_s"] for r in coarser]
-            w = [abs(r["band_width_d"] / finest["band_width_d"] - 1) for r in coarser]
+            w = [abs(r[key] / finest[key] - 1) for r in coarser]
             q = [abs(r["q_over_p_at_0.12"] / finest["q_over_p_at_0.12"] - 1) for r in coarser]
             at.loglog(t, w, "o-", label=f"{variant}: band width")
             at.loglog(t, q, "s--", label=f"{variant}: q/p at 12%")
@@ -172,7 +177,7 @@ def draw(rows: list[dict], variants: list[str], strain: float, path: Path) -> No
     aw.set_ylim(bottom=0)
     aw.grid(True, alpha=0.3)
     aw.legend(fontsize=8)
-    aw.set_title(f"band width at {strain:g} axial strain")
+    aw.set_title(f"band width at {strain if at is None else at:g} axial strain")
     at.set_xlabel("run time (s)")
     at.set_ylabel("relative distance from the finest mesh")
     at.grid(True, which="both", alpha=0.3)
@@ -242,7 +247,7 @@ def strip_study(args: argparse.Namespace) -> None:
         w = csv.DictWriter(f, fieldnames=[k for k in rows[0] if k != "curve"])
         w.writeheader()
         w.writerows({k: v for k, v in r.items() if k != "curve"} for r in rows)
-    draw(rows, ["regularised"], args.strain, RESULTS / f"{name}.png")
+    draw(rows, ["regularised"], args.strain, RESULTS / f"{name}.png", at=0.12)
 
 
 def main() -> None:

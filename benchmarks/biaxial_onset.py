@@ -98,7 +98,8 @@ def main() -> None:
         print(json.dumps(row), flush=True)
     args.out.mkdir(parents=True, exist_ok=True)
     write_csv(RESULTS / "biaxial_onset.csv", rows)
-    (RESULTS / "biaxial_onset.md").write_text(markdown(rows, list(rows[0])))
+    shown = [{k: f"{v:.4g}" if isinstance(v, float) else str(v) for k, v in r.items()} for r in rows]
+    (RESULTS / "biaxial_onset.md").write_text(markdown(shown, list(rows[0])))
     draw(eps, lnA, rows, RESULTS / "biaxial_onset.png")
 
 

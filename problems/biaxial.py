@@ -70,6 +70,12 @@ def arguments():
         "(negative: down to the right; -39: the band of the h = 2 mm run)",
     )
     p.add_argument(
+        "--band-strains",
+        type=scene.float_list,
+        default=[0.08, 0.12, 0.14],
+        help="axial strains at which the band is also read along the run (summary: bands_along)",
+    )
+    p.add_argument(
         "--band-half-width", type=scene.positive_float, default=0.007, help="the strip's half width, m"
     )
     return p
@@ -124,6 +130,10 @@ def main(args, petsc, out):
         scene.require(
             abs(args.band_angle) < 80, f"--band-angle = {args.band_angle} must lie in (-80, 80) deg"
         )
+    scene.require(
+        all(0 < e < 0.5 for e in args.band_strains),
+        f"--band-strains must lie in (0, 0.5), got {args.band_strains}",
+    )
     scene.require(args.strain < 0.5, f"--strain must be < 0.5 (a log strain), got {args.strain}")
     ck = out.dir / "checkpoint.npz"
     scene.require_checkpoint(args, out.dir, ck.name)
@@ -173,10 +183,13 @@ def main(args, petsc, out):
     # most (0.2 uniform, -> 1 in a band), with every field write
     track: dict[str, list[float]] = {"axial_strain": [], "v_s_share": []}
     context = scene.run_context(args, material=mat.as_dict(), petsc=petsc)
+    # the band read along the run too, at the first step past each of --band-strains
+    along: dict[str, dict] = {}
     counts, resume = None, None
     if args.restart:
         counts, saved = checkpoint.load(pb, ck, context)
         lab.rows, track, resume = saved["readings"], saved["track"], out.dir / saved["fields"]
+        along = saved["bands_along"]
         scene.say(args, f"  restarted from {ck} at t = {pb.t:.6g} s")
     else:
         lab(pb)
@@ -186,8 +199,16 @@ def main(args, petsc, out):
         args, f"biaxial sample rho0 = {args.rho0:g} ({pb.num_dofs()} dofs, gradient {opts.strain_gradient})"
     )
 
+    pending = sorted(e for e in args.band_strains if e < args.strain and f"{e:g}" not in along)
+
     def on_step(p: DynamicProblem) -> None:
         lab(p)
+        strain = lab.rows[-1]["axial_strain"]
+        while pending and strain >= pending[0]:
+            along[f"{pending.pop(0):g}"] = {
+                "axial_strain": strain,
+                "band": read_band(p, fields, args, mat.d)[0],
+            }
         series(p)
         if args.write_every and p.steps % args.write_every == 0:
             lo, hi = p.domain.bounding_box()
@@ -198,6 +219,7 @@ def main(args, petsc, out):
         return {
             "readings": lab.rows,
             "track": track,
+            "bands_along": along,
             "fields": series.save(out.dir / "checkpoint_fields").name,
         }
 
@@ -220,6 +242,7 @@ def main(args, petsc, out):
     results = {
         "peak": {"q_over_p": float(c["q"][k] / c["p"][k]), "axial_strain": float(c["axial_strain"][k])},
         "band": band,
+        "bands_along": along,
         "Y_max_end": exports.where_max(fields.functions["Y"]),
         "v_s_share_of_top_20pc_area": exports.concentration(fields.functions["v_s"]),
         "strain_at_v_s_share_0.5": _first_crossing(track, 0.5),
