@@ -133,11 +133,13 @@ def read_one(h: float, variant: str, out: Path) -> dict:
     }
 
 
-def draw(rows: list[dict], variants: list[str], strain: float, path: Path, at: float | None = None) -> None:
+def draw(
+    rows: list[dict], variants: list[str], strain: float, path: Path, at_strain: float | None = None
+) -> None:
     """q/p against strain; the band width against h; the width's and q/p's distance from the
     finest mesh's against the run time (error against run time). The width at the end, or as
-    read along the run at the strain ``at``."""
-    key = "band_width_d" if at is None else f"band_width_d_at_{at:g}"
+    read along the run at ``at_strain``."""
+    key = "band_width_d" if at_strain is None else f"band_width_d_at_{at_strain:g}"
     import matplotlib
 
     matplotlib.use("Agg")
@@ -177,7 +179,7 @@ def draw(rows: list[dict], variants: list[str], strain: float, path: Path, at: f
     aw.set_ylim(bottom=0)
     aw.grid(True, alpha=0.3)
     aw.legend(fontsize=8)
-    aw.set_title(f"band width at {strain if at is None else at:g} axial strain")
+    aw.set_title(f"band width at {strain if at_strain is None else at_strain:g} axial strain")
     at.set_xlabel("run time (s)")
     at.set_ylabel("relative distance from the finest mesh")
     at.grid(True, which="both", alpha=0.3)
@@ -233,7 +235,8 @@ def strip_study(args: argparse.Namespace) -> None:
     rows = []
     for hb in [coarse, *args.h_band]:
         label = "regularised" if hb == coarse else f"strip{hb * 1e3:.2f}"
-        extra = () if hb == coarse else ("--h-band", str(hb))
+        extra: tuple[str, ...] = ("--band-strains", "0.08,0.12,0.14")
+        extra += () if hb == coarse else ("--h-band", str(hb))
         if not args.replot:
             reuse = args.jacobian_reuse
             run_one(coarse, "regularised", args.strain, args.out, args.ranks, reuse, extra, label)
@@ -247,7 +250,7 @@ def strip_study(args: argparse.Namespace) -> None:
         w = csv.DictWriter(f, fieldnames=[k for k in rows[0] if k != "curve"])
         w.writeheader()
         w.writerows({k: v for k, v in r.items() if k != "curve"} for r in rows)
-    draw(rows, ["regularised"], args.strain, RESULTS / f"{name}.png", at=0.12)
+    draw(rows, ["regularised"], args.strain, RESULTS / f"{name}.png", at_strain=0.12)
 
 
 def main() -> None:

@@ -6,16 +6,18 @@ shearing gathers in the 20% of the area that shears most only at 8.1%. The unifo
 why. Along the element test's plane-strain path, a plane wave of wavelength lambda grows at the
 largest rate s over the directions (``waves.max_growth``, inertia, gradient energies), and
 
-    ln A(eps) = int s dt = int s d eps / rate        (``waves.path_amplification``)
+    ln A(eps) = int max(s, 0) dt = int max(s, 0) d eps / rate   (``waves.path_amplification``)
 
 is how many e-folds a small non-uniformity has grown by at the strain eps. The band shows once
 the dent's seed has grown by some A0. That A0 is read off the run with the default dent
 (0.4 mm): ln A0 = ln A(eps_0.4). A dent k times deeper needs ln A0 - ln k, which fixes its
 onset strain before it runs. The FEM runs with 3x shallower and 3x deeper dents test that
-(h = 2 mm, 2 ranks, `--jacobian-reuse 0.1`). lambda: 2, 1.4 and 1 times the band's 5.67 mm
-(11.3, 8 and 5.67 mm; the longest grows fastest, the gradient energies damp short waves).
+(h = 2 mm, ``--ranks`` ranks, `--jacobian-reuse 0.1`; the recorded runs: 1 rank). lambda: 2,
+1.4 and 1 times the band's 5.67 mm (11.3, 7.9 and 5.7 mm; the longest grows fastest). Per
+dent and wavelength: the level ln A0 - ln k its onset needs (``lnA0_*``), the strain where
+ln A reaches it (``onset_predicted_*``) and ln A at the FEM's onset (``lnA_at_fem_onset_*``).
 
-    python -m benchmarks.biaxial_onset [--dents 0.000133 0.0004 0.0012] [--replot]
+    python -m benchmarks.biaxial_onset [--dents 0.000133 0.0004 0.0012] [--ranks 1] [--replot]
         -> results/benchmarks/biaxial_onset.{csv,md,png}
 """
 
@@ -86,6 +88,8 @@ def main() -> None:
     eps = path["axial_strain"]
     fem = {dent: fem_onset(dent, args.out, args.ranks, args.replot) for dent in args.dents}
     ref = fem[DEFAULT_DENT]["onset_fem"]
+    if ref is None:
+        raise SystemExit(f"the {DEFAULT_DENT} m dent's run formed no band (share 0.5): nothing to scale")
     rows = []
     for dent in args.dents:
         row = {"dent_mm": dent * 1e3, **fem[dent]}
@@ -94,6 +98,10 @@ def main() -> None:
             onset = float(np.interp(level, a, eps)) if a[0] < level < a[-1] else None
             row[f"lnA0_{lam * 1e3:.1f}mm"] = level
             row[f"onset_predicted_{lam * 1e3:.1f}mm"] = onset
+            seen = fem[dent]["onset_fem"]
+            row[f"lnA_at_fem_onset_{lam * 1e3:.1f}mm"] = (
+                None if seen is None else float(np.interp(seen, eps, a))
+            )
         rows.append(row)
         print(json.dumps(row), flush=True)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -35,7 +35,7 @@ class BandStrip:
     reader's (gsh_fem.io.bands: dx/dy = tan(angle), so negative runs down to the right); the
     size then grows back at GROWTH per unit distance. The mesh moves with the grains, so the
     strip lies in the sample as built: the default, -39 deg, is the band that the h = 2 mm run
-    ends with at -45.5 deg, taken back by its 15% shortening and 10% widening; a strip at
+    ends with at -45.5 deg, taken back by its 15% shortening and 10% widening (-38.5, rounded); a strip at
     -45 deg leaves the band's lower end in the graded cells, and the band then runs into the
     base's corner (docs/dynamics.md)."""
 

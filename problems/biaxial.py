@@ -9,12 +9,12 @@ then runs out through the opposite side; in a 1:2 sample it would end in a plate
 and a wedge of two conjugate bands under the top platen forms instead (docs/dynamics.md);
 ``--strain-gradient`` switches the material's gradient energy on (its length:
 ``gradient_length`` grain diameters; ``--h-band`` meshes a strip along the band finer). The
-band is read off the shear rate v_s at the end (gsh_fem.io.bands): angle from the vertical
-against Coulomb (45 - phi/2) and Roscoe (45 - psi/2), width in grain diameters. Results:
-curves.csv, band.csv, localisation.csv (the share of the shearing in the 20% of the area that
-shears most, along the run), biaxial.png, v_s.png (the band drawn over it), fields.xdmf,
-summary.json. Docs: docs/dynamics.md, "Shear
-bands (biaxial.py)".
+band is read off the shear rate v_s at the end (gsh_fem.io.bands), and along the run at
+``--band-strains``: angle from the vertical against Coulomb (45 - phi/2) and Roscoe
+(45 - psi/2), width in grain diameters. Results: curves.csv, band.csv, localisation.csv (the
+share of the shearing in the 20% of the area that shears most, along the run), biaxial.png,
+v_s.png (the band drawn over it), fields.xdmf, summary.json (``band``, ``bands_along``). Docs:
+docs/dynamics.md, "Shear bands (biaxial.py)".
 
     mpirun -n 2 python problems/biaxial.py --strain-gradient --yield-treatment plastic \
         --jacobian-reuse 0.1 [--h 0.00133] [--h-band 0.0005]
@@ -73,7 +73,8 @@ def arguments():
         "--band-strains",
         type=scene.float_list,
         default=[0.08, 0.12, 0.14],
-        help="axial strains at which the band is also read along the run (summary: bands_along)",
+        help="axial strains at which the band is also read along the run (summary: bands_along; "
+        "those past --strain are not read)",
     )
     p.add_argument(
         "--band-half-width", type=scene.positive_float, default=0.007, help="the strip's half width, m"

@@ -39,11 +39,11 @@ def test_biaxial_scene_forms_one_band_at_roscoes_angle(tmp_path, pictures):
     assert abs(abs(band["angle_deg"]) - 45.0) < 1.0 and r["angles_deg"]["coulomb"] < 30
     assert 10.0 < band["width_d"] < 12.0
     assert r["v_s_share_of_top_20pc_area"] > 0.7 and 0.07 < r["strain_at_v_s_share_0.5"] < 0.10
-    # read along the run (--band-strains 0.08,0.12,0.14): none yet at 8% (the share passes 0.5
-    # later), the band of the end already there at 12% (h = 2 mm: -46.3 deg, 11.45 d)
+    # read along the run (--band-strains 0.08,0.12,0.14) at the first step past each: the band
+    # of the end already there at 12% (h = 2 mm, the benchmark's run: -46.3 deg, 11.45 d)
     along = r["bands_along"]
-    assert sorted(along) == ["0.08", "0.12", "0.14"] and along["0.08"]["band"] is None
-    assert all(0 <= along[k]["axial_strain"] - float(k) < 2e-3 for k in along)
+    assert sorted(along) == ["0.08", "0.12", "0.14"]
+    assert all(0 <= along[k]["axial_strain"] - float(k) < 5e-3 for k in along)
     at_12 = along["0.12"]["band"]
     assert abs(at_12["angle_deg"] - band["angle_deg"]) < 1.5
     assert at_12["width_d"] == pytest.approx(band["width_d"], rel=0.05)

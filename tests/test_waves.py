@@ -237,9 +237,9 @@ def test_bad_input_is_refused():
 
 def test_the_dense_plane_strain_path_amplifies_perturbations_per_strain_not_per_time(mat):
     """``path_amplification`` along the biaxial sample's uniform path (1570, 100 kPa, plane
-    strain, gradient energies): nothing grows until the path first turns unstable (within its
-    first 0.5%), ln A then rises monotonically, and it is a function of the strain alone: ten
-    times the rate gives the same ln A at 5% to 1% (hypoplastic: every growth rate scales with
+    strain, gradient energies): nothing grows until the path first turns unstable (between 0.2
+    and 0.5%; 0.31% here), and ln A is a function of the strain alone: ten times the rate
+    gives the same ln A at 5% to 0.6% (0.44% here; hypoplastic: every growth rate scales with
     the loading rate). So the band's late onset in strain (docs/dynamics.md) holds at any slow
     rate, and a deeper seed can only bring it forward by ln(seed ratio) e-folds."""
     from gsh_fem.errors import InputError
@@ -251,9 +251,9 @@ def test_the_dense_plane_strain_path_amplifies_perturbations_per_strain_not_per_
         path = soil_tests.drained_triaxial(mat, 1570.0, 1e5, rate, 0.08, plane_strain=True)
         a = waves.path_amplification(mat, path, lam, angles=19)
         eps = path["axial_strain"]
-        assert np.all(np.diff(a) >= 0) and a[eps < 0.002].max() == 0.0
+        assert a[eps < 0.002].max() == 0.0 and a[eps < 0.005].max() > 0.0
         assert a[-1] > 2.0  # several e-folds by 8%
         ln_a[rate] = float(np.interp(at, eps, a))
-    assert ln_a[1e-2] == pytest.approx(ln_a[1e-3], rel=1e-2)
+    assert ln_a[1e-2] == pytest.approx(ln_a[1e-3], rel=6e-3)
     with pytest.raises(InputError, match="wavelength -1 must be > 0"):
         waves.path_amplification(mat, path, -1)
