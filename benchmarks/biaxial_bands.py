@@ -49,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import RESULTS, markdown
+from benchmarks.common import RESULTS, markdown, write_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = {
@@ -228,6 +228,11 @@ def length_study(args: argparse.Namespace) -> None:
     (RESULTS / "biaxial_lengths.md").write_text(markdown(rows, cols))
 
 
+def write_rows(name: str, rows: list[dict]) -> None:
+    """The rows (without their curves) as results/benchmarks/<name>.csv."""
+    write_csv(RESULTS / f"{name}.csv", [{k: v for k, v in r.items() if k != "curve"} for r in rows])
+
+
 def strip_study(args: argparse.Namespace) -> None:
     """The regularised band with h = ``--h`` (its first value) outside and each h_band in the
     strip along the band (module docstring); the uniform run at ``--h`` first."""
@@ -244,12 +249,8 @@ def strip_study(args: argparse.Namespace) -> None:
         row = {**row, "variant": "regularised", "h_mm": hb * 1e3, "h_outside_mm": coarse * 1e3}
         rows.append(row)
         print(json.dumps({k: v for k, v in row.items() if k != "curve"}), flush=True)
-    RESULTS.mkdir(parents=True, exist_ok=True)
     name = f"biaxial_bands_strip_h{coarse * 1e3:.2f}mm"
-    with open(RESULTS / f"{name}.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=[k for k in rows[0] if k != "curve"])
-        w.writeheader()
-        w.writerows({k: v for k, v in r.items() if k != "curve"} for r in rows)
+    write_rows(name, rows)
     draw(rows, ["regularised"], args.strain, RESULTS / f"{name}.png", at_strain=0.12)
 
 
@@ -281,12 +282,8 @@ def main() -> None:
             row = read_one(h, variant, args.out)
             rows.append(row)
             print(json.dumps({k: v for k, v in row.items() if k != "curve"}), flush=True)
-    RESULTS.mkdir(parents=True, exist_ok=True)
     name = f"biaxial_bands_{'_'.join(args.variants)}"
-    with open(RESULTS / f"{name}.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=[k for k in rows[0] if k != "curve"])
-        w.writeheader()
-        w.writerows({k: v for k, v in r.items() if k != "curve"} for r in rows)
+    write_rows(name, rows)
     draw(rows, args.variants, args.strain, RESULTS / f"{name}.png")
 
 

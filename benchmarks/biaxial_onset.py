@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.common import RESULTS, ROOT, markdown, write_csv
+from benchmarks.common import RESULTS, ROOT, finish_png, markdown, write_csv
 from gsh_fem.homogeneous import soil_tests, waves
 from gsh_fem.material import load_material
 
@@ -127,13 +127,8 @@ def draw(eps: np.ndarray, lnA: dict[float, np.ndarray], rows: list[dict], path: 
         if r["onset_fem"] is not None:
             ax.axvline(r["onset_fem"], color="k", lw=0.8, ls="--")
             ax.text(r["onset_fem"], 0.2, f" dent {r['dent_mm']:.2f} mm", rotation=90, fontsize=8)
-    ax.set_xlabel("axial strain")
-    ax.set_ylabel("ln A (e-folds grown since the start)")
-    ax.set_title("biaxial, rho0 1570: plane-wave growth along the uniform path; FEM onsets (dashed)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    title = "biaxial, rho0 1570: plane-wave growth along the uniform path; FEM onsets (dashed)"
+    finish_png(fig, ax, path, "axial strain", "ln A (e-folds grown since the start)", title)
 
 
 if __name__ == "__main__":
