@@ -22,7 +22,7 @@ from mpi4py import MPI
 
 from gsh_fem.errors import InputError
 from gsh_fem.fem.domain import Domain
-from gsh_fem.meshes.common import build, check_h, physical_groups, positive
+from gsh_fem.meshes.common import build, check_h, physical_groups, positive, sizes_from_fields_only
 
 BOUNDARIES = ("bottom", "pin", "top", "left", "right")
 GROWTH = 0.4  # outside a strip the cell size grows by this much per unit distance
@@ -54,8 +54,6 @@ class BandStrip:
 
     def size_field(self, model, height: float, h: float) -> None:
         """The strip as gmsh's background size field (the distance to the line in closed form)."""
-        import gmsh
-
         a = math.radians(self.angle_deg)
         distance = model.mesh.field.add("MathEval")
         model.mesh.field.setString(
@@ -68,9 +66,7 @@ class BandStrip:
         model.mesh.field.setNumber(size, "DistMin", self.half_width)
         model.mesh.field.setNumber(size, "DistMax", self.half_width + (h - self.h) / GROWTH)
         model.mesh.field.setAsBackgroundMesh(size)
-        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-        gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
-        gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+        sizes_from_fields_only()
 
 
 def biaxial_sample(

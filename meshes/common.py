@@ -101,6 +101,16 @@ def physical_groups(model, dim: int, classify) -> dict[str, list[int]]:
     return groups
 
 
+def sizes_from_fields_only() -> None:
+    """gmsh takes the cell sizes from the background field alone (not from the boundary, the
+    points or the curvature)."""
+    import gmsh
+
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+
+
 def refine_near(
     model,
     entities: list[tuple[int, int]],
@@ -117,9 +127,7 @@ def refine_near(
     zones = [(entities, ratio, distance)] + list(extra or [])
     gmsh.option.setNumber("Mesh.MeshSizeMax", h)
     gmsh.option.setNumber("Mesh.MeshSizeMin", min([h] + [h * r for _, r, _ in zones]))
-    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
-    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+    sizes_from_fields_only()
     fields = []
     for ents, r, dist in zones:
         if r >= 1.0 or not ents:

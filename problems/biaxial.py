@@ -127,6 +127,7 @@ def main(args, petsc, out):
     scene.require_density(mat, args.rho0, "--rho0")
     scene.require(0 <= args.dent < args.width / 10, f"--dent must lie in [0, W/10), got {args.dent}")
     if args.h_band is not None:
+        scene.require(not args.msh, "--h-band meshes the scene's own sample: not with --msh")
         scene.require(args.h_band < args.h, f"--h-band = {args.h_band} must lie below --h = {args.h} m")
         scene.require(
             abs(args.band_angle) < 80, f"--band-angle = {args.band_angle} must lie in (-80, 80) deg"

@@ -183,6 +183,7 @@ def test_scene_passes_petsc_options(tmp_path):
         ("pile", ["--method", "dynamic", "--void-capacity", "1"], "void_capacity = 1.0 must lie in"),
         ("biaxial", ["--h-band", "0.003"], "--h-band = 0.003 must lie below --h = 0.002 m"),
         ("biaxial", ["--h-band", "0.001", "--band-angle", "85"], "--band-angle = 85.0 must lie in (-80, 80)"),
+        ("biaxial", ["--h-band", "0.001", "--msh", "any.msh"], "--h-band meshes the scene's own sample"),
         ("silo", ["--walls", "rough", "--grain-yield", "0"], "--grain-yield is a yield ratio in (0, 1]"),
         ("silo", ["--strain-gradient", "--degree", "1"], "'degree' = 1 must be >= 2 with strain_gradient"),
         (
